@@ -1,0 +1,60 @@
+cmake_minimum_required(VERSION 3.20)
+# ITK's CMake configuration needs the C language enabled as well.
+project(heartmesh VERSION 0.1.0 LANGUAGES C CXX)
+
+set(CMAKE_CXX_STANDARD 20)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+set(CMAKE_CXX_EXTENSIONS OFF)
+set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
+if(NOT CMAKE_BUILD_TYPE)
+  set(CMAKE_BUILD_TYPE Release)
+endif()
+
+option(HEARTMESH_BUILD_TESTS "Build the test suite" ON)
+option(HEARTMESH_BUILD_BENCH "Build the benchmarks (needs VTK for the comparison)" OFF)
+
+find_package(ITK 5.2 REQUIRED COMPONENTS
+  ITKIOImageBase ITKIONIFTI ITKIONRRD ITKIOMeta ITKIOGDCM ITKSmoothing ITKImageGrid
+  ITKAnisotropicSmoothing ITKImageIntensity)
+include(${ITK_USE_FILE})
+find_package(CGAL REQUIRED)
+find_package(TBB REQUIRED)
+find_package(Eigen3 3.3 REQUIRED NO_MODULE)
+find_package(CLI11 REQUIRED)
+find_package(nlohmann_json REQUIRED)
+find_package(PNG REQUIRED)
+find_package(ZLIB REQUIRED)
+
+add_library(heartmesh STATIC
+  src/core/geometry.cpp
+  src/core/parallel.cpp
+  src/core/atomic_file.cpp
+  src/io/volume_io.cpp
+  src/io/dicom_io.cpp
+  src/io/rawiv.cpp
+  src/io/surface_io.cpp
+  src/phantom/phantom.cpp
+  src/phantom/from_labels.cpp
+  src/phantom/noise.cpp
+  src/preprocess/preprocess.cpp
+  src/surface/marching_cubes.cpp
+  src/surface/isovalue.cpp
+  src/surface/surface_ops.cpp
+)
+target_include_directories(heartmesh PUBLIC include PRIVATE src)
+target_compile_options(heartmesh PRIVATE -Wall -Wextra)
+target_link_libraries(heartmesh
+  PUBLIC nlohmann_json::nlohmann_json
+  PRIVATE ${ITK_LIBRARIES} CGAL::CGAL TBB::tbb PNG::PNG ZLIB::ZLIB)
+
+add_executable(heartmesh_cli apps/heartmesh/main.cpp)
+set_target_properties(heartmesh_cli PROPERTIES OUTPUT_NAME heartmesh)
+target_link_libraries(heartmesh_cli PRIVATE heartmesh CLI11::CLI11 TBB::tbb)
+
+if(HEARTMESH_BUILD_TESTS)
+  enable_testing()
+  add_subdirectory(tests)
+endif()
+if(HEARTMESH_BUILD_BENCH)
+  add_subdirectory(bench)
+endif()

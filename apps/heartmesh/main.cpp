@@ -1,0 +1,127 @@
+// heartmesh command-line tool: a thin layer over the library. Each subcommand parses its
+// options, calls one library function, and prints one line per result. Errors print one line and
+// exit non-zero (the exit code says which kind).
+#include <CLI/CLI.hpp>
+
+#include <chrono>
+#include <cstdio>
+#include <filesystem>
+#include <functional>
+#include <iostream>
+#include <vector>
+
+#include "heartmesh/error.h"
+#include "heartmesh/parallel.h"
+#include "heartmesh/phantom.h"
+#include "heartmesh/preprocess.h"
+#include "heartmesh/surface.h"
+#include "heartmesh/volume.h"
+
+namespace fs = std::filesystem;
+using namespace heartmesh;
+
+namespace {
+
+/// Subcommands run after parsing completes, so global options (threads) apply first.
+std::vector<std::pair<CLI::App*, std::function<void()>>>& commands() {
+  static std::vector<std::pair<CLI::App*, std::function<void()>>> c;
+  return c;
+}
+void on_run(CLI::App* sub, std::function<void()> f) { commands().emplace_back(sub, std::move(f)); }
+
+void cmd_phantom(CLI::App& app) {
+  auto* sub = app.add_subcommand("phantom", "write a synthetic cardiac CT and its truth label map");
+  static std::string out, labels_out, size = "small", from_labels, hu_table;
+  static PhantomParams p;
+  static double blur = -1, noise = -1;
+  sub->add_option("-o,--output", out, "CT output (.nii.gz, .nrrd, .mha, .rawiv)")->required();
+  sub->add_option("--labels", labels_out, "truth label map output (.nii.gz, .nrrd)");
+  sub->add_option("--size", size, "tiny | small | medium | seed (512x512x368)");
+  sub->add_option("--blur", blur, "partial-volume blur sigma in mm");
+  sub->add_option("--noise", noise, "noise sigma in HU");
+  sub->add_option("--seed", p.seed, "noise seed");
+  sub->add_option("--from-labels", from_labels, "make the CT from this label map instead")->check(CLI::ExistingPath);
+  sub->add_option("--hu", hu_table, "label=HU table for --from-labels, e.g. 0=40,1=110,2=380 (default: MM-WHS table)");
+  on_run(sub, [&] {
+    if (!from_labels.empty()) {
+      FromLabelsParams fp = mmwhs_ct_params();
+      if (!hu_table.empty()) parse_hu_table(hu_table, fp);
+      if (blur >= 0) fp.blur_mm = blur;
+      if (noise >= 0) fp.noise_hu = noise;
+      fp.seed = p.seed;
+      const LabelMap lm = read_label_map(from_labels);
+      write_volume(ct_from_labels(lm, fp), out);
+      std::printf("wrote %s (%lld x %lld x %lld)\n", out.c_str(), static_cast<long long>(lm.grid.size[0]),
+                  static_cast<long long>(lm.grid.size[1]), static_cast<long long>(lm.grid.size[2]));
+      return;
+    }
+    p.size = phantom_size(size);
+    if (blur >= 0) p.blur_mm = blur;
+    if (noise >= 0) p.noise_hu = noise;
+    const Phantom ph = make_phantom(p);
+    write_volume(ph.ct, out);
+    if (!labels_out.empty()) write_label_map(ph.labels, labels_out);
+    std::printf("wrote %s (%lld x %lld x %lld, %.3f x %.3f x %.3f mm)\n", out.c_str(), static_cast<long long>(p.size[0]),
+                static_cast<long long>(p.size[1]), static_cast<long long>(p.size[2]), ph.ct.grid.spacing.x,
+                ph.ct.grid.spacing.y, ph.ct.grid.spacing.z);
+  });
+}
+
+void cmd_extract(CLI::App& app) {
+  auto* sub = app.add_subcommand("extract", "blood-pool isosurface (initial model) of a CT");
+  static std::string in, out;
+  static double iso = std::nan("");
+  static bool largest = false;
+  static double smooth = 0;
+  sub->add_option("input", in, "CT volume or DICOM directory")->required();
+  sub->add_option("-o,--output", out, "surface (.ply, .off, .stl, .obj, .vtp)")->required();
+  sub->add_option("--isovalue", iso, "isovalue in HU (default: automatic from the histogram)");
+  sub->add_option("--smooth", smooth, "Gaussian denoising sigma in mm before extraction");
+  sub->add_flag("--largest", largest, "keep only the largest connected component");
+  on_run(sub, [&] {
+    Volume ct = read_volume(in);
+    if (smooth > 0) ct = gaussian_smooth(ct, smooth);
+    double isovalue = iso;
+    if (std::isnan(isovalue)) {
+      const IsovalueChoice c = auto_isovalue(ct);
+      isovalue = c.isovalue;
+      std::printf("isovalue %.1f HU (tissue peak %.0f HU, blood peak %.0f HU)\n", c.isovalue, c.tissue_mode, c.blood_mode);
+    }
+    SurfaceMesh m = extract_surface(ct, isovalue);
+    if (largest) {
+      const auto comp = triangle_components(m);
+      std::vector<char> keep(comp.size());
+      for (size_t i = 0; i < comp.size(); ++i) keep[i] = comp[i] == 0;
+      m = select_triangles(m, keep);
+    }
+    write_surface(m, out);
+    std::printf("wrote %s: %zu vertices, %zu triangles, %.1f mL enclosed\n", out.c_str(), m.vertices.size(),
+                m.triangles.size(), enclosed_volume(m) / 1000.0);
+  });
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  CLI::App app{"heartmesh: cardiac CT to a labelled, simulation-ready heart model"};
+  app.require_subcommand(1);
+  int threads = 0;
+  app.add_option("--threads", threads, "worker threads (0 = all cores); results do not depend on it");
+  cmd_phantom(app);
+  cmd_extract(app);
+  try {
+    app.parse(argc, argv);
+    set_thread_count(threads);
+    for (auto& [sub, run] : commands())
+      if (sub->parsed()) run();
+  } catch (const CLI::ParseError& e) {
+    return app.exit(e);
+  } catch (const heartmesh::Error& e) {
+    std::fprintf(stderr, "heartmesh: error: %s\n", e.what());
+    return e.exit_code();
+  } catch (const std::exception& e) {
+    std::fprintf(stderr, "heartmesh: internal error: %s\n", e.what());
+    return 1;
+  }
+  return 0;
+}

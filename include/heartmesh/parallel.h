@@ -1,0 +1,17 @@
+// Thread control. The library never reads global options: the CLI calls set_thread_count().
+// Every parallel loop in heartmesh writes to disjoint, pre-sized slots or reduces in a fixed
+// order, so results are identical whatever the thread count.
+#pragma once
+
+#include <functional>
+
+namespace heartmesh {
+
+/// Limits the worker threads for the rest of the process (0 = all cores).
+void set_thread_count(int n);
+/// The current limit (>= 1).
+int thread_count();
+/// Runs body(begin, end) over [0, n) in chunks of about `grain`, in parallel, under the limit.
+void parallel_for(long n, long grain, const std::function<void(long, long)>& body);
+
+}  // namespace heartmesh

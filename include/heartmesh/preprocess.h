@@ -1,0 +1,34 @@
+// Preprocessing of CT volumes before the surface is extracted.
+#pragma once
+
+#include <array>
+#include <optional>
+
+#include "heartmesh/volume.h"
+
+namespace heartmesh {
+
+struct PreprocessParams {
+  /// Crop to voxel index ranges [lo, hi) per axis (unset: no crop).
+  std::optional<std::array<int64_t, 6>> crop;  ///< i0, i1, j0, j1, k0, k1
+  /// Resample to this isotropic spacing in mm with linear interpolation (unset: keep).
+  std::optional<double> spacing_mm;
+  /// Gaussian denoising, sigma in mm (0 = none). Default 0.5 voxel-sized blur is chosen by the
+  /// pipeline, not here.
+  double gaussian_mm = 0;
+  /// Edge-preserving curvature anisotropic diffusion iterations (0 = none).
+  int diffusion_iterations = 0;
+};
+
+/// Crop to [lo, hi) voxel ranges; throws InvalidParameter for an empty or out-of-range region.
+Volume crop(const Volume& v, const std::array<int64_t, 6>& range);
+/// Resample onto an isotropic grid of the given spacing covering the same physical box.
+Volume resample(const Volume& v, double spacing_mm);
+/// Gaussian smoothing (sigma in mm).
+Volume gaussian_smooth(const Volume& v, double sigma_mm);
+/// Curvature anisotropic diffusion (edge-preserving), ITK's default conductance.
+Volume anisotropic_diffusion(const Volume& v, int iterations);
+/// All of the above in the order crop, resample, denoise.
+Volume preprocess(const Volume& v, const PreprocessParams& p);
+
+}  // namespace heartmesh

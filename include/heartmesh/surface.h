@@ -1,0 +1,88 @@
+// The triangulated surfaces every stage exchanges: the initial blood-pool isosurface, inner and
+// outer walls, discarded parts. Extraction of the initial surface from a CT lives here too.
+#pragma once
+
+#include <array>
+#include <cstdint>
+#include <filesystem>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "heartmesh/geometry.h"
+#include "heartmesh/volume.h"
+
+namespace heartmesh {
+
+/// An indexed triangle mesh in mm, patient LPS.
+/// Triangles list vertex indices counter-clockwise seen from outside (the normal
+/// (b - a) × (c - a) points out of the blood pool / away from the enclosed region).
+/// `normals` (optional, one per vertex, unit, outward) and `labels` (optional, one per triangle,
+/// meaning documented by the producer) are either empty or full-length.
+struct SurfaceMesh {
+  std::vector<Vec3> vertices;
+  std::vector<std::array<int32_t, 3>> triangles;
+  std::vector<Vec3> normals;
+  std::vector<int32_t> labels;
+
+  bool empty() const { return triangles.empty(); }
+};
+
+/// Parameters of the initial-surface extraction.
+struct ContourParams {
+  /// Isovalue in HU; blood is the region with value >= isovalue. Unset: chosen by
+  /// auto_isovalue(). Must lie strictly inside the data range.
+  std::optional<double> isovalue;
+  /// Keep only connected components with at least this many triangles (0 = keep all).
+  int64_t min_component_triangles = 0;
+};
+
+/// How the automatic isovalue was chosen, for the recipe and report.
+struct IsovalueChoice {
+  double isovalue = 0;     ///< HU
+  double tissue_mode = 0;  ///< HU of the soft-tissue / myocardium histogram peak
+  double blood_mode = 0;   ///< HU of the contrast-blood histogram peak
+};
+
+/// Chooses the blood-pool isovalue from the histogram: the midpoint between the contrast-blood
+/// peak (the highest peak in [150, 1000] HU) and the soft-tissue/myocardium peak (the highest peak
+/// in [-100, blood - 100] HU). The midpoint of the two intensities is where partial-volume
+/// blurring puts the true boundary. Throws InvalidInput when no contrast peak exists.
+IsovalueChoice auto_isovalue(const Volume& ct);
+
+/// Isosurface {value = isovalue} by marching cubes with a consistent face rule (the surface is a
+/// closed 2-manifold wherever it does not reach the volume's border; there it is open). Vertices
+/// are welded (one per crossed grid edge), triangles oriented outward, normals outward.
+/// Throws InvalidParameter for an isovalue outside the data range and EmptyResult when no voxel
+/// lies above it. Deterministic for any thread count.
+SurfaceMesh extract_surface(const Volume& ct, double isovalue);
+
+/// Connected components by shared vertices; returns a component id per triangle, 0 = largest.
+std::vector<int32_t> triangle_components(const SurfaceMesh& m, int32_t* count = nullptr);
+/// The sub-mesh of the triangles with component id `c` (unused vertices dropped).
+SurfaceMesh select_triangles(const SurfaceMesh& m, const std::vector<char>& keep);
+
+/// Topological checks.
+struct SurfaceCheck {
+  int64_t boundary_edges = 0;     ///< edges with one triangle
+  int64_t nonmanifold_edges = 0;  ///< edges with more than two triangles
+  int64_t inconsistent_edges = 0; ///< interior edges traversed in the same direction twice
+  int64_t degenerate_triangles = 0;
+  bool watertight() const { return boundary_edges == 0 && nonmanifold_edges == 0; }
+  bool oriented() const { return inconsistent_edges == 0; }
+};
+SurfaceCheck check_surface(const SurfaceMesh& m);
+
+/// Signed enclosed volume (mm³, positive when triangles face outward); meaningful when closed.
+double enclosed_volume(const SurfaceMesh& m);
+double surface_area(const SurfaceMesh& m);
+/// Area-weighted vertex normals from the triangles (unit, outward for an outward mesh).
+std::vector<Vec3> vertex_normals(const SurfaceMesh& m);
+
+/// Writes by extension: .ply (binary, with `label` face property), .off, .stl (binary), .obj,
+/// .vtp (VTK XML PolyData with a `label` cell array). Temporary name + rename.
+void write_surface(const SurfaceMesh& m, const std::filesystem::path& path);
+/// Reads .ply (ours: binary little endian or ascii), .off, .obj, .stl.
+SurfaceMesh read_surface(const std::filesystem::path& path);
+
+}  // namespace heartmesh

@@ -1,0 +1,36 @@
+#!/usr/bin/env bash
+# Installs the Debian 12 packages heartmesh needs to build, test and benchmark.
+# Idempotent: packages already present are skipped, so a second run is quick.
+set -euo pipefail
+
+packages=(
+  build-essential cmake ninja-build pkg-config git
+  libinsighttoolkit5-dev libgdcm-tools      # volumes, DICOM (GDCM), image filters
+  libcgal-dev libgmp-dev libmpfr-dev         # Delaunay, exact predicates, AABB, heat method
+  libtbb-dev libeigen3-dev                   # threads; linear algebra for CGAL's heat method
+  libcli11-dev nlohmann-json3-dev            # CLI, recipe/summary JSON
+  libpng-dev zlib1g-dev                      # report pictures
+  libgtest-dev libgmock-dev libbenchmark-dev # tests and benchmarks
+  libvtk9-dev                                # bench only: VTK flying edges for comparison
+  gmsh python3-vtk9 python3-numpy            # real readers that check our exports in tests
+)
+
+missing=()
+for p in "${packages[@]}"; do
+  if ! dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed"; then
+    missing+=("$p")
+  fi
+done
+
+if [ ${#missing[@]} -eq 0 ]; then
+  echo "install-deps: all ${#packages[@]} packages present"
+  exit 0
+fi
+
+SUDO=""
+if [ "$(id -u)" -ne 0 ]; then SUDO="sudo"; fi
+echo "install-deps: installing ${missing[*]}"
+export DEBIAN_FRONTEND=noninteractive
+$SUDO apt-get update -qq
+$SUDO apt-get install -y -qq --no-install-recommends "${missing[@]}" >/dev/null
+echo "install-deps: done"

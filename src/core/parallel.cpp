@@ -1,0 +1,33 @@
+#include "heartmesh/parallel.h"
+
+#include <tbb/blocked_range.h>
+#include <tbb/global_control.h>
+#include <tbb/info.h>
+#include <tbb/parallel_for.h>
+
+#include <memory>
+
+namespace heartmesh {
+namespace {
+std::unique_ptr<tbb::global_control>& control() {
+  static std::unique_ptr<tbb::global_control> c;
+  return c;
+}
+}  // namespace
+
+void set_thread_count(int n) {
+  control().reset();
+  if (n > 0) control() = std::make_unique<tbb::global_control>(tbb::global_control::max_allowed_parallelism, n);
+}
+
+int thread_count() {
+  return static_cast<int>(tbb::global_control::active_value(tbb::global_control::max_allowed_parallelism));
+}
+
+void parallel_for(long n, long grain, const std::function<void(long, long)>& body) {
+  if (n <= 0) return;
+  tbb::parallel_for(tbb::blocked_range<long>(0, n, grain > 0 ? grain : 1),
+                    [&](const tbb::blocked_range<long>& r) { body(r.begin(), r.end()); });
+}
+
+}  // namespace heartmesh

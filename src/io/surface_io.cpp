@@ -1,0 +1,291 @@
+// Surface files: PLY (binary little-endian), OFF, STL (binary), OBJ, VTK XML PolyData.
+#include <cstring>
+#include <fstream>
+#include <map>
+#include <sstream>
+
+#include "core/atomic_file.h"
+#include "heartmesh/error.h"
+#include "heartmesh/surface.h"
+
+namespace heartmesh {
+namespace fs = std::filesystem;
+namespace {
+
+template <class T>
+void put(std::ostream& os, T x) {
+  os.write(reinterpret_cast<const char*>(&x), sizeof x);
+}
+
+void write_ply(const SurfaceMesh& m, std::ostream& os) {
+  const bool normals = m.normals.size() == m.vertices.size() && !m.normals.empty();
+  const bool labels = m.labels.size() == m.triangles.size() && !m.labels.empty();
+  os << "ply\nformat binary_little_endian 1.0\ncomment heartmesh, mm, patient LPS\n";
+  os << "element vertex " << m.vertices.size() << "\nproperty double x\nproperty double y\nproperty double z\n";
+  if (normals) os << "property float nx\nproperty float ny\nproperty float nz\n";
+  os << "element face " << m.triangles.size() << "\nproperty list uchar int vertex_indices\n";
+  if (labels) os << "property int label\n";
+  os << "end_header\n";
+  for (size_t i = 0; i < m.vertices.size(); ++i) {
+    for (int a = 0; a < 3; ++a) put<double>(os, m.vertices[i][a]);
+    if (normals)
+      for (int a = 0; a < 3; ++a) put<float>(os, static_cast<float>(m.normals[i][a]));
+  }
+  for (size_t i = 0; i < m.triangles.size(); ++i) {
+    put<uint8_t>(os, 3);
+    for (int s = 0; s < 3; ++s) put<int32_t>(os, m.triangles[i][static_cast<size_t>(s)]);
+    if (labels) put<int32_t>(os, m.labels[i]);
+  }
+}
+
+void write_off(const SurfaceMesh& m, std::ostream& os) {
+  os.precision(10);
+  os << "OFF\n" << m.vertices.size() << " " << m.triangles.size() << " 0\n";
+  for (const auto& v : m.vertices) os << v.x << " " << v.y << " " << v.z << "\n";
+  for (const auto& t : m.triangles) os << "3 " << t[0] << " " << t[1] << " " << t[2] << "\n";
+}
+
+void write_obj(const SurfaceMesh& m, std::ostream& os) {
+  os.precision(10);
+  os << "# heartmesh surface, mm, patient LPS\n";
+  for (const auto& v : m.vertices) os << "v " << v.x << " " << v.y << " " << v.z << "\n";
+  if (m.normals.size() == m.vertices.size())
+    for (const auto& n : m.normals) os << "vn " << n.x << " " << n.y << " " << n.z << "\n";
+  const bool vn = m.normals.size() == m.vertices.size() && !m.normals.empty();
+  for (const auto& t : m.triangles) {
+    os << "f";
+    for (int s = 0; s < 3; ++s) {
+      os << " " << t[static_cast<size_t>(s)] + 1;
+      if (vn) os << "//" << t[static_cast<size_t>(s)] + 1;
+    }
+    os << "\n";
+  }
+}
+
+void write_stl(const SurfaceMesh& m, std::ostream& os) {
+  char header[80] = "heartmesh binary STL, mm, patient LPS";
+  os.write(header, 80);
+  put<uint32_t>(os, static_cast<uint32_t>(m.triangles.size()));
+  for (const auto& t : m.triangles) {
+    const Vec3 &a = m.vertices[static_cast<size_t>(t[0])], &b = m.vertices[static_cast<size_t>(t[1])],
+               &c = m.vertices[static_cast<size_t>(t[2])];
+    const Vec3 n = normalized(cross(b - a, c - a));
+    for (const Vec3& p : {n, a, b, c})
+      for (int k = 0; k < 3; ++k) put<float>(os, static_cast<float>(p[k]));
+    put<uint16_t>(os, 0);
+  }
+}
+
+void write_vtp(const SurfaceMesh& m, std::ostream& os) {
+  os.precision(10);
+  os << "<?xml version=\"1.0\"?>\n<VTKFile type=\"PolyData\" version=\"1.0\" byte_order=\"LittleEndian\" header_type=\"UInt64\">\n"
+     << "<PolyData>\n<Piece NumberOfPoints=\"" << m.vertices.size() << "\" NumberOfPolys=\"" << m.triangles.size() << "\">\n";
+  os << "<Points><DataArray type=\"Float64\" NumberOfComponents=\"3\" format=\"ascii\">\n";
+  for (const auto& v : m.vertices) os << v.x << " " << v.y << " " << v.z << "\n";
+  os << "</DataArray></Points>\n";
+  if (m.normals.size() == m.vertices.size() && !m.normals.empty()) {
+    os << "<PointData Normals=\"Normals\"><DataArray type=\"Float32\" Name=\"Normals\" NumberOfComponents=\"3\" format=\"ascii\">\n";
+    for (const auto& n : m.normals) os << static_cast<float>(n.x) << " " << static_cast<float>(n.y) << " " << static_cast<float>(n.z) << "\n";
+    os << "</DataArray></PointData>\n";
+  }
+  if (m.labels.size() == m.triangles.size() && !m.labels.empty()) {
+    os << "<CellData Scalars=\"label\"><DataArray type=\"Int32\" Name=\"label\" format=\"ascii\">\n";
+    for (int32_t l : m.labels) os << l << "\n";
+    os << "</DataArray></CellData>\n";
+  }
+  os << "<Polys><DataArray type=\"Int64\" Name=\"connectivity\" format=\"ascii\">\n";
+  for (const auto& t : m.triangles) os << t[0] << " " << t[1] << " " << t[2] << "\n";
+  os << "</DataArray><DataArray type=\"Int64\" Name=\"offsets\" format=\"ascii\">\n";
+  for (size_t i = 0; i < m.triangles.size(); ++i) os << 3 * (i + 1) << "\n";
+  os << "</DataArray></Polys>\n</Piece>\n</PolyData>\n</VTKFile>\n";
+}
+
+[[noreturn]] void corrupt(const fs::path& p, const std::string& why) {
+  throw IoError("cannot read surface " + p.string() + ": " + why);
+}
+
+SurfaceMesh read_ply(const fs::path& p, std::istream& is) {
+  std::string line;
+  std::getline(is, line);
+  if (line != "ply") corrupt(p, "not a PLY file");
+  bool binary = false;
+  int64_t nv = -1, nf = -1;
+  std::vector<std::string> vprops;
+  std::vector<std::string> fprops;  // type names after the list
+  std::string current;
+  while (std::getline(is, line)) {
+    std::istringstream ls(line);
+    std::string w;
+    ls >> w;
+    if (w == "format") {
+      std::string f;
+      ls >> f;
+      if (f == "binary_little_endian") binary = true;
+      else if (f != "ascii") corrupt(p, "unsupported PLY format " + f);
+    } else if (w == "element") {
+      ls >> current;
+      if (current == "vertex") ls >> nv;
+      else if (current == "face") ls >> nf;
+    } else if (w == "property") {
+      std::string type, name;
+      ls >> type;
+      if (type == "list") {
+        std::string ct, it;
+        ls >> ct >> it >> name;
+        if (ct != "uchar" || it != "int") corrupt(p, "unsupported PLY face list type");
+        continue;
+      }
+      ls >> name;
+      (current == "vertex" ? vprops : fprops).push_back(type + " " + name);
+    } else if (w == "end_header") {
+      break;
+    }
+  }
+  if (nv < 0 || nf < 0) corrupt(p, "missing vertex or face element");
+  SurfaceMesh m;
+  m.vertices.resize(static_cast<size_t>(nv));
+  m.triangles.resize(static_cast<size_t>(nf));
+  const bool has_label = !fprops.empty();
+  const bool has_normals = vprops.size() >= 6;
+  if (has_normals) m.normals.resize(static_cast<size_t>(nv));
+  if (has_label) m.labels.resize(static_cast<size_t>(nf));
+  const auto read_scalar = [&](const std::string& prop) -> double {
+    const std::string type = prop.substr(0, prop.find(' '));
+    if (!binary) {
+      double x;
+      if (!(is >> x)) corrupt(p, "truncated");
+      return x;
+    }
+    if (type == "double") { double x; is.read(reinterpret_cast<char*>(&x), 8); return x; }
+    if (type == "float") { float x; is.read(reinterpret_cast<char*>(&x), 4); return x; }
+    if (type == "int") { int32_t x; is.read(reinterpret_cast<char*>(&x), 4); return x; }
+    corrupt(p, "unsupported PLY property type " + type);
+  };
+  for (int64_t i = 0; i < nv; ++i) {
+    double vals[16];
+    for (size_t k = 0; k < vprops.size() && k < 16; ++k) vals[k] = read_scalar(vprops[k]);
+    m.vertices[static_cast<size_t>(i)] = {vals[0], vals[1], vals[2]};
+    if (has_normals) m.normals[static_cast<size_t>(i)] = {vals[3], vals[4], vals[5]};
+  }
+  for (int64_t i = 0; i < nf; ++i) {
+    int count = 0;
+    if (binary) {
+      uint8_t c = 0;
+      is.read(reinterpret_cast<char*>(&c), 1);
+      count = c;
+    } else {
+      is >> count;
+    }
+    if (count != 3) corrupt(p, "only triangles are supported");
+    for (int s = 0; s < 3; ++s) m.triangles[static_cast<size_t>(i)][static_cast<size_t>(s)] = static_cast<int32_t>(read_scalar("int"));
+    if (has_label) m.labels[static_cast<size_t>(i)] = static_cast<int32_t>(read_scalar(fprops[0]));
+  }
+  if (!is) corrupt(p, "truncated");
+  return m;
+}
+
+SurfaceMesh read_off(const fs::path& p, std::istream& is) {
+  std::string magic;
+  is >> magic;
+  if (magic != "OFF") corrupt(p, "not an OFF file");
+  int64_t nv, nf, ne;
+  if (!(is >> nv >> nf >> ne)) corrupt(p, "bad counts");
+  SurfaceMesh m;
+  m.vertices.resize(static_cast<size_t>(nv));
+  for (auto& v : m.vertices) is >> v.x >> v.y >> v.z;
+  m.triangles.resize(static_cast<size_t>(nf));
+  for (auto& t : m.triangles) {
+    int c;
+    is >> c >> t[0] >> t[1] >> t[2];
+    if (c != 3) corrupt(p, "only triangles are supported");
+  }
+  if (!is) corrupt(p, "truncated");
+  return m;
+}
+
+SurfaceMesh read_obj(const fs::path& p, std::istream& is) {
+  SurfaceMesh m;
+  std::string line;
+  while (std::getline(is, line)) {
+    std::istringstream ls(line);
+    std::string w;
+    ls >> w;
+    if (w == "v") {
+      Vec3 v;
+      ls >> v.x >> v.y >> v.z;
+      m.vertices.push_back(v);
+    } else if (w == "f") {
+      std::array<int32_t, 3> t{};
+      for (int s = 0; s < 3; ++s) {
+        std::string tok;
+        if (!(ls >> tok)) corrupt(p, "face with fewer than three vertices");
+        t[static_cast<size_t>(s)] = std::stoi(tok.substr(0, tok.find('/'))) - 1;
+      }
+      m.triangles.push_back(t);
+    }
+  }
+  return m;
+}
+
+SurfaceMesh read_stl(const fs::path& p, std::istream& is) {
+  char header[80];
+  is.read(header, 80);
+  uint32_t n = 0;
+  is.read(reinterpret_cast<char*>(&n), 4);
+  if (!is) corrupt(p, "truncated STL header");
+  SurfaceMesh m;
+  std::map<std::array<float, 3>, int32_t> index;
+  for (uint32_t i = 0; i < n; ++i) {
+    float f[12];
+    uint16_t attr;
+    is.read(reinterpret_cast<char*>(f), 48);
+    is.read(reinterpret_cast<char*>(&attr), 2);
+    if (!is) corrupt(p, "truncated");
+    std::array<int32_t, 3> t{};
+    for (int s = 0; s < 3; ++s) {
+      const std::array<float, 3> key{f[3 + 3 * s], f[4 + 3 * s], f[5 + 3 * s]};
+      auto [it, fresh] = index.emplace(key, static_cast<int32_t>(m.vertices.size()));
+      if (fresh) m.vertices.push_back({key[0], key[1], key[2]});
+      t[static_cast<size_t>(s)] = it->second;
+    }
+    m.triangles.push_back(t);
+  }
+  return m;
+}
+
+}  // namespace
+
+void write_surface(const SurfaceMesh& m, const fs::path& path) {
+  const std::string ext = full_extension(path);
+  using Writer = void (*)(const SurfaceMesh&, std::ostream&);
+  static const std::map<std::string, Writer> writers = {
+      {".ply", write_ply}, {".off", write_off}, {".obj", write_obj}, {".stl", write_stl}, {".vtp", write_vtp}};
+  const auto it = writers.find(ext);
+  if (it == writers.end())
+    throw IoError("unknown surface format '" + ext + "' for " + path.string() + " (use .ply, .off, .stl, .obj or .vtp)");
+  write_atomically(path, [&](const fs::path& tmp) {
+    std::ofstream os(tmp, std::ios::binary);
+    if (!os) throw IoError("cannot open " + path.string() + " for writing");
+    it->second(m, os);
+    os.flush();
+    if (!os) throw IoError("cannot write " + path.string());
+  });
+}
+
+SurfaceMesh read_surface(const fs::path& path) {
+  if (!fs::exists(path)) throw IoError("file not found: " + path.string());
+  std::ifstream is(path, std::ios::binary);
+  const std::string ext = full_extension(path);
+  SurfaceMesh m;
+  if (ext == ".ply") m = read_ply(path, is);
+  else if (ext == ".off") m = read_off(path, is);
+  else if (ext == ".obj") m = read_obj(path, is);
+  else if (ext == ".stl") m = read_stl(path, is);
+  else throw IoError("unknown surface format '" + ext + "' for " + path.string() + " (use .ply, .off, .obj or .stl)");
+  for (const auto& t : m.triangles)
+    for (int32_t v : t)
+      if (v < 0 || v >= static_cast<int32_t>(m.vertices.size())) corrupt(path, "vertex index out of range");
+  return m;
+}
+
+}  // namespace heartmesh

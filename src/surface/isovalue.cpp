@@ -1,0 +1,70 @@
+// Automatic blood-pool isovalue from the CT histogram.
+#include <algorithm>
+#include <cmath>
+#include <vector>
+
+#include "heartmesh/error.h"
+#include "heartmesh/surface.h"
+
+namespace heartmesh {
+
+IsovalueChoice auto_isovalue(const Volume& ct) {
+  // 5 HU bins over [-200, 1200), smoothed with a 25 HU (sigma) Gaussian to find peaks robustly
+  // under noise.
+  constexpr double lo = -200, hi = 1200, bin = 5;
+  const int n = static_cast<int>((hi - lo) / bin);
+  std::vector<double> h(static_cast<size_t>(n), 0.0);
+  for (float x : ct.data) {
+    const int b = static_cast<int>(std::floor((x - lo) / bin));
+    if (b >= 0 && b < n) h[static_cast<size_t>(b)] += 1;
+  }
+  const int radius = 15;
+  const double sigma = 5;
+  std::vector<double> s(h.size(), 0.0);
+  for (int i = 0; i < n; ++i) {
+    double acc = 0, wsum = 0;
+    for (int d = -radius; d <= radius; ++d) {
+      const int j = i + d;
+      if (j < 0 || j >= n) continue;
+      const double w = std::exp(-0.5 * d * d / (sigma * sigma));
+      acc += w * h[static_cast<size_t>(j)];
+      wsum += w;
+    }
+    s[static_cast<size_t>(i)] = acc / wsum;
+  }
+  const auto bin_of = [&](double hu) { return std::clamp(static_cast<int>((hu - lo) / bin), 0, n - 1); };
+  const auto center = [&](int b) { return lo + (b + 0.5) * bin; };
+  // A peak: a local maximum of the smoothed histogram. The highest one in a window wins.
+  const auto best_peak = [&](double from, double to) {
+    int best = -1;
+    for (int b = std::max(1, bin_of(from)); b <= std::min(n - 2, bin_of(to)); ++b) {
+      const double x = s[static_cast<size_t>(b)];
+      if (x > 0 && x >= s[static_cast<size_t>(b - 1)] && x >= s[static_cast<size_t>(b + 1)] &&
+          (best < 0 || x > s[static_cast<size_t>(best)]))
+        best = b;
+    }
+    return best;
+  };
+  const int blood = best_peak(150, 1000);
+  const double total = static_cast<double>(ct.data.size());
+  // The contrast peak must hold a meaningful share of voxels (0.1 %), otherwise it is noise.
+  double blood_mass = 0;
+  if (blood >= 0)
+    for (int d = -8; d <= 8; ++d) {
+      const int j = blood + d;
+      if (j >= 0 && j < n) blood_mass += h[static_cast<size_t>(j)];
+    }
+  if (blood < 0 || blood_mass < 1e-3 * total)
+    throw InvalidInput("no contrast-enhanced blood pool: the histogram has no peak between 150 and 1000 HU");
+  const int tissue = best_peak(-100, center(blood) - 100);
+  if (tissue < 0)
+    throw InvalidInput("no soft-tissue peak between -100 HU and " + std::to_string(center(blood) - 100) +
+                       " HU: cannot place the blood-pool boundary");
+  IsovalueChoice c;
+  c.blood_mode = center(blood);
+  c.tissue_mode = center(tissue);
+  c.isovalue = 0.5 * (c.blood_mode + c.tissue_mode);
+  return c;
+}
+
+}  // namespace heartmesh

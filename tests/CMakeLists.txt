@@ -1,0 +1,17 @@
+find_package(GTest REQUIRED)
+include(GoogleTest)
+
+set(HEARTMESH_TEST_SOURCES
+  volume_io_test.cpp
+  phantom_test.cpp
+  surface_test.cpp
+  cli_test.cpp
+)
+add_executable(heartmesh_tests ${HEARTMESH_TEST_SOURCES})
+target_link_libraries(heartmesh_tests PRIVATE heartmesh GTest::gtest GTest::gtest_main)
+target_compile_definitions(heartmesh_tests PRIVATE
+  HEARTMESH_CLI="$<TARGET_FILE:heartmesh_cli>"
+  HEARTMESH_SHARED_DATA="${CMAKE_SOURCE_DIR}/../shared/data"
+  HEARTMESH_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
+add_dependencies(heartmesh_tests heartmesh_cli)
+gtest_discover_tests(heartmesh_tests DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 900)

@@ -1,0 +1,96 @@
+// The real CLI on bad input: one error line, a non-zero exit, and no output file left behind.
+#include <gtest/gtest.h>
+
+#include <fstream>
+
+#include "helpers.h"
+#include "heartmesh/volume.h"
+
+using namespace heartmesh;
+using namespace heartmesh::test;
+
+namespace {
+
+void expect_one_line_error(const CliResult& r, const std::string& fragment) {
+  EXPECT_NE(r.exit_code, 0) << r.output;
+  EXPECT_NE(r.output.find("error: "), std::string::npos) << r.output;
+  EXPECT_NE(r.output.find(fragment), std::string::npos) << "expected '" << fragment << "' in: " << r.output;
+  int lines = 0;
+  for (char c : r.output) lines += c == '\n';
+  EXPECT_EQ(lines, 1) << r.output;
+}
+
+bool dir_has_no_files(const std::filesystem::path& d, const std::string& except) {
+  for (const auto& e : std::filesystem::directory_iterator(d))
+    if (e.path().filename() != except) return false;
+  return true;
+}
+
+}  // namespace
+
+class ExtractBadInput : public ::testing::Test {
+ protected:
+  TempDir dir;
+  CliResult extract(const std::string& input, const std::string& extra = "") {
+    return run_cli("extract " + input + " -o " + (dir / "out.ply").string() + " " + extra);
+  }
+  void TearDown() override { EXPECT_FALSE(std::filesystem::exists(dir / "out.ply")); }
+};
+
+TEST_F(ExtractBadInput, MissingFile) { expect_one_line_error(extract((dir / "nope.nii.gz").string()), "nope.nii.gz"); }
+
+TEST_F(ExtractBadInput, UnknownExtension) {
+  std::ofstream(dir / "ct.bmp") << "BM";
+  expect_one_line_error(extract((dir / "ct.bmp").string()), "unknown volume format");
+}
+
+TEST_F(ExtractBadInput, CorruptHeader) {
+  std::ofstream(dir / "ct.nii", std::ios::binary) << std::string(348, '\x7f');
+  expect_one_line_error(extract((dir / "ct.nii").string()), "corrupt");
+}
+
+TEST_F(ExtractBadInput, TruncatedNiiGz) {
+  Grid g;
+  g.size = {32, 32, 32};
+  Volume v(g, 0.f);
+  for (size_t i = 0; i < v.data.size(); ++i) v.data[i] = float(i % 1000);
+  write_volume(v, dir / "full.nii.gz");
+  std::ifstream is(dir / "full.nii.gz", std::ios::binary);
+  std::string bytes((std::istreambuf_iterator<char>(is)), {});
+  std::ofstream(dir / "cut.nii.gz", std::ios::binary) << bytes.substr(0, bytes.size() / 2);
+  expect_one_line_error(extract((dir / "cut.nii.gz").string()), "cut.nii.gz");
+}
+
+TEST_F(ExtractBadInput, TwoDimensionalImage) {
+  Grid g;
+  g.size = {16, 16, 1};
+  write_volume(Volume(g, 300.f), dir / "flat.nii.gz");
+  expect_one_line_error(extract((dir / "flat.nii.gz").string()), "not a 3-D volume");
+}
+
+TEST_F(ExtractBadInput, NoContrast) {
+  write_volume(ball_volume(cube_grid(20, 1.0), {10, 10, 10}, 5, 60, 40), dir / "soft.nii.gz");
+  expect_one_line_error(extract((dir / "soft.nii.gz").string()), "no contrast");
+}
+
+TEST_F(ExtractBadInput, NoVoxelAboveTheIsovalue) {
+  write_volume(ball_volume(cube_grid(20, 1.0), {10, 10, 10}, 5, 400, 0), dir / "ball.nii.gz");
+  expect_one_line_error(extract((dir / "ball.nii.gz").string(), "--isovalue 900"), "no voxel above the isovalue");
+}
+
+TEST_F(ExtractBadInput, IsovalueBelowTheDataRange) {
+  write_volume(ball_volume(cube_grid(20, 1.0), {10, 10, 10}, 5, 400, 0), dir / "ball.nii.gz");
+  expect_one_line_error(extract((dir / "ball.nii.gz").string(), "--isovalue -500"), "minimum");
+}
+
+TEST(Cli, PhantomThenExtractWritesEveryFormat) {
+  TempDir dir;
+  auto r = run_cli("phantom --size tiny -o " + (dir / "ct.nii.gz").string() + " --labels " + (dir / "truth.nii.gz").string());
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  for (const char* ext : {".ply", ".off", ".stl", ".obj", ".vtp"}) {
+    r = run_cli("extract " + (dir / "ct.nii.gz").string() + " -o " + (dir / (std::string("s") + ext)).string());
+    ASSERT_EQ(r.exit_code, 0) << r.output;
+    EXPECT_GT(std::filesystem::file_size(dir / (std::string("s") + ext)), 1000u);
+  }
+  EXPECT_TRUE(dir_has_no_files(dir.path, "") == false);
+}

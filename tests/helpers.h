@@ -1,0 +1,79 @@
+// Shared test helpers: temporary directories, running the CLI, real data lookup, analytic shapes.
+#pragma once
+
+#include <gtest/gtest.h>
+
+#include <cstdlib>
+#include <filesystem>
+#include <string>
+
+#include "heartmesh/volume.h"
+
+namespace heartmesh::test {
+
+/// A fresh directory under the build tree's temp area, removed at destruction.
+struct TempDir {
+  std::filesystem::path path;
+  TempDir() {
+    static int counter = 0;
+    path = std::filesystem::temp_directory_path() /
+           ("heartmesh-test-" + std::to_string(::getpid()) + "-" + std::to_string(counter++));
+    std::filesystem::remove_all(path);
+    std::filesystem::create_directories(path);
+  }
+  ~TempDir() {
+    std::error_code ec;
+    std::filesystem::remove_all(path, ec);
+  }
+  std::filesystem::path operator/(const std::string& s) const { return path / s; }
+};
+
+struct CliResult {
+  int exit_code;
+  std::string output;  // stdout and stderr
+};
+/// Runs the real heartmesh binary with the given arguments (a shell string).
+inline CliResult run_cli(const std::string& args) {
+  const std::string cmd = std::string(HEARTMESH_CLI) + " " + args + " 2>&1";
+  FILE* f = ::popen(cmd.c_str(), "r");
+  std::string out;
+  char buf[4096];
+  while (size_t n = std::fread(buf, 1, sizeof buf, f)) out.append(buf, n);
+  const int status = ::pclose(f);
+  return {WIFEXITED(status) ? WEXITSTATUS(status) : -1, out};
+}
+
+/// Path of a file in ../shared/data, or empty when the data folder is absent.
+inline std::filesystem::path shared_data(const std::string& rel) {
+  const std::filesystem::path p = std::filesystem::path(HEARTMESH_SHARED_DATA) / rel;
+  return std::filesystem::exists(p) ? p : std::filesystem::path();
+}
+
+#define HEARTMESH_REQUIRE_DATA(var, rel)                                                        \
+  const std::filesystem::path var = ::heartmesh::test::shared_data(rel);                        \
+  if (var.empty()) GTEST_SKIP() << "shared data " << (rel) << " absent (expected in ../shared/data): skipped"
+
+/// A volume with value `inside` in a ball of radius r (mm) around c, `outside` elsewhere,
+/// with linear partial-volume ramp over one voxel (exact signed-distance based).
+inline Volume ball_volume(const Grid& g, Vec3 c, double r, float inside, float outside) {
+  Volume v(g);
+  for (int64_t k = 0; k < g.size[2]; ++k)
+    for (int64_t j = 0; j < g.size[1]; ++j)
+      for (int64_t i = 0; i < g.size[0]; ++i) {
+        const double d = norm(g.to_physical({double(i), double(j), double(k)}) - c) - r;
+        const double h = g.spacing.x;
+        const double t = std::clamp(0.5 - d / h, 0.0, 1.0);
+        v.at(i, j, k) = static_cast<float>(outside + t * (inside - outside));
+      }
+  return v;
+}
+
+inline Grid cube_grid(int64_t n, double spacing, Vec3 origin = {0, 0, 0}) {
+  Grid g;
+  g.size = {n, n, n};
+  g.spacing = {spacing, spacing, spacing};
+  g.origin = origin;
+  return g;
+}
+
+}  // namespace heartmesh::test

@@ -1,0 +1,139 @@
+#include <gtest/gtest.h>
+
+#include <fstream>
+
+#include "helpers.h"
+#include "heartmesh/error.h"
+#include "heartmesh/volume.h"
+
+using namespace heartmesh;
+using heartmesh::test::TempDir;
+
+namespace {
+
+Volume test_volume() {
+  Grid g;
+  g.size = {7, 5, 4};
+  g.spacing = {0.7, 0.9, 1.3};
+  g.origin = {-12.5, 30.25, 7.0};
+  // A rotation about z by 30 degrees, then a flip of the third axis: a general direction.
+  const double c = std::cos(M_PI / 6), s = std::sin(M_PI / 6);
+  g.direction.m = {c, -s, 0, s, c, 0, 0, 0, -1};
+  Volume v(g);
+  for (size_t i = 0; i < v.data.size(); ++i) v.data[i] = static_cast<float>(static_cast<int>(i * 37 % 1500) - 700);
+  return v;
+}
+
+void expect_same(const Volume& a, const Volume& b, double tol_value, double tol_geom) {
+  ASSERT_EQ(a.grid.size, b.grid.size);
+  for (int i = 0; i < 3; ++i) {
+    EXPECT_NEAR(a.grid.spacing[i], b.grid.spacing[i], tol_geom);
+    EXPECT_NEAR(a.grid.origin[i], b.grid.origin[i], tol_geom);
+  }
+  for (int i = 0; i < 9; ++i) EXPECT_NEAR(a.grid.direction.m[size_t(i)], b.grid.direction.m[size_t(i)], tol_geom);
+  ASSERT_EQ(a.data.size(), b.data.size());
+  for (size_t i = 0; i < a.data.size(); ++i) ASSERT_NEAR(a.data[i], b.data[i], tol_value) << "voxel " << i;
+}
+
+}  // namespace
+
+class RoundTrip : public ::testing::TestWithParam<std::string> {};
+
+TEST_P(RoundTrip, KeepsValuesSpacingOriginDirection) {
+  TempDir dir;
+  const Volume v = test_volume();
+  const auto path = dir / ("v" + GetParam());
+  write_volume(v, path);
+  ASSERT_TRUE(std::filesystem::exists(path));
+  expect_same(v, read_volume(path), 0.0, 1e-5);
+  // No temporary file is left next to it.
+  int files = 0;
+  for (const auto& e : std::filesystem::directory_iterator(dir.path)) files += e.path().string().find(".part-") == std::string::npos ? 1 : 100;
+  EXPECT_LE(files, 2);  // .mhd has its .raw beside it
+}
+
+INSTANTIATE_TEST_SUITE_P(Formats, RoundTrip, ::testing::Values(".nii", ".nii.gz", ".nrrd", ".mha", ".mhd"));
+
+TEST(VolumeIo, LabelMapRoundTrip) {
+  TempDir dir;
+  Volume v = test_volume();
+  LabelMap l(v.grid);
+  for (size_t i = 0; i < l.data.size(); ++i) l.data[i] = static_cast<int16_t>(i % 8);
+  for (const char* ext : {".nii.gz", ".nrrd"}) {
+    write_label_map(l, dir / (std::string("l") + ext));
+    const LabelMap r = read_label_map(dir / (std::string("l") + ext));
+    EXPECT_EQ(r.data, l.data);
+    EXPECT_TRUE(r.grid.same_geometry(l.grid, 1e-5));
+  }
+}
+
+TEST(VolumeIo, RawivKeepsValuesAndAxisAlignedGeometry) {
+  TempDir dir;
+  Volume v = test_volume();
+  v.grid.direction = Mat3{};  // .rawiv has no direction cosines
+  write_volume(v, dir / "v.rawiv");
+  expect_same(v, read_volume(dir / "v.rawiv"), 0.0, 1e-5);
+  EXPECT_EQ(std::filesystem::file_size(dir / "v.rawiv"), 68 + 4 * v.data.size());
+}
+
+TEST(VolumeIo, DicomSeriesIsSortedByPositionNotFileName) {
+  TempDir dir;
+  Volume v = test_volume();
+  // Name the slices in a scrambled order: slice k goes to file number order[k].
+  const std::vector<int> order{2, 0, 3, 1};
+  write_dicom_series(v, dir / "dicom", order);
+  const Volume r = read_volume(dir / "dicom");
+  expect_same(v, r, 0.0, 1e-4);
+}
+
+TEST(VolumeIo, PhysicalCoordinatesFollowDirection) {
+  const Volume v = test_volume();
+  const Vec3 p = v.grid.to_physical({1, 2, 3});
+  const Vec3 back = v.grid.to_index(p);
+  EXPECT_NEAR(back.x, 1, 1e-12);
+  EXPECT_NEAR(back.y, 2, 1e-12);
+  EXPECT_NEAR(back.z, 3, 1e-12);
+  // Third axis flipped: increasing k moves towards inferior (-z).
+  EXPECT_LT(v.grid.to_physical({0, 0, 1}).z, v.grid.origin.z);
+}
+
+TEST(VolumeIo, MissingFile) {
+  EXPECT_THROW(read_volume("/nonexistent/ct.nii.gz"), IoError);
+}
+
+TEST(VolumeIo, UnknownExtension) {
+  TempDir dir;
+  std::ofstream(dir / "ct.xyz") << "hello";
+  EXPECT_THROW(read_volume(dir / "ct.xyz"), IoError);
+  EXPECT_THROW(write_volume(test_volume(), dir / "out.xyz"), IoError);
+  EXPECT_FALSE(std::filesystem::exists(dir / "out.xyz"));
+}
+
+TEST(VolumeIo, CorruptHeader) {
+  TempDir dir;
+  std::ofstream(dir / "bad.nii", std::ios::binary) << std::string(400, 'x');
+  std::ofstream(dir / "bad.nrrd") << "NRRD0004\ntype: nonsense\ndimension: 3\n\n";
+  std::ofstream(dir / "bad.mha") << "ObjectType = Image\nNDims = banana\n";
+  for (const char* f : {"bad.nii", "bad.nrrd", "bad.mha"}) EXPECT_THROW(read_volume(dir / f), IoError) << f;
+}
+
+TEST(VolumeIo, TruncatedFiles) {
+  TempDir dir;
+  const Volume v = test_volume();
+  for (const char* ext : {".nii", ".nii.gz", ".nrrd", ".mha"}) {
+    const auto full = dir / (std::string("full") + ext), cut = dir / (std::string("cut") + ext);
+    write_volume(v, full);
+    std::ifstream is(full, std::ios::binary);
+    std::string bytes((std::istreambuf_iterator<char>(is)), {});
+    std::ofstream(cut, std::ios::binary) << bytes.substr(0, bytes.size() * 2 / 3);
+    EXPECT_THROW(read_volume(cut), IoError) << ext;
+  }
+}
+
+TEST(VolumeIo, TwoDimensionalImageIsRejected) {
+  TempDir dir;
+  Grid g;
+  g.size = {8, 8, 1};
+  write_volume(Volume(g, 1.f), dir / "flat.nii.gz");
+  EXPECT_THROW(read_volume(dir / "flat.nii.gz"), InvalidInput);
+}
