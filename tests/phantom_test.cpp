@@ -11,7 +11,7 @@ using namespace heartmesh;
 
 TEST(Phantom, IntegrationMatchesTheClosedFormOfTheLvEllipsoid) {
   PhantomParams p;
-  const auto vols = phantom_label_volumes(p, 1.0, 2);
+  const auto vols = phantom_label_volumes(p);
   const Vec3 s = phantom_lv_semi_axes();
   const double lv = 4.0 / 3.0 * M_PI * s.x * s.y * s.z / 1000.0;
   EXPECT_NEAR(vols.at(kLV), lv, 0.002 * lv);
@@ -22,7 +22,7 @@ TEST(Phantom, LabelVolumesMatchTheAnalyticVolumesWithinOnePercent) {
   p.size = phantom_size("small");  // 1.4 mm voxels
   p.noise_hu = 0;
   const Phantom ph = make_phantom(p);
-  const auto truth = phantom_label_volumes(p, 1.0, 2);
+  const auto truth = phantom_label_volumes(p);
   std::map<int, double> counted;
   for (int16_t l : ph.labels.data) counted[l] += ph.labels.grid.voxel_volume() / 1000.0;
   for (int l = kLV; l <= kMyocardium; ++l) {
@@ -33,7 +33,9 @@ TEST(Phantom, LabelVolumesMatchTheAnalyticVolumesWithinOnePercent) {
   EXPECT_GT(truth.at(kLV), 60);
   EXPECT_LT(truth.at(kLV), 120);
   EXPECT_GT(truth.at(kRV), 40);
-  EXPECT_GT(truth.at(kBone), 50);
+  int64_t bone = 0;
+  for (int16_t l : ph.labels.data) bone += l == kBone;
+  EXPECT_GT(double(bone) * ph.labels.grid.voxel_volume(), 50e3);
 }
 
 TEST(Phantom, CtHasTheClassesAndClutter) {

@@ -33,7 +33,7 @@ TEST(Extract, BallIsWatertightManifoldOutwardWithTheRightVolume) {
 TEST(Extract, LeftHandedAndRotatedFramesStayOutward) {
   Grid g = cube_grid(40, 0.6, {10, -5, 3});
   const double c = std::cos(0.4), s = std::sin(0.4);
-  g.direction.m = {c, 0, s, 0, -1, 0, s, 0, -c};  // a rotation composed with a mirror
+  g.direction.m = {c, 0, -s, 0, -1, 0, s, 0, c};  // a rotation composed with a mirror
   ASSERT_LT(g.direction.determinant(), 0);
   const Vec3 centre = g.to_physical({20, 20, 20});
   const Volume v = ball_volume(g, centre, 8.0, 500, -100);

@@ -79,6 +79,8 @@ TEST(VolumeIo, RawivKeepsValuesAndAxisAlignedGeometry) {
 TEST(VolumeIo, DicomSeriesIsSortedByPositionNotFileName) {
   TempDir dir;
   Volume v = test_volume();
+  // DICOM slices stack along the normal of their orientation (a right-handed frame).
+  v.grid.direction.m[8] = 1;
   // Name the slices in a scrambled order: slice k goes to file number order[k].
   const std::vector<int> order{2, 0, 3, 1};
   write_dicom_series(v, dir / "dicom", order);

@@ -25,7 +25,8 @@ struct PhantomParams {
   double noise_hu = 15;                         ///< Gaussian noise, sigma in HU (0 = none)
   uint64_t seed = 1;                            ///< noise seed; the result does not depend on threads
   double hu_blood_left = 420, hu_blood_right = 360;  ///< contrast blood, arterial phase
-  double hu_myocardium = 120, hu_soft = 40, hu_bone = 700, hu_lung = -800, hu_air = -1000;
+  double hu_myocardium = 120, hu_soft = 40, hu_lung = -800, hu_air = -1000;
+  double hu_bone = 1100, hu_bone_cancellous = 300;  ///< cortex (outer 2 mm) and interior
   /// Wall thickness per compartment in mm (index = label 1..6; entry 0 unused).
   std::array<double, 7> wall_mm{0, 10, 4, 2, 2, 2.5, 2};
 };
@@ -43,10 +44,11 @@ Phantom make_phantom(const PhantomParams& p);
 Grid phantom_grid(const std::array<int64_t, 3>& size);
 /// Truth label of a physical point (mm, LPS) — the analytic definition the label map samples.
 int16_t phantom_label_at(const PhantomParams& p, const Vec3& x);
-/// Exact volume (mL) of each label's region inside the field of view, by adaptive integration of
-/// phantom_label_at (cells of `cell_mm`, boundary cells refined `levels` times). LV is an
-/// ellipsoid with closed form 4/3 pi a b c, which tests use to validate the integration.
-std::map<int, double> phantom_label_volumes(const PhantomParams& p, double cell_mm = 1.0, int levels = 2);
+/// Exact volume (mL) of each heart label (1-7) inside the field of view, by adaptive integration
+/// of phantom_label_at over the heart's box (cells of `cell_mm`, cells whose corners and centre
+/// disagree refined `levels` times). The LV is a pure ellipsoid with closed form 4/3 pi a b c,
+/// which tests use to validate the integration. Other labels in the result cover the heart box only.
+std::map<int, double> phantom_label_volumes(const PhantomParams& p, double cell_mm = 2.0, int levels = 3);
 /// Semi-axes (mm) of the LV blood ellipsoid.
 Vec3 phantom_lv_semi_axes();
 

@@ -46,7 +46,7 @@ struct IsovalueChoice {
 
 /// Chooses the blood-pool isovalue from the histogram: the midpoint between the contrast-blood
 /// peak (the highest peak in [150, 1000] HU) and the soft-tissue/myocardium peak (the highest peak
-/// in [-100, blood - 100] HU). The midpoint of the two intensities is where partial-volume
+/// in [-100, min(200, blood - 100)] HU: soft tissue and enhanced myocardium). The midpoint of the two intensities is where partial-volume
 /// blurring puts the true boundary. Throws InvalidInput when no contrast peak exists.
 IsovalueChoice auto_isovalue(const Volume& ct);
 

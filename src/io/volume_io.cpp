@@ -13,6 +13,7 @@
 #include "core/atomic_file.h"
 #include "heartmesh/error.h"
 #include "heartmesh/volume.h"
+#include "io/completeness.h"
 #include "io/itk_convert.h"
 #include "io/rawiv.h"
 
@@ -132,6 +133,7 @@ Image<T> read_any(const fs::path& path) {
   }
   auto io = open_io(path);
   check_3d(io.GetPointer(), path);
+  check_data_complete(path, full_extension(path), io->GetImageSizeInBytes());
   using Pixel = std::conditional_t<std::is_same_v<T, float>, float, int16_t>;
   using ItkT = itk::Image<Pixel, 3>;
   auto reader = itk::ImageFileReader<ItkT>::New();

@@ -14,9 +14,29 @@ namespace {
 
 using phantom::Shape;
 
+/// A valve opening: a short cylinder through the walls between two compartments. Its blood
+/// belongs to the downstream-of-ventricle side (atrium or great vessel), so the ventricles stay
+/// pure primitives with closed-form volumes.
 struct Valve {
-  Shape cyl;  // from a point inside compartment `from` to a point inside `to`
-  int16_t from, to;
+  Shape cyl;
+  int16_t label;
+};
+
+/// Shapes with a shared bounding box, so a point far from all of them is rejected at once.
+struct Group {
+  phantom::Box box;
+  std::vector<Shape> shapes;
+  void add(const Shape& s) {
+    shapes.push_back(s);
+    box.add(s.box.lo, 0);
+    box.add(s.box.hi, 0);
+  }
+  bool inside(const Vec3& x, double t = 0) const {
+    if (!box.contains(x, t)) return false;
+    for (const auto& s : shapes)
+      if (s.inside(x, t)) return true;
+    return false;
+  }
 };
 
 /// The phantom's anatomy, built once.
@@ -24,7 +44,8 @@ struct Anatomy {
   std::vector<std::vector<Shape>> blood;  // index = label 1..6 (entry 0 empty)
   Shape lv_outer;                         // LV plus its wall: carved out of the RV
   std::vector<Valve> valves;
-  std::vector<Shape> bone, vessels, bridge, lungs;
+  std::vector<Group> bone;
+  std::vector<Shape> vessels, bridge, lungs;
   phantom::Box heart_box;
 
   Anatomy() {
@@ -47,21 +68,24 @@ struct Anatomy {
     const Vec3 bif{20, -25, 50};
     blood[kPA] = {phantom::cylinder({8, -35, 25}, bif, 11), phantom::tube(bif, {47, -8, 58}, 8, 6),
                   phantom::tube(bif, {-18, -42, 72}, 8, 6)};
-    valves = {{phantom::cylinder({20, 10, 5}, {22, 24, 35}, 10), kLV, kLA},      // mitral
-              {phantom::cylinder({12, -2, 0}, {2, -5, 30}, 10), kLV, kAO},       // aortic
-              {phantom::cylinder({-18, -20, -5}, {-26, 2, 22}, 12), kRV, kRA},   // tricuspid
-              {phantom::cylinder({-5, -30, 0}, {8, -35, 27}, 9), kRV, kPA}};     // pulmonary
+    valves = {{phantom::cylinder({20, 10, 5}, {22, 24, 35}, 10), kLA},      // mitral
+              {phantom::cylinder({12, -2, 0}, {2, -5, 30}, 10), kAO},       // aortic
+              {phantom::cylinder({-18, -20, -5}, {-26, 2, 22}, 12), kRA},   // tricuspid
+              {phantom::cylinder({-5, -30, 0}, {8, -35, 27}, 9), kPA}};     // pulmonary
     // Bone: spine (vertebral bodies with discs), sternum, ribs (elliptic arcs, tubes of r 5 mm).
-    for (double z = -92; z < 92; z += 26) bone.push_back(phantom::cylinder({10, 92, z}, {10, 92, z + 22}, 17));
-    bone.push_back(phantom::cylinder({-8, -56, -80}, {-8, -56, 60}, 8));
+    bone.emplace_back();
+    for (double z = -92; z < 92; z += 26) bone.back().add(phantom::cylinder({10, 92, z}, {10, 92, z + 22}, 17));
+    bone.back().add(phantom::cylinder({-8, -56, -80}, {-8, -56, 60}, 8));
     for (double z : {-70.0, -40.0, -10.0, 20.0, 50.0, 80.0})
-      for (double side : {-1.0, 1.0})
+      for (double side : {-1.0, 1.0}) {
+        bone.emplace_back();
         for (int s = 0; s < 14; ++s) {
           const double t0 = M_PI * s / 14.0, t1 = M_PI * (s + 1) / 14.0;
           const auto at = [&](double t) { return Vec3{side * 100 * std::sin(t), 20 - 88 * std::cos(t), z + 6 * std::sin(t)}; };
           if (s < 2) continue;  // ribs end short of the sternum (costal cartilage is soft tissue)
-          bone.push_back(phantom::tube(at(t0), at(t1), 5, 5));
+          bone.back().add(phantom::tube(at(t0), at(t1), 5, 5));
         }
+      }
     // Thin vessels: coronary arteries from the aortic root, tapering pulmonary veins into the LA.
     vessels = {phantom::tube({-8, -10, 28}, {-28, -32, 12}, 1.8, 1.5), phantom::tube({-28, -32, 12}, {-36, -30, -25}, 1.5, 1.0),
                phantom::tube({12, -12, 28}, {38, -18, 8}, 1.8, 1.5), phantom::tube({38, -18, 8}, {50, -2, -30}, 1.5, 1.0)};
@@ -76,19 +100,23 @@ struct Anatomy {
       }
   }
 
+  /// Inside a bone more than 2 mm from its surface: cancellous bone (cortex is the outer 2 mm).
+  bool cancellous(const Vec3& x) const {
+    for (const auto& gr : bone)
+      if (gr.inside(x, -2.0)) return true;
+    return false;
+  }
+
   int16_t label_at(const PhantomParams& p, const Vec3& x) const {
     if (heart_box.contains(x, 0)) {
       for (int l = kLV; l <= kPA; ++l)
         for (const auto& s : blood[static_cast<size_t>(l)])
           if (s.inside(x) && !(l == kRV && lv_outer.inside(x))) return static_cast<int16_t>(l);
       for (const auto& v : valves)
-        if (v.cyl.inside(x)) {
-          const Vec3 u = v.cyl.b - v.cyl.a;
-          return dot(x - v.cyl.a, u) < 0.5 * norm2(u) ? v.from : v.to;
-        }
+        if (v.cyl.inside(x)) return v.label;
     }
-    for (const auto& s : bone)
-      if (s.inside(x)) return kBone;
+    for (const auto& gr : bone)
+      if (gr.inside(x)) return kBone;
     for (const auto& s : vessels)
       if (s.inside(x)) return kVessel;
     for (const auto& s : bridge)
@@ -166,10 +194,11 @@ Phantom make_phantom(const PhantomParams& p) {
     for (int64_t k = k0; k < k1; ++k)
       for (int64_t j = 0; j < g.size[1]; ++j)
         for (int64_t i = 0; i < g.size[0]; ++i) {
-          const int16_t l = A.label_at(p, g.to_physical({static_cast<double>(i), static_cast<double>(j), static_cast<double>(k)}));
+          const Vec3 x = g.to_physical({static_cast<double>(i), static_cast<double>(j), static_cast<double>(k)});
+          const int16_t l = A.label_at(p, x);
           const auto idx = static_cast<size_t>(g.index(i, j, k));
           out.labels.data[idx] = l < 0 ? kBackground : l;
-          out.ct.data[idx] = static_cast<float>(hu_of(p, l));
+          out.ct.data[idx] = static_cast<float>(l == kBone && A.cancellous(x) ? p.hu_bone_cancellous : hu_of(p, l));
         }
   });
   phantom::blur_and_noise(out.ct, p.blur_mm, p.noise_hu, p.seed);
@@ -179,8 +208,12 @@ Phantom make_phantom(const PhantomParams& p) {
 std::map<int, double> phantom_label_volumes(const PhantomParams& p, double cell_mm, int levels) {
   const Grid g = phantom_grid(p.size);
   const auto& A = anatomy();
-  // The field of view as a box, in cells of cell_mm.
-  const Vec3 lo = g.to_physical({-0.5, -0.5, -0.5}), hi = g.to_physical({g.size[0] - 0.5, g.size[1] - 0.5, g.size[2] - 0.5});
+  // The heart's box clipped to the field of view, in cells of cell_mm (labels 1-7 lie inside it).
+  Vec3 lo = g.to_physical({-0.5, -0.5, -0.5}), hi = g.to_physical({g.size[0] - 0.5, g.size[1] - 0.5, g.size[2] - 0.5});
+  for (int a = 0; a < 3; ++a) {
+    lo[a] = std::max(lo[a], A.heart_box.lo[a]);
+    hi[a] = std::min(hi[a], A.heart_box.hi[a]);
+  }
   const int64_t n[3] = {static_cast<int64_t>(std::ceil((hi.x - lo.x) / cell_mm)), static_cast<int64_t>(std::ceil((hi.y - lo.y) / cell_mm)),
                         static_cast<int64_t>(std::ceil((hi.z - lo.z) / cell_mm))};
   const Vec3 h{(hi.x - lo.x) / n[0], (hi.y - lo.y) / n[1], (hi.z - lo.z) / n[2]};

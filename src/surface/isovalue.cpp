@@ -56,10 +56,9 @@ IsovalueChoice auto_isovalue(const Volume& ct) {
     }
   if (blood < 0 || blood_mass < 1e-3 * total)
     throw InvalidInput("no contrast-enhanced blood pool: the histogram has no peak between 150 and 1000 HU");
-  const int tissue = best_peak(-100, center(blood) - 100);
+  const int tissue = best_peak(-100, std::min(200.0, center(blood) - 100));
   if (tissue < 0)
-    throw InvalidInput("no soft-tissue peak between -100 HU and " + std::to_string(center(blood) - 100) +
-                       " HU: cannot place the blood-pool boundary");
+    throw InvalidInput("no soft-tissue or myocardium peak between -100 and 200 HU: cannot place the blood-pool boundary");
   IsovalueChoice c;
   c.blood_mode = center(blood);
   c.tissue_mode = center(tissue);

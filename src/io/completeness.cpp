@@ -1,0 +1,107 @@
+#include "io/completeness.h"
+
+#include <zlib.h>
+
+#include <cstring>
+#include <fstream>
+#include <vector>
+
+#include "heartmesh/error.h"
+
+namespace heartmesh {
+namespace fs = std::filesystem;
+namespace {
+
+std::string read_all(const fs::path& p) {
+  std::ifstream is(p, std::ios::binary);
+  return std::string((std::istreambuf_iterator<char>(is)), {});
+}
+
+[[noreturn]] void truncated(const fs::path& p, const std::string& why) {
+  throw IoError("cannot read " + p.string() + ": truncated file (" + why + ")");
+}
+
+/// Inflates [data, data + n) (zlib or gzip, auto-detected) and returns the decompressed size;
+/// `complete` says whether the stream reached its end marker.
+uint64_t inflated_size(const unsigned char* data, size_t n, bool& complete) {
+  z_stream zs{};
+  if (inflateInit2(&zs, 32 + MAX_WBITS) != Z_OK) return 0;
+  std::vector<unsigned char> out(1 << 20);
+  zs.next_in = const_cast<unsigned char*>(data);
+  zs.avail_in = static_cast<uInt>(n);
+  uint64_t total = 0;
+  int rc = Z_OK;
+  complete = false;
+  while (rc == Z_OK) {
+    zs.next_out = out.data();
+    zs.avail_out = static_cast<uInt>(out.size());
+    rc = inflate(&zs, Z_NO_FLUSH);
+    total += out.size() - zs.avail_out;
+    if (rc == Z_STREAM_END) complete = true;
+    if (rc == Z_BUF_ERROR && zs.avail_in == 0) break;
+  }
+  inflateEnd(&zs);
+  return total;
+}
+
+uint64_t nifti_offset(const std::string& header) {
+  if (header.size() < 112) return 352;
+  int32_t sizeof_hdr;
+  std::memcpy(&sizeof_hdr, header.data(), 4);
+  if (sizeof_hdr != 348 && __builtin_bswap32(static_cast<uint32_t>(sizeof_hdr)) != 348) return 352;  // NIfTI-2: skip
+  uint32_t raw;
+  std::memcpy(&raw, header.data() + 108, 4);
+  if (sizeof_hdr != 348) raw = __builtin_bswap32(raw);
+  float off;
+  std::memcpy(&off, &raw, 4);
+  return off >= 348 ? static_cast<uint64_t>(off) : 352;
+}
+
+}  // namespace
+
+void check_data_complete(const fs::path& path, const std::string& ext, uint64_t expected) {
+  if (ext == ".nii") {
+    const std::string bytes = read_all(path);
+    const uint64_t need = nifti_offset(bytes) + expected;
+    if (bytes.size() < need)
+      truncated(path, std::to_string(bytes.size()) + " bytes, header needs " + std::to_string(need));
+  } else if (ext == ".nii.gz") {
+    const std::string bytes = read_all(path);
+    bool complete = false;
+    const uint64_t n = inflated_size(reinterpret_cast<const unsigned char*>(bytes.data()), bytes.size(), complete);
+    if (!complete) truncated(path, "gzip stream ends early");
+    if (n < 348 + expected) truncated(path, std::to_string(n) + " bytes uncompressed, header needs " + std::to_string(348 + expected));
+  } else if (ext == ".nrrd" || ext == ".mha") {
+    const std::string bytes = read_all(path);
+    size_t data_at = std::string::npos;
+    bool compressed = false, detached = false;
+    if (ext == ".nrrd") {
+      const size_t end = bytes.find("\n\n");
+      if (end == std::string::npos) truncated(path, "no end of header");
+      const std::string header = bytes.substr(0, end);
+      data_at = end + 2;
+      compressed = header.find("encoding: gz") != std::string::npos || header.find("encoding: gzip") != std::string::npos;
+      detached = header.find("data file:") != std::string::npos || header.find("datafile:") != std::string::npos;
+      if (!compressed && header.find("encoding: raw") == std::string::npos) detached = true;  // ascii/hex: ITK checks
+    } else {
+      const size_t key = bytes.find("ElementDataFile");
+      if (key == std::string::npos) truncated(path, "no ElementDataFile in header");
+      const size_t eol = bytes.find('\n', key);
+      if (eol == std::string::npos) truncated(path, "header ends early");
+      detached = bytes.substr(key, eol - key).find("LOCAL") == std::string::npos;
+      compressed = bytes.substr(0, key).find("CompressedData = True") != std::string::npos;
+      data_at = eol + 1;
+    }
+    if (detached) return;
+    if (!compressed) {
+      if (bytes.size() - data_at < expected)
+        truncated(path, std::to_string(bytes.size() - data_at) + " data bytes, header needs " + std::to_string(expected));
+      return;
+    }
+    bool complete = false;
+    const uint64_t n = inflated_size(reinterpret_cast<const unsigned char*>(bytes.data() + data_at), bytes.size() - data_at, complete);
+    if (!complete || n < expected) truncated(path, "compressed data ends early");
+  }
+}
+
+}  // namespace heartmesh
