@@ -163,31 +163,64 @@ SurfaceMesh extract_surface(const Volume& ct, double isovalue) {
     return code;
   };
 
-  // Pass 1: count crossings per row and triangles per cube row.
+  // Pass 1a: crossings per row, and the range of i where any edge of the row crosses.
+  std::vector<int64_t> row_lo(static_cast<size_t>(rows)), row_hi(static_cast<size_t>(rows));
   parallel_for(nz, 1, [&](long k0, long k1) {
     for (int64_t k = k0; k < k1; ++k)
       for (int64_t j = 0; j < ny; ++j) {
         const auto r = static_cast<size_t>(j + ny * k);
-        int64_t cx = 0, cy = 0, cz = 0;
+        int64_t cx = 0, cy = 0, cz = 0, first = nx, last = -1;
+        const float* p = v + nx * (j + ny * k);
+        const float* py = j + 1 < ny ? p + nx : nullptr;
+        const float* pz = k + 1 < nz ? p + nx * ny : nullptr;
         for (int64_t i = 0; i < nx; ++i) {
-          const bool a = in(i, j, k);
-          if (i + 1 < nx && a != in(i + 1, j, k)) ++cx;
-          if (j + 1 < ny && a != in(i, j + 1, k)) ++cy;
-          if (k + 1 < nz && a != in(i, j, k + 1)) ++cz;
+          const bool a = p[i] >= iso;
+          const bool x = i + 1 < nx && a != (p[i + 1] >= iso);
+          const bool y = py && a != (py[i] >= iso);
+          const bool z = pz && a != (pz[i] >= iso);
+          cx += x;
+          cy += y;
+          cz += z;
+          if (x || y || z) {
+            first = std::min(first, i);
+            last = i;
+          }
         }
         cnt_x[r] = cx;
         cnt_y[r] = cy;
         cnt_z[r] = cz;
-        if (j + 1 < ny && k + 1 < nz) {
-          int64_t nt = 0, nc = 0;
-          for (int64_t i = 0; i + 1 < nx; ++i) {
-            const auto& cc = T.cases[static_cast<size_t>(cube_code(i, j, k))];
-            nt += static_cast<int64_t>(cc.triangles.size());
-            nc += static_cast<int64_t>(cc.centroid_loops.size());
-          }
-          cnt_tri[static_cast<size_t>(j + (ny - 1) * k)] = nt;
-          cnt_cen[static_cast<size_t>(j + (ny - 1) * k)] = nc;
+        row_lo[r] = first;
+        row_hi[r] = last;
+      }
+  });
+  // The cubes of cube row (j, k) that can hold surface: those touching a crossing edge of its four
+  // rows. Cube i uses edges at i (all rows) and i + 1 (y and z edges).
+  std::vector<int64_t> cube_lo(static_cast<size_t>(cube_rows)), cube_hi(static_cast<size_t>(cube_rows));
+  for (int64_t k = 0; k + 1 < nz; ++k)
+    for (int64_t j = 0; j + 1 < ny; ++j) {
+      int64_t lo_i = nx, hi_i = -1;
+      for (int d = 0; d < 4; ++d) {
+        const auto r = static_cast<size_t>((j + (d & 1)) + ny * (k + (d >> 1)));
+        lo_i = std::min(lo_i, row_lo[r]);
+        hi_i = std::max(hi_i, row_hi[r]);
+      }
+      const auto cr = static_cast<size_t>(j + (ny - 1) * k);
+      cube_lo[cr] = std::max<int64_t>(0, lo_i - 1);
+      cube_hi[cr] = std::min<int64_t>(nx - 2, hi_i);  // inclusive; empty when hi < lo
+    }
+  // Pass 1b: triangles and centroid vertices per cube row.
+  parallel_for(nz - 1, 1, [&](long k0, long k1) {
+    for (int64_t k = k0; k < k1; ++k)
+      for (int64_t j = 0; j + 1 < ny; ++j) {
+        const auto cr = static_cast<size_t>(j + (ny - 1) * k);
+        int64_t ntri = 0, ncen = 0;
+        for (int64_t i = cube_lo[cr]; i <= cube_hi[cr]; ++i) {
+          const auto& cc = T.cases[static_cast<size_t>(cube_code(i, j, k))];
+          ntri += static_cast<int64_t>(cc.triangles.size());
+          ncen += static_cast<int64_t>(cc.centroid_loops.size());
         }
+        cnt_tri[cr] = ntri;
+        cnt_cen[cr] = ncen;
       }
   });
 
@@ -229,7 +262,7 @@ SurfaceMesh extract_surface(const Volume& ct, double isovalue) {
       for (int64_t j = 0; j < ny; ++j) {
         const auto r = static_cast<size_t>(j + ny * k);
         int64_t ix = off_x[r], iy = off_y[r], iz = off_z[r];
-        for (int64_t i = 0; i < nx; ++i) {
+        for (int64_t i = row_lo[r]; i <= row_hi[r]; ++i) {
           const float a = at(i, j, k);
           const bool ia = a >= iso;
           if (i + 1 < nx && ia != (at(i + 1, j, k) >= iso))
@@ -254,7 +287,7 @@ SurfaceMesh extract_surface(const Volume& ct, double isovalue) {
         for (int d = 0; d < 2; ++d) cy[d] = off_y[static_cast<size_t>(j + ny * (k + d))];
         for (int d = 0; d < 2; ++d) cz[d] = off_z[static_cast<size_t>((j + d) + ny * k)];
         int64_t tri = off_tri[cr], cen = off_cen[cr];
-        for (int64_t i = 0; i + 1 < nx; ++i) {
+        for (int64_t i = cube_lo[cr]; i <= cube_hi[cr]; ++i) {
           const int code = cube_code(i, j, k);
           bool cross[12];
           int64_t id[12];
