@@ -17,8 +17,9 @@ find_package(ITK 5.2 REQUIRED COMPONENTS
   ITKIOImageBase ITKIONIFTI ITKIONRRD ITKIOMeta ITKIOGDCM ITKSmoothing ITKImageGrid
   ITKAnisotropicSmoothing ITKImageIntensity)
 include(${ITK_USE_FILE})
-find_package(CGAL REQUIRED)
 find_package(TBB REQUIRED)
+find_package(CGAL REQUIRED)
+include(CGAL_TBB_support)
 find_package(Eigen3 3.3 REQUIRED NO_MODULE)
 find_package(CLI11 REQUIRED)
 find_package(nlohmann_json REQUIRED)
@@ -41,12 +42,16 @@ add_library(heartmesh STATIC
   src/surface/marching_cubes.cpp
   src/surface/isovalue.cpp
   src/surface/surface_ops.cpp
+  src/flow/flow.cpp
+  src/curate/curate.cpp
+  src/pipeline/recipe.cpp
+  src/pipeline/pipeline.cpp
 )
 target_include_directories(heartmesh PUBLIC include PRIVATE src)
 target_compile_options(heartmesh PRIVATE -Wall -Wextra)
 target_link_libraries(heartmesh
   PUBLIC nlohmann_json::nlohmann_json
-  PRIVATE ${ITK_LIBRARIES} CGAL::CGAL TBB::tbb PNG::PNG ZLIB::ZLIB)
+  PRIVATE ${ITK_LIBRARIES} CGAL::CGAL CGAL::TBB_support TBB::tbb PNG::PNG ZLIB::ZLIB)
 
 add_executable(heartmesh_cli apps/heartmesh/main.cpp)
 set_target_properties(heartmesh_cli PROPERTIES OUTPUT_NAME heartmesh)

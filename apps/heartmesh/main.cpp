@@ -8,10 +8,12 @@
 #include <filesystem>
 #include <functional>
 #include <iostream>
+#include <memory>
 #include <vector>
 
 #include "heartmesh/error.h"
 #include "heartmesh/parallel.h"
+#include "heartmesh/pipeline.h"
 #include "heartmesh/phantom.h"
 #include "heartmesh/preprocess.h"
 #include "heartmesh/surface.h"
@@ -100,6 +102,54 @@ void cmd_extract(CLI::App& app) {
   });
 }
 
+void cmd_run(CLI::App& app, const char* name, Stage until, const char* what) {
+  auto* sub = app.add_subcommand(name, what);
+  struct Opts {
+    std::string in, out, recipe;
+    double iso = std::nan(""), rho_clean = std::nan(""), rho_split = std::nan("");
+  };
+  static std::vector<std::unique_ptr<Opts>> all;
+  all.push_back(std::make_unique<Opts>());
+  Opts& o = *all.back();
+  sub->add_option("input", o.in, "CT volume or DICOM directory")->required();
+  sub->add_option("-o,--output", o.out, "output directory")->required();
+  sub->add_option("--recipe", o.recipe, "replay or override with this recipe (JSON)");
+  sub->add_option("--isovalue", o.iso, "blood-pool isovalue in HU");
+  sub->add_option("--rho-clean", o.rho_clean, "merge ratio for curation");
+  sub->add_option("--rho-split", o.rho_split, "merge ratio for the left/right split");
+  on_run(sub, [&o, until] {
+    Recipe r = o.recipe.empty() ? Recipe{} : Recipe::load(o.recipe);
+    if (!std::isnan(o.iso)) r.isovalue = o.iso;
+    if (!std::isnan(o.rho_clean)) r.rho_clean = o.rho_clean;
+    if (!std::isnan(o.rho_split)) r.rho_split = o.rho_split;
+    const Volume ct = read_volume(o.in);
+    const auto res = run_pipeline(ct, r, o.out, until, [](const std::string& stage, double s) {
+      std::printf("%-10s %7.2f s\n", stage.c_str(), s);
+    });
+    std::printf("wrote %s (recipe.json, summary.json)\n", o.out.c_str());
+  });
+}
+
+void cmd_demo(CLI::App& app) {
+  auto* sub = app.add_subcommand("demo", "make a phantom CT and run the whole pipeline on it");
+  static std::string out = "out/demo", size = "small";
+  sub->add_option("-o,--output", out, "output directory");
+  sub->add_option("--size", size, "phantom size: tiny | small | medium | seed");
+  on_run(sub, [&] {
+    PhantomParams p;
+    p.size = phantom_size(size);
+    const Phantom ph = make_phantom(p);
+    fs::create_directories(out);
+    write_volume(ph.ct, fs::path(out) / "phantom_ct.nii.gz");
+    write_label_map(ph.labels, fs::path(out) / "phantom_truth.nii.gz");
+    std::printf("phantom    %s (truth labels beside it)\n", (fs::path(out) / "phantom_ct.nii.gz").c_str());
+    run_pipeline(ph.ct, Recipe{}, out, Stage::Curate, [](const std::string& stage, double s) {
+      std::printf("%-10s %7.2f s\n", stage.c_str(), s);
+    });
+    std::printf("done: results in %s (summary.json lists them)\n", out.c_str());
+  });
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -109,6 +159,8 @@ int main(int argc, char** argv) {
   app.add_option("--threads", threads, "worker threads (0 = all cores); results do not depend on it");
   cmd_phantom(app);
   cmd_extract(app);
+  cmd_run(app, "curate", Stage::Curate, "CT to curated heart: surface, flow, clusters, left/right parts");
+  cmd_demo(app);
   try {
     app.parse(argc, argv);
     set_thread_count(threads);

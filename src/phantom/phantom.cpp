@@ -75,7 +75,8 @@ struct Anatomy {
     // Bone: spine (vertebral bodies with discs), sternum, ribs (elliptic arcs, tubes of r 5 mm).
     bone.emplace_back();
     for (double z = -92; z < 92; z += 26) bone.back().add(phantom::cylinder({10, 92, z}, {10, 92, z + 22}, 17));
-    bone.back().add(phantom::cylinder({-8, -56, -80}, {-8, -56, 60}, 8));
+    // Sternum: 1.5 mm of soft tissue between it and the RV wall (nearly touching, as in patients).
+    bone.back().add(phantom::cylinder({-8, -59.5, -80}, {-8, -59.5, 60}, 8));
     for (double z : {-70.0, -40.0, -10.0, 20.0, 50.0, 80.0})
       for (double side : {-1.0, 1.0}) {
         bone.emplace_back();

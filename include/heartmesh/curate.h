@@ -1,0 +1,89 @@
+// Clustering stable manifolds by the merge rule, and curation: keep the heart, drop the clutter,
+// split the heart into its left and right parts.
+#pragma once
+
+#include <cstdint>
+#include <optional>
+#include <vector>
+
+#include "heartmesh/flow.h"
+#include "heartmesh/surface.h"
+#include "heartmesh/volume.h"
+
+namespace heartmesh {
+
+/// THE merge rule (docs/DESIGN.md, "Merge rule"): clusters A and B, adjacent through a saddle of
+/// value h_AB, merge iff max(hmax(A), hmax(B)) <= rho * h_AB — the pass between them is shallow
+/// relative to the larger of the two maxima. hmax is the largest maximum of the whole cluster
+/// grown so far (cluster by cluster), not of a single stable manifold. A larger rho merges more.
+/// (The seed prints min{h(c1)/h(s), h(c2)/h(s)} >= rho, which contradicts its own text.)
+bool should_merge(double hmax_a, double hmax_b, double saddle_h, double rho);
+
+/// A partition of (a subset of) the in-manifolds into clusters.
+struct Clustering {
+  double rho = 0;
+  std::vector<int32_t> cluster_of;  ///< per maximum: cluster id, -1 = not in the subset / out
+  struct Cluster {
+    double volume = 0;  ///< mm³
+    double hmax = 0;    ///< largest maximum (mm)
+    Vec3 centroid{};    ///< volume-weighted (mm, LPS)
+    int64_t tet_count = 0;
+    std::vector<int32_t> members;  ///< maxima, ascending
+  };
+  std::vector<Cluster> clusters;  ///< sorted by volume descending (ties by smallest member)
+};
+
+/// The saddle graph sorted once; clustering at any rho is then one union-find sweep.
+class ManifoldHierarchy {
+ public:
+  /// `subset` (per maximum, optional): restrict to these in-manifolds.
+  explicit ManifoldHierarchy(const FlowComplex& fc, std::vector<char> subset = {});
+  Clustering cluster(double rho) const;
+  const FlowComplex& flow() const { return fc_; }
+  const std::vector<char>& subset() const { return subset_; }
+
+ private:
+  const FlowComplex& fc_;
+  std::vector<char> subset_;
+  std::vector<FlowComplex::Saddle> saddles_;  // within the subset, by h descending
+};
+
+struct CurateParams {
+  std::optional<double> rho_clean;  ///< unset: chosen automatically
+  std::optional<double> rho_split;  ///< unset: chosen automatically
+  int keep_clusters = 1;            ///< keep this many of the most voluminous clusters
+};
+
+/// One row of the rho sweep behind the automatic choice (for the recipe and the report plot).
+struct RhoSample {
+  double rho;
+  int64_t clusters;        ///< clusters of at least 1 % of the total in-volume
+  double largest_ml;       ///< volume of the largest cluster
+  double second_ml;        ///< volume of the second largest cluster
+};
+
+struct Curation {
+  double rho_clean = 0, rho_split = 0;
+  std::vector<RhoSample> clean_sweep, split_sweep;
+  /// Per maximum: 0 discarded or out, 1 kept-left, 2 kept-right, 3 kept but in neither part.
+  std::vector<int8_t> part;
+  Clustering clean;  ///< clusters at rho_clean
+  double kept_ml = 0, left_ml = 0, right_ml = 0, discarded_ml = 0;
+};
+
+/// Clusters at rho_clean, keeps the largest cluster(s), re-clusters them at rho_split and takes
+/// the two largest as left and right heart (left = the one further towards patient left +
+/// posterior, LPS +x +y). Throws EmptyResult when no in-manifold exists or the split finds one part.
+Curation curate(const FlowComplex& fc, const CurateParams& params);
+
+/// Outputs of curation as surfaces: the kept inner wall (faces between kept tetrahedra and the
+/// rest, oriented out of the kept region, label 1 left / 2 right / 3 other), and the discarded
+/// in-manifolds' boundary (label 0).
+SurfaceMesh kept_surface(const FlowComplex& fc, const std::vector<int8_t>& part_of_maximum);
+SurfaceMesh discarded_surface(const FlowComplex& fc, const std::vector<int8_t>& part_of_maximum);
+
+/// A label map on `grid`: each voxel centre gets the value of the tetrahedron containing it,
+/// `value_of_tet(t)` (0 = none); tetrahedra are scan-converted, no point location needed.
+LabelMap rasterize_tets(const FlowComplex& fc, const Grid& grid, const std::vector<int16_t>& value_of_tet);
+
+}  // namespace heartmesh

@@ -1,0 +1,265 @@
+#include "heartmesh/curate.h"
+
+#include <algorithm>
+#include <atomic>
+#include <cmath>
+#include <map>
+#include <numeric>
+
+#include "heartmesh/error.h"
+#include "heartmesh/parallel.h"
+
+namespace heartmesh {
+
+bool should_merge(double hmax_a, double hmax_b, double saddle_h, double rho) {
+  return std::max(hmax_a, hmax_b) <= rho * saddle_h;
+}
+
+ManifoldHierarchy::ManifoldHierarchy(const FlowComplex& fc, std::vector<char> subset) : fc_(fc), subset_(std::move(subset)) {
+  if (subset_.empty()) {
+    subset_.resize(fc.maxima.size());
+    for (size_t m = 0; m < fc.maxima.size(); ++m) subset_[m] = fc.maxima[m].in;
+  }
+  for (const auto& s : fc.saddles)  // already sorted by h descending
+    if (subset_[static_cast<size_t>(s.a)] && subset_[static_cast<size_t>(s.b)]) saddles_.push_back(s);
+}
+
+Clustering ManifoldHierarchy::cluster(double rho) const {
+  const size_t n = fc_.maxima.size();
+  std::vector<int32_t> parent(n);
+  std::iota(parent.begin(), parent.end(), 0);
+  std::vector<double> hmax(n);
+  for (size_t m = 0; m < n; ++m) hmax[m] = fc_.maxima[m].h;
+  const auto find = [&](int32_t x) {
+    while (parent[static_cast<size_t>(x)] != x) {
+      parent[static_cast<size_t>(x)] = parent[static_cast<size_t>(parent[static_cast<size_t>(x)])];
+      x = parent[static_cast<size_t>(x)];
+    }
+    return x;
+  };
+  // Pairs by decreasing saddle value; each cluster keeps its largest maximum.
+  for (const auto& s : saddles_) {
+    const int32_t a = find(s.a), b = find(s.b);
+    if (a == b || !should_merge(hmax[static_cast<size_t>(a)], hmax[static_cast<size_t>(b)], s.h, rho)) continue;
+    const int32_t root = std::min(a, b), child = std::max(a, b);
+    parent[static_cast<size_t>(child)] = root;
+    hmax[static_cast<size_t>(root)] = std::max(hmax[static_cast<size_t>(root)], hmax[static_cast<size_t>(child)]);
+  }
+  Clustering c;
+  c.rho = rho;
+  c.cluster_of.assign(n, -1);
+  std::map<int32_t, Clustering::Cluster> by_root;
+  for (size_t m = 0; m < n; ++m) {
+    if (!subset_[m]) continue;
+    auto& cl = by_root[find(static_cast<int32_t>(m))];
+    const auto& M = fc_.maxima[m];
+    cl.members.push_back(static_cast<int32_t>(m));
+    cl.centroid += M.centroid * M.volume;
+    cl.volume += M.volume;
+    cl.tet_count += M.tet_count;
+    cl.hmax = std::max(cl.hmax, M.h);
+  }
+  for (auto& [root, cl] : by_root) {
+    if (cl.volume > 0) cl.centroid = cl.centroid / cl.volume;
+    c.clusters.push_back(std::move(cl));
+  }
+  std::sort(c.clusters.begin(), c.clusters.end(), [](const auto& x, const auto& y) {
+    return x.volume != y.volume ? x.volume > y.volume : x.members.front() < y.members.front();
+  });
+  for (size_t k = 0; k < c.clusters.size(); ++k)
+    for (int32_t m : c.clusters[k].members) c.cluster_of[static_cast<size_t>(m)] = static_cast<int32_t>(k);
+  return c;
+}
+
+namespace {
+
+/// rho on a log grid from 1 to 40, 5 % steps.
+std::vector<double> rho_grid() {
+  std::vector<double> r;
+  for (double x = 1.0; x <= 40.0; x *= 1.05) r.push_back(x);
+  return r;
+}
+
+std::vector<RhoSample> sweep(const ManifoldHierarchy& h, double total_mm3) {
+  std::vector<RhoSample> out;
+  for (double rho : rho_grid()) {
+    const Clustering c = h.cluster(rho);
+    RhoSample s{rho, 0, 0, 0};
+    for (const auto& cl : c.clusters) s.clusters += cl.volume >= 0.01 * total_mm3;
+    if (!c.clusters.empty()) s.largest_ml = c.clusters[0].volume / 1000.0;
+    if (c.clusters.size() > 1) s.second_ml = c.clusters[1].volume / 1000.0;
+    out.push_back(s);
+  }
+  return out;
+}
+
+}  // namespace
+
+Curation curate(const FlowComplex& fc, const CurateParams& params) {
+  Curation cur;
+  double in_volume = 0;
+  for (const auto& m : fc.maxima)
+    if (m.in) in_volume += m.volume;
+  if (in_volume <= 0) throw EmptyResult("no inside stable manifold: the surface encloses no blood pool");
+  const ManifoldHierarchy all(fc);
+  cur.clean_sweep = sweep(all, in_volume);
+  // rho_clean: the start of the final plateau of the largest cluster — the smallest rho from which
+  // the largest cluster grows by less than 5 % up to rho = 40 (twice the seed's 20). Below it the
+  // heart is still falling apart (chambers, left and right halves joined by thin bridges); above it
+  // nothing of weight joins any more.
+  if (params.rho_clean) {
+    cur.rho_clean = *params.rho_clean;
+  } else {
+    const auto& S = cur.clean_sweep;
+    const double final_ml = S.back().largest_ml;
+    cur.rho_clean = S.back().rho;
+    for (size_t i = S.size(); i-- > 0;) {
+      if (S[i].largest_ml * 1.05 < final_ml) break;
+      cur.rho_clean = S[i].rho;
+    }
+  }
+  if (!(cur.rho_clean >= 1.0)) throw InvalidParameter("rho_clean must be >= 1");
+  cur.clean = all.cluster(cur.rho_clean);
+  const int keep = std::max(1, params.keep_clusters);
+  std::vector<char> kept(fc.maxima.size(), 0);
+  for (int k = 0; k < keep && k < static_cast<int>(cur.clean.clusters.size()); ++k)
+    for (int32_t m : cur.clean.clusters[static_cast<size_t>(k)].members) kept[static_cast<size_t>(m)] = 1;
+  double kept_mm3 = 0;
+  for (size_t m = 0; m < kept.size(); ++m)
+    if (kept[m]) kept_mm3 += fc.maxima[m].volume;
+  const ManifoldHierarchy heart(fc, kept);
+  cur.split_sweep = sweep(heart, kept_mm3);
+  // rho_split: the largest rho at which the kept heart is still two parts of at least 20 % of it
+  // each — the last split before left and right merge.
+  if (params.rho_split) {
+    cur.rho_split = *params.rho_split;
+  } else {
+    cur.rho_split = 0;
+    for (const auto& s : cur.split_sweep)
+      if (s.second_ml * 1000.0 >= 0.2 * kept_mm3 && s.rho <= cur.rho_clean) cur.rho_split = s.rho;
+    if (cur.rho_split == 0)
+      throw EmptyResult("cannot split the heart into left and right: no rho gives two parts of 20 % each");
+  }
+  const Clustering split = heart.cluster(cur.rho_split);
+  if (split.clusters.size() < 2) throw EmptyResult("the kept heart does not split into two parts at rho_split");
+  // Left = further towards patient left and posterior (+x +y in LPS).
+  const auto score = [](const Vec3& c) { return c.x + c.y; };
+  const bool first_is_left = score(split.clusters[0].centroid) >= score(split.clusters[1].centroid);
+  cur.part.assign(fc.maxima.size(), 0);
+  for (size_t m = 0; m < kept.size(); ++m) {
+    if (!kept[m]) {
+      if (fc.maxima[m].in) cur.discarded_ml += fc.maxima[m].volume / 1000.0;
+      continue;
+    }
+    const int32_t c = split.cluster_of[m];
+    cur.part[m] = c == 0 ? (first_is_left ? 1 : 2) : c == 1 ? (first_is_left ? 2 : 1) : 3;
+    cur.kept_ml += fc.maxima[m].volume / 1000.0;
+    if (cur.part[m] == 1) cur.left_ml += fc.maxima[m].volume / 1000.0;
+    if (cur.part[m] == 2) cur.right_ml += fc.maxima[m].volume / 1000.0;
+  }
+  return cur;
+}
+
+namespace {
+
+/// Faces of tetrahedra with value(t) = v > 0 whose neighbour has a different value, oriented out
+/// of the tetrahedron, labelled with v.
+SurfaceMesh boundary_faces(const FlowComplex& fc, const std::vector<int16_t>& value) {
+  SurfaceMesh m;
+  std::vector<int32_t> remap(fc.points.size(), -1);
+  for (size_t t = 0; t < fc.tets.size(); ++t) {
+    const int16_t v = value[t];
+    if (v <= 0) continue;
+    for (int i = 0; i < 4; ++i) {
+      const int32_t s = fc.neighbors[t][static_cast<size_t>(i)];
+      if (s >= 0 && value[static_cast<size_t>(s)] == v) continue;
+      // Face opposite vertex i, ordered so its normal points away from vertex i.
+      static constexpr int kFace[4][3] = {{1, 3, 2}, {0, 2, 3}, {0, 3, 1}, {0, 1, 2}};
+      std::array<int32_t, 3> tri{};
+      for (int k = 0; k < 3; ++k) {
+        const int32_t pv = fc.tets[t][static_cast<size_t>(kFace[i][k])];
+        auto& r = remap[static_cast<size_t>(pv)];
+        if (r < 0) {
+          r = static_cast<int32_t>(m.vertices.size());
+          m.vertices.push_back(fc.points[static_cast<size_t>(pv)]);
+        }
+        tri[static_cast<size_t>(k)] = r;
+      }
+      m.triangles.push_back(tri);
+      m.labels.push_back(v);
+    }
+  }
+  m.normals = vertex_normals(m);
+  return m;
+}
+
+}  // namespace
+
+SurfaceMesh kept_surface(const FlowComplex& fc, const std::vector<int8_t>& part) {
+  std::vector<int16_t> value(fc.tets.size(), 0);
+  for (size_t t = 0; t < fc.tets.size(); ++t) {
+    const int32_t m = fc.manifold[t];
+    if (m >= 0 && fc.maxima[static_cast<size_t>(m)].in) value[t] = part[static_cast<size_t>(m)];
+  }
+  return boundary_faces(fc, value);
+}
+
+SurfaceMesh discarded_surface(const FlowComplex& fc, const std::vector<int8_t>& part) {
+  std::vector<int16_t> value(fc.tets.size(), 0);
+  for (size_t t = 0; t < fc.tets.size(); ++t) {
+    const int32_t m = fc.manifold[t];
+    if (m >= 0 && fc.maxima[static_cast<size_t>(m)].in && part[static_cast<size_t>(m)] == 0) value[t] = 1;
+  }
+  SurfaceMesh s = boundary_faces(fc, value);
+  std::fill(s.labels.begin(), s.labels.end(), 0);
+  return s;
+}
+
+LabelMap rasterize_tets(const FlowComplex& fc, const Grid& grid, const std::vector<int16_t>& value) {
+  LabelMap out(grid);
+  const Mat3 Minv = inverse(grid.index_to_physical());
+  // Scan-convert each tetrahedron over the voxel centres in its index-space bounding box.
+  // Tetrahedra are disjoint, so parallel writes never collide; a voxel centre on a shared face is
+  // claimed by the tetrahedron with the larger id (all write the same iff equal values).
+  std::vector<std::atomic<int32_t>> owner(static_cast<size_t>(grid.voxel_count()));
+  for (auto& o : owner) o.store(-1, std::memory_order_relaxed);
+  parallel_for(static_cast<long>(fc.tets.size()), 2048, [&](long b, long e) {
+    for (long t = b; t < e; ++t) {
+      const int16_t v = value[static_cast<size_t>(t)];
+      if (v == 0) continue;
+      Vec3 q[4];
+      for (int i = 0; i < 4; ++i) q[i] = Minv * (fc.points[static_cast<size_t>(fc.tets[static_cast<size_t>(t)][static_cast<size_t>(i)])] - grid.origin);
+      int64_t lo[3], hi[3];
+      for (int a = 0; a < 3; ++a) {
+        const double mn = std::min({q[0][a], q[1][a], q[2][a], q[3][a]}), mx = std::max({q[0][a], q[1][a], q[2][a], q[3][a]});
+        lo[a] = std::max<int64_t>(0, static_cast<int64_t>(std::ceil(mn)));
+        hi[a] = std::min<int64_t>(grid.size[static_cast<size_t>(a)] - 1, static_cast<int64_t>(std::floor(mx)));
+      }
+      if (lo[0] > hi[0] || lo[1] > hi[1] || lo[2] > hi[2]) continue;
+      const double vol6 = dot(q[1] - q[0], cross(q[2] - q[0], q[3] - q[0]));
+      if (vol6 == 0) continue;
+      for (int64_t k = lo[2]; k <= hi[2]; ++k)
+        for (int64_t j = lo[1]; j <= hi[1]; ++j)
+          for (int64_t i = lo[0]; i <= hi[0]; ++i) {
+            const Vec3 p{static_cast<double>(i), static_cast<double>(j), static_cast<double>(k)};
+            // Barycentric signs by sub-volumes.
+            const double b0 = dot(q[1] - p, cross(q[2] - p, q[3] - p)) / vol6;
+            const double b1 = dot(q[0] - p, cross(q[3] - p, q[2] - p)) / vol6;
+            const double b2 = dot(q[0] - p, cross(q[1] - p, q[3] - p)) / vol6;
+            const double b3 = 1.0 - b0 - b1 - b2;
+            if (b0 < 0 || b1 < 0 || b2 < 0 || b3 < 0) continue;
+            auto& o = owner[static_cast<size_t>(grid.index(i, j, k))];
+            int32_t cur = o.load(std::memory_order_relaxed);
+            while (cur < t && !o.compare_exchange_weak(cur, static_cast<int32_t>(t), std::memory_order_relaxed)) {
+            }
+          }
+    }
+  });
+  for (size_t i = 0; i < owner.size(); ++i) {
+    const int32_t t = owner[i].load(std::memory_order_relaxed);
+    if (t >= 0) out.data[i] = value[static_cast<size_t>(t)];
+  }
+  return out;
+}
+
+}  // namespace heartmesh

@@ -1,0 +1,248 @@
+// The flow complex: CGAL's Delaunay triangulation of the samples, made canonical (sorted plain
+// arrays) so the rest of heartmesh never sees CGAL, then the flow relation by exact predicates,
+// maxima, in/out marks, stable manifolds and the saddle graph.
+#include "heartmesh/flow.h"
+
+#include <CGAL/Delaunay_triangulation_3.h>
+#include <CGAL/Delaunay_triangulation_cell_base_3.h>
+#include <CGAL/Exact_predicates_inexact_constructions_kernel.h>
+#include <CGAL/Triangulation_cell_base_with_info_3.h>
+#include <CGAL/Triangulation_vertex_base_with_info_3.h>
+
+#include <algorithm>
+#include <chrono>
+#include <numeric>
+
+#include "heartmesh/error.h"
+#include "heartmesh/parallel.h"
+
+namespace heartmesh {
+namespace {
+
+using K = CGAL::Exact_predicates_inexact_constructions_kernel;
+using Point = K::Point_3;
+using Vb = CGAL::Triangulation_vertex_base_with_info_3<int32_t, K>;
+using Cb = CGAL::Triangulation_cell_base_with_info_3<int32_t, K, CGAL::Delaunay_triangulation_cell_base_3<K>>;
+using TdsPar = CGAL::Triangulation_data_structure_3<Vb, Cb, CGAL::Parallel_tag>;
+using DtPar = CGAL::Delaunay_triangulation_3<K, TdsPar>;
+using TdsSeq = CGAL::Triangulation_data_structure_3<Vb, Cb, CGAL::Sequential_tag>;
+using DtSeq = CGAL::Delaunay_triangulation_3<K, TdsSeq>;
+
+Point P(const Vec3& v) { return {v.x, v.y, v.z}; }
+
+/// Distinct samples with averaged normals, in lexicographic order of position.
+void distinct_samples(const SurfaceMesh& s, std::vector<Vec3>& pts, std::vector<Vec3>& nrm) {
+  std::vector<int32_t> order(s.vertices.size());
+  std::iota(order.begin(), order.end(), 0);
+  const auto less = [&](int32_t a, int32_t b) {
+    const Vec3 &p = s.vertices[static_cast<size_t>(a)], &q = s.vertices[static_cast<size_t>(b)];
+    return std::tie(p.x, p.y, p.z) < std::tie(q.x, q.y, q.z);
+  };
+  std::sort(order.begin(), order.end(), less);
+  for (size_t i = 0; i < order.size();) {
+    size_t j = i;
+    Vec3 n{};
+    const Vec3& p = s.vertices[static_cast<size_t>(order[i])];
+    while (j < order.size() && s.vertices[static_cast<size_t>(order[j])].x == p.x &&
+           s.vertices[static_cast<size_t>(order[j])].y == p.y && s.vertices[static_cast<size_t>(order[j])].z == p.z) {
+      n += s.normals[static_cast<size_t>(order[j])];
+      ++j;
+    }
+    pts.push_back(p);
+    nrm.push_back(normalized(n));
+    i = j;
+  }
+}
+
+template <class Dt>
+void extract_tets(Dt& dt, FlowComplex& fc) {
+  std::vector<typename Dt::Cell_handle> cells;
+  cells.reserve(dt.number_of_finite_cells());
+  for (auto c = dt.finite_cells_begin(); c != dt.finite_cells_end(); ++c) cells.push_back(c);
+  // Canonical vertex order in each tetrahedron: smallest id first, positive orientation.
+  std::vector<std::array<int32_t, 4>> keys(cells.size());
+  std::vector<std::array<int8_t, 4>> local(cells.size());  // canonical slot -> CGAL index
+  parallel_for(static_cast<long>(cells.size()), 4096, [&](long b, long e) {
+    for (long t = b; t < e; ++t) {
+      std::array<std::pair<int32_t, int8_t>, 4> v;
+      for (int i = 0; i < 4; ++i) v[static_cast<size_t>(i)] = {cells[static_cast<size_t>(t)]->vertex(i)->info(), static_cast<int8_t>(i)};
+      std::sort(v.begin(), v.end());
+      // Sorting permutes CGAL's positively oriented order; an odd permutation flips orientation:
+      // then swap the last two to restore it.
+      int inversions = 0;
+      for (int i = 0; i < 4; ++i)
+        for (int j = i + 1; j < 4; ++j) inversions += v[static_cast<size_t>(i)].second > v[static_cast<size_t>(j)].second;
+      if (inversions & 1) std::swap(v[2], v[3]);
+      for (int i = 0; i < 4; ++i) {
+        keys[static_cast<size_t>(t)][static_cast<size_t>(i)] = v[static_cast<size_t>(i)].first;
+        local[static_cast<size_t>(t)][static_cast<size_t>(i)] = v[static_cast<size_t>(i)].second;
+      }
+    }
+  });
+  std::vector<int32_t> order(cells.size());
+  std::iota(order.begin(), order.end(), 0);
+  std::sort(order.begin(), order.end(), [&](int32_t a, int32_t b) { return keys[static_cast<size_t>(a)] < keys[static_cast<size_t>(b)]; });
+  for (size_t r = 0; r < order.size(); ++r) cells[static_cast<size_t>(order[r])]->info() = static_cast<int32_t>(r);
+  fc.tets.resize(cells.size());
+  fc.neighbors.resize(cells.size());
+  parallel_for(static_cast<long>(cells.size()), 4096, [&](long b, long e) {
+    for (long c = b; c < e; ++c) {
+      const auto r = static_cast<size_t>(cells[static_cast<size_t>(c)]->info());
+      fc.tets[r] = keys[static_cast<size_t>(c)];
+      for (int i = 0; i < 4; ++i) {
+        const auto nb = cells[static_cast<size_t>(c)]->neighbor(local[static_cast<size_t>(c)][static_cast<size_t>(i)]);
+        fc.neighbors[r][static_cast<size_t>(i)] = dt.is_infinite(nb) ? -1 : nb->info();
+      }
+    }
+  });
+}
+
+Vec3 circumcenter(const Vec3& a, const Vec3& b, const Vec3& c, const Vec3& d) {
+  const Vec3 u = b - a, v = c - a, w = d - a;
+  const double den = 2.0 * dot(u, cross(v, w));
+  return a + (norm2(u) * cross(v, w) + norm2(v) * cross(w, u) + norm2(w) * cross(u, v)) / den;
+}
+
+}  // namespace
+
+bool flows_across(const Vec3& a, const Vec3& b, const Vec3& c, const Vec3& v) {
+  static const K::Side_of_bounded_sphere_3 side = K().side_of_bounded_sphere_3_object();
+  return side(P(a), P(b), P(c), P(v)) == CGAL::ON_BOUNDED_SIDE;
+}
+
+double smallest_enclosing_radius(const Vec3& a, const Vec3& b, const Vec3& c) {
+  const double ab = norm2(b - a), bc = norm2(c - b), ca = norm2(a - c);
+  const double longest = std::max({ab, bc, ca});
+  if (2 * longest >= ab + bc + ca) return 0.5 * std::sqrt(longest);  // right or obtuse
+  const double area2 = norm(cross(b - a, c - a));                     // twice the area
+  return std::sqrt(ab * bc * ca) / (2.0 * area2);
+}
+
+FlowComplex build_flow(const SurfaceMesh& surface, const FlowParams& params, FlowTimings* timings) {
+  if (surface.vertices.empty()) throw InvalidInput("empty surface: no samples for the Delaunay triangulation");
+  if (surface.normals.size() != surface.vertices.size())
+    throw InvalidInput("surface samples have no normals (the in/out test needs outward normals)");
+  FlowComplex fc;
+  distinct_samples(surface, fc.points, fc.normals);
+  if (fc.points.size() < 8)
+    throw InvalidInput("surface too small: " + std::to_string(fc.points.size()) + " distinct samples (need at least 8)");
+  const auto t0 = std::chrono::steady_clock::now();
+  std::vector<std::pair<Point, int32_t>> input(fc.points.size());
+  for (size_t i = 0; i < input.size(); ++i) input[i] = {P(fc.points[i]), static_cast<int32_t>(i)};
+  int dim = 0;
+  if (params.parallel && thread_count() > 1) {
+    CGAL::Bbox_3 box;
+    for (const auto& p : input) box += p.first.bbox();
+    DtPar::Lock_data_structure locks(box, 50);
+    DtPar dt(input.begin(), input.end(), &locks);
+    dim = dt.dimension();
+    if (dim == 3) extract_tets(dt, fc);
+  } else {
+    DtSeq dt(input.begin(), input.end());
+    dim = dt.dimension();
+    if (dim == 3) extract_tets(dt, fc);
+  }
+  if (dim < 3) throw InvalidInput("all surface samples are coplanar (or collinear): no tetrahedra");
+  const auto t1 = std::chrono::steady_clock::now();
+
+  // Flow relation, circumradius and volume per tetrahedron.
+  const size_t nt = fc.tets.size();
+  fc.flows.assign(nt, 0);
+  fc.circumradius.resize(nt);
+  fc.volume.resize(nt);
+  std::vector<Vec3> centers(nt);
+  parallel_for(static_cast<long>(nt), 4096, [&](long b, long e) {
+    for (long t = b; t < e; ++t) {
+      const auto& T = fc.tets[static_cast<size_t>(t)];
+      const Vec3* p[4];
+      for (int i = 0; i < 4; ++i) p[i] = &fc.points[static_cast<size_t>(T[static_cast<size_t>(i)])];
+      uint8_t f = 0;
+      for (int i = 0; i < 4; ++i)
+        if (flows_across(*p[(i + 1) % 4], *p[(i + 2) % 4], *p[(i + 3) % 4], *p[i])) f |= static_cast<uint8_t>(1 << i);
+      fc.flows[static_cast<size_t>(t)] = f;
+      centers[static_cast<size_t>(t)] = circumcenter(*p[0], *p[1], *p[2], *p[3]);
+      fc.circumradius[static_cast<size_t>(t)] = norm(centers[static_cast<size_t>(t)] - *p[0]);
+      fc.volume[static_cast<size_t>(t)] = dot(*p[1] - *p[0], cross(*p[2] - *p[0], *p[3] - *p[0])) / 6.0;
+    }
+  });
+
+  // Maxima, by h descending.
+  for (size_t t = 0; t < nt; ++t)
+    if (fc.flows[t] == 0) {
+      FlowComplex::Maximum m;
+      m.tet = static_cast<int32_t>(t);
+      m.h = fc.circumradius[t];
+      m.center = centers[t];
+      m.in = true;
+      for (int i = 0; i < 4; ++i) {
+        const auto v = static_cast<size_t>(fc.tets[t][static_cast<size_t>(i)]);
+        if (dot(fc.normals[v], fc.points[v] - m.center) < 0) m.in = false;
+      }
+      fc.maxima.push_back(m);
+    }
+  std::sort(fc.maxima.begin(), fc.maxima.end(), [](const auto& a, const auto& b) { return a.h != b.h ? a.h > b.h : a.tet < b.tet; });
+  const auto t2 = std::chrono::steady_clock::now();
+
+  // Stable manifolds: collect backwards along the flow, higher maxima first.
+  fc.manifold.assign(nt, -1);
+  std::vector<int32_t> stack;
+  for (size_t m = 0; m < fc.maxima.size(); ++m) {
+    auto& M = fc.maxima[m];
+    fc.manifold[static_cast<size_t>(M.tet)] = static_cast<int32_t>(m);
+    stack.assign(1, M.tet);
+    Vec3 wsum{};
+    while (!stack.empty()) {
+      const int32_t tau = stack.back();
+      stack.pop_back();
+      const double vol = fc.volume[static_cast<size_t>(tau)];
+      M.volume += vol;
+      ++M.tet_count;
+      const auto& T = fc.tets[static_cast<size_t>(tau)];
+      wsum += (fc.points[static_cast<size_t>(T[0])] + fc.points[static_cast<size_t>(T[1])] + fc.points[static_cast<size_t>(T[2])] +
+               fc.points[static_cast<size_t>(T[3])]) * (0.25 * vol);
+      for (int i = 0; i < 4; ++i) {
+        const int32_t s = fc.neighbors[static_cast<size_t>(tau)][static_cast<size_t>(i)];
+        if (s < 0 || fc.manifold[static_cast<size_t>(s)] >= 0) continue;
+        const auto& nb = fc.neighbors[static_cast<size_t>(s)];
+        for (int j = 0; j < 4; ++j)
+          if (nb[static_cast<size_t>(j)] == tau && (fc.flows[static_cast<size_t>(s)] >> j & 1)) {
+            fc.manifold[static_cast<size_t>(s)] = static_cast<int32_t>(m);
+            stack.push_back(s);
+            break;
+          }
+      }
+    }
+    M.centroid = M.volume > 0 ? wsum / M.volume : M.center;
+  }
+
+  // Saddle graph between in-manifolds.
+  std::vector<FlowComplex::Saddle> pairs;
+  for (size_t t = 0; t < nt; ++t) {
+    const int32_t a = fc.manifold[t];
+    if (a < 0 || !fc.maxima[static_cast<size_t>(a)].in) continue;
+    for (int i = 0; i < 4; ++i) {
+      const int32_t s = fc.neighbors[t][static_cast<size_t>(i)];
+      if (s < static_cast<int32_t>(t)) continue;  // each interior face once (and skip the hull)
+      const int32_t b = fc.manifold[static_cast<size_t>(s)];
+      if (b < 0 || b == a || !fc.maxima[static_cast<size_t>(b)].in) continue;
+      const auto& T = fc.tets[t];
+      const double h = smallest_enclosing_radius(fc.points[static_cast<size_t>(T[static_cast<size_t>((i + 1) % 4)])],
+                                                 fc.points[static_cast<size_t>(T[static_cast<size_t>((i + 2) % 4)])],
+                                                 fc.points[static_cast<size_t>(T[static_cast<size_t>((i + 3) % 4)])]);
+      pairs.push_back({std::min(a, b), std::max(a, b), h});
+    }
+  }
+  std::sort(pairs.begin(), pairs.end(), [](const auto& x, const auto& y) { return std::tie(x.a, x.b, y.h) < std::tie(y.a, y.b, x.h); });
+  for (size_t i = 0; i < pairs.size(); ++i)
+    if (i == 0 || pairs[i].a != pairs[i - 1].a || pairs[i].b != pairs[i - 1].b) fc.saddles.push_back(pairs[i]);
+  std::sort(fc.saddles.begin(), fc.saddles.end(), [](const auto& x, const auto& y) { return x.h != y.h ? x.h > y.h : std::tie(x.a, x.b) < std::tie(y.a, y.b); });
+  const auto t3 = std::chrono::steady_clock::now();
+  if (timings) {
+    timings->delaunay = std::chrono::duration<double>(t1 - t0).count();
+    timings->flow = std::chrono::duration<double>(t2 - t1).count();
+    timings->manifolds = std::chrono::duration<double>(t3 - t2).count();
+  }
+  return fc;
+}
+
+}  // namespace heartmesh
