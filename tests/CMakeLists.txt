@@ -6,6 +6,8 @@ set(HEARTMESH_TEST_SOURCES
   phantom_test.cpp
   surface_test.cpp
   cli_test.cpp
+  flow_test.cpp
+  curate_test.cpp
 )
 add_executable(heartmesh_tests ${HEARTMESH_TEST_SOURCES})
 target_link_libraries(heartmesh_tests PRIVATE heartmesh GTest::gtest GTest::gtest_main)
