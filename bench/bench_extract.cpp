@@ -9,7 +9,9 @@
 #include <vtkPolyData.h>
 #include <vtkSmartPointer.h>
 
+#include <chrono>
 #include <cstdio>
+#include <functional>
 #include <map>
 
 #include "heartmesh/parallel.h"
@@ -86,6 +88,28 @@ int main(int argc, char** argv) {
   std::printf("volume %lld x %lld x %lld, isovalue %.1f HU\n", (long long)fixture().ct.grid.size[0],
               (long long)fixture().ct.grid.size[1], (long long)fixture().ct.grid.size[2], fixture().iso);
   benchmark::RunSpecifiedBenchmarks();
+  // The headline ratio, measured here in the same run: best of three of each, all threads.
+  const auto best_of = [](const std::function<size_t()>& f, size_t& tris) {
+    double best = 1e300;
+    for (int i = 0; i < 3; ++i) {
+      const auto t0 = std::chrono::steady_clock::now();
+      tris = f();
+      best = std::min(best, std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count());
+    }
+    return best;
+  };
+  size_t ours_tris = 0, vtk_tris = 0;
+  const double ours = best_of([] { return extract_surface(fixture().ct, fixture().iso).triangles.size(); }, ours_tris);
+  const double theirs = best_of([] {
+    auto fe = vtkSmartPointer<vtkFlyingEdges3D>::New();
+    fe->SetInputData(fixture().image);
+    fe->SetValue(0, fixture().iso);
+    fe->ComputeNormalsOn();
+    fe->Update();
+    return static_cast<size_t>(fe->GetOutput()->GetNumberOfPolys());
+  }, vtk_tris);
+  std::printf("\nextract: heartmesh %.3f s, %zu triangles | VTK flying edges %.3f s, %zu triangles | time ratio ours/VTK %.2f\n",
+              ours, ours_tris, theirs, vtk_tris, ours / theirs);
   benchmark::Shutdown();
   return 0;
 }

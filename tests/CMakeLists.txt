@@ -8,6 +8,8 @@ set(HEARTMESH_TEST_SOURCES
   cli_test.cpp
   flow_test.cpp
   curate_test.cpp
+  curate_real_test.cpp
+  preprocess_test.cpp
 )
 add_executable(heartmesh_tests ${HEARTMESH_TEST_SOURCES})
 target_link_libraries(heartmesh_tests PRIVATE heartmesh GTest::gtest GTest::gtest_main)

@@ -44,8 +44,10 @@ inline CliResult run_cli(const std::string& args) {
 }
 
 /// Path of a file in ../shared/data, or empty when the data folder is absent.
+/// HEARTMESH_DATA in the environment overrides the default location.
 inline std::filesystem::path shared_data(const std::string& rel) {
-  const std::filesystem::path p = std::filesystem::path(HEARTMESH_SHARED_DATA) / rel;
+  const char* env = std::getenv("HEARTMESH_DATA");
+  const std::filesystem::path p = std::filesystem::path(env ? env : HEARTMESH_SHARED_DATA) / rel;
   return std::filesystem::exists(p) ? p : std::filesystem::path();
 }
 

@@ -1,0 +1,57 @@
+#include <gtest/gtest.h>
+
+#include "helpers.h"
+#include "heartmesh/error.h"
+#include "heartmesh/preprocess.h"
+
+using namespace heartmesh;
+using namespace heartmesh::test;
+
+TEST(Preprocess, CropKeepsPhysicalPositions) {
+  const Grid g = cube_grid(20, 0.8, {5, -3, 2});
+  Volume v(g);
+  for (size_t i = 0; i < v.data.size(); ++i) v.data[i] = float(i);
+  const Volume c = crop(v, {2, 12, 3, 9, 4, 20});
+  EXPECT_EQ(c.grid.size, (std::array<int64_t, 3>{10, 6, 16}));
+  EXPECT_EQ(c.at(0, 0, 0), v.at(2, 3, 4));
+  const Vec3 a = c.grid.to_physical({1, 2, 3}), b = g.to_physical({3, 5, 7});
+  EXPECT_NEAR(norm(a - b), 0, 1e-12);
+  EXPECT_THROW(crop(v, {0, 30, 0, 5, 0, 5}), InvalidParameter);
+}
+
+TEST(Preprocess, ResampleKeepsTheFieldOfViewAndTheValues) {
+  const Grid g = cube_grid(40, 0.5, {-10, -10, -10});
+  const Volume v = ball_volume(g, {0, 0, 0}, 6, 400, 0);
+  const Volume r = resample(v, 1.0);
+  EXPECT_EQ(r.grid.size[0], 20);
+  EXPECT_NEAR(r.grid.spacing.x, 1.0, 1e-12);
+  // The outer corner of the field of view is unchanged.
+  EXPECT_NEAR(r.grid.origin.x - 0.5, g.origin.x - 0.25, 1e-9);
+  const Vec3 centre_idx = r.grid.to_index({0, 0, 0});
+  EXPECT_GT(r.at(std::lround(centre_idx.x), std::lround(centre_idx.y), std::lround(centre_idx.z)), 390);
+  EXPECT_THROW(resample(v, 0), InvalidParameter);
+}
+
+TEST(Preprocess, DenoisingLowersNoiseAndKeepsTheMean) {
+  const Grid g = cube_grid(24, 1.0);
+  Volume v(g);
+  uint64_t x = 99;
+  for (auto& f : v.data) {
+    x = x * 6364136223846793005ULL + 1442695040888963407ULL;
+    f = 100.f + float(int((x >> 33) % 200) - 100);
+  }
+  const auto stddev = [](const Volume& w) {
+    double m = 0, s = 0;
+    for (float f : w.data) m += f;
+    m /= double(w.data.size());
+    for (float f : w.data) s += (f - m) * (f - m);
+    return std::make_pair(m, std::sqrt(s / double(w.data.size())));
+  };
+  const auto [m0, s0] = stddev(v);
+  const auto [m1, s1] = stddev(gaussian_smooth(v, 1.0));
+  const auto [m2, s2] = stddev(anisotropic_diffusion(v, 5));
+  EXPECT_LT(s1, 0.5 * s0);
+  EXPECT_LT(s2, 0.8 * s0);
+  EXPECT_NEAR(m1, m0, 2);
+  EXPECT_NEAR(m2, m0, 2);
+}
