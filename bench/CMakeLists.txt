@@ -4,3 +4,6 @@ find_package(VTK 9 REQUIRED COMPONENTS CommonCore CommonDataModel FiltersCore)
 add_executable(bench_extract bench_extract.cpp)
 target_link_libraries(bench_extract PRIVATE heartmesh benchmark::benchmark ${VTK_LIBRARIES})
 vtk_module_autoinit(TARGETS bench_extract MODULES ${VTK_LIBRARIES})
+
+add_executable(bench_flow bench_flow.cpp)
+target_link_libraries(bench_flow PRIVATE heartmesh)

@@ -1,0 +1,60 @@
+// Flow complex and curation timings: the seed-sized phantom (512 x 512 x 368) surface, and a
+// 351K-sample surface (the seed's size). Reports seconds for Delaunay, for flow + stable
+// manifolds, for one re-clustering, and the process's peak memory.
+// Run: scripts/bench.sh flow
+#include <sys/resource.h>
+
+#include <chrono>
+#include <cstdio>
+
+#include "heartmesh/curate.h"
+#include "heartmesh/flow.h"
+#include "heartmesh/parallel.h"
+#include "heartmesh/phantom.h"
+#include "heartmesh/preprocess.h"
+#include "heartmesh/surface.h"
+
+using namespace heartmesh;
+
+namespace {
+
+double peak_mb() {
+  rusage u{};
+  getrusage(RUSAGE_SELF, &u);
+  return static_cast<double>(u.ru_maxrss) / 1024.0;
+}
+
+void run(const char* name, const SurfaceMesh& s) {
+  FlowTimings t;
+  const FlowComplex fc = build_flow(s, {}, &t);
+  const ManifoldHierarchy h(fc);
+  // One re-clustering (the slider): median of 21.
+  std::vector<double> times;
+  for (int i = 0; i < 21; ++i) {
+    const auto t0 = std::chrono::steady_clock::now();
+    const Clustering c = h.cluster(3.0 + 0.1 * i);
+    times.push_back(std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count());
+  }
+  std::sort(times.begin(), times.end());
+  std::printf("%-28s samples %8zu  tets %9zu  Delaunay %6.2f s  flow+manifolds %6.2f s  recluster %6.1f ms  peak %6.0f MB\n",
+              name, fc.points.size(), fc.tets.size(), t.delaunay, t.flow + t.manifolds, 1000 * times[10], peak_mb());
+}
+
+}  // namespace
+
+int main() {
+  std::printf("threads %d (seed, 2008, 4 x 2.4 GHz: Delaunay 80 s, tagging + manifolds 15 s, merge < 2 s)\n", thread_count());
+  PhantomParams p;
+  p.size = phantom_size(std::getenv("HEARTMESH_BENCH_SIZE") ? std::getenv("HEARTMESH_BENCH_SIZE") : "seed");
+  Volume ct = make_phantom(p).ct;
+  ct = gaussian_smooth(ct, 0.5 * ct.grid.spacing.z);
+  const double iso = auto_isovalue(ct).isovalue;
+  const SurfaceMesh full = extract_surface(ct, iso);
+  run("seed-sized phantom", full);
+  // A 351K-sample surface: the same phantom at the resolution whose surface has about 351K
+  // vertices (resampled), as in the seed.
+  Volume coarse = resample(ct, 0.439 * std::sqrt(double(full.vertices.size()) / 351000.0));
+  const SurfaceMesh s351 = extract_surface(coarse, iso);
+  run("~351K-sample surface", s351);
+  return 0;
+}
