@@ -59,6 +59,12 @@ TEST(CurateRealCt, DiscardsClutterAndKeepsTheHeartBloodPool) {
     kept_inside += kept.data[i] > 0 && dil.data[i];
   }
   ASSERT_GT(kept_n, 0);
+  if (const char* dbg = std::getenv("HEARTMESH_DEBUG_DIR")) {  // 1 kept inside, 2 kept outside, 3 reference only
+    LabelMap d(g);
+    for (size_t i = 0; i < d.data.size(); ++i) d.data[i] = kept.data[i] > 0 ? (dil.data[i] ? 1 : 2) : (ref.data[i] ? 3 : 0);
+    write_label_map(d, std::filesystem::path(dbg) / "inside_debug.nii.gz");
+    write_volume(ct, std::filesystem::path(dbg) / "ct.nii.gz");
+  }
   const double inside = double(kept_inside) / double(kept_n);
   // Coverage: reference heart voxels brighter than 200 HU that the kept blood pool holds.
   int64_t bright = 0, covered = 0;
