@@ -10,6 +10,7 @@ set(HEARTMESH_TEST_SOURCES
   curate_test.cpp
   curate_real_test.cpp
   preprocess_test.cpp
+  stuff_test.cpp
 )
 add_executable(heartmesh_tests ${HEARTMESH_TEST_SOURCES})
 target_link_libraries(heartmesh_tests PRIVATE heartmesh GTest::gtest GTest::gtest_main)

@@ -1,0 +1,71 @@
+// Isosurface stuffing (Labelle & Shewchuk 2007): tetrahedral meshes of {f <= 0} with guaranteed
+// dihedral angles, from a BCC lattice, cut points found by root finding on the field, warping,
+// and stencils. Interval volumes a <= g <= b are meshed as {max(a - g, g - b) <= 0}.
+#pragma once
+
+#include <array>
+#include <cstdint>
+#include <functional>
+#include <vector>
+
+#include "heartmesh/geometry.h"
+#include "heartmesh/surface.h"
+#include "heartmesh/volume.h"
+
+namespace heartmesh {
+
+/// A tetrahedral mesh in mm, patient LPS. Tetrahedra are positively oriented
+/// (dot(b - a, cross(c - a, d - a)) > 0). `tet_labels` per tetrahedron (0 where unlabelled);
+/// `boundary` lists the boundary triangles, outward, with `boundary_tags` per triangle.
+struct TetMesh {
+  std::vector<Vec3> vertices;
+  std::vector<std::array<int32_t, 4>> tets;
+  std::vector<int16_t> tet_labels;
+  std::vector<std::array<int32_t, 3>> boundary;
+  std::vector<int16_t> boundary_tags;
+};
+
+struct StuffParams {
+  double spacing_mm = 1.0;  ///< BCC lattice spacing h (cube edge = long edge length), mm
+  /// Warping thresholds as fractions of edge length. The defaults are the paper's first set
+  /// (dihedral angles proven in [10.7°, 164.8°]); {0.21509, 0.35900} is the second ([8.9°, 158.8°]).
+  double alpha_long = 0.24999, alpha_short = 0.41189;
+  /// Memory budget for the lattice (bytes); exceeding it is a ResourceError before allocating.
+  double max_bytes = 8e9;
+};
+
+/// The paper's two parameter sets by name: "angles-10.7" (default) and "angles-8.9".
+StuffParams stuff_preset(const std::string& name);
+
+/// A scalar field: negative inside the domain to mesh, with the box that contains {f <= 0}.
+struct Field {
+  std::function<double(const Vec3&)> f;
+  Vec3 lo, hi;  ///< mm; the lattice covers this box plus one cell
+};
+
+/// Meshes {f <= 0}. Throws InvalidParameter for spacing <= 0, ResourceError when the lattice
+/// would exceed the memory budget (estimated first), EmptyResult for an empty domain, and
+/// InvalidInput when the field is NaN at a lattice vertex.
+TetMesh stuff(const Field& field, const StuffParams& params);
+
+/// A grid field with trilinear interpolation (values outside the grid are clamped to the edge).
+Field grid_field(const Volume& v, double offset = 0.0);
+/// max(a - g, g - b): the interval volume a <= g <= b as a field.
+Field interval_field(const Field& g, double a, double b);
+
+/// Mesh quality.
+struct TetQuality {
+  double min_dihedral_deg = 180, max_dihedral_deg = 0;
+  double min_radius_ratio = 1;  ///< 3 * inradius / circumradius (1 for the regular tetrahedron)
+  int64_t inverted = 0, degenerate = 0;
+  std::array<int64_t, 18> dihedral_histogram{};  ///< 10° bins over [0°, 180°]
+  double volume_mm3 = 0;
+};
+TetQuality tet_quality(const TetMesh& m);
+/// The six dihedral angles of a tetrahedron, degrees.
+std::array<double, 6> dihedral_angles(const Vec3& a, const Vec3& b, const Vec3& c, const Vec3& d);
+
+/// The boundary as a surface (tags as labels).
+SurfaceMesh boundary_surface(const TetMesh& m);
+
+}  // namespace heartmesh

@@ -1,0 +1,548 @@
+// Isosurface stuffing on a uniform BCC lattice.
+//
+// Lattice: corners at lo + h (i, j, k), i in [0, n], and centres at lo + h (i + 1/2, j + 1/2,
+// k + 1/2), i in [0, n). Long edges join neighbouring corners and neighbouring centres (length h),
+// short edges join a centre to the 8 corners of its cube (sqrt(3) h / 2). Tetrahedra: for two
+// neighbouring centres and each edge of the square face between their cubes, one tetrahedron
+// (the two centres plus that edge's two corners): 12 per cube volume, each with two opposite
+// long edges and four short ones.
+//
+// Steps: field at lattice vertices; cut points on edges with a strict sign change, by bisection
+// on the field itself (they lie on the true surface); warping: a vertex closer to a cut point on
+// one of its edges than alpha * edge length moves onto the closest such cut point and becomes a
+// zero; then each lattice tetrahedron is filled with the stencil for its sign pattern. A stencil is
+// the clipped polyhedron {f <= 0} of the tetrahedron, coned from one of its vertices; a
+// quadrilateral on a lattice face is split by the parity rule (below), which both tetrahedra
+// sharing the face apply identically, so the mesh is conforming.
+#include "heartmesh/stuff.h"
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+#include <map>
+#include <numeric>
+
+#include "heartmesh/error.h"
+#include "heartmesh/parallel.h"
+
+namespace heartmesh {
+namespace {
+
+struct Lattice {
+  Vec3 lo;
+  double h = 1;
+  int64_t n[3] = {0, 0, 0};  // cubes per axis
+  int64_t corners() const { return (n[0] + 1) * (n[1] + 1) * (n[2] + 1); }
+  int64_t centres() const { return n[0] * n[1] * n[2]; }
+  int64_t size() const { return corners() + centres(); }
+  int64_t corner(int64_t i, int64_t j, int64_t k) const { return i + (n[0] + 1) * (j + (n[1] + 1) * k); }
+  int64_t centre(int64_t i, int64_t j, int64_t k) const { return corners() + i + n[0] * (j + n[1] * k); }
+  bool is_centre(int64_t v) const { return v >= corners(); }
+  void coords(int64_t v, int64_t c[3]) const {
+    if (v < corners()) {
+      c[0] = v % (n[0] + 1);
+      c[1] = (v / (n[0] + 1)) % (n[1] + 1);
+      c[2] = v / ((n[0] + 1) * (n[1] + 1));
+    } else {
+      v -= corners();
+      c[0] = v % n[0];
+      c[1] = (v / n[0]) % n[1];
+      c[2] = v / (n[0] * n[1]);
+    }
+  }
+  Vec3 position(int64_t v) const {
+    int64_t c[3];
+    coords(v, c);
+    const double s = is_centre(v) ? 0.5 : 0.0;
+    return lo + Vec3{(c[0] + s) * h, (c[1] + s) * h, (c[2] + s) * h};
+  }
+  /// Parity: long edges join vertices of opposite parity.
+  int parity(int64_t v) const {
+    int64_t c[3];
+    coords(v, c);
+    return static_cast<int>((c[0] + c[1] + c[2]) & 1);
+  }
+};
+
+uint64_t edge_key(int64_t a, int64_t b) {
+  const auto x = static_cast<uint64_t>(std::min(a, b)), y = static_cast<uint64_t>(std::max(a, b));
+  return (x << 32) | y;
+}
+
+struct Cut {
+  uint64_t key;
+  Vec3 p;
+};
+
+/// Bisection on the segment from a (f < 0 or > 0) to b (opposite sign), 40 halvings.
+Vec3 find_root(const Field& F, Vec3 a, double fa, Vec3 b) {
+  for (int it = 0; it < 40; ++it) {
+    const Vec3 m = (a + b) * 0.5;
+    const double fm = F.f(m);
+    if (fm == 0) return m;
+    if ((fm < 0) == (fa < 0)) {
+      a = m;
+      fa = fm;
+    } else {
+      b = m;
+    }
+  }
+  return (a + b) * 0.5;
+}
+
+/// Calls fn(u, w, is_long) once for every lattice edge whose lower-id endpoint lies in z-layer k
+/// (corners with index k, centres with index k).
+template <class Fn>
+void edges_of_layer(const Lattice& L, int64_t k, Fn&& fn) {
+  for (int64_t j = 0; j <= L.n[1]; ++j)
+    for (int64_t i = 0; i <= L.n[0]; ++i) {
+      const int64_t c = L.corner(i, j, k);
+      if (i < L.n[0]) fn(c, L.corner(i + 1, j, k), true);
+      if (j < L.n[1]) fn(c, L.corner(i, j + 1, k), true);
+      if (k < L.n[2]) fn(c, L.corner(i, j, k + 1), true);
+    }
+  if (k >= L.n[2]) return;
+  for (int64_t j = 0; j < L.n[1]; ++j)
+    for (int64_t i = 0; i < L.n[0]; ++i) {
+      const int64_t c = L.centre(i, j, k);
+      if (i + 1 < L.n[0]) fn(c, L.centre(i + 1, j, k), true);
+      if (j + 1 < L.n[1]) fn(c, L.centre(i, j + 1, k), true);
+      if (k + 1 < L.n[2]) fn(c, L.centre(i, j, k + 1), true);
+      for (int d = 0; d < 8; ++d) fn(c, L.corner(i + (d & 1), j + ((d >> 1) & 1), k + ((d >> 2) & 1)), false);
+    }
+}
+
+/// Calls fn(v0, v1, v2, v3) for every lattice tetrahedron whose first centre lies in layer k.
+template <class Fn>
+void tets_of_layer(const Lattice& L, int64_t k, Fn&& fn) {
+  for (int64_t j = 0; j < L.n[1]; ++j)
+    for (int64_t i = 0; i < L.n[0]; ++i) {
+      const int64_t c1 = L.centre(i, j, k);
+      for (int axis = 0; axis < 3; ++axis) {
+        int64_t q[3] = {i, j, k};
+        q[axis] += 1;
+        if (q[axis] >= L.n[axis]) continue;
+        const int64_t c2 = L.centre(q[0], q[1], q[2]);
+        // The square face between the two cubes lies at corner index i + 1 along `axis`.
+        const int u = (axis + 1) % 3, w = (axis + 2) % 3;
+        int64_t sq[4];
+        const int uv[4][2] = {{0, 0}, {1, 0}, {1, 1}, {0, 1}};
+        for (int s = 0; s < 4; ++s) {
+          int64_t p[3] = {i, j, k};
+          p[axis] += 1;
+          p[u] += uv[s][0];
+          p[w] += uv[s][1];
+          sq[s] = L.corner(p[0], p[1], p[2]);
+        }
+        for (int s = 0; s < 4; ++s) fn(c1, c2, sq[s], sq[(s + 1) % 4]);
+      }
+    }
+}
+
+}  // namespace
+
+StuffParams stuff_preset(const std::string& name) {
+  StuffParams p;
+  if (name == "angles-10.7") return p;
+  if (name == "angles-8.9") {
+    p.alpha_long = 0.21509;
+    p.alpha_short = 0.35900;
+    return p;
+  }
+  throw InvalidParameter("unknown stuffing preset '" + name + "' (use angles-10.7 or angles-8.9)");
+}
+
+Field grid_field(const Volume& v, double offset) {
+  Field F;
+  const Grid g = v.grid;
+  const Mat3 Minv = inverse(g.index_to_physical());
+  const Volume* vp = &v;
+  F.f = [g, Minv, vp, offset](const Vec3& p) {
+    const Vec3 q = Minv * (p - g.origin);
+    double x[3];
+    int64_t i0[3];
+    for (int a = 0; a < 3; ++a) {
+      const double c = std::clamp(q[a], 0.0, static_cast<double>(g.size[static_cast<size_t>(a)] - 1));
+      i0[a] = std::min<int64_t>(static_cast<int64_t>(c), g.size[static_cast<size_t>(a)] - 2);
+      x[a] = c - static_cast<double>(i0[a]);
+    }
+    double r = 0;
+    for (int c = 0; c < 8; ++c) {
+      const int dx = c & 1, dy = (c >> 1) & 1, dz = (c >> 2) & 1;
+      const double w = (dx ? x[0] : 1 - x[0]) * (dy ? x[1] : 1 - x[1]) * (dz ? x[2] : 1 - x[2]);
+      if (w != 0) r += w * vp->at(i0[0] + dx, i0[1] + dy, i0[2] + dz);
+    }
+    return r - offset;
+  };
+  F.lo = g.to_physical({0, 0, 0});
+  F.hi = F.lo;
+  for (int c = 0; c < 8; ++c) {
+    const Vec3 p = g.to_physical({static_cast<double>((c & 1) * (g.size[0] - 1)), static_cast<double>(((c >> 1) & 1) * (g.size[1] - 1)),
+                                  static_cast<double>(((c >> 2) & 1) * (g.size[2] - 1))});
+    for (int a = 0; a < 3; ++a) {
+      F.lo[a] = std::min(F.lo[a], p[a]);
+      F.hi[a] = std::max(F.hi[a], p[a]);
+    }
+  }
+  return F;
+}
+
+Field interval_field(const Field& g, double a, double b) {
+  Field F = g;
+  const auto inner = g.f;
+  F.f = [inner, a, b](const Vec3& p) {
+    const double x = inner(p);
+    return std::max(a - x, x - b);
+  };
+  return F;
+}
+
+TetMesh stuff(const Field& F, const StuffParams& P) {
+  if (!(P.spacing_mm > 0)) throw InvalidParameter("lattice spacing must be > 0 mm");
+  if (!(P.alpha_long > 0 && P.alpha_long < 0.5 && P.alpha_short > 0 && P.alpha_short < 0.5))
+    throw InvalidParameter("alpha_long and alpha_short must lie in (0, 0.5)");
+  Lattice L;
+  L.h = P.spacing_mm;
+  L.lo = F.lo - Vec3{L.h, L.h, L.h};
+  for (int a = 0; a < 3; ++a) L.n[a] = static_cast<int64_t>(std::ceil((F.hi[a] - F.lo[a]) / L.h)) + 2;
+  const double bytes = static_cast<double>(L.size()) * 16.0;  // values + bookkeeping, before cut points
+  if (bytes > P.max_bytes || L.size() > std::numeric_limits<int32_t>::max() / 2)
+    throw ResourceError("lattice spacing " + std::to_string(P.spacing_mm) + " mm is too fine for memory: " +
+                        std::to_string(L.size()) + " lattice vertices (~" + std::to_string(static_cast<int64_t>(bytes / 1e6)) +
+                        " MB)");
+  const int64_t NV = L.size();
+  // 1. Field at lattice vertices.
+  std::vector<double> val(static_cast<size_t>(NV));
+  parallel_for(static_cast<long>(NV), 4096, [&](long b, long e) {
+    for (long v = b; v < e; ++v) val[static_cast<size_t>(v)] = F.f(L.position(v));
+  });
+  int64_t negative = 0;
+  for (double x : val) {
+    if (std::isnan(x)) throw InvalidInput("the field is NaN at a lattice vertex");
+    negative += x < 0;
+  }
+  if (negative == 0) throw EmptyResult("empty domain: the field is nowhere negative on the lattice");
+
+  // 2. Cut points on edges with a strict sign change, layer by layer (parallel, fixed order).
+  std::vector<std::vector<Cut>> layer_cuts(static_cast<size_t>(L.n[2] + 1));
+  parallel_for(static_cast<long>(L.n[2] + 1), 1, [&](long k0, long k1) {
+    for (int64_t k = k0; k < k1; ++k)
+      edges_of_layer(L, k, [&](int64_t u, int64_t w, bool) {
+        const double fu = val[static_cast<size_t>(u)], fw = val[static_cast<size_t>(w)];
+        if ((fu < 0 && fw > 0) || (fu > 0 && fw < 0))
+          layer_cuts[static_cast<size_t>(k)].push_back({edge_key(u, w), find_root(F, L.position(u), fu, L.position(w))});
+      });
+  });
+  std::vector<Cut> cuts;
+  for (auto& lc : layer_cuts) cuts.insert(cuts.end(), lc.begin(), lc.end());
+  layer_cuts.clear();
+  std::sort(cuts.begin(), cuts.end(), [](const Cut& a, const Cut& b) { return a.key < b.key; });
+
+  // 3. Warping: each violated vertex snaps to its closest violating cut point.
+  std::vector<int64_t> snap(static_cast<size_t>(NV), -1);  // index into cuts
+  std::vector<double> snap_d(static_cast<size_t>(NV), std::numeric_limits<double>::max());
+  const double len_long = L.h, len_short = std::sqrt(3.0) * L.h / 2;
+  for (size_t c = 0; c < cuts.size(); ++c) {
+    const int64_t u = static_cast<int64_t>(cuts[c].key >> 32), w = static_cast<int64_t>(cuts[c].key & 0xffffffffu);
+    const bool is_long = L.is_centre(u) == L.is_centre(w);
+    const double lim = (is_long ? P.alpha_long * len_long : P.alpha_short * len_short);
+    for (int64_t v : {u, w}) {
+      const double d = norm(cuts[c].p - L.position(v));
+      if (d < lim && d < snap_d[static_cast<size_t>(v)]) {
+        snap_d[static_cast<size_t>(v)] = d;
+        snap[static_cast<size_t>(v)] = static_cast<int64_t>(c);
+      }
+    }
+  }
+  for (int64_t v = 0; v < NV; ++v)
+    if (snap[static_cast<size_t>(v)] >= 0) val[static_cast<size_t>(v)] = 0;
+  // Cut points survive only on edges whose endpoints still have strictly opposite signs.
+  std::vector<Cut> live;
+  for (const Cut& c : cuts) {
+    const double fu = val[static_cast<size_t>(c.key >> 32)], fw = val[static_cast<size_t>(c.key & 0xffffffffu)];
+    if ((fu < 0 && fw > 0) || (fu > 0 && fw < 0)) live.push_back(c);
+  }
+  const auto cut_id = [&](int64_t u, int64_t w) -> int64_t {
+    const uint64_t key = edge_key(u, w);
+    const auto it = std::lower_bound(live.begin(), live.end(), key, [](const Cut& c, uint64_t k) { return c.key < k; });
+    return NV + (it - live.begin());
+  };
+  const auto vertex_pos = [&](int64_t id) {
+    if (id >= NV) return live[static_cast<size_t>(id - NV)].p;
+    const int64_t s = snap[static_cast<size_t>(id)];
+    return s >= 0 ? cuts[static_cast<size_t>(s)].p : L.position(id);
+  };
+
+  // 4. Stencils.
+  std::vector<std::vector<std::array<int64_t, 4>>> layer_tets(static_cast<size_t>(L.n[2]));
+  parallel_for(static_cast<long>(L.n[2]), 1, [&](long k0, long k1) {
+    for (int64_t k = k0; k < k1; ++k) {
+      auto& out = layer_tets[static_cast<size_t>(k)];
+      tets_of_layer(L, k, [&](int64_t a, int64_t b, int64_t c, int64_t d) {
+        const int64_t T[4] = {a, b, c, d};
+        int sg[4], nneg = 0, npos = 0;
+        for (int i = 0; i < 4; ++i) {
+          const double x = val[static_cast<size_t>(T[i])];
+          sg[i] = x < 0 ? -1 : (x > 0 ? 1 : 0);
+          nneg += sg[i] < 0;
+          npos += sg[i] > 0;
+        }
+        if (nneg == 0 && npos > 0) return;
+        const auto emit = [&](int64_t p, int64_t q, int64_t r, int64_t s) {
+          const Vec3 A = vertex_pos(p), B = vertex_pos(q), C = vertex_pos(r), D = vertex_pos(s);
+          const double vol = dot(B - A, cross(C - A, D - A));
+          if (vol > 0) out.push_back({p, q, r, s});
+          else if (vol < 0) out.push_back({p, r, q, s});
+          // vol == 0 only for degenerate input (cannot happen for a valid stencil)
+        };
+        if (npos == 0) {
+          emit(a, b, c, d);
+          return;
+        }
+        // The clipped polyhedron: boundary polygons, each with the "plane" it lies in
+        // (0..3 = lattice face opposite vertex i, 4 = the isosurface section).
+        struct Poly {
+          std::vector<int64_t> v;
+          int plane;
+        };
+        std::vector<Poly> polys;
+        std::map<int64_t, std::vector<int>> planes_of;  // polyhedron vertex -> planes it lies on
+        for (int i = 0; i < 4; ++i) {
+          if (sg[i] <= 0) {
+            for (int f = 0; f < 4; ++f)
+              if (f != i) planes_of[T[i]].push_back(f);
+            if (sg[i] == 0) planes_of[T[i]].push_back(4);
+          }
+        }
+        std::vector<int64_t> section;
+        for (int i = 0; i < 4; ++i)
+          for (int j = i + 1; j < 4; ++j)
+            if (sg[i] * sg[j] < 0) {
+              const int64_t cp = cut_id(T[i], T[j]);
+              section.push_back(cp);
+              for (int f = 0; f < 4; ++f)
+                if (f != i && f != j) planes_of[cp].push_back(f);
+              planes_of[cp].push_back(4);
+            }
+        for (int i = 0; i < 4; ++i)
+          if (sg[i] == 0) section.push_back(T[i]);
+        // Lattice faces, clipped.
+        for (int f = 0; f < 4; ++f) {
+          const int idx[3] = {(f + 1) % 4, (f + 2) % 4, (f + 3) % 4};
+          Poly p;
+          p.plane = f;
+          for (int s = 0; s < 3; ++s) {
+            const int x = idx[s], y = idx[(s + 1) % 3];
+            if (sg[x] <= 0) p.v.push_back(T[x]);
+            if (sg[x] * sg[y] < 0) p.v.push_back(cut_id(T[x], T[y]));
+          }
+          if (p.v.size() >= 3) polys.push_back(p);
+        }
+        // The isosurface section, ordered around its centroid.
+        if (section.size() >= 3) {
+          Vec3 cen{};
+          for (int64_t s : section) cen += vertex_pos(s);
+          cen = cen / static_cast<double>(section.size());
+          Vec3 inside{};
+          int ni = 0;
+          for (int i = 0; i < 4; ++i)
+            if (sg[i] < 0) {
+              inside += vertex_pos(T[i]);
+              ++ni;
+            }
+          const Vec3 nrm = normalized(cen - inside / ni);
+          const Vec3 e1 = normalized(vertex_pos(section[0]) - cen), e2 = cross(nrm, e1);
+          std::sort(section.begin(), section.end(), [&](int64_t x, int64_t y) {
+            const Vec3 px = vertex_pos(x) - cen, py = vertex_pos(y) - cen;
+            return std::atan2(dot(px, e2), dot(px, e1)) < std::atan2(dot(py, e2), dot(py, e1));
+          });
+          polys.push_back({section, 4});
+        }
+        // Parity rule for a quadrilateral on a lattice face: of its two lattice vertices (x, y),
+        // if they form the face's long edge the diagonal touches the even one; otherwise one of
+        // them (x) is the end of the long edge through the positive vertex: the diagonal touches
+        // x if x is even, else the cut point on that long edge.
+        const auto quad_diagonal_vertex = [&](const Poly& p) -> int64_t {
+          std::vector<int64_t> lat;
+          for (int64_t x : p.v)
+            if (x < NV) lat.push_back(x);
+          const int64_t x = lat[0], y = lat[1];
+          if (L.is_centre(x) == L.is_centre(y)) return L.parity(x) == 0 ? x : y;  // long edge xy
+          // The positive vertex of the face:
+          int64_t pv = -1;
+          for (int i = 0; i < 4; ++i)
+            if (i != p.plane && sg[i] > 0) pv = T[i];
+          const int64_t e = L.is_centre(x) == L.is_centre(pv) ? x : y;  // (e, pv) is long
+          return L.parity(e) == 0 ? e : cut_id(e, pv);
+        };
+        // Triangulate polygons; the apex must not lie in the plane of a triangle it is not in.
+        const auto triangulate = [&](const Poly& p, int64_t through) {
+          std::vector<std::array<int64_t, 3>> tris;
+          const size_t n = p.v.size();
+          size_t s0 = 0;
+          for (size_t i = 0; i < n; ++i)
+            if (p.v[i] == through) s0 = i;
+          for (size_t i = 1; i + 1 < n; ++i) tris.push_back({p.v[s0], p.v[(s0 + i) % n], p.v[(s0 + i + 1) % n]});
+          return tris;
+        };
+        std::vector<int64_t> candidates;
+        for (const auto& [v, pl] : planes_of) candidates.push_back(v);
+        // Prefer negative lattice vertices as apex, then the rest, in id order.
+        std::stable_sort(candidates.begin(), candidates.end(), [&](int64_t x, int64_t y) {
+          const bool nx = x < NV && val[static_cast<size_t>(x)] < 0, ny = y < NV && val[static_cast<size_t>(y)] < 0;
+          return nx > ny;
+        });
+        for (int64_t apex : candidates) {
+          const auto& apl = planes_of[apex];
+          bool ok = true;
+          std::vector<std::array<int64_t, 3>> tris;
+          for (const auto& p : polys) {
+            int64_t through = p.v[0];
+            const bool has_apex = std::find(p.v.begin(), p.v.end(), apex) != p.v.end();
+            if (p.plane < 4 && p.v.size() == 4) {
+              through = quad_diagonal_vertex(p);
+              if (has_apex && through != apex) {
+                // Is the apex on the diagonal? The diagonal joins `through` and its opposite.
+                const auto it = std::find(p.v.begin(), p.v.end(), through);
+                const int64_t opposite = p.v[static_cast<size_t>(((it - p.v.begin()) + 2) % 4)];
+                if (opposite != apex) {
+                  ok = false;
+                  break;
+                }
+              }
+            } else if (has_apex) {
+              through = apex;
+            }
+            for (const auto& t : triangulate(p, through)) {
+              if (t[0] == apex || t[1] == apex || t[2] == apex) continue;
+              if (std::find(apl.begin(), apl.end(), p.plane) != apl.end()) {
+                ok = false;
+                break;
+              }
+              tris.push_back(t);
+            }
+            if (!ok) break;
+          }
+          if (!ok) continue;
+          for (const auto& t : tris) emit(apex, t[0], t[1], t[2]);
+          return;
+        }
+        throw std::logic_error("isosurface stuffing: no valid stencil apex");
+      });
+    }
+  });
+
+  // 5. Compact: used vertices only, in order of first use.
+  TetMesh m;
+  std::vector<int32_t> remap(static_cast<size_t>(NV + static_cast<int64_t>(live.size())), -1);
+  for (const auto& lt : layer_tets)
+    for (const auto& t : lt) {
+      std::array<int32_t, 4> o{};
+      for (int i = 0; i < 4; ++i) {
+        auto& r = remap[static_cast<size_t>(t[static_cast<size_t>(i)])];
+        if (r < 0) {
+          r = static_cast<int32_t>(m.vertices.size());
+          m.vertices.push_back(vertex_pos(t[static_cast<size_t>(i)]));
+        }
+        o[static_cast<size_t>(i)] = r;
+      }
+      m.tets.push_back(o);
+    }
+  if (m.tets.empty()) throw EmptyResult("empty domain: isosurface stuffing produced no tetrahedra");
+  m.tet_labels.assign(m.tets.size(), 0);
+  // Boundary faces: faces of exactly one tetrahedron, oriented outward.
+  struct Face {
+    std::array<int32_t, 3> sorted;
+    std::array<int32_t, 3> oriented;
+  };
+  std::vector<Face> faces;
+  faces.reserve(m.tets.size() * 4);
+  static constexpr int kFace[4][3] = {{1, 3, 2}, {0, 2, 3}, {0, 3, 1}, {0, 1, 2}};
+  for (const auto& t : m.tets)
+    for (const auto& f : kFace) {
+      Face F2;
+      F2.oriented = {t[static_cast<size_t>(f[0])], t[static_cast<size_t>(f[1])], t[static_cast<size_t>(f[2])]};
+      F2.sorted = F2.oriented;
+      std::sort(F2.sorted.begin(), F2.sorted.end());
+      faces.push_back(F2);
+    }
+  std::sort(faces.begin(), faces.end(), [](const Face& a, const Face& b) { return a.sorted < b.sorted; });
+  for (size_t i = 0; i < faces.size();) {
+    size_t j = i + 1;
+    while (j < faces.size() && faces[j].sorted == faces[i].sorted) ++j;
+    if (j - i == 1) m.boundary.push_back(faces[i].oriented);
+    i = j;
+  }
+  m.boundary_tags.assign(m.boundary.size(), 0);
+  return m;
+}
+
+std::array<double, 6> dihedral_angles(const Vec3& a, const Vec3& b, const Vec3& c, const Vec3& d) {
+  const Vec3 p[4] = {a, b, c, d};
+  // Outward face normals n_i of the face opposite vertex i; the dihedral angle at edge (i, j) is
+  // pi - angle(n_k, n_l) where k, l are the other two vertices' faces.
+  Vec3 n[4];
+  for (int i = 0; i < 4; ++i) {
+    const Vec3 &q0 = p[(i + 1) % 4], &q1 = p[(i + 2) % 4], &q2 = p[(i + 3) % 4];
+    Vec3 nn = normalized(cross(q1 - q0, q2 - q0));
+    if (dot(nn, p[i] - q0) > 0) nn = -nn;
+    n[i] = nn;
+  }
+  std::array<double, 6> out{};
+  int e = 0;
+  for (int i = 0; i < 4; ++i)
+    for (int j = i + 1; j < 4; ++j) {
+      // Edge (i, j) is shared by the faces opposite the other two vertices k, l.
+      int k = -1, l = -1;
+      for (int x = 0; x < 4; ++x)
+        if (x != i && x != j) (k < 0 ? k : l) = x;
+      out[static_cast<size_t>(e++)] = 180.0 - std::acos(std::clamp(dot(n[k], n[l]), -1.0, 1.0)) * 180.0 / M_PI;
+    }
+  return out;
+}
+
+TetQuality tet_quality(const TetMesh& m) {
+  TetQuality q;
+  for (const auto& t : m.tets) {
+    const Vec3 &a = m.vertices[static_cast<size_t>(t[0])], &b = m.vertices[static_cast<size_t>(t[1])],
+               &c = m.vertices[static_cast<size_t>(t[2])], &d = m.vertices[static_cast<size_t>(t[3])];
+    const double vol = dot(b - a, cross(c - a, d - a)) / 6.0;
+    if (vol < 0) ++q.inverted;
+    if (std::abs(vol) < 1e-12) ++q.degenerate;
+    q.volume_mm3 += vol;
+    for (double x : dihedral_angles(a, b, c, d)) {
+      q.min_dihedral_deg = std::min(q.min_dihedral_deg, x);
+      q.max_dihedral_deg = std::max(q.max_dihedral_deg, x);
+      ++q.dihedral_histogram[static_cast<size_t>(std::clamp(static_cast<int>(x / 10.0), 0, 17))];
+    }
+    // Radius ratio: 3 r_in / R_circ.
+    const double A = 0.5 * (norm(cross(b - a, c - a)) + norm(cross(b - a, d - a)) + norm(cross(c - a, d - a)) + norm(cross(c - b, d - b)));
+    const double rin = 3.0 * std::abs(vol) / A;
+    const Vec3 u = b - a, v = c - a, w = d - a;
+    const Vec3 cc = (norm2(u) * cross(v, w) + norm2(v) * cross(w, u) + norm2(w) * cross(u, v)) / (2.0 * dot(u, cross(v, w)));
+    q.min_radius_ratio = std::min(q.min_radius_ratio, 3.0 * rin / norm(cc));
+  }
+  return q;
+}
+
+SurfaceMesh boundary_surface(const TetMesh& m) {
+  SurfaceMesh s;
+  std::vector<int32_t> remap(m.vertices.size(), -1);
+  for (size_t i = 0; i < m.boundary.size(); ++i) {
+    std::array<int32_t, 3> t{};
+    for (int k = 0; k < 3; ++k) {
+      auto& r = remap[static_cast<size_t>(m.boundary[i][static_cast<size_t>(k)])];
+      if (r < 0) {
+        r = static_cast<int32_t>(s.vertices.size());
+        s.vertices.push_back(m.vertices[static_cast<size_t>(m.boundary[i][static_cast<size_t>(k)])]);
+      }
+      t[static_cast<size_t>(k)] = r;
+    }
+    s.triangles.push_back(t);
+    s.labels.push_back(m.boundary_tags.empty() ? 0 : m.boundary_tags[i]);
+  }
+  s.normals = vertex_normals(s);
+  return s;
+}
+
+}  // namespace heartmesh

@@ -1,0 +1,109 @@
+#include <gtest/gtest.h>
+
+#include "helpers.h"
+#include "heartmesh/error.h"
+#include "heartmesh/parallel.h"
+#include "heartmesh/stuff.h"
+
+using namespace heartmesh;
+
+namespace {
+
+Field ball(double r) {
+  return {[r](const Vec3& p) { return norm(p) - r; }, {-r, -r, -r}, {r, r, r}};
+}
+Field torus(double R, double r) {
+  return {[R, r](const Vec3& p) {
+            const double q = std::sqrt(p.x * p.x + p.y * p.y) - R;
+            return std::sqrt(q * q + p.z * p.z) - r;
+          },
+          {-R - r, -R - r, -r}, {R + r, R + r, r}};
+}
+/// The seed's capped cylinder: radius r, length 2 l along z, flat caps.
+Field capped_cylinder(double r, double l) {
+  return {[r, l](const Vec3& p) {
+            const double dr = std::sqrt(p.x * p.x + p.y * p.y) - r, dz = std::abs(p.z) - l;
+            const double out = std::sqrt(std::max(dr, 0.0) * std::max(dr, 0.0) + std::max(dz, 0.0) * std::max(dz, 0.0));
+            return out + std::min(std::max(dr, dz), 0.0);
+          },
+          {-r, -r, -l}, {r, r, l}};
+}
+
+struct Case {
+  const char* name;
+  Field field;
+  double volume;
+};
+
+void check_mesh(const TetMesh& m, const StuffParams& p, double lo_deg, double hi_deg, double exact, double vol_tol) {
+  const TetQuality q = tet_quality(m);
+  std::printf("  %zu tets, dihedral [%.2f, %.2f] deg, radius ratio >= %.3f, volume %.1f (exact %.1f)\n", m.tets.size(),
+              q.min_dihedral_deg, q.max_dihedral_deg, q.min_radius_ratio, q.volume_mm3, exact);
+  EXPECT_EQ(q.inverted, 0);
+  EXPECT_EQ(q.degenerate, 0);
+  EXPECT_GE(q.min_dihedral_deg, lo_deg) << "alpha " << p.alpha_long << "/" << p.alpha_short;
+  EXPECT_LE(q.max_dihedral_deg, hi_deg);
+  EXPECT_NEAR(q.volume_mm3, exact, vol_tol * exact);
+  const SurfaceCheck c = check_surface(boundary_surface(m));
+  EXPECT_TRUE(c.watertight()) << c.boundary_edges << " open, " << c.nonmanifold_edges << " non-manifold";
+  EXPECT_TRUE(c.oriented());
+}
+
+}  // namespace
+
+class StuffShapes : public ::testing::TestWithParam<int> {};
+
+TEST_P(StuffShapes, AnglesWithinTheProvenBoundsAndVolumeWithinOnePercent) {
+  const double R = 10;
+  std::vector<Case> cases = {
+      {"ball", ball(R), 4.0 / 3.0 * M_PI * R * R * R},
+      {"torus", torus(8, 3), 2 * M_PI * M_PI * 8 * 9},
+      {"capped cylinder", capped_cylinder(5, 12), M_PI * 25 * 24},
+      {"thin shell", interval_field(ball(10), -3.0, 0.0), 4.0 / 3.0 * M_PI * (1000 - 343)},
+  };
+  const Case& c = cases[size_t(GetParam())];
+  for (const char* preset : {"angles-10.7", "angles-8.9"}) {
+    StuffParams p = stuff_preset(preset);
+    const bool first = std::string(preset) == "angles-10.7";
+    p.spacing_mm = 0.4;
+    SCOPED_TRACE(std::string(c.name) + " " + preset);
+    const TetMesh m = stuff(c.field, p);
+    check_mesh(m, p, first ? 10.7 : 8.9, first ? 164.8 : 158.8, c.volume, 0.01);
+  }
+}
+
+INSTANTIATE_TEST_SUITE_P(Analytic, StuffShapes, ::testing::Values(0, 1, 2, 3));
+
+TEST(Stuff, GridFieldTrilinearBall) {
+  const Grid g = test::cube_grid(40, 0.5, {-10, -10, -10});
+  Volume v(g);
+  for (int64_t k = 0; k < 40; ++k)
+    for (int64_t j = 0; j < 40; ++j)
+      for (int64_t i = 0; i < 40; ++i) v.at(i, j, k) = float(norm(g.to_physical({double(i), double(j), double(k)})) - 7.0);
+  StuffParams p;
+  p.spacing_mm = 0.5;
+  const TetMesh m = stuff(grid_field(v), p);
+  check_mesh(m, p, 10.7, 164.8, 4.0 / 3.0 * M_PI * 343, 0.015);
+}
+
+TEST(Stuff, SameMeshWhateverTheThreadCount) {
+  StuffParams p;
+  p.spacing_mm = 0.8;
+  set_thread_count(1);
+  const TetMesh a = stuff(torus(6, 2), p);
+  set_thread_count(0);
+  const TetMesh b = stuff(torus(6, 2), p);
+  EXPECT_EQ(a.tets, b.tets);
+}
+
+TEST(Stuff, BadInput) {
+  StuffParams p;
+  p.spacing_mm = 0;
+  EXPECT_THROW(stuff(ball(5), p), InvalidParameter);
+  p.spacing_mm = 1e-4;
+  EXPECT_THROW(stuff(ball(5), p), ResourceError);
+  p.spacing_mm = 1;
+  EXPECT_THROW(stuff(Field{[](const Vec3&) { return 1.0; }, {0, 0, 0}, {5, 5, 5}}, p), EmptyResult);
+  EXPECT_THROW(stuff(Field{[](const Vec3& x) { return x.x > 2 ? std::nan("") : -1.0; }, {0, 0, 0}, {5, 5, 5}}, p), InvalidInput);
+  EXPECT_THROW(stuff_preset("best"), InvalidParameter);
+}
