@@ -12,7 +12,7 @@ packages=(
   libpng-dev zlib1g-dev                      # report pictures
   libgtest-dev libgmock-dev libbenchmark-dev # tests and benchmarks
   libvtk9-dev                                # bench only: VTK flying edges for comparison
-  gmsh python3-vtk9 python3-numpy            # real readers that check our exports in tests
+  gmsh python3-gmsh python3-vtk9 python3-numpy  # real readers that check our exports in tests
 )
 
 missing=()

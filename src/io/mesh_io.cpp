@@ -1,0 +1,139 @@
+#include "heartmesh/mesh_io.h"
+
+#include <fstream>
+#include <map>
+#include <set>
+
+#include "core/atomic_file.h"
+#include "heartmesh/error.h"
+#include "heartmesh/labels.h"
+
+namespace heartmesh {
+namespace fs = std::filesystem;
+namespace {
+
+std::string region_name(int l) { return std::string(label_name(l)); }
+std::string tag_name(int t) {
+  if (t == kEpicardiumTag) return "epicardium";
+  if (t > kEndocardiumTag && t < kEndocardiumTag + 10) return "endocardium_" + std::string(label_name(t - kEndocardiumTag));
+  return "boundary_" + std::to_string(t);
+}
+
+void write_vtu(const TetMesh& m, std::ostream& os) {
+  os.precision(10);
+  os << "<?xml version=\"1.0\"?>\n<VTKFile type=\"UnstructuredGrid\" version=\"1.0\" byte_order=\"LittleEndian\" header_type=\"UInt64\">\n"
+     << "<UnstructuredGrid>\n<Piece NumberOfPoints=\"" << m.vertices.size() << "\" NumberOfCells=\"" << m.tets.size() << "\">\n"
+     << "<Points><DataArray type=\"Float64\" NumberOfComponents=\"3\" format=\"ascii\">\n";
+  for (const auto& v : m.vertices) os << v.x << " " << v.y << " " << v.z << "\n";
+  os << "</DataArray></Points>\n<Cells><DataArray type=\"Int64\" Name=\"connectivity\" format=\"ascii\">\n";
+  for (const auto& t : m.tets) os << t[0] << " " << t[1] << " " << t[2] << " " << t[3] << "\n";
+  os << "</DataArray><DataArray type=\"Int64\" Name=\"offsets\" format=\"ascii\">\n";
+  for (size_t i = 0; i < m.tets.size(); ++i) os << 4 * (i + 1) << "\n";
+  os << "</DataArray><DataArray type=\"UInt8\" Name=\"types\" format=\"ascii\">\n";
+  for (size_t i = 0; i < m.tets.size(); ++i) os << "10\n";
+  os << "</DataArray></Cells>\n<CellData Scalars=\"label\"><DataArray type=\"Int32\" Name=\"label\" format=\"ascii\">\n";
+  for (size_t i = 0; i < m.tets.size(); ++i) os << (m.tet_labels.empty() ? 0 : m.tet_labels[i]) << "\n";
+  os << "</DataArray></CellData>\n</Piece>\n</UnstructuredGrid>\n</VTKFile>\n";
+}
+
+void write_msh(const TetMesh& m, std::ostream& os) {
+  os.precision(12);
+  std::map<int, std::vector<size_t>> by_label, by_tag;
+  for (size_t i = 0; i < m.tets.size(); ++i) by_label[m.tet_labels.empty() ? 0 : m.tet_labels[i]].push_back(i);
+  for (size_t i = 0; i < m.boundary.size(); ++i) by_tag[m.boundary_tags.empty() ? 0 : m.boundary_tags[i]].push_back(i);
+  Vec3 lo{1e300, 1e300, 1e300}, hi{-1e300, -1e300, -1e300};
+  for (const auto& v : m.vertices)
+    for (int a = 0; a < 3; ++a) {
+      lo[a] = std::min(lo[a], v[a]);
+      hi[a] = std::max(hi[a], v[a]);
+    }
+  os << "$MeshFormat\n4.1 0 8\n$EndMeshFormat\n$PhysicalNames\n" << by_label.size() + by_tag.size() << "\n";
+  // Physical tags: volumes use label + 1 (Gmsh tags must be > 0), surfaces use 100 + tag.
+  for (const auto& [l, v] : by_label) os << "3 " << l + 1 << " \"" << region_name(l) << "\"\n";
+  for (const auto& [t, v] : by_tag) os << "2 " << 100 + t << " \"" << tag_name(t) << "\"\n";
+  os << "$EndPhysicalNames\n$Entities\n0 0 " << by_tag.size() << " " << by_label.size() << "\n";
+  const auto box = [&] { os << lo.x << " " << lo.y << " " << lo.z << " " << hi.x << " " << hi.y << " " << hi.z; };
+  int e = 1;
+  for (const auto& [t, v] : by_tag) {
+    os << e++ << " ";
+    box();
+    os << " 1 " << 100 + t << " 0\n";
+  }
+  e = 1;
+  for (const auto& [l, v] : by_label) {
+    os << e++ << " ";
+    box();
+    os << " 1 " << l + 1 << " 0\n";
+  }
+  os << "$EndEntities\n$Nodes\n1 " << m.vertices.size() << " 1 " << m.vertices.size() << "\n3 1 0 " << m.vertices.size() << "\n";
+  for (size_t i = 0; i < m.vertices.size(); ++i) os << i + 1 << "\n";
+  for (const auto& v : m.vertices) os << v.x << " " << v.y << " " << v.z << "\n";
+  const size_t ne = m.tets.size() + m.boundary.size();
+  os << "$EndNodes\n$Elements\n" << by_label.size() + by_tag.size() << " " << ne << " 1 " << ne << "\n";
+  size_t id = 1;
+  e = 1;
+  for (const auto& [t, v] : by_tag) {
+    os << "2 " << e++ << " 2 " << v.size() << "\n";
+    for (size_t i : v) os << id++ << " " << m.boundary[i][0] + 1 << " " << m.boundary[i][1] + 1 << " " << m.boundary[i][2] + 1 << "\n";
+  }
+  e = 1;
+  for (const auto& [l, v] : by_label) {
+    os << "3 " << e++ << " 4 " << v.size() << "\n";
+    for (size_t i : v)
+      os << id++ << " " << m.tets[i][0] + 1 << " " << m.tets[i][1] + 1 << " " << m.tets[i][2] + 1 << " " << m.tets[i][3] + 1 << "\n";
+  }
+  os << "$EndElements\n";
+}
+
+void write_medit(const TetMesh& m, std::ostream& os) {
+  os.precision(12);
+  os << "MeshVersionFormatted 2\nDimension 3\nVertices\n" << m.vertices.size() << "\n";
+  for (const auto& v : m.vertices) os << v.x << " " << v.y << " " << v.z << " 0\n";
+  os << "Triangles\n" << m.boundary.size() << "\n";
+  for (size_t i = 0; i < m.boundary.size(); ++i)
+    os << m.boundary[i][0] + 1 << " " << m.boundary[i][1] + 1 << " " << m.boundary[i][2] + 1 << " "
+       << (m.boundary_tags.empty() ? 0 : m.boundary_tags[i]) << "\n";
+  os << "Tetrahedra\n" << m.tets.size() << "\n";
+  for (size_t i = 0; i < m.tets.size(); ++i)
+    os << m.tets[i][0] + 1 << " " << m.tets[i][1] + 1 << " " << m.tets[i][2] + 1 << " " << m.tets[i][3] + 1 << " "
+       << (m.tet_labels.empty() ? 0 : m.tet_labels[i]) << "\n";
+  os << "End\n";
+}
+
+void write_to(const fs::path& path, const std::function<void(std::ostream&)>& f) {
+  write_atomically(path, [&](const fs::path& tmp) {
+    std::ofstream os(tmp);
+    if (!os) throw IoError("cannot open " + path.string() + " for writing");
+    f(os);
+    os.flush();
+    if (!os) throw IoError("cannot write " + path.string());
+  });
+}
+
+}  // namespace
+
+void write_tet_mesh(const TetMesh& m, const fs::path& path) {
+  if (m.tets.empty()) throw EmptyResult("refusing to write an empty tetrahedral mesh to " + path.string());
+  const std::string ext = full_extension(path);
+  if (ext == ".vtu") return write_to(path, [&](std::ostream& os) { write_vtu(m, os); });
+  if (ext == ".msh") return write_to(path, [&](std::ostream& os) { write_msh(m, os); });
+  if (ext == ".mesh") return write_to(path, [&](std::ostream& os) { write_medit(m, os); });
+  if (ext == ".elem" || ext == ".pts") {
+    const fs::path base = fs::path(path).replace_extension("");
+    write_to(fs::path(base).concat(".pts"), [&](std::ostream& os) {
+      os.precision(10);
+      os << m.vertices.size() << "\n";
+      for (const auto& v : m.vertices) os << 1000 * v.x << " " << 1000 * v.y << " " << 1000 * v.z << "\n";
+    });
+    write_to(fs::path(base).concat(".elem"), [&](std::ostream& os) {
+      os << m.tets.size() << "\n";
+      for (size_t i = 0; i < m.tets.size(); ++i)
+        os << "Tt " << m.tets[i][0] << " " << m.tets[i][1] << " " << m.tets[i][2] << " " << m.tets[i][3] << " "
+           << (m.tet_labels.empty() ? 0 : m.tet_labels[i]) << "\n";
+    });
+    return;
+  }
+  throw IoError("unknown tetrahedral mesh format '" + ext + "' for " + path.string() + " (use .vtu, .msh, .mesh or .elem)");
+}
+
+}  // namespace heartmesh

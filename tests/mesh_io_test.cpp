@@ -1,0 +1,104 @@
+// Tetrahedral mesh exports, read back by real readers (VTK's and Gmsh's Python modules).
+#include <gtest/gtest.h>
+
+#include <fstream>
+#include <map>
+
+#include "helpers.h"
+#include "heartmesh/error.h"
+#include "heartmesh/labels.h"
+#include "heartmesh/mesh_io.h"
+
+using namespace heartmesh;
+using namespace heartmesh::test;
+
+namespace {
+
+std::map<std::string, std::string> read_back(const std::string& kind, const std::filesystem::path& p) {
+  const std::string cmd = "/usr/bin/python3 " + std::string(HEARTMESH_SOURCE_DIR) + "/tests/read_back.py " + kind + " " + p.string() + " 2>&1";
+  FILE* f = ::popen(cmd.c_str(), "r");
+  std::map<std::string, std::string> out;
+  char line[65536];
+  while (std::fgets(line, sizeof line, f)) {
+    std::string s(line);
+    while (!s.empty() && (s.back() == '\n' || s.back() == '\r')) s.pop_back();
+    const auto eq = s.find('=');
+    if (eq != std::string::npos) out[s.substr(0, eq)] = s.substr(eq + 1);
+    else out["output"] += s + "\n";
+  }
+  ::pclose(f);
+  return out;
+}
+
+/// Two labelled halves of a ball, boundary tagged by half.
+TetMesh labelled_ball() {
+  StuffParams p;
+  p.spacing_mm = 1.5;
+  TetMesh m = stuff({[](const Vec3& x) { return norm(x) - 6; }, {-6, -6, -6}, {6, 6, 6}}, p);
+  for (size_t i = 0; i < m.tets.size(); ++i) m.tet_labels[i] = m.vertices[size_t(m.tets[i][0])].x < 0 ? kLV : kRV;
+  for (size_t i = 0; i < m.boundary.size(); ++i) m.boundary_tags[i] = m.vertices[size_t(m.boundary[i][0])].x < 0 ? kEndocardiumTag + kLV : kEpicardiumTag;
+  return m;
+}
+
+}  // namespace
+
+TEST(MeshIo, VtuReadByVtk) {
+  TempDir dir;
+  const TetMesh m = labelled_ball();
+  write_tet_mesh(m, dir / "m.vtu");
+  auto r = read_back("vtu", dir / "m.vtu");
+  EXPECT_EQ(r["cells"], std::to_string(m.tets.size())) << r["output"];
+  EXPECT_EQ(r["points"], std::to_string(m.vertices.size()));
+  EXPECT_EQ(r["label_array"], "1");
+  EXPECT_EQ(r["labels"], "1,2");
+}
+
+TEST(MeshIo, MshReadByGmshWithPhysicalGroups) {
+  TempDir dir;
+  const TetMesh m = labelled_ball();
+  write_tet_mesh(m, dir / "m.msh");
+  auto r = read_back("msh", dir / "m.msh");
+  EXPECT_EQ(r["elements"], std::to_string(m.tets.size() + m.boundary.size())) << r["output"];
+  EXPECT_EQ(r["groups"], "2:111:endocardium_LV,2:120:epicardium,3:2:LV,3:3:RV") << r["output"];
+}
+
+TEST(MeshIo, OpenCarpAndMeditCountsMatch) {
+  TempDir dir;
+  const TetMesh m = labelled_ball();
+  write_tet_mesh(m, dir / "m.elem");
+  write_tet_mesh(m, dir / "m.mesh");
+  std::ifstream pts(dir / "m.pts"), elem(dir / "m.elem");
+  size_t np = 0, ne = 0;
+  pts >> np;
+  elem >> ne;
+  EXPECT_EQ(np, m.vertices.size());
+  EXPECT_EQ(ne, m.tets.size());
+  std::string tt;
+  int a, b, c, d, region;
+  elem >> tt >> a >> b >> c >> d >> region;
+  EXPECT_EQ(tt, "Tt");
+  EXPECT_TRUE(region == kLV || region == kRV);
+  std::ifstream medit(dir / "m.mesh");
+  std::string word;
+  size_t tets = 0;
+  while (medit >> word)
+    if (word == "Tetrahedra") medit >> tets;
+  EXPECT_EQ(tets, m.tets.size());
+}
+
+TEST(MeshIo, SurfaceVtpReadByVtk) {
+  TempDir dir;
+  const TetMesh m = labelled_ball();
+  const SurfaceMesh s = boundary_surface(m);
+  write_surface(s, dir / "b.vtp");
+  auto r = read_back("vtp", dir / "b.vtp");
+  EXPECT_EQ(r["cells"], std::to_string(s.triangles.size())) << r["output"];
+  EXPECT_EQ(r["label_array"], "1");
+}
+
+TEST(MeshIo, BadInput) {
+  TempDir dir;
+  EXPECT_THROW(write_tet_mesh(TetMesh{}, dir / "e.vtu"), EmptyResult);
+  EXPECT_THROW(write_tet_mesh(labelled_ball(), dir / "e.xyz"), IoError);
+  EXPECT_FALSE(std::filesystem::exists(dir / "e.vtu"));
+}

@@ -1,0 +1,37 @@
+"""Reads heartmesh exports with real readers and prints what they found, one key=value per line.
+Usage: read_back.py vtu FILE | msh FILE | vtp FILE   (run with Debian's /usr/bin/python3)"""
+import sys
+
+kind, path = sys.argv[1], sys.argv[2]
+if kind == "vtu":
+    import vtk
+    r = vtk.vtkXMLUnstructuredGridReader()
+    r.SetFileName(path)
+    r.Update()
+    g = r.GetOutput()
+    lab = g.GetCellData().GetArray("label")
+    print("cells=%d" % g.GetNumberOfCells())
+    print("points=%d" % g.GetNumberOfPoints())
+    print("label_array=%d" % (1 if lab is not None else 0))
+    if lab is not None:
+        print("labels=%s" % ",".join(str(int(v)) for v in sorted({lab.GetValue(i) for i in range(lab.GetNumberOfTuples())})))
+elif kind == "vtp":
+    import vtk
+    r = vtk.vtkXMLPolyDataReader()
+    r.SetFileName(path)
+    r.Update()
+    g = r.GetOutput()
+    print("cells=%d" % g.GetNumberOfCells())
+    print("label_array=%d" % (1 if g.GetCellData().GetArray("label") is not None else 0))
+elif kind == "msh":
+    import gmsh
+    gmsh.initialize(["-v", "0"])
+    gmsh.open(path)
+    n = 0
+    for dim in (2, 3):
+        types, tags, _ = gmsh.model.mesh.getElements(dim)
+        n += sum(len(t) for t in tags)
+    print("elements=%d" % n)
+    groups = gmsh.model.getPhysicalGroups()
+    print("groups=%s" % ",".join("%d:%d:%s" % (d, t, gmsh.model.getPhysicalName(d, t)) for d, t in groups))
+    gmsh.finalize()
