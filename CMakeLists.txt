@@ -45,6 +45,7 @@ add_library(heartmesh STATIC
   src/surface/surface_ops.cpp
   src/flow/flow.cpp
   src/curate/curate.cpp
+  src/segment/segment.cpp
   src/stuff/stuff.cpp
   src/pipeline/recipe.cpp
   src/pipeline/pipeline.cpp

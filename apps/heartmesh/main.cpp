@@ -143,7 +143,7 @@ void cmd_demo(CLI::App& app) {
     write_volume(ph.ct, fs::path(out) / "phantom_ct.nii.gz");
     write_label_map(ph.labels, fs::path(out) / "phantom_truth.nii.gz");
     std::printf("phantom    %s (truth labels beside it)\n", (fs::path(out) / "phantom_ct.nii.gz").c_str());
-    run_pipeline(ph.ct, Recipe{}, out, Stage::Curate, [](const std::string& stage, double s) {
+    run_pipeline(ph.ct, Recipe{}, out, Stage::Segment, [](const std::string& stage, double s) {
       std::printf("%-10s %7.2f s\n", stage.c_str(), s);
     });
     std::printf("done: results in %s (summary.json lists them)\n", out.c_str());
@@ -160,6 +160,7 @@ int main(int argc, char** argv) {
   cmd_phantom(app);
   cmd_extract(app);
   cmd_run(app, "curate", Stage::Curate, "CT to curated heart: surface, flow, clusters, left/right parts");
+  cmd_run(app, "segment", Stage::Segment, "CT to six compartments (LV RV LA RA AO PA): surfaces, label map, recipe");
   cmd_demo(app);
   try {
     app.parse(argc, argv);

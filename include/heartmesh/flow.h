@@ -41,6 +41,9 @@ struct FlowComplex {
     double volume = 0;  ///< of its stable manifold (mm³)
     int64_t tet_count = 0;
     Vec3 centroid{};    ///< volume-weighted centroid of its stable manifold
+    /// Second moment of its stable manifold about the origin: sum over its tetrahedra of
+    /// volume * c c^T (c = tetrahedron centroid), mm^5. Gives shape (covariance) of unions.
+    Mat3 moment{{0, 0, 0, 0, 0, 0, 0, 0, 0}};
   };
   std::vector<Maximum> maxima;   ///< sorted by h descending (ties by tet id)
   std::vector<int32_t> manifold; ///< per t: the maximum whose stable manifold holds t, or -1
@@ -50,6 +53,7 @@ struct FlowComplex {
   struct Saddle {
     int32_t a, b;
     double h;
+    Vec3 at{};  ///< centre of the smallest enclosing ball of the widest shared triangle (mm)
   };
   std::vector<Saddle> saddles;
 

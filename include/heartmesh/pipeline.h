@@ -11,6 +11,7 @@
 
 #include "heartmesh/curate.h"
 #include "heartmesh/flow.h"
+#include "heartmesh/segment.h"
 #include "heartmesh/surface.h"
 #include "heartmesh/volume.h"
 
@@ -24,6 +25,10 @@ struct Recipe {
   std::optional<double> rho_clean;   ///< unset: plateau rule (curate.h)
   std::optional<double> rho_split;   ///< unset: last two-part split
   int keep_clusters = 1;
+  /// Segmentation: every kept atom's compartment, keyed by its maximum's centre (mm). Unset:
+  /// automatic (segment.h). Editing moves atoms between compartments.
+  std::optional<std::vector<PieceAssignment>> assignments;
+  bool totalsegmentator_labels = false;  ///< also write the label map in TotalSegmentator numbering
 
   nlohmann::json to_json() const;
   /// Throws InvalidInput on unknown keys or values of the wrong type.
@@ -32,7 +37,7 @@ struct Recipe {
 };
 
 /// Stages in order; run_pipeline stops after `until`.
-enum class Stage { Surface, Flow, Curate };
+enum class Stage { Surface, Flow, Curate, Segment };
 
 struct PipelineResult {
   Recipe recipe;  ///< with every automatic choice filled in
@@ -46,6 +51,6 @@ using StageLog = std::function<void(const std::string& stage, double seconds)>;
 /// under temporary names and renamed, and "summary.json" is written last, so a directory without
 /// it is not a finished run).
 PipelineResult run_pipeline(const Volume& ct, const Recipe& recipe, const std::filesystem::path& out_dir,
-                            Stage until = Stage::Curate, const StageLog& log = {});
+                            Stage until = Stage::Segment, const StageLog& log = {});
 
 }  // namespace heartmesh

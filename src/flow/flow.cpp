@@ -198,8 +198,11 @@ FlowComplex build_flow(const SurfaceMesh& surface, const FlowParams& params, Flo
       M.volume += vol;
       ++M.tet_count;
       const auto& T = fc.tets[static_cast<size_t>(tau)];
-      wsum += (fc.points[static_cast<size_t>(T[0])] + fc.points[static_cast<size_t>(T[1])] + fc.points[static_cast<size_t>(T[2])] +
-               fc.points[static_cast<size_t>(T[3])]) * (0.25 * vol);
+      const Vec3 tc = (fc.points[static_cast<size_t>(T[0])] + fc.points[static_cast<size_t>(T[1])] +
+                       fc.points[static_cast<size_t>(T[2])] + fc.points[static_cast<size_t>(T[3])]) * 0.25;
+      wsum += tc * vol;
+      for (int r = 0; r < 3; ++r)
+        for (int c = 0; c < 3; ++c) M.moment(r, c) += vol * tc[r] * tc[c];
       for (int i = 0; i < 4; ++i) {
         const int32_t s = fc.neighbors[static_cast<size_t>(tau)][static_cast<size_t>(i)];
         if (s < 0 || fc.manifold[static_cast<size_t>(s)] >= 0) continue;
@@ -226,10 +229,10 @@ FlowComplex build_flow(const SurfaceMesh& surface, const FlowParams& params, Flo
       const int32_t b = fc.manifold[static_cast<size_t>(s)];
       if (b < 0 || b == a || !fc.maxima[static_cast<size_t>(b)].in) continue;
       const auto& T = fc.tets[t];
-      const double h = smallest_enclosing_radius(fc.points[static_cast<size_t>(T[static_cast<size_t>((i + 1) % 4)])],
-                                                 fc.points[static_cast<size_t>(T[static_cast<size_t>((i + 2) % 4)])],
-                                                 fc.points[static_cast<size_t>(T[static_cast<size_t>((i + 3) % 4)])]);
-      pairs.push_back({std::min(a, b), std::max(a, b), h});
+      const Vec3& p0 = fc.points[static_cast<size_t>(T[static_cast<size_t>((i + 1) % 4)])];
+      const Vec3& p1 = fc.points[static_cast<size_t>(T[static_cast<size_t>((i + 2) % 4)])];
+      const Vec3& p2 = fc.points[static_cast<size_t>(T[static_cast<size_t>((i + 3) % 4)])];
+      pairs.push_back({std::min(a, b), std::max(a, b), smallest_enclosing_radius(p0, p1, p2), (p0 + p1 + p2) / 3.0});
     }
   }
   std::sort(pairs.begin(), pairs.end(), [](const auto& x, const auto& y) { return std::tie(x.a, x.b, y.h) < std::tie(y.a, y.b, x.h); });

@@ -54,19 +54,19 @@ struct Anatomy {
     blood[kLV] = {phantom::ellipsoid(lv_c, lv_semi)};
     lv_outer = phantom::ellipsoid(lv_c, lv_semi + Vec3{10, 10, 10});
     blood[kRV] = {phantom::ellipsoid({-12, -22, -15}, {32, 24, 34})};
-    blood[kLA] = {phantom::ellipsoid({22, 25, 40}, {20, 15, 15})};
-    blood[kRA] = {phantom::ellipsoid({-28, 8, 30}, {18, 18, 20})};
+    blood[kLA] = {phantom::ellipsoid({21.4, 20.8, 31}, {20, 15, 15})};
+    blood[kRA] = {phantom::ellipsoid({-26.9, 4.9, 26.2}, {18, 18, 20})};
     // Aorta: ascending from the root, an arch over the LA, descending beside the spine.
     const Vec3 asc{2, -5, 0}, desc{28, 62, 0};
     const double arch_z = 40;
     const Vec3 arch_c = (asc + desc) * 0.5 + Vec3{0, 0, arch_z};
     const double arch_R = 0.5 * norm(desc - asc);
-    blood[kAO] = {phantom::cylinder({asc.x, asc.y, 25}, {asc.x, asc.y, arch_z}, 13),
+    blood[kAO] = {phantom::cylinder({asc.x, asc.y, 17}, {asc.x, asc.y, arch_z}, 13),
                   phantom::torus_arc(arch_c, asc - desc, arch_R, 12),
                   phantom::cylinder({desc.x, desc.y, arch_z}, {desc.x, desc.y, -110}, 11)};
     // Pulmonary trunk with its bifurcation into left and right pulmonary arteries.
     const Vec3 bif{20, -25, 50};
-    blood[kPA] = {phantom::cylinder({8, -35, 25}, bif, 11), phantom::tube(bif, {47, -8, 58}, 8, 6),
+    blood[kPA] = {phantom::cylinder({6, -34, 21}, bif, 11), phantom::tube(bif, {47, -8, 58}, 8, 6),
                   phantom::tube(bif, {-18, -42, 72}, 8, 6)};
     valves = {{phantom::cylinder({20, 10, 5}, {22, 24, 35}, 10), kLA},      // mitral
               {phantom::cylinder({12, -2, 0}, {2, -5, 30}, 10), kAO},       // aortic
@@ -87,11 +87,12 @@ struct Anatomy {
           bone.back().add(phantom::tube(at(t0), at(t1), 5, 5));
         }
       }
-    // Thin vessels: coronary arteries from the aortic root, tapering pulmonary veins into the LA.
+    // Thin vessels: coronary arteries from the aortic root, thin tapering veins into the LA.
+    // Valve openings are short tunnels (the chambers nearly abut at each valve, as in patients).
     vessels = {phantom::tube({-8, -10, 28}, {-28, -32, 12}, 1.8, 1.5), phantom::tube({-28, -32, 12}, {-36, -30, -25}, 1.5, 1.0),
                phantom::tube({12, -12, 28}, {38, -18, 8}, 1.8, 1.5), phantom::tube({38, -18, 8}, {50, -2, -30}, 1.5, 1.0)};
     for (const Vec3& end : {Vec3{58, 40, 48}, Vec3{56, 36, 26}, Vec3{-10, 44, 50}, Vec3{-8, 40, 28}})
-      vessels.push_back(phantom::tube({22, 25, 40}, end, 5, 3));
+      vessels.push_back(phantom::tube({22, 25, 40}, end, 1.8, 1.2));
     bridge = {phantom::tube({8, 22, 38}, {-14, 12, 32}, 1.6, 1.6)};
     lungs = {phantom::ellipsoid({-72, 25, 0}, {42, 62, 95}), phantom::ellipsoid({72, 25, 0}, {42, 62, 95})};
     for (const auto& group : blood)

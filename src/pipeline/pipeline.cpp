@@ -5,6 +5,7 @@
 
 #include "core/atomic_file.h"
 #include "heartmesh/error.h"
+#include "heartmesh/labels.h"
 #include "heartmesh/preprocess.h"
 
 namespace heartmesh {
@@ -106,6 +107,41 @@ PipelineResult run_pipeline(const Volume& input, const Recipe& recipe_in, const 
                    {"split_sweep [rho, clusters, largest_ml, second_ml]", split_sweep}};
   write_json(S["curation"], out / "clusters.json");
   done("curate", w);
+  if (until == Stage::Curate) {
+    write_json(r.to_json(), out / "recipe.json");
+    write_json(S, out / "summary.json");
+    return res;
+  }
+
+  // Segmentation.
+  w = Stopwatch{};
+  SegmentParams sp;
+  sp.assignments = r.assignments;
+  const Segmentation seg = segment(fc, cur, sp);
+  r.assignments = seg.assignments;
+  const std::vector<int16_t> tl = seg.label_of_tet(fc);
+  const SurfaceMesh walls = compartment_surfaces(fc, tl);
+  write_surface(walls, out / "compartments.vtp");
+  write_surface(walls, out / "compartments.ply");
+  for (int l = kLV; l <= kPA; ++l) {
+    std::vector<char> keep(walls.triangles.size());
+    for (size_t t = 0; t < keep.size(); ++t) keep[t] = walls.labels[t] == l;
+    write_surface(select_triangles(walls, keep), out / ("inner_wall_" + std::string(label_name(l)) + ".ply"));
+  }
+  const LabelMap labels = rasterize_tets(fc, input.grid, tl);
+  write_label_map(labels, out / "labels.nii.gz");
+  write_json(label_table_json(false), out / "labels.json");
+  if (r.totalsegmentator_labels) {
+    write_label_map(to_totalsegmentator(labels), out / "labels_totalsegmentator.nii.gz");
+    write_json(label_table_json(true), out / "labels_totalsegmentator.json");
+  }
+  json comps = json::object();
+  for (int l = kLV; l <= kPA; ++l) {
+    const auto& c = seg.compartments[static_cast<size_t>(l)];
+    comps[std::string(label_name(l))] = {{"volume_ml", c.volume_ml}, {"area_mm2", c.area_mm2}, {"confidence", c.confidence}, {"atoms", c.pieces}};
+  }
+  S["segmentation"] = {{"compartments", comps}, {"warnings", seg.warnings}};
+  done("segment", w);
   write_json(r.to_json(), out / "recipe.json");
   write_json(S, out / "summary.json");
   return res;

@@ -14,12 +14,15 @@ json Recipe::to_json() const {
   j["rho_clean"] = rho_clean ? json(*rho_clean) : json(nullptr);
   j["rho_split"] = rho_split ? json(*rho_split) : json(nullptr);
   j["keep_clusters"] = keep_clusters;
+  j["totalsegmentator_labels"] = totalsegmentator_labels;
+  j["assignments"] = assignments ? assignments_to_json(*assignments) : json(nullptr);
   return j;
 }
 
 Recipe Recipe::from_json(const json& j) {
   if (!j.is_object()) throw InvalidInput("recipe must be a JSON object");
-  static const std::set<std::string> known = {"smooth_mm", "isovalue", "rho_clean", "rho_split", "keep_clusters"};
+  static const std::set<std::string> known = {"smooth_mm", "isovalue", "rho_clean", "rho_split", "keep_clusters",
+                                                "totalsegmentator_labels", "assignments"};
   for (const auto& [k, v] : j.items())
     if (!known.count(k)) throw InvalidInput("unknown recipe key '" + k + "'");
   Recipe r;
@@ -36,6 +39,11 @@ Recipe Recipe::from_json(const json& j) {
     if (*x < 1 || *x != std::floor(*x)) throw InvalidInput("recipe key 'keep_clusters' must be a positive integer");
     r.keep_clusters = static_cast<int>(*x);
   }
+  if (j.contains("totalsegmentator_labels")) {
+    if (!j["totalsegmentator_labels"].is_boolean()) throw InvalidInput("recipe key 'totalsegmentator_labels' must be true or false");
+    r.totalsegmentator_labels = j["totalsegmentator_labels"].get<bool>();
+  }
+  if (j.contains("assignments") && !j["assignments"].is_null()) r.assignments = assignments_from_json(j["assignments"]);
   return r;
 }
 

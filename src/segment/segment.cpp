@@ -1,0 +1,338 @@
+#include "heartmesh/segment.h"
+
+#include <algorithm>
+#include <cstdio>
+#include <cstdlib>
+#include <cmath>
+#include <map>
+#include <numeric>
+#include <set>
+
+#include "heartmesh/error.h"
+
+namespace heartmesh {
+namespace {
+
+enum Role { kVentricle = 0, kAtrium = 1, kVessel = 2 };
+
+/// Weighted undirected graph on the atoms of one side (local ids).
+struct AtomGraph {
+  std::vector<int32_t> atoms;                       // local -> maximum id
+  std::vector<double> volume;                       // mm³
+  std::vector<Vec3> centre;                         // maximum centres
+  std::vector<Mat3> moment;                         // second moments of the stable manifolds
+  std::vector<double> h;                            // distance-function value at the maximum (mm)
+  std::vector<std::vector<std::pair<int32_t, double>>> adj;  // (neighbour, weight = h²)
+  std::vector<std::vector<Vec3>> at;                         // saddle position per adjacency
+};
+
+AtomGraph side_graph(const FlowComplex& fc, const std::vector<char>& in_side) {
+  AtomGraph g;
+  std::vector<int32_t> local(fc.maxima.size(), -1);
+  for (size_t m = 0; m < fc.maxima.size(); ++m)
+    if (in_side[m]) {
+      local[m] = static_cast<int32_t>(g.atoms.size());
+      g.atoms.push_back(static_cast<int32_t>(m));
+      g.volume.push_back(fc.maxima[m].volume);
+      g.centre.push_back(fc.maxima[m].centroid);
+      g.moment.push_back(fc.maxima[m].moment);
+      g.h.push_back(fc.maxima[m].h);
+    }
+  g.adj.resize(g.atoms.size());
+  g.at.resize(g.atoms.size());
+  for (const auto& s : fc.saddles) {
+    const int32_t a = local[static_cast<size_t>(s.a)], b = local[static_cast<size_t>(s.b)];
+    if (a < 0 || b < 0) continue;
+    g.adj[static_cast<size_t>(a)].push_back({b, s.h * s.h});
+    g.adj[static_cast<size_t>(b)].push_back({a, s.h * s.h});
+    g.at[static_cast<size_t>(a)].push_back(s.at);
+    g.at[static_cast<size_t>(b)].push_back(s.at);
+  }
+  return g;
+}
+
+/// Seeded watershed on the saddle graph: saddles by decreasing width join components, except
+/// two components holding different seeds. Each atom ends in the component of the seed reached
+/// by its widest path; the boundary between two seeds is the narrowest passage on the widest path
+/// between them (a cut of the merge hierarchy). Returns the seed index per atom (-1 unreached).
+std::vector<int32_t> watershed(const AtomGraph& g, const std::vector<int32_t>& seeds) {
+  const size_t n = g.atoms.size();
+  std::vector<int32_t> parent(n), label(n, -1);
+  std::iota(parent.begin(), parent.end(), 0);
+  for (size_t s = 0; s < seeds.size(); ++s) label[static_cast<size_t>(seeds[s])] = static_cast<int32_t>(s);
+  const auto find = [&](int32_t x) {
+    while (parent[static_cast<size_t>(x)] != x) x = parent[static_cast<size_t>(x)] = parent[static_cast<size_t>(parent[static_cast<size_t>(x)])];
+    return x;
+  };
+  struct E {
+    double w;
+    int32_t a, b;
+  };
+  std::vector<E> edges;
+  for (size_t a = 0; a < n; ++a)
+    for (const auto& [b, w] : g.adj[a])
+      if (static_cast<int32_t>(a) < b) edges.push_back({w, static_cast<int32_t>(a), b});
+  std::sort(edges.begin(), edges.end(), [](const E& x, const E& y) { return x.w != y.w ? x.w > y.w : std::tie(x.a, x.b) < std::tie(y.a, y.b); });
+  for (const E& e : edges) {
+    const int32_t ra = find(e.a), rb = find(e.b);
+    if (ra == rb) continue;
+    const int32_t la = label[static_cast<size_t>(ra)], lb = label[static_cast<size_t>(rb)];
+    if (la >= 0 && lb >= 0 && la != lb) continue;
+    const int32_t root = std::min(ra, rb), child = std::max(ra, rb);
+    parent[static_cast<size_t>(child)] = root;
+    label[static_cast<size_t>(root)] = std::max(la, lb);
+  }
+  std::vector<int32_t> out(n);
+  for (size_t a = 0; a < n; ++a) out[a] = label[static_cast<size_t>(find(static_cast<int32_t>(a)))];
+  return out;
+}
+
+/// The widest passage between the regions of seeds i and j (0 when they do not touch).
+double boundary_width(const AtomGraph& g, const std::vector<int32_t>& region, int32_t i, int32_t j) {
+  double best = 0;
+  for (size_t a = 0; a < g.atoms.size(); ++a)
+    for (const auto& [b, w] : g.adj[a])
+      if ((region[a] == i && region[static_cast<size_t>(b)] == j) || (region[a] == j && region[static_cast<size_t>(b)] == i))
+        best = std::max(best, std::sqrt(w));
+  return best;
+}
+
+/// Labels one side: seeds by patient orientation, then seeded watershed.
+///  - vessel seed: the most superior-anterior atom (max z - y): aortic arch / pulmonary branches;
+///  - ventricle seed: the most inferior-anterior atom (min z + y): the apex;
+///  - atrium seed: within the ventricle's region of a two-seed watershed (the atrioventricular
+///    valve is wide), the most superior-posterior atom (max z + y).
+/// Only atoms of at least 0.2 % of the side's volume and 0.4 of its widest radius can be seeds. Confidence: how narrow the
+/// separating passages are relative to the smaller seed's radius (1 = a thin neck, 0 = no neck).
+std::vector<int8_t> label_side(const AtomGraph& g, double& confidence, std::vector<std::string>& warnings, const char* side) {
+  const size_t n = g.atoms.size();
+  double total = 0;
+  for (double v : g.volume) total += v;
+  // Seeds must be wide atoms (h >= 0.4 of the side's widest): chamber and vessel lumens, not the
+  // tapering tips of branches whose widest paths are ambiguous.
+  const double hmax = *std::max_element(g.h.begin(), g.h.end());
+  std::vector<int32_t> big;
+  for (size_t a = 0; a < n; ++a)
+    if (g.volume[a] >= 0.002 * total && g.h[a] >= 0.4 * hmax) big.push_back(static_cast<int32_t>(a));
+  std::vector<int8_t> out(n, kVentricle);
+  if (big.size() < 3) {
+    warnings.push_back(std::string("the ") + side + " heart has too few large atoms to split into ventricle, atrium and vessel");
+    confidence = 0;
+    return out;
+  }
+  const auto arg = [&](const std::vector<int32_t>& from, auto score) {
+    int32_t best = from[0];
+    for (int32_t a : from)
+      if (score(a) > score(best)) best = a;
+    return best;
+  };
+  const auto c = [&](int32_t a) { return g.centre[static_cast<size_t>(a)]; };
+  const int32_t seed_g = arg(big, [&](int32_t a) { return c(a).z - c(a).y; });
+  const int32_t seed_v = arg(big, [&](int32_t a) { return -(c(a).z + c(a).y); });
+  const std::vector<int32_t> two = watershed(g, {seed_v, seed_g});
+  std::vector<int32_t> v_big;
+  for (int32_t a : big)
+    if (two[static_cast<size_t>(a)] == 0 && a != seed_v) v_big.push_back(a);
+  if (v_big.empty()) {
+    warnings.push_back(std::string("the ") + side + " ventricle region holds no atrium candidate");
+    confidence = 0;
+    return out;
+  }
+  const int32_t seed_a = arg(v_big, [&](int32_t a) { return c(a).z + c(a).y; });
+  const std::vector<int32_t> three = watershed(g, {seed_v, seed_a, seed_g});
+  // Unreached atoms (not connected to any seed) take their nearest seed's role.
+  const int32_t seeds[3] = {seed_v, seed_a, seed_g};
+  for (size_t a = 0; a < n; ++a) {
+    int32_t r = three[a];
+    if (r < 0) {
+      double best = 1e300;
+      for (int s = 0; s < 3; ++s) {
+        const double d = norm(c(static_cast<int32_t>(a)) - c(seeds[s]));
+        if (d < best) {
+          best = d;
+          r = s;
+        }
+      }
+    }
+    out[a] = static_cast<int8_t>(r == 0 ? kVentricle : (r == 1 ? kAtrium : kVessel));
+  }
+  // Confidence from the two valve passages.
+  const auto h_of = [&](int32_t a) { return std::cbrt(3.0 * g.volume[static_cast<size_t>(a)] / (4.0 * M_PI)); };
+  const double va = boundary_width(g, three, 0, 1) / std::min(h_of(seed_v), h_of(seed_a));
+  const double vg = boundary_width(g, three, 0, 2) / std::min(h_of(seed_v), h_of(seed_g));
+  confidence = std::clamp(1.0 - std::max(va, vg), 0.0, 1.0);
+  if (std::getenv("HEARTMESH_DEBUG_SEGMENT"))
+    std::fprintf(stderr, "%s seeds V (%.0f %.0f %.0f) A (%.0f %.0f %.0f) G (%.0f %.0f %.0f), passages %.2f %.2f\n", side, c(seed_v).x,
+                 c(seed_v).y, c(seed_v).z, c(seed_a).x, c(seed_a).y, c(seed_a).z, c(seed_g).x, c(seed_g).y, c(seed_g).z, va, vg);
+  return out;
+}
+
+std::string key_string(const Vec3& k) {
+  char b[96];
+  std::snprintf(b, sizeof b, "%.3f,%.3f,%.3f", k.x, k.y, k.z);
+  return b;
+}
+
+int16_t label_from_name(const std::string& s) {
+  for (int l = kLV; l <= kPA; ++l)
+    if (label_name(l) == s) return static_cast<int16_t>(l);
+  throw InvalidInput("unknown compartment '" + s + "' in the recipe (use LV, RV, LA, RA, AO or PA)");
+}
+
+}  // namespace
+
+std::vector<int16_t> Segmentation::label_of_tet(const FlowComplex& fc) const {
+  std::vector<int16_t> out(fc.tets.size(), 0);
+  for (size_t t = 0; t < fc.tets.size(); ++t) {
+    const int32_t m = fc.manifold[t];
+    if (m >= 0 && fc.maxima[static_cast<size_t>(m)].in) out[t] = label_of_maximum[static_cast<size_t>(m)];
+  }
+  return out;
+}
+
+Segmentation segment(const FlowComplex& fc, const Curation& cur, const SegmentParams& params) {
+  Segmentation seg;
+  seg.label_of_maximum.assign(fc.maxima.size(), 0);
+  std::vector<char> kept(fc.maxima.size(), 0);
+  for (size_t m = 0; m < fc.maxima.size(); ++m) kept[m] = cur.part[m] > 0;
+  if (params.assignments) {
+    std::map<std::string, int16_t> by_key;
+    for (const auto& a : *params.assignments) {
+      if (!is_compartment(a.label)) throw InvalidInput("recipe assigns a piece to an invalid compartment");
+      by_key[key_string(a.key)] = a.label;
+    }
+    size_t matched = 0;
+    for (size_t m = 0; m < fc.maxima.size(); ++m) {
+      if (!kept[m]) continue;
+      const auto it = by_key.find(key_string(fc.maxima[m].center));
+      if (it == by_key.end())
+        throw InvalidInput("recipe does not match this scan: kept atom at " + key_string(fc.maxima[m].center) + " mm has no assignment");
+      seg.label_of_maximum[m] = it->second;
+      ++matched;
+    }
+    if (matched != by_key.size())
+      throw InvalidInput("recipe assigns " + std::to_string(by_key.size() - matched) + " atoms that are not in this scan's kept heart");
+  } else {
+    // Kept atoms in neither part join the side of their widest neighbour first.
+    std::vector<int8_t> side(cur.part.begin(), cur.part.end());
+    for (bool changed = true; changed;) {
+      changed = false;
+      for (const auto& s : fc.saddles) {
+        for (auto [x, y] : {std::pair{s.a, s.b}, std::pair{s.b, s.a}})
+          if (side[static_cast<size_t>(x)] == 3 && (side[static_cast<size_t>(y)] == 1 || side[static_cast<size_t>(y)] == 2)) {
+            side[static_cast<size_t>(x)] = side[static_cast<size_t>(y)];
+            changed = true;
+          }
+      }
+    }
+    for (int s = 1; s <= 2; ++s) {
+      std::vector<char> in_side(fc.maxima.size(), 0);
+      for (size_t m = 0; m < fc.maxima.size(); ++m) in_side[m] = side[m] == s;
+      const AtomGraph g = side_graph(fc, in_side);
+      if (g.atoms.empty()) continue;
+      double conf = 0;
+      const auto roles = label_side(g, conf, seg.warnings, s == 1 ? "left" : "right");
+      const int16_t names[3] = {static_cast<int16_t>(s == 1 ? kLV : kRV), static_cast<int16_t>(s == 1 ? kLA : kRA),
+                                static_cast<int16_t>(s == 1 ? kAO : kPA)};
+      for (size_t a = 0; a < g.atoms.size(); ++a) seg.label_of_maximum[static_cast<size_t>(g.atoms[a])] = names[roles[a]];
+      for (int16_t l : names) seg.compartments[static_cast<size_t>(l)].confidence = conf;
+    }
+  }
+  // Assignments for the recipe: every kept atom by its key (grouped by label when written).
+  for (size_t m = 0; m < fc.maxima.size(); ++m)
+    if (seg.label_of_maximum[m] > 0) seg.assignments.push_back({fc.maxima[m].center, seg.label_of_maximum[m]});
+  // Summary.
+  const std::vector<int16_t> tl = seg.label_of_tet(fc);
+  for (size_t m = 0; m < fc.maxima.size(); ++m) {
+    const int16_t l = seg.label_of_maximum[m];
+    if (l <= 0) continue;
+    seg.compartments[static_cast<size_t>(l)].label = l;
+    seg.compartments[static_cast<size_t>(l)].volume_ml += fc.maxima[m].volume / 1000.0;
+    ++seg.compartments[static_cast<size_t>(l)].pieces;
+  }
+  const SurfaceMesh walls = compartment_surfaces(fc, tl);
+  for (size_t t = 0; t < walls.triangles.size(); ++t) {
+    const auto& T = walls.triangles[t];
+    seg.compartments[static_cast<size_t>(walls.labels[t])].area_mm2 +=
+        0.5 * norm(cross(walls.vertices[static_cast<size_t>(T[1])] - walls.vertices[static_cast<size_t>(T[0])],
+                         walls.vertices[static_cast<size_t>(T[2])] - walls.vertices[static_cast<size_t>(T[0])]));
+  }
+  double total = 0;
+  for (int l = kLV; l <= kPA; ++l) total += seg.compartments[static_cast<size_t>(l)].volume_ml;
+  for (int l = kLV; l <= kPA; ++l) {
+    auto& c = seg.compartments[static_cast<size_t>(l)];
+    c.label = static_cast<int16_t>(l);
+    if (c.volume_ml <= 0) seg.warnings.push_back(std::string(label_name(l)) + " is missing (does the scan cover the whole heart?)");
+    else if (c.volume_ml < 0.03 * total)
+      seg.warnings.push_back(std::string(label_name(l)) + " is implausibly small (" + std::to_string(c.volume_ml) + " mL)");
+  }
+  return seg;
+}
+
+SurfaceMesh compartment_surfaces(const FlowComplex& fc, const std::vector<int16_t>& tl) {
+  SurfaceMesh m;
+  std::vector<int32_t> remap(fc.points.size(), -1);
+  static constexpr int kFace[4][3] = {{1, 3, 2}, {0, 2, 3}, {0, 3, 1}, {0, 1, 2}};
+  for (size_t t = 0; t < fc.tets.size(); ++t) {
+    const int16_t v = tl[t];
+    if (v <= 0) continue;
+    for (int i = 0; i < 4; ++i) {
+      const int32_t s = fc.neighbors[t][static_cast<size_t>(i)];
+      if (s >= 0 && tl[static_cast<size_t>(s)] == v) continue;
+      std::array<int32_t, 3> tri{};
+      for (int k = 0; k < 3; ++k) {
+        const int32_t pv = fc.tets[t][static_cast<size_t>(kFace[i][k])];
+        auto& r = remap[static_cast<size_t>(pv)];
+        if (r < 0) {
+          r = static_cast<int32_t>(m.vertices.size());
+          m.vertices.push_back(fc.points[static_cast<size_t>(pv)]);
+        }
+        tri[static_cast<size_t>(k)] = r;
+      }
+      m.triangles.push_back(tri);
+      m.labels.push_back(v);
+    }
+  }
+  m.normals = vertex_normals(m);
+  return m;
+}
+
+nlohmann::json label_table_json(bool ts) {
+  nlohmann::json j;
+  j["numbering"] = ts ? "TotalSegmentator heartchambers_highres" : "heartmesh";
+  nlohmann::json labels = nlohmann::json::object();
+  labels["0"] = "background";
+  for (int l = kLV; l <= kMyocardium; ++l) labels[std::to_string(ts ? to_totalsegmentator(l) : l)] = std::string(label_name(l));
+  j["labels"] = labels;
+  return j;
+}
+
+LabelMap to_totalsegmentator(const LabelMap& m) {
+  LabelMap out = m;
+  for (auto& v : out.data) v = to_totalsegmentator(v);
+  return out;
+}
+
+nlohmann::json assignments_to_json(const std::vector<PieceAssignment>& a) {
+  nlohmann::json j = nlohmann::json::object();
+  for (int l = kLV; l <= kPA; ++l) j[std::string(label_name(l))] = nlohmann::json::array();
+  for (const auto& p : a) j[std::string(label_name(p.label))].push_back({p.key.x, p.key.y, p.key.z});
+  return j;
+}
+
+std::vector<PieceAssignment> assignments_from_json(const nlohmann::json& j) {
+  if (!j.is_object()) throw InvalidInput("recipe 'assignments' must be an object of compartment -> list of atom centres");
+  std::vector<PieceAssignment> out;
+  for (const auto& [name, list] : j.items()) {
+    const int16_t l = label_from_name(name);
+    if (!list.is_array()) throw InvalidInput("recipe assignments for " + name + " must be a list");
+    for (const auto& k : list) {
+      if (!k.is_array() || k.size() != 3 || !k[0].is_number() || !k[1].is_number() || !k[2].is_number())
+        throw InvalidInput("recipe assignment entries must be [x, y, z] atom centres in mm");
+      out.push_back({{k[0].get<double>(), k[1].get<double>(), k[2].get<double>()}, l});
+    }
+  }
+  return out;
+}
+
+}  // namespace heartmesh
