@@ -4,6 +4,7 @@
 #include <cstdio>
 #include <cstdlib>
 #include <cmath>
+#include <limits>
 #include <map>
 #include <numeric>
 #include <set>
@@ -51,15 +52,65 @@ AtomGraph side_graph(const FlowComplex& fc, const std::vector<char>& in_side) {
   return g;
 }
 
-/// Seeded watershed on the saddle graph: saddles by decreasing width join components, except
-/// two components holding different seeds. Each atom ends in the component of the seed reached
-/// by its widest path; the boundary between two seeds is the narrowest passage on the widest path
-/// between them (a cut of the merge hierarchy). Returns the seed index per atom (-1 unreached).
+/// Seeded clustering on the saddle graph with the merge rule: rho rises from 1 in 2 % steps and
+/// at each rho clusters merge by decreasing saddle value when should_merge() allows it, except
+/// two clusters holding different seeds. Each atom ends with the seed its cluster reached first;
+/// so boundaries fall at the passes that are deepest relative to the lumens they separate
+/// (a cut of the merge hierarchy). Returns the seed index per atom (-1 unreached).
 std::vector<int32_t> watershed(const AtomGraph& g, const std::vector<int32_t>& seeds) {
   const size_t n = g.atoms.size();
   std::vector<int32_t> parent(n), label(n, -1);
+  std::vector<double> hmax(g.h);
   std::iota(parent.begin(), parent.end(), 0);
   for (size_t s = 0; s < seeds.size(); ++s) label[static_cast<size_t>(seeds[s])] = static_cast<int32_t>(s);
+  const auto find = [&](int32_t x) {
+    while (parent[static_cast<size_t>(x)] != x) x = parent[static_cast<size_t>(x)] = parent[static_cast<size_t>(parent[static_cast<size_t>(x)])];
+    return x;
+  };
+  struct E {
+    double h;
+    int32_t a, b;
+  };
+  std::vector<E> edges;
+  for (size_t a = 0; a < n; ++a)
+    for (const auto& [b, w] : g.adj[a])
+      if (static_cast<int32_t>(a) < b) edges.push_back({std::sqrt(w), static_cast<int32_t>(a), b});
+  std::sort(edges.begin(), edges.end(), [](const E& x, const E& y) { return x.h != y.h ? x.h > y.h : std::tie(x.a, x.b) < std::tie(y.a, y.b); });
+  for (double rho = 1.0; rho < 50.0; rho *= 1.02) {
+    bool any = false;
+    for (const E& e : edges) {
+      const int32_t ra = find(e.a), rb = find(e.b);
+      if (ra == rb || !should_merge(hmax[static_cast<size_t>(ra)], hmax[static_cast<size_t>(rb)], e.h, rho)) continue;
+      const int32_t la = label[static_cast<size_t>(ra)], lb = label[static_cast<size_t>(rb)];
+      if (la >= 0 && lb >= 0 && la != lb) continue;
+      const int32_t root = std::min(ra, rb), child = std::max(ra, rb);
+      parent[static_cast<size_t>(child)] = root;
+      label[static_cast<size_t>(root)] = std::max(la, lb);
+      hmax[static_cast<size_t>(root)] = std::max(hmax[static_cast<size_t>(root)], hmax[static_cast<size_t>(child)]);
+      any = true;
+    }
+    (void)any;
+  }
+  std::vector<int32_t> out(n);
+  for (size_t a = 0; a < n; ++a) out[a] = label[static_cast<size_t>(find(static_cast<int32_t>(a)))];
+  return out;
+}
+
+/// Per atom, the width of the narrowest passage on its widest path to any seed (Kruskal by
+/// decreasing width; an atom's value is the width at which its component first reaches a seed).
+/// Seeds get +infinity; atoms never connected get 0.
+std::vector<double> bottleneck_to(const AtomGraph& g, const std::vector<int32_t>& seeds) {
+  const size_t n = g.atoms.size();
+  std::vector<int32_t> parent(n);
+  std::iota(parent.begin(), parent.end(), 0);
+  std::vector<char> seeded(n, 0);
+  std::vector<std::vector<int32_t>> members(n);
+  for (size_t a = 0; a < n; ++a) members[a] = {static_cast<int32_t>(a)};
+  std::vector<double> out(n, 0.0);
+  for (int32_t s : seeds) {
+    seeded[static_cast<size_t>(s)] = 1;
+    out[static_cast<size_t>(s)] = std::numeric_limits<double>::infinity();
+  }
   const auto find = [&](int32_t x) {
     while (parent[static_cast<size_t>(x)] != x) x = parent[static_cast<size_t>(x)] = parent[static_cast<size_t>(parent[static_cast<size_t>(x)])];
     return x;
@@ -71,19 +122,21 @@ std::vector<int32_t> watershed(const AtomGraph& g, const std::vector<int32_t>& s
   std::vector<E> edges;
   for (size_t a = 0; a < n; ++a)
     for (const auto& [b, w] : g.adj[a])
-      if (static_cast<int32_t>(a) < b) edges.push_back({w, static_cast<int32_t>(a), b});
+      if (static_cast<int32_t>(a) < b) edges.push_back({std::sqrt(w), static_cast<int32_t>(a), b});
   std::sort(edges.begin(), edges.end(), [](const E& x, const E& y) { return x.w != y.w ? x.w > y.w : std::tie(x.a, x.b) < std::tie(y.a, y.b); });
   for (const E& e : edges) {
-    const int32_t ra = find(e.a), rb = find(e.b);
+    int32_t ra = find(e.a), rb = find(e.b);
     if (ra == rb) continue;
-    const int32_t la = label[static_cast<size_t>(ra)], lb = label[static_cast<size_t>(rb)];
-    if (la >= 0 && lb >= 0 && la != lb) continue;
-    const int32_t root = std::min(ra, rb), child = std::max(ra, rb);
-    parent[static_cast<size_t>(child)] = root;
-    label[static_cast<size_t>(root)] = std::max(la, lb);
+    const bool sa = seeded[static_cast<size_t>(ra)], sb = seeded[static_cast<size_t>(rb)];
+    if (sa != sb)
+      for (int32_t x : members[static_cast<size_t>(sa ? rb : ra)]) out[static_cast<size_t>(x)] = e.w;
+    if (members[static_cast<size_t>(ra)].size() < members[static_cast<size_t>(rb)].size()) std::swap(ra, rb);
+    parent[static_cast<size_t>(rb)] = ra;
+    members[static_cast<size_t>(ra)].insert(members[static_cast<size_t>(ra)].end(), members[static_cast<size_t>(rb)].begin(),
+                                            members[static_cast<size_t>(rb)].end());
+    members[static_cast<size_t>(rb)].clear();
+    seeded[static_cast<size_t>(ra)] = sa || sb;
   }
-  std::vector<int32_t> out(n);
-  for (size_t a = 0; a < n; ++a) out[a] = label[static_cast<size_t>(find(static_cast<int32_t>(a)))];
   return out;
 }
 
@@ -97,57 +150,75 @@ double boundary_width(const AtomGraph& g, const std::vector<int32_t>& region, in
   return best;
 }
 
-/// Labels one side: seeds by patient orientation, then seeded watershed.
-///  - vessel seed: the most superior-anterior atom (max z - y): aortic arch / pulmonary branches;
-///  - ventricle seed: the most inferior-anterior atom (min z + y): the apex;
-///  - atrium seed: within the ventricle's region of a two-seed watershed (the atrioventricular
-///    valve is wide), the most superior-posterior atom (max z + y).
-/// Only atoms of at least 0.2 % of the side's volume and 0.4 of its widest radius can be seeds. Confidence: how narrow the
+/// Labels one side: three seeds by prominence, named by patient orientation, then seeded
+/// watershed. The first seed is the side's widest atom; each next one is the atom (at least half
+/// as wide) with the largest prominence h / b, b = the narrowest passage on its widest path to the
+/// seeds so far — the lumen most separated from those already found (a chamber behind a valve,
+/// however wide the valve: RA 18.6 mm behind a 15.5 mm tricuspid opening still has 1.2). Confidence: how narrow the
 /// separating passages are relative to the smaller seed's radius (1 = a thin neck, 0 = no neck).
 std::vector<int8_t> label_side(const AtomGraph& g, double& confidence, std::vector<std::string>& warnings, const char* side) {
   const size_t n = g.atoms.size();
   double total = 0;
   for (double v : g.volume) total += v;
-  // Seeds must be wide atoms (h >= 0.4 of the side's widest): chamber and vessel lumens, not the
-  // tapering tips of branches whose widest paths are ambiguous.
-  const double hmax = *std::max_element(g.h.begin(), g.h.end());
-  std::vector<int32_t> big;
-  for (size_t a = 0; a < n; ++a)
-    if (g.volume[a] >= 0.002 * total && g.h[a] >= 0.4 * hmax) big.push_back(static_cast<int32_t>(a));
   std::vector<int8_t> out(n, kVentricle);
-  if (big.size() < 3) {
-    warnings.push_back(std::string("the ") + side + " heart has too few large atoms to split into ventricle, atrium and vessel");
-    confidence = 0;
-    return out;
-  }
-  const auto arg = [&](const std::vector<int32_t>& from, auto score) {
-    int32_t best = from[0];
-    for (int32_t a : from)
-      if (score(a) > score(best)) best = a;
-    return best;
-  };
   const auto c = [&](int32_t a) { return g.centre[static_cast<size_t>(a)]; };
-  const int32_t seed_g = arg(big, [&](int32_t a) { return c(a).z - c(a).y; });
-  const int32_t seed_v = arg(big, [&](int32_t a) { return -(c(a).z + c(a).y); });
-  const std::vector<int32_t> two = watershed(g, {seed_v, seed_g});
-  std::vector<int32_t> v_big;
-  for (int32_t a : big)
-    if (two[static_cast<size_t>(a)] == 0 && a != seed_v) v_big.push_back(a);
-  if (v_big.empty()) {
-    warnings.push_back(std::string("the ") + side + " ventricle region holds no atrium candidate");
+  // Candidates: lumen cores, i.e. atoms at least half as wide as the side's widest.
+  int32_t widest = 0;
+  for (size_t a = 1; a < n; ++a)
+    if (g.h[a] > g.h[static_cast<size_t>(widest)]) widest = static_cast<int32_t>(a);
+  // Candidates for further seeds, by decreasing prominence relative to the seeds so far; a seed
+  // set is accepted when every seeded region holds at least 8 % of the side (a chamber or a great
+  // vessel, not a branch or an appendage: chambers and great vessels hold 10-45 % of a side).
+  constexpr double kMinRegion = 0.08;
+  double side_volume = 0;
+  for (double v : g.volume) side_volume += v;
+  const auto ranked = [&](const std::vector<int32_t>& so_far) {
+    const std::vector<double> b = bottleneck_to(g, so_far);
+    std::vector<std::pair<double, int32_t>> r;
+    for (size_t a = 0; a < n; ++a)
+      if (g.h[a] >= 0.5 * g.h[static_cast<size_t>(widest)] && b[a] > 0 && std::isfinite(b[a]))
+        r.push_back({-g.h[a] / b[a], static_cast<int32_t>(a)});
+    std::sort(r.begin(), r.end());
+    std::vector<int32_t> out;
+    for (size_t i = 0; i < r.size() && i < 8; ++i) out.push_back(r[i].second);
+    return out;
+  };
+  std::vector<int32_t> seeds;
+  std::vector<int32_t> regions;
+  for (int32_t s2 : ranked({widest})) {
+    for (int32_t s3 : ranked({widest, s2})) {
+      const std::vector<int32_t> r = watershed(g, {widest, s2, s3});
+      double vol[3] = {0, 0, 0};
+      for (size_t a = 0; a < n; ++a)
+        if (r[a] >= 0) vol[r[a]] += g.volume[a];
+      if (std::min({vol[0], vol[1], vol[2]}) >= kMinRegion * side_volume) {
+        seeds = {widest, s2, s3};
+        regions = r;
+        break;
+      }
+    }
+    if (!seeds.empty()) break;
+  }
+  if (seeds.size() < 3) {
+    warnings.push_back(std::string("the ") + side + " heart does not show three separated lumens (ventricle, atrium, vessel)");
     confidence = 0;
     return out;
   }
-  const int32_t seed_a = arg(v_big, [&](int32_t a) { return c(a).z + c(a).y; });
+  // Names by patient orientation (LPS): the vessel is the most superior-anterior (max z - y),
+  // the ventricle the more inferior-anterior (min z + y) of the other two.
+  std::sort(seeds.begin(), seeds.end(), [&](int32_t x, int32_t y) { return c(x).z - c(x).y > c(y).z - c(y).y; });
+  const int32_t seed_g = seeds[0];
+  const bool first_is_v = c(seeds[1]).z + c(seeds[1]).y <= c(seeds[2]).z + c(seeds[2]).y;
+  const int32_t seed_v = first_is_v ? seeds[1] : seeds[2], seed_a = first_is_v ? seeds[2] : seeds[1];
   const std::vector<int32_t> three = watershed(g, {seed_v, seed_a, seed_g});
   // Unreached atoms (not connected to any seed) take their nearest seed's role.
-  const int32_t seeds[3] = {seed_v, seed_a, seed_g};
+  const int32_t named[3] = {seed_v, seed_a, seed_g};
   for (size_t a = 0; a < n; ++a) {
     int32_t r = three[a];
     if (r < 0) {
       double best = 1e300;
       for (int s = 0; s < 3; ++s) {
-        const double d = norm(c(static_cast<int32_t>(a)) - c(seeds[s]));
+        const double d = norm(c(static_cast<int32_t>(a)) - c(named[s]));
         if (d < best) {
           best = d;
           r = s;
@@ -157,7 +228,7 @@ std::vector<int8_t> label_side(const AtomGraph& g, double& confidence, std::vect
     out[a] = static_cast<int8_t>(r == 0 ? kVentricle : (r == 1 ? kAtrium : kVessel));
   }
   // Confidence from the two valve passages.
-  const auto h_of = [&](int32_t a) { return std::cbrt(3.0 * g.volume[static_cast<size_t>(a)] / (4.0 * M_PI)); };
+  const auto h_of = [&](int32_t a) { return g.h[static_cast<size_t>(a)]; };
   const double va = boundary_width(g, three, 0, 1) / std::min(h_of(seed_v), h_of(seed_a));
   const double vg = boundary_width(g, three, 0, 2) / std::min(h_of(seed_v), h_of(seed_g));
   confidence = std::clamp(1.0 - std::max(va, vg), 0.0, 1.0);
