@@ -46,6 +46,7 @@ add_library(heartmesh STATIC
   src/flow/flow.cpp
   src/curate/curate.cpp
   src/segment/segment.cpp
+  src/offset/offset.cpp
   src/stuff/stuff.cpp
   src/pipeline/recipe.cpp
   src/pipeline/pipeline.cpp

@@ -1,0 +1,65 @@
+// Generalized offset (seed: "generalized weighted offset"): the muscle wall as the region
+// 0 <= g <= iso of the generalized signed distance g(p) = s(p) w(x) |p - x|, x the closest point of
+// the inner wall, s = -1 inside the blood pool, w the compartment weight blended near interfaces.
+#pragma once
+
+#include <array>
+#include <optional>
+#include <string>
+
+#include "heartmesh/flow.h"
+#include "heartmesh/labels.h"
+#include "heartmesh/surface.h"
+#include "heartmesh/volume.h"
+
+namespace heartmesh {
+
+struct OffsetParams {
+  /// Wall thickness per compartment (mm), index = label 1..6. Defaults (adult, end-diastole,
+  /// rounded from published CT/MR ranges): LV 10 (compact myocardium 8-12 mm), RV 4 (3-5 mm),
+  /// atria 2 (1.5-3 mm), aorta 2.5 (aortic wall 2-3 mm), pulmonary artery 2 (1-2 mm).
+  std::array<double, 7> thickness_mm{0, 10, 4, 2, 2, 2.5, 2};
+  double iso = 1.0;          ///< isovalue of the outer wall; weights are w_k = iso / t_k
+  double band_mm = 5.0;      ///< smoothing band half-width b on the inner wall (0 = no bands)
+  bool smoothstep = false;   ///< blend with smoothstep instead of linearly
+  /// Grid: `grid_size` cells along the longest side of the model's box (the seed's 257), or an
+  /// explicit spacing in mm when > 0.
+  int grid_size = 257;
+  double spacing_mm = 0;
+  double max_bytes = 8e9;    ///< memory budget, checked before allocating
+};
+
+/// The seed's parameter set by name: "seed" (atria, AO, PA weight 1; RV 0.75; LV 0.5; iso 0.74),
+/// or "anatomical" (the defaults above).
+OffsetParams offset_preset(const std::string& name);
+
+/// The inner wall Σ: faces between blood-pool tetrahedra (tet_label > 0) and the rest, oriented
+/// out of the blood, labelled with their compartment.
+SurfaceMesh inner_wall(const FlowComplex& fc, const std::vector<int16_t>& tet_label);
+
+struct DistanceVolume {
+  Volume g;           ///< generalized signed distance (dimensionless: w * mm); iso = outer wall
+  LabelMap nearest;   ///< compartment of the closest inner-wall point
+  double iso = 1.0;
+  double band_limit = 0;  ///< |p - x| beyond which g is clamped (mm)
+};
+
+/// Computes g on a grid covering the inner wall's box plus the largest thickness. Sign from
+/// `blood` (a mask on any grid: voxel value > 0 = blood; nearest-voxel lookup) or, when it is
+/// empty, from the inner wall's orientation (ray parity; the wall must be closed).
+/// Throws InvalidParameter for thickness/weights <= 0, iso <= 0, or a band wider than a
+/// compartment; ResourceError for a grid over the memory budget.
+DistanceVolume generalized_distance(const SurfaceMesh& inner_wall, const LabelMap& blood, const OffsetParams& p);
+
+/// The outer wall {g = iso}, labelled by nearest compartment.
+SurfaceMesh outer_wall(const DistanceVolume& d);
+
+struct ThicknessStats {
+  double mean = 0, p5 = 0, p95 = 0;
+  int64_t samples = 0;
+};
+/// Distance from inner to outer wall along inner-wall normals, per compartment, measured at
+/// inner-wall vertices farther than the band from any interface.
+std::array<ThicknessStats, 7> wall_thickness(const SurfaceMesh& inner_wall, const DistanceVolume& d, const OffsetParams& p);
+
+}  // namespace heartmesh

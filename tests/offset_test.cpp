@@ -1,0 +1,197 @@
+#include <gtest/gtest.h>
+
+#include <random>
+
+#include "helpers.h"
+#include "heartmesh/error.h"
+#include "heartmesh/offset.h"
+
+using namespace heartmesh;
+using namespace heartmesh::test;
+
+namespace {
+
+SurfaceMesh implicit_surface(const Grid& g, const std::function<double(const Vec3&)>& sdf) {
+  Volume v(g);
+  for (int64_t k = 0; k < g.size[2]; ++k)
+    for (int64_t j = 0; j < g.size[1]; ++j)
+      for (int64_t i = 0; i < g.size[0]; ++i) v.at(i, j, k) = static_cast<float>(-sdf(g.to_physical({double(i), double(j), double(k)})));
+  return extract_surface(v, 0.0);
+}
+
+Grid box(Vec3 lo, Vec3 hi, double h) {
+  Grid g;
+  g.spacing = {h, h, h};
+  g.origin = lo;
+  for (int a = 0; a < 3; ++a) g.size[size_t(a)] = int64_t((hi[a] - lo[a]) / h) + 1;
+  return g;
+}
+
+double brute_distance(const SurfaceMesh& s, const Vec3& p, int32_t* label) {
+  double best = 1e300;
+  for (size_t t = 0; t < s.triangles.size(); ++t) {
+    // Closest point by dense sampling would be inexact: use the same exact formula through a
+    // one-triangle mesh query (distance to a triangle = min over its plane/edges/vertices).
+    const Vec3 &a = s.vertices[size_t(s.triangles[t][0])], &b = s.vertices[size_t(s.triangles[t][1])], &c = s.vertices[size_t(s.triangles[t][2])];
+    const Vec3 n = normalized(cross(b - a, c - a));
+    const Vec3 q = p - n * dot(p - a, n);
+    const auto inside = [&](const Vec3& x) {
+      return dot(cross(b - a, x - a), n) >= 0 && dot(cross(c - b, x - b), n) >= 0 && dot(cross(a - c, x - c), n) >= 0;
+    };
+    double d;
+    if (inside(q)) {
+      d = std::abs(dot(p - a, n));
+    } else {
+      const auto seg = [&](const Vec3& u, const Vec3& v) {
+        const double t0 = std::clamp(dot(p - u, v - u) / norm2(v - u), 0.0, 1.0);
+        return norm(p - (u + (v - u) * t0));
+      };
+      d = std::min({seg(a, b), seg(b, c), seg(c, a)});
+    }
+    if (d < best) {
+      best = d;
+      if (label) *label = s.labels[t];
+    }
+  }
+  return best;
+}
+
+/// The seed's trisected capped cylinder: radius 8, |z| <= 24, thirds labelled LV / RV / LV.
+SurfaceMesh trisected_cylinder() {
+  SurfaceMesh s = implicit_surface(box({-12, -12, -28}, {12, 12, 28}, 0.5), [](const Vec3& p) {
+    const double dr = std::sqrt(p.x * p.x + p.y * p.y) - 8, dz = std::abs(p.z) - 24;
+    return std::max(dr, dz);
+  });
+  s.labels.resize(s.triangles.size());
+  for (size_t t = 0; t < s.triangles.size(); ++t) {
+    const double z = (s.vertices[size_t(s.triangles[t][0])].z + s.vertices[size_t(s.triangles[t][1])].z + s.vertices[size_t(s.triangles[t][2])].z) / 3;
+    s.labels[t] = std::abs(z) < 8 ? kRV : kLV;
+  }
+  s.normals = vertex_normals(s);
+  return s;
+}
+
+OffsetParams weights_05_03(double band) {
+  OffsetParams p;
+  p.iso = 1.0;
+  p.thickness_mm = {0, 1.0 / 0.5, 1.0 / 0.3, 2, 2, 2, 2};  // LV weight 0.5, RV weight 0.3
+  p.band_mm = band;
+  p.spacing_mm = 0.4;
+  return p;
+}
+
+}  // namespace
+
+TEST(Offset, BallMatchesBruteForceExactDistance) {
+  SurfaceMesh s = implicit_surface(box({-9, -9, -9}, {9, 9, 9}, 0.5), [](const Vec3& p) { return norm(p) - 6; });
+  s.labels.assign(s.triangles.size(), kLV);
+  OffsetParams p;
+  p.thickness_mm[kLV] = 3;
+  p.band_mm = 0;
+  p.spacing_mm = 0.35;
+  const DistanceVolume d = generalized_distance(s, LabelMap{}, p);
+  std::mt19937 rng(3);
+  int checked = 0;
+  for (int it = 0; it < 3000 && checked < 300; ++it) {
+    const auto& g = d.g.grid;
+    const int64_t i = rng() % g.size[0], j = rng() % g.size[1], k = rng() % g.size[2];
+    const Vec3 x = g.to_physical({double(i), double(j), double(k)});
+    const double exact = brute_distance(s, x, nullptr);
+    if (exact > 3.0) continue;  // the wall band
+    const double sign = norm(x) < 6 ? -1 : 1;
+    ASSERT_NEAR(d.g.at(i, j, k), sign * (1.0 / 3.0) * exact, 1e-3) << "at " << x.x << " " << x.y << " " << x.z;
+    ++checked;
+  }
+  EXPECT_GE(checked, 300);
+}
+
+TEST(Offset, TrisectedCylinderBruteForceAndThickness) {
+  const SurfaceMesh s = trisected_cylinder();
+  {
+    const DistanceVolume d = generalized_distance(s, LabelMap{}, weights_05_03(0));
+    std::mt19937 rng(5);
+    int checked = 0;
+    for (int it = 0; it < 20000 && checked < 300; ++it) {
+      const auto& g = d.g.grid;
+      const int64_t i = rng() % g.size[0], j = rng() % g.size[1], k = rng() % g.size[2];
+      const Vec3 x = g.to_physical({double(i), double(j), double(k)});
+      int32_t label = 0;
+      const double exact = brute_distance(s, x, &label);
+      if (exact > 3.3 || exact < 0.3) continue;  // near the wall the analytic and sampled sides differ
+      const bool in = std::sqrt(x.x * x.x + x.y * x.y) < 8 && std::abs(x.z) < 24;
+      // Away from the interface planes the nearest label is unambiguous.
+      if (std::abs(std::abs(x.z) - 8) < 4) continue;
+      const double w = label == kRV ? 0.3 : 0.5;
+      ASSERT_NEAR(d.g.at(i, j, k), (in ? -1 : 1) * w * exact, 1e-3);
+      ++checked;
+    }
+    EXPECT_GE(checked, 300);
+  }
+  const OffsetParams p = weights_05_03(4.0);
+  const DistanceVolume d = generalized_distance(s, LabelMap{}, p);
+  const auto th = wall_thickness(s, d, p);
+  const double h = d.g.grid.spacing.x;
+  EXPECT_GT(th[kLV].samples, 100);
+  EXPECT_GT(th[kRV].samples, 50);
+  EXPECT_NEAR(th[kLV].mean, 2.0, h);
+  EXPECT_NEAR(th[kRV].mean, 1.0 / 0.3, h);
+}
+
+TEST(Offset, BandsMakeGContinuousAcrossInterfaces) {
+  const SurfaceMesh s = trisected_cylinder();
+  const auto max_jump = [&](double band) {
+    const DistanceVolume d = generalized_distance(s, LabelMap{}, weights_05_03(band));
+    const auto& g = d.g.grid;
+    double jump = 0;
+    for (int64_t k = 0; k + 1 < g.size[2]; ++k)
+      for (int64_t j = 0; j < g.size[1]; ++j)
+        for (int64_t i = 0; i < g.size[0]; ++i) {
+          const float a = d.g.at(i, j, k), b = d.g.at(i, j, k + 1);
+          if (a > 0 && a < 1.0 && b > 0 && b < 1.0 && std::abs(a - b) > jump) {
+            jump = std::abs(a - b);
+            if (std::getenv("DEBUG_JUMP")) {
+              const Vec3 x = g.to_physical({double(i), double(j), double(k)});
+              std::printf("jump %.3f at %.2f %.2f %.2f (g %.3f %.3f)\n", jump, x.x, x.y, x.z, a, b);
+            }
+          }
+        }
+    return jump;
+  };
+  const double h = 0.4;
+  const double off = max_jump(0), on = max_jump(4.0);
+  std::printf("largest jump between z-neighbours in the wall: bands off %.3f, bands on %.3f\n", off, on);
+  // Lipschitz bound with bands: |grad g| <= w_max + d |grad w| <= 0.5 + 3.34 * (0.1 / 4) per mm.
+  EXPECT_LE(on, (0.5 + 3.34 * 0.1 / 4.0) * h * 1.05);
+  // Without bands the weight steps from 0.5 to 0.3 at the interface: g jumps by ~0.2 d (Figure 6).
+  EXPECT_GT(off, 1.5 * on);
+}
+
+TEST(Offset, OuterWallIsClosedAndEnclosesTheBall) {
+  SurfaceMesh s = implicit_surface(box({-9, -9, -9}, {9, 9, 9}, 0.5), [](const Vec3& p) { return norm(p) - 6; });
+  s.labels.assign(s.triangles.size(), kLA);
+  OffsetParams p;
+  p.band_mm = 0;
+  p.spacing_mm = 0.3;
+  const DistanceVolume d = generalized_distance(s, LabelMap{}, p);
+  const SurfaceMesh o = outer_wall(d);
+  EXPECT_TRUE(check_surface(o).watertight());
+  const double r = 6 + p.thickness_mm[kLA];
+  EXPECT_NEAR(enclosed_volume(o), 4.0 / 3.0 * M_PI * r * r * r, 0.02 * 4.0 / 3.0 * M_PI * r * r * r);
+}
+
+TEST(Offset, BadInput) {
+  const SurfaceMesh s = trisected_cylinder();
+  OffsetParams p = weights_05_03(0);
+  p.thickness_mm[kRV] = 0;
+  EXPECT_THROW(generalized_distance(s, LabelMap{}, p), InvalidParameter);
+  p = weights_05_03(0);
+  p.iso = 0;
+  EXPECT_THROW(generalized_distance(s, LabelMap{}, p), InvalidParameter);
+  p = weights_05_03(30.0);  // the middle third is 16 mm long: a 30 mm band covers it all
+  EXPECT_THROW(generalized_distance(s, LabelMap{}, p), InvalidParameter);
+  p = weights_05_03(0);
+  p.spacing_mm = 0.001;
+  EXPECT_THROW(generalized_distance(s, LabelMap{}, p), ResourceError);
+  EXPECT_THROW(offset_preset("thick"), InvalidParameter);
+  EXPECT_NEAR(offset_preset("seed").thickness_mm[kLV], 0.74 / 0.5, 1e-12);
+}
