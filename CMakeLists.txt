@@ -50,6 +50,8 @@ add_library(heartmesh STATIC
   src/stuff/stuff.cpp
   src/pipeline/recipe.cpp
   src/pipeline/pipeline.cpp
+  src/render/raster.cpp
+  src/render/report.cpp
 )
 target_include_directories(heartmesh PUBLIC include PRIVATE src)
 target_compile_options(heartmesh PRIVATE -Wall -Wextra)

@@ -48,10 +48,14 @@ TEST(CuratePhantom, KeepsTheHeartDropsBoneAndSplitsLeftFromRight) {
 }
 
 TEST(Recipe, UnknownKeysAndWrongTypesAreErrors) {
-  EXPECT_THROW(Recipe::from_json(nlohmann::json{{"rho_klean", 3}}), InvalidInput);
-  EXPECT_THROW(Recipe::from_json(nlohmann::json{{"rho_clean", "three"}}), InvalidInput);
-  EXPECT_THROW(Recipe::from_json(nlohmann::json{{"keep_clusters", 0}}), InvalidInput);
-  const Recipe r = Recipe::from_json(nlohmann::json{{"rho_clean", 3.5}, {"isovalue", nullptr}});
+  using J = nlohmann::json;
+  EXPECT_THROW(Recipe::from_json(J{{"curate", {{"rho_klean", 3}}}}), InvalidInput);
+  EXPECT_THROW(Recipe::from_json(J{{"curation", {{"rho_clean", 3}}}}), InvalidInput);
+  EXPECT_THROW(Recipe::from_json(J{{"curate", {{"rho_clean", "three"}}}}), InvalidInput);
+  EXPECT_THROW(Recipe::from_json(J{{"curate", {{"keep_clusters", 0}}}}), InvalidInput);
+  EXPECT_THROW(Recipe::from_json(J{{"offset", {{"thickness_mm", {{"XV", 3}}}}}}), InvalidInput);
+  EXPECT_THROW(Recipe::from_json(J{{"mesh", {{"blood_mesh", 1}}}}), InvalidInput);
+  const Recipe r = Recipe::from_json(J{{"curate", {{"rho_clean", 3.5}}}, {"surface", {{"isovalue", nullptr}}}});
   EXPECT_EQ(*r.rho_clean, 3.5);
   EXPECT_FALSE(r.isovalue);
 }

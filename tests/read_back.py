@@ -35,3 +35,18 @@ elif kind == "msh":
     groups = gmsh.model.getPhysicalGroups()
     print("groups=%s" % ",".join("%d:%d:%s" % (d, t, gmsh.model.getPhysicalName(d, t)) for d, t in groups))
     gmsh.finalize()
+elif kind == "nii":
+    import vtk
+    r = vtk.vtkNIFTIImageReader()
+    r.SetFileName(path)
+    r.Update()
+    d = r.GetOutput().GetDimensions()
+    rng = r.GetOutput().GetScalarRange()
+    print("dims=%d,%d,%d" % d)
+    print("max=%d" % int(rng[1]))
+elif kind == "ply":
+    import vtk
+    r = vtk.vtkPLYReader()
+    r.SetFileName(path)
+    r.Update()
+    print("cells=%d" % r.GetOutput().GetNumberOfCells())

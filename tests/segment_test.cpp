@@ -70,10 +70,10 @@ TEST(SegmentRecipe, EditingOneAssignmentChangesExactlyThatCompartment) {
   nlohmann::json recipe;
   std::ifstream(dir / "a/recipe.json") >> recipe;
   // Move the first LA atom to LV.
-  auto& la = recipe["assignments"]["LA"];
+  auto& la = recipe["segment"]["assignments"]["LA"];
   ASSERT_FALSE(la.empty());
   const auto moved = la[0];
-  recipe["assignments"]["LV"].push_back(moved);
+  recipe["segment"]["assignments"]["LV"].push_back(moved);
   la.erase(la.begin());
   std::ofstream(dir / "edited.json") << recipe.dump(1);
   run_pipeline(ph.ct, Recipe::load(dir / "edited.json"), dir / "b", Stage::Segment);
@@ -92,8 +92,9 @@ TEST(SegmentRecipe, EditingOneAssignmentChangesExactlyThatCompartment) {
 }
 
 TEST(SegmentRecipe, ImpossibleAssignmentsAreErrors) {
-  EXPECT_THROW(Recipe::from_json(nlohmann::json{{"assignments", {{"LX", {{1, 2, 3}}}}}}), InvalidInput);
-  EXPECT_THROW(Recipe::from_json(nlohmann::json{{"assignments", {{"LV", {{1, 2}}}}}}), InvalidInput);
+  using J = nlohmann::json;
+  EXPECT_THROW(Recipe::from_json(J{{"segment", {{"assignments", {{"LX", {{1, 2, 3}}}}}}}}), InvalidInput);
+  EXPECT_THROW(Recipe::from_json(J{{"segment", {{"assignments", {{"LV", {{1, 2}}}}}}}}), InvalidInput);
   PhantomParams p;
   p.size = phantom_size("tiny");
   const Phantom ph = make_phantom(p);

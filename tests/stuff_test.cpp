@@ -107,3 +107,17 @@ TEST(Stuff, BadInput) {
   EXPECT_THROW(stuff(Field{[](const Vec3& x) { return x.x > 2 ? std::nan("") : -1.0; }, {0, 0, 0}, {5, 5, 5}}, p), InvalidInput);
   EXPECT_THROW(stuff_preset("best"), InvalidParameter);
 }
+
+TEST(Stuff, ThinShellOnAGridFieldAtACoarseLattice) {
+  // A 2 mm shell around a ball of radius 10, the field sampled on a 0.6 mm grid and meshed at
+  // 1 mm: the muscle-wall situation (walls of a few lattice cells, trilinear field).
+  const Grid g = test::cube_grid(50, 0.6, {-15, -15, -15});
+  Volume v(g);
+  for (int64_t k = 0; k < 50; ++k)
+    for (int64_t j = 0; j < 50; ++j)
+      for (int64_t i = 0; i < 50; ++i) v.at(i, j, k) = float((norm(g.to_physical({double(i), double(j), double(k)})) - 10.0) / 2.0);
+  StuffParams p;
+  p.spacing_mm = 1.0;
+  const TetMesh m = stuff(interval_field(grid_field(v), 0.0, 1.0), p);
+  check_mesh(m, p, 10.7, 164.8, 4.0 / 3.0 * M_PI * (1728 - 1000), 0.03);
+}

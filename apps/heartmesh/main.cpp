@@ -8,10 +8,13 @@
 #include <filesystem>
 #include <functional>
 #include <iostream>
+#include <sstream>
+#include <unistd.h>
 #include <memory>
 #include <vector>
 
 #include "heartmesh/error.h"
+#include "heartmesh/labels.h"
 #include "heartmesh/parallel.h"
 #include "heartmesh/pipeline.h"
 #include "heartmesh/phantom.h"
@@ -102,31 +105,84 @@ void cmd_extract(CLI::App& app) {
   });
 }
 
+/// Verbosity from -q / -v; progress goes to stderr, one line per stage when verbose or on a TTY.
+int g_verbosity = 0;  // -1 quiet, 0 normal, 1 verbose
+
+StageLog progress() {
+  const bool tty = ::isatty(STDERR_FILENO);
+  return [tty](const std::string& stage, double fraction, double seconds) {
+    if (g_verbosity < 0 || (!tty && g_verbosity == 0)) return;
+    if (fraction <= 0) {
+      if (tty) std::fprintf(stderr, "  %-8s [%-20s] running", stage.c_str(), "");
+    } else {
+      std::fprintf(stderr, "%s  %-8s [%s] %7.2f s\n", tty ? "\r" : "", stage.c_str(), "====================", seconds);
+    }
+    std::fflush(stderr);
+  };
+}
+
+/// Options shared by the pipeline subcommands (run, curate, segment, offset, mesh).
+struct RunOpts {
+  std::string in, out, recipe, from, thickness, preset;
+  double iso = std::nan(""), rho_clean = std::nan(""), rho_split = std::nan(""), band = std::nan(""), lattice = std::nan("");
+  int grid = 0;
+  bool totalseg = false;
+};
+
+void parse_thickness(const std::string& text, OffsetParams& p) {
+  std::istringstream is(text);
+  std::string item;
+  while (std::getline(is, item, ',')) {
+    const auto eq = item.find('=');
+    bool found = false;
+    if (eq != std::string::npos)
+      for (int l = kLV; l <= kPA; ++l)
+        if (item.substr(0, eq) == label_name(l)) {
+          p.thickness_mm[static_cast<size_t>(l)] = std::stod(item.substr(eq + 1));
+          found = true;
+        }
+    if (!found) throw InvalidParameter("bad thickness entry '" + item + "' (expected e.g. LV=10,RV=4)");
+  }
+}
+
 void cmd_run(CLI::App& app, const char* name, Stage until, const char* what) {
   auto* sub = app.add_subcommand(name, what);
-  struct Opts {
-    std::string in, out, recipe;
-    double iso = std::nan(""), rho_clean = std::nan(""), rho_split = std::nan("");
-  };
-  static std::vector<std::unique_ptr<Opts>> all;
-  all.push_back(std::make_unique<Opts>());
-  Opts& o = *all.back();
+  static std::vector<std::unique_ptr<RunOpts>> all;
+  all.push_back(std::make_unique<RunOpts>());
+  RunOpts& o = *all.back();
   sub->add_option("input", o.in, "CT volume or DICOM directory")->required();
   sub->add_option("-o,--output", o.out, "output directory")->required();
   sub->add_option("--recipe", o.recipe, "replay or override with this recipe (JSON)");
+  sub->add_option("--from", o.from, "start at this stage, reusing the earlier stages' files in the output directory (offset, mesh, report)");
   sub->add_option("--isovalue", o.iso, "blood-pool isovalue in HU");
   sub->add_option("--rho-clean", o.rho_clean, "merge ratio for curation");
   sub->add_option("--rho-split", o.rho_split, "merge ratio for the left/right split");
+  sub->add_option("--thickness", o.thickness, "wall thickness in mm per compartment, e.g. LV=10,RV=4,LA=2");
+  sub->add_option("--offset-preset", o.preset, "offset parameter set: anatomical (default) or seed");
+  sub->add_option("--band", o.band, "smoothing band width in mm (0 = none)");
+  sub->add_option("--grid", o.grid, "distance grid cells along the longest side (default 257)");
+  sub->add_option("--lattice", o.lattice, "tetrahedral lattice spacing in mm");
+  sub->add_flag("--totalsegmentator-labels", o.totalseg, "also write the label map in TotalSegmentator numbering");
   on_run(sub, [&o, until] {
-    Recipe r = o.recipe.empty() ? Recipe{} : Recipe::load(o.recipe);
+    RunOptions ro;
+    ro.until = until;
+    ro.log = progress();
+    if (!o.from.empty()) ro.from = stage_from_name(o.from);
+    Recipe r;
+    if (!o.recipe.empty()) r = Recipe::load(o.recipe);
+    else if (ro.from >= Stage::Offset && fs::exists(fs::path(o.out) / "recipe.json")) r = Recipe::load(fs::path(o.out) / "recipe.json");
     if (!std::isnan(o.iso)) r.isovalue = o.iso;
     if (!std::isnan(o.rho_clean)) r.rho_clean = o.rho_clean;
     if (!std::isnan(o.rho_split)) r.rho_split = o.rho_split;
+    if (!o.preset.empty()) r.offset = offset_preset(o.preset);
+    if (!o.thickness.empty()) parse_thickness(o.thickness, r.offset);
+    if (!std::isnan(o.band)) r.offset.band_mm = o.band;
+    if (o.grid > 0) r.offset.grid_size = o.grid;
+    if (!std::isnan(o.lattice)) r.lattice_mm = o.lattice;
+    if (o.totalseg) r.totalsegmentator_labels = true;
     const Volume ct = read_volume(o.in);
-    const auto res = run_pipeline(ct, r, o.out, until, [](const std::string& stage, double s) {
-      std::printf("%-10s %7.2f s\n", stage.c_str(), s);
-    });
-    std::printf("wrote %s (recipe.json, summary.json)\n", o.out.c_str());
+    run_pipeline(ct, r, o.out, ro);
+    if (g_verbosity >= 0) std::printf("wrote %s%s\n", o.out.c_str(), until == Stage::Report ? " (report.html, summary.json, recipe.json)" : "");
   });
 }
 
@@ -142,11 +198,10 @@ void cmd_demo(CLI::App& app) {
     fs::create_directories(out);
     write_volume(ph.ct, fs::path(out) / "phantom_ct.nii.gz");
     write_label_map(ph.labels, fs::path(out) / "phantom_truth.nii.gz");
-    std::printf("phantom    %s (truth labels beside it)\n", (fs::path(out) / "phantom_ct.nii.gz").c_str());
-    run_pipeline(ph.ct, Recipe{}, out, Stage::Segment, [](const std::string& stage, double s) {
-      std::printf("%-10s %7.2f s\n", stage.c_str(), s);
-    });
-    std::printf("done: results in %s (summary.json lists them)\n", out.c_str());
+    RunOptions ro;
+    ro.log = progress();
+    run_pipeline(ph.ct, Recipe{}, out, ro);
+    std::printf("report: %s\n", fs::absolute(fs::path(out) / "report.html").c_str());
   });
 }
 
@@ -155,16 +210,24 @@ void cmd_demo(CLI::App& app) {
 int main(int argc, char** argv) {
   CLI::App app{"heartmesh: cardiac CT to a labelled, simulation-ready heart model"};
   app.require_subcommand(1);
+  app.fallthrough();  // global options (--threads, -q, -v) may follow the subcommand
   int threads = 0;
   app.add_option("--threads", threads, "worker threads (0 = all cores); results do not depend on it");
+  bool quiet = false, verbose = false;
+  app.add_flag("-q,--quiet", quiet, "print nothing but errors");
+  app.add_flag("-v,--verbose", verbose, "print a line per stage even when not on a terminal");
   cmd_phantom(app);
   cmd_extract(app);
+  cmd_run(app, "run", Stage::Report, "CT to heart model: every stage, every output, report.html");
   cmd_run(app, "curate", Stage::Curate, "CT to curated heart: surface, flow, clusters, left/right parts");
   cmd_run(app, "segment", Stage::Segment, "CT to six compartments (LV RV LA RA AO PA): surfaces, label map, recipe");
+  cmd_run(app, "offset", Stage::Offset, "CT to the muscle wall: generalized distance volume, outer wall, thickness");
+  cmd_run(app, "mesh", Stage::Mesh, "CT to labelled tetrahedral meshes of the wall and the blood (.vtu .msh .mesh .elem)");
   cmd_demo(app);
   try {
     app.parse(argc, argv);
     set_thread_count(threads);
+    g_verbosity = quiet ? -1 : (verbose ? 1 : 0);
     for (auto& [sub, run] : commands())
       if (sub->parsed()) run();
   } catch (const CLI::ParseError& e) {

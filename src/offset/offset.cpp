@@ -453,9 +453,16 @@ std::array<ThicknessStats, 7> wall_thickness(const SurfaceMesh& S, const Distanc
       const double gv = gf.f(S.vertices[v] + normals[v] * s);
       if (gv >= d.iso) {
         const double frac = (d.iso - prev_g) / (gv - prev_g);
-        samples[static_cast<size_t>(l)].push_back(prev_s + frac * (s - prev_s));
+        // Count it only where the outer wall still belongs to this compartment.
+        const Vec3 at = S.vertices[v] + normals[v] * (prev_s + frac * (s - prev_s));
+        const Vec3 q = d.nearest.grid.to_index(at);
+        const auto& ng = d.nearest.grid;
+        const int64_t i = std::lround(q.x), j = std::lround(q.y), k = std::lround(q.z);
+        if (i >= 0 && j >= 0 && k >= 0 && i < ng.size[0] && j < ng.size[1] && k < ng.size[2] && d.nearest.at(i, j, k) == l)
+          samples[static_cast<size_t>(l)].push_back(prev_s + frac * (s - prev_s));
         break;
       }
+      if (gv < prev_g - 1e-6 && s > h) break;  // ran into another lumen
       prev_s = s;
       prev_g = gv;
     }

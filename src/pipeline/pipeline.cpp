@@ -1,12 +1,19 @@
 #include "heartmesh/pipeline.h"
 
+#include <sys/resource.h>
+
 #include <chrono>
 #include <fstream>
 
 #include "core/atomic_file.h"
+#include "heartmesh/curate.h"
 #include "heartmesh/error.h"
+#include "heartmesh/flow.h"
 #include "heartmesh/labels.h"
+#include "heartmesh/mesh_io.h"
 #include "heartmesh/preprocess.h"
+#include "heartmesh/report.h"
+#include "heartmesh/surface.h"
 
 namespace heartmesh {
 namespace fs = std::filesystem;
@@ -19,6 +26,12 @@ struct Stopwatch {
   double seconds() const { return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count(); }
 };
 
+double peak_memory_mb() {
+  rusage u{};
+  getrusage(RUSAGE_SELF, &u);
+  return static_cast<double>(u.ru_maxrss) / 1024.0;
+}
+
 void write_json(const json& j, const fs::path& p) {
   write_atomically(p, [&](const fs::path& tmp) {
     std::ofstream os(tmp);
@@ -27,124 +40,282 @@ void write_json(const json& j, const fs::path& p) {
   });
 }
 
+json quality_json(const TetMesh& m) {
+  const TetQuality q = tet_quality(m);
+  const SurfaceCheck c = check_surface(boundary_surface(m));
+  json vol = json::object();
+  std::array<double, 16> per{};
+  for (size_t t = 0; t < m.tets.size(); ++t) {
+    const auto& T = m.tets[t];
+    const Vec3& a = m.vertices[static_cast<size_t>(T[0])];
+    per[static_cast<size_t>(std::clamp<int>(m.tet_labels[t], 0, 15))] +=
+        dot(m.vertices[static_cast<size_t>(T[1])] - a, cross(m.vertices[static_cast<size_t>(T[2])] - a, m.vertices[static_cast<size_t>(T[3])] - a)) / 6.0;
+  }
+  for (int l = 0; l < 16; ++l)
+    if (per[static_cast<size_t>(l)] > 0) vol[std::string(label_name(l))] = per[static_cast<size_t>(l)] / 1000.0;
+  return {{"tetrahedra", m.tets.size()}, {"vertices", m.vertices.size()}, {"min_dihedral_deg", q.min_dihedral_deg},
+          {"max_dihedral_deg", q.max_dihedral_deg}, {"min_radius_ratio", q.min_radius_ratio}, {"inverted", q.inverted},
+          {"degenerate", q.degenerate}, {"dihedral_histogram_10deg", q.dihedral_histogram}, {"volume_ml", q.volume_mm3 / 1000.0},
+          {"volume_ml_per_label", vol}, {"boundary_closed_manifold", c.watertight() && c.oriented()},
+          {"boundary_open_edges", c.boundary_edges}, {"boundary_nonmanifold_edges", c.nonmanifold_edges}};
+}
+
+/// Nearest-voxel label of a point.
+int16_t label_at(const LabelMap& m, const Vec3& p) {
+  const Vec3 q = m.grid.to_index(p);
+  const int64_t i = std::clamp<int64_t>(std::lround(q.x), 0, m.grid.size[0] - 1), j = std::clamp<int64_t>(std::lround(q.y), 0, m.grid.size[1] - 1),
+                k = std::clamp<int64_t>(std::lround(q.z), 0, m.grid.size[2] - 1);
+  return m.at(i, j, k);
+}
+
+/// Tetrahedron labels from the nearest compartment; boundary tags by which isosurface a face
+/// lies on (g = 0: endocardium of its compartment; g = iso: epicardium).
+void label_mesh(TetMesh& m, const DistanceVolume& d, bool wall) {
+  const Field g = grid_field(d.g);
+  for (size_t t = 0; t < m.tets.size(); ++t) {
+    Vec3 c{};
+    for (int32_t v : m.tets[t]) c += m.vertices[static_cast<size_t>(v)];
+    const int16_t l = label_at(d.nearest, c / 4.0);
+    m.tet_labels[t] = is_compartment(l) ? l : static_cast<int16_t>(kMyocardium);
+  }
+  for (size_t f = 0; f < m.boundary.size(); ++f) {
+    Vec3 c{};
+    for (int32_t v : m.boundary[f]) c += m.vertices[static_cast<size_t>(v)];
+    c = c / 3.0;
+    const int16_t l = label_at(d.nearest, c);
+    const bool outer = wall && g.f(c) > 0.5 * d.iso;
+    m.boundary_tags[f] = outer ? kEpicardiumTag : static_cast<int16_t>(kEndocardiumTag + (is_compartment(l) ? l : 0));
+  }
+}
+
 }  // namespace
 
-PipelineResult run_pipeline(const Volume& input, const Recipe& recipe_in, const fs::path& out, Stage until, const StageLog& log) {
+PipelineResult run_pipeline(const Volume& input, const Recipe& recipe, const fs::path& out, Stage until, const StageLog& log) {
+  RunOptions o;
+  o.until = until;
+  o.log = log;
+  return run_pipeline(input, recipe, out, o);
+}
+
+PipelineResult run_pipeline(const Volume& input, const Recipe& recipe_in, const fs::path& out, const RunOptions& opt) {
   PipelineResult res;
   Recipe& r = res.recipe;
   r = recipe_in;
   json& S = res.summary;
   fs::create_directories(out);
   std::error_code ec;
-  fs::remove(out / "summary.json", ec);  // a stale summary must not vouch for a new, failed run
-  const auto done = [&](const std::string& stage, const Stopwatch& w) {
-    S["timings"][stage] = w.seconds();
-    if (log) log(stage, w.seconds());
-  };
-
-  // Surface.
+  // A stale summary or report must not vouch for a new run that may fail.
+  fs::remove(out / "summary.json", ec);
+  fs::remove(out / "report.html", ec);
+  Stopwatch total;
   Stopwatch w;
-  double max_spacing = std::max({input.grid.spacing.x, input.grid.spacing.y, input.grid.spacing.z});
-  if (r.smooth_mm < 0) r.smooth_mm = 0.5 * max_spacing;  // half a voxel: noise down, anatomy kept
-  const Volume ct = r.smooth_mm > 0 ? gaussian_smooth(input, r.smooth_mm) : input;
-  if (!r.isovalue) {
-    const IsovalueChoice c = auto_isovalue(ct);
-    r.isovalue = c.isovalue;
-    S["isovalue"] = {{"value", c.isovalue}, {"tissue_peak", c.tissue_mode}, {"blood_peak", c.blood_mode}};
-  }
-  const SurfaceMesh surface = extract_surface(ct, *r.isovalue);
-  write_surface(surface, out / "initial_surface.ply");
-  S["surface"] = {{"vertices", surface.vertices.size()}, {"triangles", surface.triangles.size()}};
-  done("surface", w);
-  if (until == Stage::Surface) {
+  const auto start = [&](Stage s) {
+    w = Stopwatch{};
+    if (opt.log) opt.log(stage_name(s), 0.0, 0.0);
+  };
+  const auto done = [&](Stage s) {
+    S["timings"][stage_name(s)] = w.seconds();
+    S["peak_memory_mb"] = peak_memory_mb();
+    if (opt.log) opt.log(stage_name(s), 1.0, w.seconds());
+  };
+  const auto finish = [&] {
+    S["timings"]["total"] = total.seconds();
+    S["peak_memory_mb"] = peak_memory_mb();
     write_json(r.to_json(), out / "recipe.json");
     write_json(S, out / "summary.json");
     return res;
+  };
+  const bool resume = opt.from >= Stage::Offset;
+  if (resume && !fs::exists(out / "summary_stages.json"))
+    throw InvalidInput("cannot start at '" + stage_name(opt.from) + "': " + out.string() + " holds no earlier run");
+  if (opt.from > Stage::Offset && !fs::exists(out / "distance.nii.gz"))
+    throw InvalidInput("cannot start at '" + stage_name(opt.from) + "': " + out.string() + " holds no distance volume");
+
+  SurfaceMesh initial, curated, discarded, walls, inner;
+  LabelMap labels;
+  json stages_done = resume ? json::parse(std::ifstream(out / "summary_stages.json")) : json::object();
+  if (resume) S = stages_done;
+
+  if (!resume) {
+    // Surface.
+    start(Stage::Surface);
+    const double max_spacing = std::max({input.grid.spacing.x, input.grid.spacing.y, input.grid.spacing.z});
+    if (r.smooth_mm < 0) r.smooth_mm = 0.5 * max_spacing;  // half a voxel: noise down, anatomy kept
+    const Volume ct = r.smooth_mm > 0 ? gaussian_smooth(input, r.smooth_mm) : input;
+    if (!r.isovalue) {
+      const IsovalueChoice c = auto_isovalue(ct);
+      r.isovalue = c.isovalue;
+      S["isovalue"] = {{"value", c.isovalue}, {"tissue_peak", c.tissue_mode}, {"blood_peak", c.blood_mode}};
+    } else {
+      S["isovalue"] = {{"value", *r.isovalue}};
+    }
+    initial = extract_surface(ct, *r.isovalue);
+    write_surface(initial, out / "initial_surface.ply");
+    S["surface"] = {{"vertices", initial.vertices.size()}, {"triangles", initial.triangles.size()}};
+    done(Stage::Surface);
+    if (opt.until == Stage::Surface) return finish();
+
+    // Flow.
+    start(Stage::Flow);
+    FlowTimings ft;
+    const FlowComplex fc = build_flow(initial, {}, &ft);
+    int64_t in_maxima = 0;
+    for (const auto& m : fc.maxima) in_maxima += m.in;
+    S["flow"] = {{"samples", fc.points.size()}, {"tetrahedra", fc.tets.size()}, {"maxima", fc.maxima.size()},
+                 {"in_maxima", in_maxima}, {"saddle_pairs", fc.saddles.size()},
+                 {"seconds", {{"delaunay", ft.delaunay}, {"flow", ft.flow}, {"manifolds", ft.manifolds}}}};
+    done(Stage::Flow);
+
+    // Curation.
+    start(Stage::Curate);
+    CurateParams cp;
+    cp.rho_clean = r.rho_clean;
+    cp.rho_split = r.rho_split;
+    cp.keep_clusters = r.keep_clusters;
+    const Curation cur = curate(fc, cp);
+    r.rho_clean = cur.rho_clean;
+    r.rho_split = cur.rho_split;
+    curated = kept_surface(fc, cur.part);
+    discarded = discarded_surface(fc, cur.part);
+    write_surface(curated, out / "curated.vtp");
+    write_surface(curated, out / "curated.ply");
+    write_surface(discarded, out / "discarded.ply");
+    std::vector<int16_t> tet_part(fc.tets.size(), 0);
+    for (size_t t = 0; t < fc.tets.size(); ++t) {
+      const int32_t m = fc.manifold[t];
+      if (m >= 0 && fc.maxima[static_cast<size_t>(m)].in) tet_part[t] = cur.part[static_cast<size_t>(m)];
+    }
+    write_label_map(rasterize_tets(fc, input.grid, tet_part), out / "curated_labels.nii.gz");
+    json clusters = json::array();
+    for (const auto& c : cur.clean.clusters) {
+      if (clusters.size() >= 50) break;
+      clusters.push_back({{"volume_ml", c.volume / 1000.0}, {"hmax_mm", c.hmax}, {"tetrahedra", c.tet_count},
+                          {"centroid_mm", {c.centroid.x, c.centroid.y, c.centroid.z}}, {"maxima", c.members.size()}});
+    }
+    json sweep = json::array(), split_sweep = json::array();
+    for (const auto& s : cur.clean_sweep) sweep.push_back({s.rho, s.clusters, s.largest_ml, s.second_ml});
+    for (const auto& s : cur.split_sweep) split_sweep.push_back({s.rho, s.clusters, s.largest_ml, s.second_ml});
+    S["curation"] = {{"rho_clean", cur.rho_clean}, {"rho_split", cur.rho_split}, {"kept_ml", cur.kept_ml},
+                     {"left_ml", cur.left_ml}, {"right_ml", cur.right_ml}, {"discarded_ml", cur.discarded_ml},
+                     {"clusters", clusters}, {"clean_sweep [rho, clusters, largest_ml, second_ml]", sweep},
+                     {"split_sweep [rho, clusters, largest_ml, second_ml]", split_sweep}};
+    write_json(S["curation"], out / "clusters.json");
+    done(Stage::Curate);
+    if (opt.until == Stage::Curate) return finish();
+
+    // Segmentation.
+    start(Stage::Segment);
+    SegmentParams sp;
+    sp.assignments = r.assignments;
+    const Segmentation seg = segment(fc, cur, sp);
+    r.assignments = seg.assignments;
+    const std::vector<int16_t> tl = seg.label_of_tet(fc);
+    walls = compartment_surfaces(fc, tl);
+    write_surface(walls, out / "compartments.vtp");
+    write_surface(walls, out / "compartments.ply");
+    for (int l = kLV; l <= kPA; ++l) {
+      std::vector<char> keep(walls.triangles.size());
+      for (size_t t = 0; t < keep.size(); ++t) keep[t] = walls.labels[t] == l;
+      write_surface(select_triangles(walls, keep), out / ("inner_wall_" + std::string(label_name(l)) + ".ply"));
+    }
+    inner = inner_wall(fc, tl);
+    write_surface(inner, out / "inner_wall.ply");
+    labels = rasterize_tets(fc, input.grid, tl);
+    write_label_map(labels, out / "labels.nii.gz");
+    write_json(label_table_json(false), out / "labels.json");
+    if (r.totalsegmentator_labels) {
+      write_label_map(to_totalsegmentator(labels), out / "labels_totalsegmentator.nii.gz");
+      write_json(label_table_json(true), out / "labels_totalsegmentator.json");
+    }
+    json comps = json::object();
+    for (int l = kLV; l <= kPA; ++l) {
+      const auto& c = seg.compartments[static_cast<size_t>(l)];
+      comps[std::string(label_name(l))] = {{"volume_ml", c.volume_ml}, {"area_mm2", c.area_mm2}, {"confidence", c.confidence}, {"atoms", c.pieces}};
+    }
+    S["segmentation"] = {{"compartments", comps}, {"warnings", seg.warnings}};
+    done(Stage::Segment);
+    write_json(S, out / "summary_stages.json");  // what a later --from offset starts from
+    if (opt.until == Stage::Segment) return finish();
+  } else {
+    labels = read_label_map(out / "labels.nii.gz");
+    inner = read_surface(out / "inner_wall.ply");
+    initial = read_surface(out / "initial_surface.ply");
+    curated = read_surface(out / "curated.ply");
+    discarded = read_surface(out / "discarded.ply");
+    walls = read_surface(out / "compartments.ply");
   }
 
-  // Flow.
-  w = Stopwatch{};
-  FlowTimings ft;
-  const FlowComplex fc = build_flow(surface, {}, &ft);
-  int64_t in_maxima = 0;
-  for (const auto& m : fc.maxima) in_maxima += m.in;
-  S["flow"] = {{"samples", fc.points.size()}, {"tetrahedra", fc.tets.size()}, {"maxima", fc.maxima.size()},
-               {"in_maxima", in_maxima}, {"saddle_pairs", fc.saddles.size()},
-               {"seconds", {{"delaunay", ft.delaunay}, {"flow", ft.flow}, {"manifolds", ft.manifolds}}}};
-  done("flow", w);
-
-  // Curation.
-  w = Stopwatch{};
-  CurateParams cp;
-  cp.rho_clean = r.rho_clean;
-  cp.rho_split = r.rho_split;
-  cp.keep_clusters = r.keep_clusters;
-  const Curation cur = curate(fc, cp);
-  r.rho_clean = cur.rho_clean;
-  r.rho_split = cur.rho_split;
-  write_surface(kept_surface(fc, cur.part), out / "curated.vtp");
-  write_surface(kept_surface(fc, cur.part), out / "curated.ply");
-  write_surface(discarded_surface(fc, cur.part), out / "discarded.ply");
-  std::vector<int16_t> tet_part(fc.tets.size(), 0);
-  for (size_t t = 0; t < fc.tets.size(); ++t) {
-    const int32_t m = fc.manifold[t];
-    if (m >= 0 && fc.maxima[static_cast<size_t>(m)].in) tet_part[t] = cur.part[static_cast<size_t>(m)];
-  }
-  write_label_map(rasterize_tets(fc, input.grid, tet_part), out / "curated_labels.nii.gz");
-  json clusters = json::array();
-  for (const auto& c : cur.clean.clusters) {
-    if (clusters.size() >= 50) break;
-    clusters.push_back({{"volume_ml", c.volume / 1000.0}, {"hmax_mm", c.hmax}, {"tetrahedra", c.tet_count},
-                        {"centroid_mm", {c.centroid.x, c.centroid.y, c.centroid.z}}, {"maxima", c.members.size()}});
-  }
-  json sweep = json::array();
-  for (const auto& s : cur.clean_sweep) sweep.push_back({s.rho, s.clusters, s.largest_ml, s.second_ml});
-  json split_sweep = json::array();
-  for (const auto& s : cur.split_sweep) split_sweep.push_back({s.rho, s.clusters, s.largest_ml, s.second_ml});
-  S["curation"] = {{"rho_clean", cur.rho_clean}, {"rho_split", cur.rho_split}, {"kept_ml", cur.kept_ml},
-                   {"left_ml", cur.left_ml}, {"right_ml", cur.right_ml}, {"discarded_ml", cur.discarded_ml},
-                   {"clusters", clusters}, {"clean_sweep [rho, clusters, largest_ml, second_ml]", sweep},
-                   {"split_sweep [rho, clusters, largest_ml, second_ml]", split_sweep}};
-  write_json(S["curation"], out / "clusters.json");
-  done("curate", w);
-  if (until == Stage::Curate) {
-    write_json(r.to_json(), out / "recipe.json");
-    write_json(S, out / "summary.json");
-    return res;
+  // Offset.
+  DistanceVolume dv;
+  SurfaceMesh outer;
+  if (opt.from <= Stage::Offset) {
+    start(Stage::Offset);
+    // The sign comes from the inner wall itself (ray parity), so that g is continuous: a sign
+    // taken from a voxel mask would flip where the mask and the wall disagree by a voxel.
+    dv = generalized_distance(inner, LabelMap{}, r.offset);
+    write_volume(dv.g, out / "distance.nii.gz");
+    write_volume(dv.g, out / "distance.nrrd");
+    write_volume(dv.g, out / "distance.rawiv");
+    write_label_map(dv.nearest, out / "nearest_compartment.nii.gz");
+    outer = outer_wall(dv);
+    write_surface(outer, out / "outer_wall.ply");
+    write_surface(outer, out / "outer_wall.vtp");
+    const auto th = wall_thickness(inner, dv, r.offset);
+    json tj = json::object();
+    for (int l = kLV; l <= kPA; ++l) {
+      const auto& t = th[static_cast<size_t>(l)];
+      tj[std::string(label_name(l))] = {{"requested_mm", r.offset.thickness_mm[static_cast<size_t>(l)]}, {"mean_mm", t.mean},
+                                       {"p5_mm", t.p5}, {"p95_mm", t.p95}, {"samples", t.samples}};
+    }
+    S["offset"] = {{"grid", dv.g.grid.size}, {"spacing_mm", dv.g.grid.spacing.x}, {"thickness", tj}};
+    done(Stage::Offset);
+    write_json(S, out / "summary_stages.json");
+    if (opt.until == Stage::Offset) return finish();
+  } else {
+    dv.g = read_volume(out / "distance.nii.gz");
+    dv.nearest = read_label_map(out / "nearest_compartment.nii.gz");
+    dv.iso = r.offset.iso;
+    outer = read_surface(out / "outer_wall.ply");
   }
 
-  // Segmentation.
-  w = Stopwatch{};
-  SegmentParams sp;
-  sp.assignments = r.assignments;
-  const Segmentation seg = segment(fc, cur, sp);
-  r.assignments = seg.assignments;
-  const std::vector<int16_t> tl = seg.label_of_tet(fc);
-  const SurfaceMesh walls = compartment_surfaces(fc, tl);
-  write_surface(walls, out / "compartments.vtp");
-  write_surface(walls, out / "compartments.ply");
-  for (int l = kLV; l <= kPA; ++l) {
-    std::vector<char> keep(walls.triangles.size());
-    for (size_t t = 0; t < keep.size(); ++t) keep[t] = walls.labels[t] == l;
-    write_surface(select_triangles(walls, keep), out / ("inner_wall_" + std::string(label_name(l)) + ".ply"));
+  // Meshes.
+  start(Stage::Mesh);
+  StuffParams sp;
+  sp.spacing_mm = r.lattice_mm;
+  sp.alpha_long = r.alpha_long;
+  sp.alpha_short = r.alpha_short;
+  TetMesh wall = stuff(interval_field(grid_field(dv.g), 0.0, dv.iso), sp);
+  label_mesh(wall, dv, true);
+  for (const char* ext : {".vtu", ".msh", ".mesh", ".elem"}) write_tet_mesh(wall, out / (std::string("wall") + ext));
+  write_surface(boundary_surface(wall), out / "wall_boundary.vtp");
+  write_surface(boundary_surface(wall), out / "wall_boundary.stl");
+  S["mesh"]["wall"] = quality_json(wall);
+  if (r.blood_mesh) {
+    TetMesh blood = stuff(grid_field(dv.g), sp);
+    label_mesh(blood, dv, false);
+    for (const char* ext : {".vtu", ".msh", ".mesh", ".elem"}) write_tet_mesh(blood, out / (std::string("blood") + ext));
+    S["mesh"]["blood"] = quality_json(blood);
   }
-  const LabelMap labels = rasterize_tets(fc, input.grid, tl);
-  write_label_map(labels, out / "labels.nii.gz");
-  write_json(label_table_json(false), out / "labels.json");
-  if (r.totalsegmentator_labels) {
-    write_label_map(to_totalsegmentator(labels), out / "labels_totalsegmentator.nii.gz");
-    write_json(label_table_json(true), out / "labels_totalsegmentator.json");
-  }
-  json comps = json::object();
-  for (int l = kLV; l <= kPA; ++l) {
-    const auto& c = seg.compartments[static_cast<size_t>(l)];
-    comps[std::string(label_name(l))] = {{"volume_ml", c.volume_ml}, {"area_mm2", c.area_mm2}, {"confidence", c.confidence}, {"atoms", c.pieces}};
-  }
-  S["segmentation"] = {{"compartments", comps}, {"warnings", seg.warnings}};
-  done("segment", w);
-  write_json(r.to_json(), out / "recipe.json");
-  write_json(S, out / "summary.json");
-  return res;
+  done(Stage::Mesh);
+  if (opt.until == Stage::Mesh) return finish();
+
+  // Report.
+  start(Stage::Report);
+  ReportInputs ri;
+  ri.ct = &input;
+  ri.labels = &labels;
+  ri.distance = &dv;
+  ri.initial = &initial;
+  ri.curated = &curated;
+  ri.discarded = &discarded;
+  ri.compartments = &walls;
+  ri.outer = &outer;
+  ri.wall = &wall;
+  S["timings"]["report"] = 0.0;
+  ri.summary = S;
+  write_report(ri, out / "report.html");
+  done(Stage::Report);
+  return finish();
 }
 
 }  // namespace heartmesh

@@ -2,48 +2,111 @@
 #include <set>
 
 #include "heartmesh/error.h"
+#include "heartmesh/labels.h"
 #include "heartmesh/pipeline.h"
 
 namespace heartmesh {
 using nlohmann::json;
 
+namespace {
+
+json opt(const std::optional<double>& x) { return x ? json(*x) : json(nullptr); }
+
+void only_keys(const json& j, const std::string& where, const std::set<std::string>& known) {
+  if (!j.is_object()) throw InvalidInput("recipe section '" + where + "' must be a JSON object");
+  for (const auto& [k, v] : j.items())
+    if (!known.count(k)) throw InvalidInput("unknown recipe key '" + (where.empty() ? k : where + "." + k) + "'");
+}
+
+std::optional<double> number(const json& j, const std::string& where, const char* k) {
+  if (!j.contains(k) || j[k].is_null()) return std::nullopt;
+  if (!j[k].is_number()) throw InvalidInput("recipe key '" + where + "." + k + "' must be a number or null");
+  return j[k].get<double>();
+}
+
+bool boolean(const json& j, const std::string& where, const char* k, bool dflt) {
+  if (!j.contains(k)) return dflt;
+  if (!j[k].is_boolean()) throw InvalidInput("recipe key '" + where + "." + k + "' must be true or false");
+  return j[k].get<bool>();
+}
+
+}  // namespace
+
+Stage stage_from_name(const std::string& n) {
+  for (int s = 0; s <= static_cast<int>(Stage::Report); ++s)
+    if (stage_name(static_cast<Stage>(s)) == n) return static_cast<Stage>(s);
+  throw InvalidParameter("unknown stage '" + n + "' (surface, flow, curate, segment, offset, mesh, report)");
+}
+
+std::string stage_name(Stage s) {
+  static const char* names[] = {"surface", "flow", "curate", "segment", "offset", "mesh", "report"};
+  return names[static_cast<int>(s)];
+}
+
 json Recipe::to_json() const {
   json j;
-  j["smooth_mm"] = smooth_mm;
-  j["isovalue"] = isovalue ? json(*isovalue) : json(nullptr);
-  j["rho_clean"] = rho_clean ? json(*rho_clean) : json(nullptr);
-  j["rho_split"] = rho_split ? json(*rho_split) : json(nullptr);
-  j["keep_clusters"] = keep_clusters;
-  j["totalsegmentator_labels"] = totalsegmentator_labels;
-  j["assignments"] = assignments ? assignments_to_json(*assignments) : json(nullptr);
+  j["surface"] = {{"smooth_mm", smooth_mm}, {"isovalue", opt(isovalue)}};
+  j["curate"] = {{"rho_clean", opt(rho_clean)}, {"rho_split", opt(rho_split)}, {"keep_clusters", keep_clusters}};
+  j["segment"] = {{"totalsegmentator_labels", totalsegmentator_labels},
+                  {"assignments", assignments ? assignments_to_json(*assignments) : json(nullptr)}};
+  json th = json::object();
+  for (int l = kLV; l <= kPA; ++l) th[std::string(label_name(l))] = offset.thickness_mm[static_cast<size_t>(l)];
+  j["offset"] = {{"thickness_mm", th}, {"iso", offset.iso}, {"band_mm", offset.band_mm}, {"smoothstep", offset.smoothstep},
+                 {"grid_size", offset.grid_size}, {"spacing_mm", offset.spacing_mm}};
+  j["mesh"] = {{"lattice_mm", lattice_mm}, {"alpha_long", alpha_long}, {"alpha_short", alpha_short}, {"blood_mesh", blood_mesh}};
   return j;
 }
 
 Recipe Recipe::from_json(const json& j) {
-  if (!j.is_object()) throw InvalidInput("recipe must be a JSON object");
-  static const std::set<std::string> known = {"smooth_mm", "isovalue", "rho_clean", "rho_split", "keep_clusters",
-                                                "totalsegmentator_labels", "assignments"};
-  for (const auto& [k, v] : j.items())
-    if (!known.count(k)) throw InvalidInput("unknown recipe key '" + k + "'");
+  only_keys(j, "", {"surface", "curate", "segment", "offset", "mesh"});
   Recipe r;
-  const auto num = [&](const char* k) -> std::optional<double> {
-    if (!j.contains(k) || j[k].is_null()) return std::nullopt;
-    if (!j[k].is_number()) throw InvalidInput(std::string("recipe key '") + k + "' must be a number or null");
-    return j[k].get<double>();
-  };
-  if (auto x = num("smooth_mm")) r.smooth_mm = *x;
-  r.isovalue = num("isovalue");
-  r.rho_clean = num("rho_clean");
-  r.rho_split = num("rho_split");
-  if (auto x = num("keep_clusters")) {
-    if (*x < 1 || *x != std::floor(*x)) throw InvalidInput("recipe key 'keep_clusters' must be a positive integer");
-    r.keep_clusters = static_cast<int>(*x);
+  if (j.contains("surface")) {
+    const json& s = j["surface"];
+    only_keys(s, "surface", {"smooth_mm", "isovalue"});
+    if (auto x = number(s, "surface", "smooth_mm")) r.smooth_mm = *x;
+    r.isovalue = number(s, "surface", "isovalue");
   }
-  if (j.contains("totalsegmentator_labels")) {
-    if (!j["totalsegmentator_labels"].is_boolean()) throw InvalidInput("recipe key 'totalsegmentator_labels' must be true or false");
-    r.totalsegmentator_labels = j["totalsegmentator_labels"].get<bool>();
+  if (j.contains("curate")) {
+    const json& s = j["curate"];
+    only_keys(s, "curate", {"rho_clean", "rho_split", "keep_clusters"});
+    r.rho_clean = number(s, "curate", "rho_clean");
+    r.rho_split = number(s, "curate", "rho_split");
+    if (auto x = number(s, "curate", "keep_clusters")) {
+      if (*x < 1 || *x != std::floor(*x)) throw InvalidInput("recipe key 'curate.keep_clusters' must be a positive integer");
+      r.keep_clusters = static_cast<int>(*x);
+    }
   }
-  if (j.contains("assignments") && !j["assignments"].is_null()) r.assignments = assignments_from_json(j["assignments"]);
+  if (j.contains("segment")) {
+    const json& s = j["segment"];
+    only_keys(s, "segment", {"totalsegmentator_labels", "assignments"});
+    r.totalsegmentator_labels = boolean(s, "segment", "totalsegmentator_labels", false);
+    if (s.contains("assignments") && !s["assignments"].is_null()) r.assignments = assignments_from_json(s["assignments"]);
+  }
+  if (j.contains("offset")) {
+    const json& s = j["offset"];
+    only_keys(s, "offset", {"thickness_mm", "iso", "band_mm", "smoothstep", "grid_size", "spacing_mm"});
+    if (s.contains("thickness_mm")) {
+      const json& t = s["thickness_mm"];
+      std::set<std::string> names;
+      for (int l = kLV; l <= kPA; ++l) names.insert(std::string(label_name(l)));
+      only_keys(t, "offset.thickness_mm", names);
+      for (int l = kLV; l <= kPA; ++l)
+        if (auto x = number(t, "offset.thickness_mm", std::string(label_name(l)).c_str())) r.offset.thickness_mm[static_cast<size_t>(l)] = *x;
+    }
+    if (auto x = number(s, "offset", "iso")) r.offset.iso = *x;
+    if (auto x = number(s, "offset", "band_mm")) r.offset.band_mm = *x;
+    r.offset.smoothstep = boolean(s, "offset", "smoothstep", false);
+    if (auto x = number(s, "offset", "grid_size")) r.offset.grid_size = static_cast<int>(*x);
+    if (auto x = number(s, "offset", "spacing_mm")) r.offset.spacing_mm = *x;
+  }
+  if (j.contains("mesh")) {
+    const json& s = j["mesh"];
+    only_keys(s, "mesh", {"lattice_mm", "alpha_long", "alpha_short", "blood_mesh"});
+    if (auto x = number(s, "mesh", "lattice_mm")) r.lattice_mm = *x;
+    if (auto x = number(s, "mesh", "alpha_long")) r.alpha_long = *x;
+    if (auto x = number(s, "mesh", "alpha_short")) r.alpha_short = *x;
+    r.blood_mesh = boolean(s, "mesh", "blood_mesh", true);
+  }
   return r;
 }
 

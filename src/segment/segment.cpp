@@ -267,22 +267,63 @@ Segmentation segment(const FlowComplex& fc, const Curation& cur, const SegmentPa
   std::vector<char> kept(fc.maxima.size(), 0);
   for (size_t m = 0; m < fc.maxima.size(); ++m) kept[m] = cur.part[m] > 0;
   if (params.assignments) {
-    std::map<std::string, int16_t> by_key;
-    for (const auto& a : *params.assignments) {
-      if (!is_compartment(a.label)) throw InvalidInput("recipe assigns a piece to an invalid compartment");
-      by_key[key_string(a.key)] = a.label;
+    // Match every kept atom to the assignment key nearest its centre (within 0.05 mm: the same
+    // scan read back through a file may move centres by float rounding). Atoms left unmatched
+    // take the label of their widest matched neighbour; more than 2 % of the kept volume
+    // unmatched means the recipe belongs to another scan.
+    constexpr double kTol = 0.05;
+    std::map<std::array<int64_t, 3>, std::vector<size_t>> cells;
+    const auto cell = [&](const Vec3& p) {
+      return std::array<int64_t, 3>{static_cast<int64_t>(std::floor(p.x / kTol)), static_cast<int64_t>(std::floor(p.y / kTol)),
+                                    static_cast<int64_t>(std::floor(p.z / kTol))};
+    };
+    const auto& A = *params.assignments;
+    for (size_t i = 0; i < A.size(); ++i) {
+      if (!is_compartment(A[i].label)) throw InvalidInput("recipe assigns an atom to an invalid compartment");
+      cells[cell(A[i].key)].push_back(i);
     }
-    size_t matched = 0;
+    std::vector<char> used(A.size(), 0);
+    double kept_vol = 0, unmatched_vol = 0;
     for (size_t m = 0; m < fc.maxima.size(); ++m) {
       if (!kept[m]) continue;
-      const auto it = by_key.find(key_string(fc.maxima[m].center));
-      if (it == by_key.end())
-        throw InvalidInput("recipe does not match this scan: kept atom at " + key_string(fc.maxima[m].center) + " mm has no assignment");
-      seg.label_of_maximum[m] = it->second;
-      ++matched;
+      kept_vol += fc.maxima[m].volume;
+      const auto c0 = cell(fc.maxima[m].center);
+      double best = kTol;
+      int64_t hit = -1;
+      for (int dx = -1; dx <= 1; ++dx)
+        for (int dy = -1; dy <= 1; ++dy)
+          for (int dz = -1; dz <= 1; ++dz) {
+            const auto it = cells.find({c0[0] + dx, c0[1] + dy, c0[2] + dz});
+            if (it == cells.end()) continue;
+            for (size_t i : it->second) {
+              const double d = norm(A[i].key - fc.maxima[m].center);
+              if (d <= best) {
+                best = d;
+                hit = static_cast<int64_t>(i);
+              }
+            }
+          }
+      if (hit >= 0) {
+        seg.label_of_maximum[m] = A[static_cast<size_t>(hit)].label;
+        used[static_cast<size_t>(hit)] = 1;
+      } else {
+        unmatched_vol += fc.maxima[m].volume;
+      }
     }
-    if (matched != by_key.size())
-      throw InvalidInput("recipe assigns " + std::to_string(by_key.size() - matched) + " atoms that are not in this scan's kept heart");
+    size_t unused = 0;
+    for (char u : used) unused += !u;
+    if (unmatched_vol > 0.02 * kept_vol || unused > A.size() / 50 + 1)
+      throw InvalidInput("recipe does not match this scan: " + std::to_string(static_cast<int>(100 * unmatched_vol / std::max(kept_vol, 1e-9))) +
+                         " % of the kept heart has no assignment and " + std::to_string(unused) + " assignments match no atom");
+    for (bool changed = true; changed;) {
+      changed = false;
+      for (const auto& sd : fc.saddles)
+        for (auto [x, y] : {std::pair{sd.a, sd.b}, std::pair{sd.b, sd.a}})
+          if (kept[static_cast<size_t>(x)] && seg.label_of_maximum[static_cast<size_t>(x)] == 0 && seg.label_of_maximum[static_cast<size_t>(y)] > 0) {
+            seg.label_of_maximum[static_cast<size_t>(x)] = seg.label_of_maximum[static_cast<size_t>(y)];
+            changed = true;
+          }
+    }
   } else {
     // Kept atoms in neither part join the side of their widest neighbour first.
     std::vector<int8_t> side(cur.part.begin(), cur.part.end());

@@ -17,6 +17,7 @@
 #include "heartmesh/stuff.h"
 
 #include <algorithm>
+
 #include <cmath>
 #include <limits>
 #include <map>
@@ -287,7 +288,9 @@ TetMesh stuff(const Field& F, const StuffParams& P) {
           nneg += sg[i] < 0;
           npos += sg[i] > 0;
         }
-        if (nneg == 0 && npos > 0) return;
+        // No negative vertex: nothing of {f < 0} inside (an all-zero tetrahedron lies on the
+        // surface and would be a sliver).
+        if (nneg == 0) return;
         const auto emit = [&](int64_t p, int64_t q, int64_t r, int64_t s) {
           const Vec3 A = vertex_pos(p), B = vertex_pos(q), C = vertex_pos(r), D = vertex_pos(s);
           const double vol = dot(B - A, cross(C - A, D - A));
@@ -376,55 +379,71 @@ TetMesh stuff(const Field& F, const StuffParams& P) {
           return L.parity(e) == 0 ? e : cut_id(e, pv);
         };
         // Triangulate polygons; the apex must not lie in the plane of a triangle it is not in.
-        const auto triangulate = [&](const Poly& p, int64_t through) {
+        // Lattice-face quadrilaterals follow the parity rule (shared with the neighbour); the
+        // isosurface section is interior to this tetrahedron, so its diagonal is free: among all
+        // valid apexes and section diagonals, the decomposition with the largest smallest
+        // dihedral angle is emitted.
+        const auto triangulate = [&](const Poly& p, size_t s0) {
           std::vector<std::array<int64_t, 3>> tris;
           const size_t n = p.v.size();
-          size_t s0 = 0;
-          for (size_t i = 0; i < n; ++i)
-            if (p.v[i] == through) s0 = i;
           for (size_t i = 1; i + 1 < n; ++i) tris.push_back({p.v[s0], p.v[(s0 + i) % n], p.v[(s0 + i + 1) % n]});
           return tris;
         };
-        std::vector<int64_t> candidates;
-        for (const auto& [v, pl] : planes_of) candidates.push_back(v);
-        // Prefer negative lattice vertices as apex, then the rest, in id order.
-        std::stable_sort(candidates.begin(), candidates.end(), [&](int64_t x, int64_t y) {
-          const bool nx = x < NV && val[static_cast<size_t>(x)] < 0, ny = y < NV && val[static_cast<size_t>(y)] < 0;
-          return nx > ny;
-        });
-        for (int64_t apex : candidates) {
-          const auto& apl = planes_of[apex];
-          bool ok = true;
-          std::vector<std::array<int64_t, 3>> tris;
-          for (const auto& p : polys) {
-            int64_t through = p.v[0];
-            const bool has_apex = std::find(p.v.begin(), p.v.end(), apex) != p.v.end();
-            if (p.plane < 4 && p.v.size() == 4) {
-              through = quad_diagonal_vertex(p);
-              if (has_apex && through != apex) {
-                // Is the apex on the diagonal? The diagonal joins `through` and its opposite.
-                const auto it = std::find(p.v.begin(), p.v.end(), through);
-                const int64_t opposite = p.v[static_cast<size_t>(((it - p.v.begin()) + 2) % 4)];
-                if (opposite != apex) {
+        const auto index_of = [](const Poly& p, int64_t x) {
+          for (size_t i = 0; i < p.v.size(); ++i)
+            if (p.v[i] == x) return i;
+          return p.v.size();
+        };
+        std::vector<std::array<int64_t, 3>> best_tris;
+        int64_t best_apex = -1;
+        double best_angle = -1;
+        for (const auto& [apex, apl] : planes_of) {
+          // Section fans to try: through the apex if it lies on the section, else from each vertex.
+          size_t options = 1;
+          for (const auto& p : polys)
+            if (p.plane == 4 && index_of(p, apex) == p.v.size()) options = p.v.size();
+          for (size_t opt = 0; opt < options; ++opt) {
+            bool ok = true;
+            std::vector<std::array<int64_t, 3>> tris;
+            for (const auto& p : polys) {
+              size_t s0 = 0;
+              const size_t ia = index_of(p, apex);
+              if (p.plane < 4 && p.v.size() == 4) {
+                s0 = index_of(p, quad_diagonal_vertex(p));
+                if (ia < 4 && ia != s0 && ia != (s0 + 2) % 4) {
+                  ok = false;  // the apex is off the fixed diagonal
+                  break;
+                }
+              } else if (ia < p.v.size()) {
+                s0 = ia;
+              } else if (p.plane == 4) {
+                s0 = opt;
+              }
+              for (const auto& t : triangulate(p, s0)) {
+                if (t[0] == apex || t[1] == apex || t[2] == apex) continue;
+                if (std::find(apl.begin(), apl.end(), p.plane) != apl.end()) {
                   ok = false;
                   break;
                 }
+                tris.push_back(t);
               }
-            } else if (has_apex) {
-              through = apex;
+              if (!ok) break;
             }
-            for (const auto& t : triangulate(p, through)) {
-              if (t[0] == apex || t[1] == apex || t[2] == apex) continue;
-              if (std::find(apl.begin(), apl.end(), p.plane) != apl.end()) {
-                ok = false;
-                break;
-              }
-              tris.push_back(t);
+            if (!ok) continue;
+            double worst = 180;
+            for (const auto& t : tris) {
+              const auto ang = dihedral_angles(vertex_pos(apex), vertex_pos(t[0]), vertex_pos(t[1]), vertex_pos(t[2]));
+              worst = std::min(worst, *std::min_element(ang.begin(), ang.end()));
             }
-            if (!ok) break;
+            if (worst > best_angle) {
+              best_angle = worst;
+              best_tris = tris;
+              best_apex = apex;
+            }
           }
-          if (!ok) continue;
-          for (const auto& t : tris) emit(apex, t[0], t[1], t[2]);
+        }
+        if (best_apex >= 0) {
+          for (const auto& t : best_tris) emit(best_apex, t[0], t[1], t[2]);
           return;
         }
         throw std::logic_error("isosurface stuffing: no valid stencil apex");

@@ -1,0 +1,39 @@
+// report.html: a self-contained page (pictures embedded as PNG data, plots as inline SVG) showing
+// the seed's Figures 1 and 9 for this scan, rendered in software (no X server, no network).
+#pragma once
+
+#include <filesystem>
+
+#include <nlohmann/json.hpp>
+
+#include "heartmesh/offset.h"
+#include "heartmesh/stuff.h"
+#include "heartmesh/surface.h"
+#include "heartmesh/volume.h"
+
+namespace heartmesh {
+
+struct ReportInputs {
+  const Volume* ct = nullptr;
+  const LabelMap* labels = nullptr;          ///< compartments on the CT grid
+  const DistanceVolume* distance = nullptr;  ///< for the outer-wall contour on the slices
+  const SurfaceMesh* initial = nullptr;      ///< initial isosurface
+  const SurfaceMesh* curated = nullptr;      ///< kept heart (labels 1 left, 2 right)
+  const SurfaceMesh* discarded = nullptr;
+  const SurfaceMesh* compartments = nullptr; ///< labelled by compartment
+  const SurfaceMesh* outer = nullptr;        ///< outer wall
+  const TetMesh* wall = nullptr;             ///< muscle-wall tetrahedra, labelled
+  nlohmann::json summary;                    ///< the run's summary (timings, sweeps, quality)
+};
+
+/// The picture names the report promises (each appears as an <img> with this id).
+const std::vector<std::string>& report_pictures();
+
+/// Writes the report (temporary name + rename). Missing inputs leave their panel out.
+void write_report(const ReportInputs& in, const std::filesystem::path& html);
+
+/// A PNG of an RGB image (row-major, top row first); used by the report and for tests.
+void write_png(const std::vector<uint8_t>& rgb, int width, int height, const std::filesystem::path& path);
+std::string png_base64(const std::vector<uint8_t>& rgb, int width, int height);
+
+}  // namespace heartmesh

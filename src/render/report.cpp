@@ -1,0 +1,405 @@
+// report.html: pictures (software-rendered PNG, embedded as data URIs) and plots (inline SVG).
+#include "heartmesh/report.h"
+
+#include <png.h>
+
+#include <cmath>
+#include <cstdio>
+#include <fstream>
+#include <map>
+#include <sstream>
+
+#include "core/atomic_file.h"
+#include "heartmesh/error.h"
+#include "heartmesh/labels.h"
+#include "render/raster.h"
+
+namespace heartmesh {
+namespace fs = std::filesystem;
+using nlohmann::json;
+using Picture = render::Image;
+
+namespace {
+
+void png_to(const std::vector<uint8_t>& rgb, int w, int h, std::vector<uint8_t>& out) {
+  png_structp png = png_create_write_struct(PNG_LIBPNG_VER_STRING, nullptr, nullptr, nullptr);
+  png_infop info = png_create_info_struct(png);
+  if (setjmp(png_jmpbuf(png))) {
+    png_destroy_write_struct(&png, &info);
+    throw IoError("PNG encoding failed");
+  }
+  png_set_write_fn(
+      png, &out,
+      [](png_structp p, png_bytep data, png_size_t n) {
+        auto* o = static_cast<std::vector<uint8_t>*>(png_get_io_ptr(p));
+        o->insert(o->end(), data, data + n);
+      },
+      nullptr);
+  png_set_IHDR(png, info, static_cast<png_uint_32>(w), static_cast<png_uint_32>(h), 8, PNG_COLOR_TYPE_RGB, PNG_INTERLACE_NONE,
+               PNG_COMPRESSION_TYPE_DEFAULT, PNG_FILTER_TYPE_DEFAULT);
+  png_write_info(png, info);
+  for (int y = 0; y < h; ++y) png_write_row(png, const_cast<png_bytep>(rgb.data() + static_cast<size_t>(3 * w * y)));
+  png_write_end(png, nullptr);
+  png_destroy_write_struct(&png, &info);
+}
+
+std::string base64(const std::vector<uint8_t>& d) {
+  static const char* tbl = "ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789+/";
+  std::string out;
+  out.reserve((d.size() + 2) / 3 * 4);
+  for (size_t i = 0; i < d.size(); i += 3) {
+    const uint32_t n = (static_cast<uint32_t>(d[i]) << 16) | (i + 1 < d.size() ? static_cast<uint32_t>(d[i + 1]) << 8 : 0) |
+                       (i + 2 < d.size() ? d[i + 2] : 0);
+    out += tbl[(n >> 18) & 63];
+    out += tbl[(n >> 12) & 63];
+    out += i + 1 < d.size() ? tbl[(n >> 6) & 63] : '=';
+    out += i + 2 < d.size() ? tbl[n & 63] : '=';
+  }
+  return out;
+}
+
+Vec3 box_lo(const std::vector<Vec3>& v) {
+  Vec3 lo{1e300, 1e300, 1e300};
+  for (const auto& p : v)
+    for (int a = 0; a < 3; ++a) lo[a] = std::min(lo[a], p[a]);
+  return lo;
+}
+Vec3 box_hi(const std::vector<Vec3>& v) {
+  Vec3 hi{-1e300, -1e300, -1e300};
+  for (const auto& p : v)
+    for (int a = 0; a < 3; ++a) hi[a] = std::max(hi[a], p[a]);
+  return hi;
+}
+
+/// Anterior view (patient facing the viewer): right = +x (patient left on the image right),
+/// up = +z, depth = +y.
+render::Camera anterior(const Vec3& lo, const Vec3& hi) { return {{1, 0, 0}, {0, 0, 1}, {0, 1, 0}, lo, hi}; }
+
+Picture surface_picture(const std::vector<const SurfaceMesh*>& meshes, const std::vector<std::function<std::array<uint8_t, 3>(int)>>& colour,
+                      const render::Camera& cam) {
+  Picture img(440, 440, 255);
+  for (size_t m = 0; m < meshes.size(); ++m) {
+    if (!meshes[m] || meshes[m]->triangles.empty()) continue;
+    std::vector<std::array<uint8_t, 3>> c(meshes[m]->triangles.size());
+    for (size_t t = 0; t < c.size(); ++t) c[t] = colour[m](meshes[m]->labels.empty() ? 0 : meshes[m]->labels[t]);
+    render::draw_triangles(img, cam, meshes[m]->vertices, meshes[m]->triangles, c);
+  }
+  return img;
+}
+
+/// The faces of the tetrahedra kept by `keep`, that are not shared by two kept tetrahedra.
+void cut_faces(const TetMesh& m, const std::function<bool(const Vec3&)>& keep, std::vector<std::array<int32_t, 3>>& tris,
+               std::vector<std::array<uint8_t, 3>>& cols) {
+  std::map<std::array<int32_t, 3>, std::pair<int, size_t>> faces;
+  static constexpr int kFace[4][3] = {{1, 3, 2}, {0, 2, 3}, {0, 3, 1}, {0, 1, 2}};
+  for (size_t t = 0; t < m.tets.size(); ++t) {
+    Vec3 c{};
+    for (int32_t v : m.tets[t]) c += m.vertices[static_cast<size_t>(v)];
+    if (!keep(c / 4.0)) continue;
+    for (const auto& f : kFace) {
+      std::array<int32_t, 3> key{m.tets[t][static_cast<size_t>(f[0])], m.tets[t][static_cast<size_t>(f[1])], m.tets[t][static_cast<size_t>(f[2])]};
+      std::sort(key.begin(), key.end());
+      auto& e = faces[key];
+      ++e.first;
+      e.second = t;
+    }
+  }
+  for (const auto& [k, e] : faces)
+    if (e.first == 1) {
+      tris.push_back(k);
+      cols.push_back(render::label_color(m.tet_labels[e.second]));
+    }
+}
+
+/// A CT slice through `centre` spanning two LPS axes (a, b; b downward), with label overlay and
+/// the outer-wall contour; sampled in physical space, so any voxel order shows the same picture.
+Picture slice_picture(const Volume& ct, const LabelMap* labels, const DistanceVolume* d, const Vec3& centre, int a, int b, bool b_down_is_minus) {
+  const auto& g = ct.grid;
+  Vec3 lo{1e300, 1e300, 1e300}, hi{-1e300, -1e300, -1e300};
+  for (int c = 0; c < 8; ++c) {
+    const Vec3 p = g.to_physical({double((c & 1) * (g.size[0] - 1)), double(((c >> 1) & 1) * (g.size[1] - 1)), double(((c >> 2) & 1) * (g.size[2] - 1))});
+    for (int x = 0; x < 3; ++x) {
+      lo[x] = std::min(lo[x], p[x]);
+      hi[x] = std::max(hi[x], p[x]);
+    }
+  }
+  const double px = std::max(std::min({g.spacing.x, g.spacing.y, g.spacing.z}), std::max(hi[a] - lo[a], hi[b] - lo[b]) / 440.0);
+  const int W = static_cast<int>((hi[a] - lo[a]) / px) + 1, H = static_cast<int>((hi[b] - lo[b]) / px) + 1;
+  Picture img(W, H, 0);
+  const auto at = [&](const auto& vol, const Vec3& p, bool& ok) {
+    const Vec3 q = vol.grid.to_index(p);
+    const int64_t i = std::lround(q.x), j = std::lround(q.y), k = std::lround(q.z);
+    ok = i >= 0 && j >= 0 && k >= 0 && i < vol.grid.size[0] && j < vol.grid.size[1] && k < vol.grid.size[2];
+    return ok ? vol.at(i, j, k) : decltype(vol.at(0, 0, 0))(0);
+  };
+  std::vector<float> gval(static_cast<size_t>(W * H), 1e9f);
+  for (int y = 0; y < H; ++y)
+    for (int x = 0; x < W; ++x) {
+      Vec3 p = centre;
+      p[a] = lo[a] + x * px;
+      p[b] = b_down_is_minus ? hi[b] - y * px : lo[b] + y * px;
+      bool ok = false;
+      const float hu = at(ct, p, ok);
+      if (!ok) continue;
+      const double gray = std::clamp((hu + 200.0) / 900.0, 0.0, 1.0) * 255;
+      std::array<double, 3> c{gray, gray, gray};
+      if (labels) {
+        bool lok = false;
+        const int16_t l = at(*labels, p, lok);
+        if (lok && l > 0) {
+          const auto lc = render::label_color(l);
+          for (int k = 0; k < 3; ++k) c[static_cast<size_t>(k)] = 0.45 * c[static_cast<size_t>(k)] + 0.55 * lc[static_cast<size_t>(k)];
+        }
+      }
+      if (d) {
+        bool gok = false;
+        const float gv = at(d->g, p, gok);
+        if (gok) gval[static_cast<size_t>(y * W + x)] = gv;
+      }
+      img.set(x, y, {static_cast<uint8_t>(c[0]), static_cast<uint8_t>(c[1]), static_cast<uint8_t>(c[2])});
+    }
+  if (d)  // outer-wall contour: pixels where g crosses iso towards a neighbour
+    for (int y = 0; y + 1 < H; ++y)
+      for (int x = 0; x + 1 < W; ++x) {
+        const float g0 = gval[static_cast<size_t>(y * W + x)], g1 = gval[static_cast<size_t>(y * W + x + 1)], g2 = gval[static_cast<size_t>((y + 1) * W + x)];
+        if (g0 > 1e8f) continue;
+        if ((g0 < d->iso) != (g1 < d->iso) || (g0 < d->iso) != (g2 < d->iso)) img.set(x, y, {255, 255, 0});
+      }
+  return img;
+}
+
+std::string img_tag(const std::string& id, const Picture& im, const std::string& caption) {
+  std::vector<uint8_t> png;
+  png_to(im.rgb, im.w, im.h, png);
+  return "<figure><img id=\"" + id + "\" alt=\"" + caption + "\" src=\"data:image/png;base64," + base64(png) + "\"><figcaption>" + caption + "</figcaption></figure>\n";
+}
+
+std::string esc(const std::string& s) {
+  std::string o;
+  for (char c : s) o += c == '<' ? "&lt;" : c == '>' ? "&gt;" : c == '&' ? "&amp;" : std::string(1, c);
+  return o;
+}
+
+/// A line plot (x log scale) with optional vertical markers, as SVG.
+std::string svg_lines(const std::string& id, const std::string& title, const std::vector<std::pair<std::string, std::vector<std::pair<double, double>>>>& series,
+                      const std::vector<std::pair<std::string, double>>& markers, const std::string& xlabel, const std::string& ylabel, bool logx) {
+  const double W = 460, H = 280, L = 55, R = 15, T = 30, B = 40;
+  double x0 = 1e300, x1 = -1e300, y1 = 0;
+  for (const auto& [n, s] : series)
+    for (const auto& [x, y] : s) {
+      x0 = std::min(x0, logx ? std::log(x) : x);
+      x1 = std::max(x1, logx ? std::log(x) : x);
+      y1 = std::max(y1, y);
+    }
+  if (!(x1 > x0)) x1 = x0 + 1;
+  if (!(y1 > 0)) y1 = 1;
+  const auto X = [&](double x) { return L + (W - L - R) * ((logx ? std::log(x) : x) - x0) / (x1 - x0); };
+  const auto Y = [&](double y) { return H - B - (H - T - B) * y / y1; };
+  std::ostringstream o;
+  o << "<svg id=\"" << id << "\" width=\"" << W << "\" height=\"" << H << "\" xmlns=\"http://www.w3.org/2000/svg\" font-size=\"11\">"
+    << "<text x=\"" << W / 2 << "\" y=\"16\" text-anchor=\"middle\" font-weight=\"bold\">" << esc(title) << "</text>"
+    << "<line x1=\"" << L << "\" y1=\"" << H - B << "\" x2=\"" << W - R << "\" y2=\"" << H - B << "\" stroke=\"black\"/>"
+    << "<line x1=\"" << L << "\" y1=\"" << T << "\" x2=\"" << L << "\" y2=\"" << H - B << "\" stroke=\"black\"/>"
+    << "<text x=\"" << W / 2 << "\" y=\"" << H - 8 << "\" text-anchor=\"middle\">" << esc(xlabel) << "</text>"
+    << "<text x=\"12\" y=\"" << H / 2 << "\" transform=\"rotate(-90 12 " << H / 2 << ")\" text-anchor=\"middle\">" << esc(ylabel) << "</text>";
+  for (int k = 0; k <= 4; ++k) {
+    const double y = y1 * k / 4;
+    o << "<text x=\"" << L - 4 << "\" y=\"" << Y(y) + 4 << "\" text-anchor=\"end\">" << (y >= 100 ? std::to_string(static_cast<int>(y)) : std::to_string(y).substr(0, 4)) << "</text>";
+  }
+  for (double xv : {1.0, 2.0, 5.0, 10.0, 20.0, 40.0})
+    if ((logx ? std::log(xv) : xv) >= x0 && (logx ? std::log(xv) : xv) <= x1)
+      o << "<text x=\"" << X(xv) << "\" y=\"" << H - B + 14 << "\" text-anchor=\"middle\">" << xv << "</text>";
+  const char* colours[] = {"#1f77b4", "#d62728", "#2ca02c", "#9467bd"};
+  int ci = 0;
+  for (const auto& [name, s] : series) {
+    o << "<polyline fill=\"none\" stroke=\"" << colours[ci % 4] << "\" stroke-width=\"1.8\" points=\"";
+    for (const auto& [x, y] : s) o << X(x) << "," << Y(y) << " ";
+    o << "\"/><text x=\"" << W - R - 4 << "\" y=\"" << T + 14 * (ci + 1) << "\" text-anchor=\"end\" fill=\"" << colours[ci % 4] << "\">" << esc(name) << "</text>";
+    ++ci;
+  }
+  for (const auto& [name, x] : markers)
+    o << "<line x1=\"" << X(x) << "\" y1=\"" << T << "\" x2=\"" << X(x) << "\" y2=\"" << H - B << "\" stroke=\"#555\" stroke-dasharray=\"4 3\"/>"
+      << "<text x=\"" << X(x) + 3 << "\" y=\"" << T + 10 << "\">" << esc(name) << "</text>";
+  o << "</svg>\n";
+  return o.str();
+}
+
+/// A bar chart, with optional whiskers (lo, hi) and reference ticks, as SVG.
+std::string svg_bars(const std::string& id, const std::string& title, const std::vector<std::string>& names, const std::vector<double>& values,
+                     const std::vector<std::pair<double, double>>& whiskers, const std::vector<double>& reference, const std::string& ylabel) {
+  const double W = 460, H = 280, L = 55, R = 15, T = 30, B = 40;
+  double y1 = 0;
+  for (double v : values) y1 = std::max(y1, v);
+  for (const auto& w : whiskers) y1 = std::max(y1, w.second);
+  for (double r : reference) y1 = std::max(y1, r);
+  if (!(y1 > 0)) y1 = 1;
+  y1 *= 1.1;
+  const auto Y = [&](double y) { return H - B - (H - T - B) * y / y1; };
+  const double bw = (W - L - R) / std::max<size_t>(1, names.size());
+  std::ostringstream o;
+  o << "<svg id=\"" << id << "\" width=\"" << W << "\" height=\"" << H << "\" xmlns=\"http://www.w3.org/2000/svg\" font-size=\"11\">"
+    << "<text x=\"" << W / 2 << "\" y=\"16\" text-anchor=\"middle\" font-weight=\"bold\">" << esc(title) << "</text>"
+    << "<line x1=\"" << L << "\" y1=\"" << H - B << "\" x2=\"" << W - R << "\" y2=\"" << H - B << "\" stroke=\"black\"/>"
+    << "<text x=\"12\" y=\"" << H / 2 << "\" transform=\"rotate(-90 12 " << H / 2 << ")\" text-anchor=\"middle\">" << esc(ylabel) << "</text>";
+  for (int k = 0; k <= 4; ++k)
+    o << "<text x=\"" << L - 4 << "\" y=\"" << Y(y1 * k / 4) + 4 << "\" text-anchor=\"end\">" << std::to_string(y1 * k / 4).substr(0, 5) << "</text>";
+  for (size_t i = 0; i < names.size(); ++i) {
+    const double x = L + bw * i + bw * 0.15, w = bw * 0.7;
+    o << "<rect x=\"" << x << "\" y=\"" << Y(values[i]) << "\" width=\"" << w << "\" height=\"" << H - B - Y(values[i]) << "\" fill=\"#4c78a8\"/>"
+      << "<text x=\"" << x + w / 2 << "\" y=\"" << H - B + 14 << "\" text-anchor=\"middle\">" << esc(names[i]) << "</text>";
+    if (i < whiskers.size())
+      o << "<line x1=\"" << x + w / 2 << "\" y1=\"" << Y(whiskers[i].first) << "\" x2=\"" << x + w / 2 << "\" y2=\"" << Y(whiskers[i].second) << "\" stroke=\"black\"/>";
+    if (i < reference.size())
+      o << "<line x1=\"" << x - 3 << "\" y1=\"" << Y(reference[i]) << "\" x2=\"" << x + w + 3 << "\" y2=\"" << Y(reference[i]) << "\" stroke=\"#d62728\" stroke-width=\"2\"/>";
+  }
+  o << "</svg>\n";
+  return o.str();
+}
+
+}  // namespace
+
+const std::vector<std::string>& report_pictures() {
+  static const std::vector<std::string> p = {"slice_axial", "slice_coronal", "slice_sagittal", "initial_surface", "curated_model",
+                                             "compartments", "muscle_wall", "mesh_cut_axial", "mesh_cut_coronal", "plot_rho",
+                                             "plot_dihedral", "plot_thickness", "plot_timing"};
+  return p;
+}
+
+void write_png(const std::vector<uint8_t>& rgb, int w, int h, const fs::path& path) {
+  std::vector<uint8_t> png;
+  png_to(rgb, w, h, png);
+  write_atomically(path, [&](const fs::path& tmp) {
+    std::ofstream(tmp, std::ios::binary).write(reinterpret_cast<const char*>(png.data()), static_cast<std::streamsize>(png.size()));
+  });
+}
+
+std::string png_base64(const std::vector<uint8_t>& rgb, int w, int h) {
+  std::vector<uint8_t> png;
+  png_to(rgb, w, h, png);
+  return base64(png);
+}
+
+void write_report(const ReportInputs& in, const fs::path& html) {
+  std::ostringstream body;
+  const json& S = in.summary;
+  // Heart box: compartments, else curated.
+  const SurfaceMesh* frame = in.compartments && !in.compartments->empty() ? in.compartments : in.curated;
+  Vec3 lo{-50, -50, -50}, hi{50, 50, 50};
+  if (frame && !frame->empty()) {
+    lo = box_lo(frame->vertices);
+    hi = box_hi(frame->vertices);
+  }
+  if (in.outer && !in.outer->empty()) {
+    lo = box_lo(in.outer->vertices);
+    hi = box_hi(in.outer->vertices);
+  }
+  const Vec3 centre = (lo + hi) * 0.5;
+  body << "<h2>CT slices with compartments and the outer wall (yellow)</h2><div class=\"row\">";
+  if (in.ct) {
+    body << img_tag("slice_axial", slice_picture(*in.ct, in.labels, in.distance, centre, 0, 1, false), "axial (patient right on the left, anterior up)");
+    body << img_tag("slice_coronal", slice_picture(*in.ct, in.labels, in.distance, centre, 0, 2, true), "coronal (superior up)");
+    body << img_tag("slice_sagittal", slice_picture(*in.ct, in.labels, in.distance, centre, 1, 2, true), "sagittal (anterior left)");
+  }
+  body << "</div><h2>Models (anterior view)</h2><div class=\"row\">";
+  const auto grey = [](int) { return std::array<uint8_t, 3>{205, 205, 205}; };
+  const auto kept = [](int) { return std::array<uint8_t, 3>{230, 200, 190}; };
+  const auto red = [](int) { return std::array<uint8_t, 3>{220, 30, 30}; };
+  const auto lab = [](int l) { return render::label_color(l); };
+  if (in.initial && !in.initial->empty())
+    body << img_tag("initial_surface", surface_picture({in.initial}, {grey}, anterior(box_lo(in.initial->vertices), box_hi(in.initial->vertices))),
+                    "initial model: the isosurface");
+  if (in.curated) {
+    Vec3 l2 = lo, h2 = hi;
+    if (in.discarded && !in.discarded->empty()) {
+      const Vec3 a = box_lo(in.discarded->vertices), b = box_hi(in.discarded->vertices);
+      for (int x = 0; x < 3; ++x) {
+        l2[x] = std::min(l2[x], a[x]);
+        h2[x] = std::max(h2[x], b[x]);
+      }
+    }
+    body << img_tag("curated_model", surface_picture({in.curated, in.discarded}, {kept, red}, anterior(l2, h2)), "curated model, discarded parts in red");
+  }
+  if (in.compartments) body << img_tag("compartments", surface_picture({in.compartments}, {lab}, anterior(lo, hi)), "six compartments");
+  if (in.outer) body << img_tag("muscle_wall", surface_picture({in.outer}, {lab}, anterior(lo, hi)), "muscle wall (outer wall by nearest compartment)");
+  if (in.wall && !in.wall->tets.empty()) {
+    std::vector<std::array<int32_t, 3>> t1, t2;
+    std::vector<std::array<uint8_t, 3>> c1, c2;
+    cut_faces(*in.wall, [&](const Vec3& c) { return c.z < centre.z; }, t1, c1);
+    cut_faces(*in.wall, [&](const Vec3& c) { return c.y > centre.y; }, t2, c2);
+    Picture a(440, 440, 255), b(440, 440, 255);
+    render::draw_triangles(a, {{1, 0, 0}, {0, -1, 0}, {0, 0, -1}, lo, hi}, in.wall->vertices, t1, c1);  // from above, anterior up
+    render::draw_triangles(b, anterior(lo, hi), in.wall->vertices, t2, c2);
+    body << img_tag("mesh_cut_axial", a, "tetrahedral wall mesh cut at mid height, seen from above, coloured by label");
+    body << img_tag("mesh_cut_coronal", b, "tetrahedral wall mesh cut at mid depth, seen from the front");
+  }
+  body << "</div><h2>Plots</h2><div class=\"row\">";
+  if (S.contains("curation")) {
+    const json& c = S["curation"];
+    std::vector<std::pair<double, double>> n, v;
+    for (const auto& r : c["clean_sweep [rho, clusters, largest_ml, second_ml]"]) {
+      n.push_back({r[0].get<double>(), r[1].get<double>()});
+      v.push_back({r[0].get<double>(), r[2].get<double>()});
+    }
+    body << svg_lines("plot_rho", "clusters (>= 1 % of volume) against rho", {{"clusters", n}},
+                      {{"rho_clean", c["rho_clean"].get<double>()}, {"rho_split", c["rho_split"].get<double>()}}, "rho (log)", "clusters", true);
+    body << svg_lines("plot_rho_volume", "largest cluster volume against rho", {{"largest cluster (mL)", v}},
+                      {{"rho_clean", c["rho_clean"].get<double>()}}, "rho (log)", "mL", true);
+  }
+  if (S.contains("mesh") && S["mesh"].contains("wall")) {
+    std::vector<std::string> names;
+    std::vector<double> vals;
+    const auto& h = S["mesh"]["wall"]["dihedral_histogram_10deg"];
+    for (size_t i = 0; i < h.size(); ++i) {
+      names.push_back(i % 3 == 0 ? std::to_string(10 * i) : "");
+      vals.push_back(h[i].get<double>());
+    }
+    body << svg_bars("plot_dihedral", "wall mesh dihedral angles (10 degree bins)", names, vals, {}, {}, "count");
+  }
+  if (S.contains("offset")) {
+    std::vector<std::string> names;
+    std::vector<double> vals, req;
+    std::vector<std::pair<double, double>> wh;
+    for (int l = kLV; l <= kPA; ++l) {
+      const json& t = S["offset"]["thickness"][std::string(label_name(l))];
+      names.push_back(std::string(label_name(l)));
+      vals.push_back(t["mean_mm"].get<double>());
+      wh.push_back({t["p5_mm"].get<double>(), t["p95_mm"].get<double>()});
+      req.push_back(t["requested_mm"].get<double>());
+    }
+    body << svg_bars("plot_thickness", "wall thickness: measured mean, 5-95 %, requested (red)", names, vals, wh, req, "mm");
+  }
+  if (S.contains("timings")) {
+    std::vector<std::string> names;
+    std::vector<double> vals;
+    for (const auto& [k, v] : S["timings"].items())
+      if (k != "total") {
+        names.push_back(k);
+        vals.push_back(v.get<double>());
+      }
+    body << svg_bars("plot_timing", "seconds per stage", names, vals, {}, {}, "s");
+  }
+  body << "</div><h2>Summary</h2><table><tr><th>compartment</th><th>volume (mL)</th><th>inner-wall area (cm²)</th><th>naming confidence</th></tr>";
+  if (S.contains("segmentation"))
+    for (const auto& [k, v] : S["segmentation"]["compartments"].items())
+      body << "<tr><td>" << k << "</td><td>" << std::to_string(v["volume_ml"].get<double>()).substr(0, 6) << "</td><td>"
+           << std::to_string(v["area_mm2"].get<double>() / 100).substr(0, 6) << "</td><td>" << std::to_string(v["confidence"].get<double>()).substr(0, 4) << "</td></tr>";
+  body << "</table>";
+  if (S.contains("segmentation") && !S["segmentation"]["warnings"].empty()) {
+    body << "<p class=\"warn\">Warnings:</p><ul>";
+    for (const auto& w : S["segmentation"]["warnings"]) body << "<li>" << esc(w.get<std::string>()) << "</li>";
+    body << "</ul>";
+  }
+  body << "<pre>" << esc(S.dump(1).substr(0, 6000)) << "</pre>";
+  const std::string page = "<!DOCTYPE html><html><head><meta charset=\"utf-8\"><title>heartmesh report</title><style>"
+                           "body{font-family:sans-serif;margin:20px;max-width:1450px}.row{display:flex;flex-wrap:wrap;gap:12px}"
+                           "figure{margin:0}figcaption{font-size:12px;color:#444;max-width:440px}img{max-width:440px;border:1px solid #ccc}"
+                           "table{border-collapse:collapse}td,th{border:1px solid #bbb;padding:3px 8px}.warn{color:#b00}pre{font-size:11px;background:#f4f4f4;padding:8px}"
+                           "</style></head><body><h1>heartmesh report</h1>\n" + body.str() + "</body></html>\n";
+  write_atomically(html, [&](const fs::path& tmp) {
+    std::ofstream os(tmp);
+    os << page;
+    if (!os) throw IoError("cannot write " + html.string());
+  });
+}
+
+}  // namespace heartmesh

@@ -1,0 +1,132 @@
+// End to end: the real CLI on a small phantom; every output checked by a real reader.
+#include <gtest/gtest.h>
+
+#include <fstream>
+#include <map>
+
+#include "helpers.h"
+#include "heartmesh/phantom.h"
+#include "heartmesh/report.h"
+
+using namespace heartmesh;
+using namespace heartmesh::test;
+
+namespace {
+
+std::map<std::string, std::string> read_back(const std::string& kind, const std::filesystem::path& p) {
+  const std::string cmd = "/usr/bin/python3 " + std::string(HEARTMESH_SOURCE_DIR) + "/tests/read_back.py " + kind + " " + p.string() + " 2>&1";
+  FILE* f = ::popen(cmd.c_str(), "r");
+  std::map<std::string, std::string> out;
+  char line[65536];
+  while (std::fgets(line, sizeof line, f)) {
+    std::string s(line);
+    while (!s.empty() && (s.back() == '\n' || s.back() == '\r')) s.pop_back();
+    const auto eq = s.find('=');
+    if (eq != std::string::npos) out[s.substr(0, eq)] = s.substr(eq + 1);
+    else out["output"] += s + "\n";
+  }
+  ::pclose(f);
+  return out;
+}
+
+std::string slurp(const std::filesystem::path& p) {
+  std::ifstream is(p);
+  return std::string((std::istreambuf_iterator<char>(is)), {});
+}
+
+}  // namespace
+
+class EndToEnd : public ::testing::Test {
+ protected:
+  static void SetUpTestSuite() {
+    dir_ = new TempDir();
+    PhantomParams p;
+    p.size = phantom_size("small");
+    write_volume(make_phantom(p).ct, *dir_ / "ct.nii.gz");
+    result_ = new CliResult(run_cli("run " + (*dir_ / "ct.nii.gz").string() + " -o " + (*dir_ / "out").string() + " --lattice 2"));
+  }
+  static void TearDownTestSuite() {
+    delete result_;
+    delete dir_;
+  }
+  static std::filesystem::path out(const std::string& f) { return *dir_ / ("out/" + f); }
+  static TempDir* dir_;
+  static CliResult* result_;
+};
+TempDir* EndToEnd::dir_ = nullptr;
+CliResult* EndToEnd::result_ = nullptr;
+
+TEST_F(EndToEnd, RunSucceedsAndWritesEveryFile) {
+  ASSERT_EQ(result_->exit_code, 0) << result_->output;
+  for (const char* f : {"labels.nii.gz", "labels.json", "inner_wall.ply", "compartments.vtp", "outer_wall.vtp", "distance.nii.gz",
+                        "distance.nrrd", "distance.rawiv", "wall.vtu", "wall.msh", "wall.mesh", "wall.elem", "wall.pts", "blood.vtu",
+                        "blood.msh", "recipe.json", "summary.json", "report.html", "initial_surface.ply", "curated.vtp", "discarded.ply"})
+    EXPECT_TRUE(std::filesystem::exists(out(f))) << f;
+}
+
+TEST_F(EndToEnd, RealReadersAcceptTheOutputs) {
+  ASSERT_EQ(result_->exit_code, 0) << result_->output;
+  auto lab = read_back("nii", out("labels.nii.gz"));
+  EXPECT_EQ(lab["dims"], "160,160,131") << lab["output"];
+  EXPECT_EQ(lab["max"], "6");
+  auto vtu = read_back("vtu", out("wall.vtu"));
+  EXPECT_EQ(vtu["label_array"], "1") << vtu["output"];
+  EXPECT_EQ(vtu["labels"], "1,2,3,4,5,6");
+  auto msh = read_back("msh", out("wall.msh"));
+  EXPECT_NE(msh["groups"].find("3:2:LV"), std::string::npos) << msh["output"];
+  EXPECT_NE(msh["groups"].find("epicardium"), std::string::npos);
+  auto vtp = read_back("vtp", out("compartments.vtp"));
+  EXPECT_EQ(vtp["label_array"], "1") << vtp["output"];
+  auto ply = read_back("ply", out("outer_wall.ply"));
+  EXPECT_GT(std::stoi(ply["cells"].empty() ? "0" : ply["cells"]), 1000) << ply["output"];
+  auto dist = read_back("nii", out("distance.nii.gz"));
+  EXPECT_FALSE(dist["dims"].empty()) << dist["output"];
+}
+
+TEST_F(EndToEnd, ReportReferencesEveryPicture) {
+  ASSERT_EQ(result_->exit_code, 0) << result_->output;
+  const std::string html = slurp(out("report.html"));
+  for (const auto& id : report_pictures()) EXPECT_NE(html.find("id=\"" + id + "\""), std::string::npos) << id;
+  EXPECT_EQ(html.find("http://"), html.find("http://www.w3.org/2000/svg"));  // no network references but the SVG namespace
+  EXPECT_EQ(html.find("<script"), std::string::npos);
+}
+
+TEST_F(EndToEnd, ReplayingTheRecipeGivesIdenticalFilesAndFromOffsetRerunsOnlyLaterStages) {
+  ASSERT_EQ(result_->exit_code, 0) << result_->output;
+  const auto r = run_cli("run " + (*dir_ / "ct.nii.gz").string() + " -o " + (*dir_ / "again").string() + " --recipe " + out("recipe.json").string());
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  for (const char* f : {"labels.nii.gz", "distance.nii.gz", "wall.msh", "compartments.ply"})
+    EXPECT_EQ(slurp(out(f)), slurp(*dir_ / ("again/" + std::string(f)))) << f;
+  // A changed weight from the offset stage on: segmentation files untouched, the wall changes.
+  const auto labels_time = std::filesystem::last_write_time(*dir_ / "again/labels.nii.gz");
+  const std::string wall_before = slurp(*dir_ / "again/wall.msh");
+  const auto r2 = run_cli("-v run " + (*dir_ / "ct.nii.gz").string() + " -o " + (*dir_ / "again").string() + " --from offset --thickness LV=6");
+  ASSERT_EQ(r2.exit_code, 0) << r2.output;
+  EXPECT_EQ(r2.output.find("segment "), std::string::npos) << r2.output;
+  EXPECT_NE(r2.output.find("offset "), std::string::npos) << r2.output;
+  EXPECT_EQ(std::filesystem::last_write_time(*dir_ / "again/labels.nii.gz"), labels_time);
+  EXPECT_NE(slurp(*dir_ / "again/wall.msh"), wall_before);
+}
+
+TEST(EndToEndFailure, UnreadableInputLeavesNothingThatClaimsCompleteness) {
+  TempDir dir;
+  std::ofstream(dir / "bad.nii.gz") << "not a volume";
+  std::filesystem::create_directories(dir / "out");
+  std::ofstream(dir / "out/summary.json") << "{}";  // from an earlier run
+  const auto r = run_cli("run " + (dir / "bad.nii.gz").string() + " -o " + (dir / "out").string());
+  EXPECT_NE(r.exit_code, 0);
+  EXPECT_NE(r.output.find("error: "), std::string::npos);
+  EXPECT_FALSE(std::filesystem::exists(dir / "out/report.html"));
+}
+
+TEST(EndToEndFailure, ScanWithoutAHeart) {
+  TempDir dir;
+  write_volume(ball_volume(cube_grid(30, 1.0), {15, 15, 15}, 8, 60, 40), dir / "soft.nii.gz");
+  const auto r = run_cli("run " + (dir / "soft.nii.gz").string() + " -o " + (dir / "out").string());
+  EXPECT_NE(r.exit_code, 0);
+  int lines = 0;
+  for (char c : r.output) lines += c == '\n';
+  EXPECT_EQ(lines, 1) << r.output;
+  EXPECT_FALSE(std::filesystem::exists(dir / "out/summary.json"));
+  EXPECT_FALSE(std::filesystem::exists(dir / "out/report.html"));
+}
