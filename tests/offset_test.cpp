@@ -195,3 +195,36 @@ TEST(Offset, BadInput) {
   EXPECT_THROW(offset_preset("thick"), InvalidParameter);
   EXPECT_NEAR(offset_preset("seed").thickness_mm[kLV], 0.74 / 0.5, 1e-12);
 }
+
+#include "heartmesh/phantom.h"
+#include "heartmesh/pipeline.h"
+
+TEST(OffsetPhantom, MeasuredThicknessMatchesRequestedWithinTenPercentAndTheWallEnclosesTheBlood) {
+  PhantomParams pp;
+  pp.size = phantom_size("small");
+  const Phantom ph = make_phantom(pp);
+  TempDir dir;
+  const auto res = run_pipeline(ph.ct, Recipe{}, dir.path, Stage::Offset);
+  const auto& th = res.summary["offset"]["thickness"];
+  for (const auto& [name, t] : th.items()) {
+    std::printf("%s: requested %.2f mm, measured %.2f mm (5-95 %%: %.2f-%.2f, %lld samples)\n", name.c_str(), t["requested_mm"].get<double>(),
+                t["mean_mm"].get<double>(), t["p5_mm"].get<double>(), t["p95_mm"].get<double>(), (long long)t["samples"].get<int64_t>());
+    EXPECT_GT(t["samples"].get<int64_t>(), 500) << name;
+    EXPECT_NEAR(t["mean_mm"].get<double>(), t["requested_mm"].get<double>(), 0.1 * t["requested_mm"].get<double>()) << name;
+  }
+  // Every compartment voxel lies inside the outer wall: g < iso there.
+  const LabelMap labels = read_label_map(dir / "labels.nii.gz");
+  const Volume g = read_volume(dir / "distance.nii.gz");
+  int64_t blood = 0, outside = 0;
+  for (int64_t k = 0; k < labels.grid.size[2]; ++k)
+    for (int64_t j = 0; j < labels.grid.size[1]; ++j)
+      for (int64_t i = 0; i < labels.grid.size[0]; ++i) {
+        if (!is_compartment(labels.at(i, j, k))) continue;
+        ++blood;
+        const Vec3 q = g.grid.to_index(labels.grid.to_physical({double(i), double(j), double(k)}));
+        const int64_t a = std::lround(q.x), b = std::lround(q.y), c = std::lround(q.z);
+        if (a < 0 || b < 0 || c < 0 || a >= g.grid.size[0] || b >= g.grid.size[1] || c >= g.grid.size[2] || g.at(a, b, c) >= 1.0) ++outside;
+      }
+  EXPECT_GT(blood, 10000);
+  EXPECT_EQ(outside, 0);
+}

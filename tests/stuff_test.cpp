@@ -121,3 +121,12 @@ TEST(Stuff, ThinShellOnAGridFieldAtACoarseLattice) {
   const TetMesh m = stuff(interval_field(grid_field(v), 0.0, 1.0), p);
   check_mesh(m, p, 10.7, 164.8, 4.0 / 3.0 * M_PI * (1728 - 1000), 0.03);
 }
+
+TEST(Stuff, BoundaryFacesPointOutward) {
+  StuffParams p;
+  p.spacing_mm = 1.0;
+  const TetMesh m = stuff(ball(6), p);
+  const SurfaceMesh b = boundary_surface(m);
+  EXPECT_NEAR(enclosed_volume(b), tet_quality(m).volume_mm3, 1e-6 * tet_quality(m).volume_mm3);
+  EXPECT_GT(enclosed_volume(b), 0);
+}

@@ -70,6 +70,10 @@ constexpr Mat3 operator*(const Mat3& a, const Mat3& b) {
   return r;
 }
 
+/// For a positively oriented tetrahedron (v0, v1, v2, v3), kTetFace[i] lists the face opposite
+/// vertex i counter-clockwise seen from outside (its normal points away from vertex i).
+constexpr int kTetFace[4][3] = {{1, 2, 3}, {0, 3, 2}, {0, 1, 3}, {0, 2, 1}};
+
 /// Inverse of a non-singular matrix (image directions are orthonormal, but sheared DICOM is not).
 Mat3 inverse(const Mat3& a);
 

@@ -174,10 +174,9 @@ SurfaceMesh boundary_faces(const FlowComplex& fc, const std::vector<int16_t>& va
       const int32_t s = fc.neighbors[t][static_cast<size_t>(i)];
       if (s >= 0 && value[static_cast<size_t>(s)] == v) continue;
       // Face opposite vertex i, ordered so its normal points away from vertex i.
-      static constexpr int kFace[4][3] = {{1, 3, 2}, {0, 2, 3}, {0, 3, 1}, {0, 1, 2}};
       std::array<int32_t, 3> tri{};
       for (int k = 0; k < 3; ++k) {
-        const int32_t pv = fc.tets[t][static_cast<size_t>(kFace[i][k])];
+        const int32_t pv = fc.tets[t][static_cast<size_t>(kTetFace[i][k])];
         auto& r = remap[static_cast<size_t>(pv)];
         if (r < 0) {
           r = static_cast<int32_t>(m.vertices.size());

@@ -158,7 +158,6 @@ OffsetParams offset_preset(const std::string& name) {
 SurfaceMesh inner_wall(const FlowComplex& fc, const std::vector<int16_t>& tl) {
   SurfaceMesh m;
   std::vector<int32_t> remap(fc.points.size(), -1);
-  static constexpr int kFace[4][3] = {{1, 3, 2}, {0, 2, 3}, {0, 3, 1}, {0, 1, 2}};
   for (size_t t = 0; t < fc.tets.size(); ++t) {
     if (tl[t] <= 0) continue;
     for (int i = 0; i < 4; ++i) {
@@ -166,7 +165,7 @@ SurfaceMesh inner_wall(const FlowComplex& fc, const std::vector<int16_t>& tl) {
       if (s >= 0 && tl[static_cast<size_t>(s)] > 0) continue;
       std::array<int32_t, 3> tri{};
       for (int k = 0; k < 3; ++k) {
-        const int32_t pv = fc.tets[t][static_cast<size_t>(kFace[i][k])];
+        const int32_t pv = fc.tets[t][static_cast<size_t>(kTetFace[i][k])];
         auto& r = remap[static_cast<size_t>(pv)];
         if (r < 0) {
           r = static_cast<int32_t>(m.vertices.size());

@@ -91,12 +91,11 @@ Picture surface_picture(const std::vector<const SurfaceMesh*>& meshes, const std
 void cut_faces(const TetMesh& m, const std::function<bool(const Vec3&)>& keep, std::vector<std::array<int32_t, 3>>& tris,
                std::vector<std::array<uint8_t, 3>>& cols) {
   std::map<std::array<int32_t, 3>, std::pair<int, size_t>> faces;
-  static constexpr int kFace[4][3] = {{1, 3, 2}, {0, 2, 3}, {0, 3, 1}, {0, 1, 2}};
   for (size_t t = 0; t < m.tets.size(); ++t) {
     Vec3 c{};
     for (int32_t v : m.tets[t]) c += m.vertices[static_cast<size_t>(v)];
     if (!keep(c / 4.0)) continue;
-    for (const auto& f : kFace) {
+    for (const auto& f : kTetFace) {
       std::array<int32_t, 3> key{m.tets[t][static_cast<size_t>(f[0])], m.tets[t][static_cast<size_t>(f[1])], m.tets[t][static_cast<size_t>(f[2])]};
       std::sort(key.begin(), key.end());
       auto& e = faces[key];
@@ -123,7 +122,7 @@ Picture slice_picture(const Volume& ct, const LabelMap* labels, const DistanceVo
       hi[x] = std::max(hi[x], p[x]);
     }
   }
-  const double px = std::max(std::min({g.spacing.x, g.spacing.y, g.spacing.z}), std::max(hi[a] - lo[a], hi[b] - lo[b]) / 440.0);
+  const double px = std::max(hi[a] - lo[a], hi[b] - lo[b]) / 440.0;  // upsampled to the picture size
   const int W = static_cast<int>((hi[a] - lo[a]) / px) + 1, H = static_cast<int>((hi[b] - lo[b]) / px) + 1;
   Picture img(W, H, 0);
   const auto at = [&](const auto& vol, const Vec3& p, bool& ok) {

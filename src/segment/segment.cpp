@@ -384,7 +384,6 @@ Segmentation segment(const FlowComplex& fc, const Curation& cur, const SegmentPa
 SurfaceMesh compartment_surfaces(const FlowComplex& fc, const std::vector<int16_t>& tl) {
   SurfaceMesh m;
   std::vector<int32_t> remap(fc.points.size(), -1);
-  static constexpr int kFace[4][3] = {{1, 3, 2}, {0, 2, 3}, {0, 3, 1}, {0, 1, 2}};
   for (size_t t = 0; t < fc.tets.size(); ++t) {
     const int16_t v = tl[t];
     if (v <= 0) continue;
@@ -393,7 +392,7 @@ SurfaceMesh compartment_surfaces(const FlowComplex& fc, const std::vector<int16_
       if (s >= 0 && tl[static_cast<size_t>(s)] == v) continue;
       std::array<int32_t, 3> tri{};
       for (int k = 0; k < 3; ++k) {
-        const int32_t pv = fc.tets[t][static_cast<size_t>(kFace[i][k])];
+        const int32_t pv = fc.tets[t][static_cast<size_t>(kTetFace[i][k])];
         auto& r = remap[static_cast<size_t>(pv)];
         if (r < 0) {
           r = static_cast<int32_t>(m.vertices.size());

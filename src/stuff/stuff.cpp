@@ -476,9 +476,8 @@ TetMesh stuff(const Field& F, const StuffParams& P) {
   };
   std::vector<Face> faces;
   faces.reserve(m.tets.size() * 4);
-  static constexpr int kFace[4][3] = {{1, 3, 2}, {0, 2, 3}, {0, 3, 1}, {0, 1, 2}};
   for (const auto& t : m.tets)
-    for (const auto& f : kFace) {
+    for (const auto& f : kTetFace) {
       Face F2;
       F2.oriented = {t[static_cast<size_t>(f[0])], t[static_cast<size_t>(f[1])], t[static_cast<size_t>(f[2])]};
       F2.sorted = F2.oriented;
