@@ -4,7 +4,7 @@
 set -euo pipefail
 
 packages=(
-  build-essential cmake ninja-build pkg-config git
+  build-essential cmake ninja-build pkg-config git time
   libinsighttoolkit5-dev libgdcm-tools      # volumes, DICOM (GDCM), image filters
   libcgal-dev libgmp-dev libmpfr-dev         # Delaunay, exact predicates, AABB, heat method
   libtbb-dev libeigen3-dev                   # threads; linear algebra for CGAL's heat method
