@@ -316,7 +316,10 @@ void write_report(const ReportInputs& in, const fs::path& html) {
         h2[x] = std::max(h2[x], b[x]);
       }
     }
-    body << img_tag("curated_model", surface_picture({in.curated, in.discarded}, {kept, red}, anterior(l2, h2)), "curated model, discarded parts in red");
+    // Discarded parts first, the kept heart drawn over them (each mesh has its own depth buffer),
+    // so ribs and sternum in front do not hide the heart.
+    body << img_tag("curated_model", surface_picture({in.discarded, in.curated}, {red, kept}, anterior(l2, h2)),
+                    "curated model, discarded parts in red (kept heart drawn on top)");
   }
   if (in.compartments) body << img_tag("compartments", surface_picture({in.compartments}, {lab}, anterior(lo, hi)), "six compartments");
   if (in.outer) body << img_tag("muscle_wall", surface_picture({in.outer}, {lab}, anterior(lo, hi)), "muscle wall (outer wall by nearest compartment)");
