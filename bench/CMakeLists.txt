@@ -7,3 +7,6 @@ vtk_module_autoinit(TARGETS bench_extract MODULES ${VTK_LIBRARIES})
 
 add_executable(bench_flow bench_flow.cpp)
 target_link_libraries(bench_flow PRIVATE heartmesh)
+
+add_executable(bench_offset bench_offset.cpp)
+target_link_libraries(bench_offset PRIVATE heartmesh)
