@@ -199,12 +199,14 @@ TEST(Offset, BadInput) {
 #include "heartmesh/phantom.h"
 #include "heartmesh/pipeline.h"
 
-TEST(OffsetPhantom, MeasuredThicknessMatchesRequestedWithinTenPercentAndTheWallEnclosesTheBlood) {
-  PhantomParams pp;
-  pp.size = phantom_size("small");
-  const Phantom ph = make_phantom(pp);
+namespace {
+
+/// Runs the pipeline to the offset stage and checks thickness per compartment (within 10 % of the
+/// request) and that every compartment voxel lies inside the outer wall.
+void check_wall(const Volume& ct, const std::string& what) {
   TempDir dir;
-  const auto res = run_pipeline(ph.ct, Recipe{}, dir.path, Stage::Offset);
+  const auto res = run_pipeline(ct, Recipe{}, dir.path, Stage::Offset);
+  std::printf("%s\n", what.c_str());
   const auto& th = res.summary["offset"]["thickness"];
   for (const auto& [name, t] : th.items()) {
     std::printf("%s: requested %.2f mm, measured %.2f mm (5-95 %%: %.2f-%.2f, %lld samples)\n", name.c_str(), t["requested_mm"].get<double>(),
@@ -227,4 +229,17 @@ TEST(OffsetPhantom, MeasuredThicknessMatchesRequestedWithinTenPercentAndTheWallE
       }
   EXPECT_GT(blood, 10000);
   EXPECT_EQ(outside, 0);
+}
+
+}  // namespace
+
+TEST(OffsetPhantom, MeasuredThicknessMatchesRequestedWithinTenPercentAndTheWallEnclosesTheBlood) {
+  PhantomParams pp;
+  pp.size = phantom_size("small");
+  check_wall(make_phantom(pp).ct, "phantom 1.4 mm");
+}
+
+TEST(OffsetMmwhs, MeasuredThicknessMatchesRequestedWithinTenPercentAndTheWallEnclosesTheBlood) {
+  HEARTMESH_REQUIRE_DATA(path, "mmwhs-labels/mmwhs.nii.gz");
+  check_wall(ct_from_labels(read_label_map(path), mmwhs_ct_params()), "mmwhs-labels CT");
 }
