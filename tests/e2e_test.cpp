@@ -8,6 +8,8 @@
 #include "heartmesh/phantom.h"
 #include "heartmesh/report.h"
 
+#include <nlohmann/json.hpp>
+
 using namespace heartmesh;
 using namespace heartmesh::test;
 
@@ -81,6 +83,23 @@ TEST_F(EndToEnd, RealReadersAcceptTheOutputs) {
   EXPECT_GT(std::stoi(ply["cells"].empty() ? "0" : ply["cells"]), 1000) << ply["output"];
   auto dist = read_back("nii", out("distance.nii.gz"));
   EXPECT_FALSE(dist["dims"].empty()) << dist["output"];
+}
+
+TEST_F(EndToEnd, WallAndBloodMeshesKeepTheAngleBoundsAndEveryTetIsLabelled) {
+  ASSERT_EQ(result_->exit_code, 0) << result_->output;
+  nlohmann::json s;
+  std::ifstream(out("summary.json")) >> s;
+  for (const char* mesh : {"wall", "blood"}) {
+    const auto& q = s["mesh"][mesh];
+    std::printf("%s: %lld tets, dihedral [%.2f, %.2f]\n", mesh, (long long)q["tetrahedra"].get<int64_t>(), q["min_dihedral_deg"].get<double>(),
+                q["max_dihedral_deg"].get<double>());
+    EXPECT_GE(q["min_dihedral_deg"].get<double>(), 10.7) << mesh;
+    EXPECT_LE(q["max_dihedral_deg"].get<double>(), 164.8) << mesh;
+    EXPECT_EQ(q["inverted"].get<int64_t>(), 0) << mesh;
+    EXPECT_EQ(q["degenerate"].get<int64_t>(), 0) << mesh;
+    EXPECT_EQ(q["boundary_open_edges"].get<int64_t>(), 0) << mesh;
+    EXPECT_FALSE(q["volume_ml_per_label"].contains("background")) << mesh;
+  }
 }
 
 TEST_F(EndToEnd, ReportReferencesEveryPicture) {

@@ -12,8 +12,10 @@
 // one of its edges than alpha * edge length moves onto the closest such cut point and becomes a
 // zero; then each lattice tetrahedron is filled with the stencil for its sign pattern. A stencil is
 // the clipped polyhedron {f <= 0} of the tetrahedron, coned from one of its vertices; a
-// quadrilateral on a lattice face is split by the parity rule (below), which both tetrahedra
-// sharing the face apply identically, so the mesh is conforming.
+// quadrilateral on a lattice face is split by a rule that reads only that quadrilateral (below),
+// so both tetrahedra sharing the face split it alike and the mesh is conforming. When no vertex
+// can be the apex (a prism whose three diagonals turn the same way), a Steiner point at the
+// polyhedron's centroid is the apex.
 #include "heartmesh/stuff.h"
 
 #include <algorithm>
@@ -56,12 +58,6 @@ struct Lattice {
     coords(v, c);
     const double s = is_centre(v) ? 0.5 : 0.0;
     return lo + Vec3{(c[0] + s) * h, (c[1] + s) * h, (c[2] + s) * h};
-  }
-  /// Parity: long edges join vertices of opposite parity.
-  int parity(int64_t v) const {
-    int64_t c[3];
-    coords(v, c);
-    return static_cast<int>((c[0] + c[1] + c[2]) & 1);
   }
 };
 
@@ -268,7 +264,14 @@ TetMesh stuff(const Field& F, const StuffParams& P) {
     const auto it = std::lower_bound(live.begin(), live.end(), key, [](const Cut& c, uint64_t k) { return c.key < k; });
     return NV + (it - live.begin());
   };
+  // Steiner points (rare, see the stencils) get ids steiner_base + (layer << 20) + index.
+  const int64_t steiner_base = NV + static_cast<int64_t>(live.size());
+  std::vector<std::vector<Vec3>> layer_steiner(static_cast<size_t>(L.n[2]));
   const auto vertex_pos = [&](int64_t id) {
+    if (id >= steiner_base) {
+      const int64_t x = id - steiner_base;
+      return layer_steiner[static_cast<size_t>(x >> 20)][static_cast<size_t>(x & ((1 << 20) - 1))];
+    }
     if (id >= NV) return live[static_cast<size_t>(id - NV)].p;
     const int64_t s = snap[static_cast<size_t>(id)];
     return s >= 0 ? cuts[static_cast<size_t>(s)].p : L.position(id);
@@ -361,25 +364,24 @@ TetMesh stuff(const Field& F, const StuffParams& P) {
           });
           polys.push_back({section, 4});
         }
-        // Parity rule for a quadrilateral on a lattice face: of its two lattice vertices (x, y),
-        // if they form the face's long edge the diagonal touches the even one; otherwise one of
-        // them (x) is the end of the long edge through the positive vertex: the diagonal touches
-        // x if x is even, else the cut point on that long edge.
+        // A quadrilateral on a lattice face is split by the diagonal whose two triangles have
+        // the larger smallest angle (ties: the diagonal through the smaller vertex id). The rule
+        // reads only the quadrilateral itself, so both tetrahedra sharing the face agree.
         const auto quad_diagonal_vertex = [&](const Poly& p) -> int64_t {
-          std::vector<int64_t> lat;
-          for (int64_t x : p.v)
-            if (x < NV) lat.push_back(x);
-          const int64_t x = lat[0], y = lat[1];
-          if (L.is_centre(x) == L.is_centre(y)) return L.parity(x) == 0 ? x : y;  // long edge xy
-          // The positive vertex of the face:
-          int64_t pv = -1;
-          for (int i = 0; i < 4; ++i)
-            if (i != p.plane && sg[i] > 0) pv = T[i];
-          const int64_t e = L.is_centre(x) == L.is_centre(pv) ? x : y;  // (e, pv) is long
-          return L.parity(e) == 0 ? e : cut_id(e, pv);
+          const Vec3 q[4] = {vertex_pos(p.v[0]), vertex_pos(p.v[1]), vertex_pos(p.v[2]), vertex_pos(p.v[3])};
+          const auto min_angle = [](const Vec3& x, const Vec3& y, const Vec3& z) {
+            const auto ang = [](const Vec3& o, const Vec3& u, const Vec3& w) {
+              return std::acos(std::clamp(dot(normalized(u - o), normalized(w - o)), -1.0, 1.0));
+            };
+            return std::min({ang(x, y, z), ang(y, z, x), ang(z, x, y)});
+          };
+          const double through02 = std::min(min_angle(q[0], q[1], q[2]), min_angle(q[0], q[2], q[3]));
+          const double through13 = std::min(min_angle(q[1], q[2], q[3]), min_angle(q[1], q[3], q[0]));
+          if (std::abs(through02 - through13) > 1e-12) return through02 > through13 ? p.v[0] : p.v[1];
+          return std::min(p.v[0], p.v[2]) < std::min(p.v[1], p.v[3]) ? p.v[0] : p.v[1];
         };
         // Triangulate polygons; the apex must not lie in the plane of a triangle it is not in.
-        // Lattice-face quadrilaterals follow the parity rule (shared with the neighbour); the
+        // Lattice-face quadrilaterals follow the quadrilateral rule (shared with the neighbour); the
         // isosurface section is interior to this tetrahedron, so its diagonal is free: among all
         // valid apexes and section diagonals, the decomposition with the largest smallest
         // dihedral angle is emitted.
@@ -446,19 +448,33 @@ TetMesh stuff(const Field& F, const StuffParams& P) {
           for (const auto& t : best_tris) emit(best_apex, t[0], t[1], t[2]);
           return;
         }
-        throw std::logic_error("isosurface stuffing: no valid stencil apex");
+        // No vertex sees every face (a prism whose three quadrilateral diagonals turn the same
+        // way): cone from a Steiner point at the polyhedron's vertex centroid.
+        Vec3 cen{};
+        for (const auto& [v, pl] : planes_of) cen += vertex_pos(v);
+        cen = cen / static_cast<double>(planes_of.size());
+        auto& st = layer_steiner[static_cast<size_t>(k)];
+        const int64_t sid = steiner_base + (k << 20) + static_cast<int64_t>(st.size());
+        st.push_back(cen);
+        for (const auto& p : polys) {
+          size_t s0 = 0;
+          if (p.plane < 4 && p.v.size() == 4) s0 = index_of(p, quad_diagonal_vertex(p));
+          for (const auto& t : triangulate(p, s0)) emit(sid, t[0], t[1], t[2]);
+        }
       });
     }
   });
 
   // 5. Compact: used vertices only, in order of first use.
   TetMesh m;
-  std::vector<int32_t> remap(static_cast<size_t>(NV + static_cast<int64_t>(live.size())), -1);
+  std::vector<int32_t> remap(static_cast<size_t>(steiner_base), -1);
+  std::map<int64_t, int32_t> steiner_remap;
   for (const auto& lt : layer_tets)
     for (const auto& t : lt) {
       std::array<int32_t, 4> o{};
       for (int i = 0; i < 4; ++i) {
-        auto& r = remap[static_cast<size_t>(t[static_cast<size_t>(i)])];
+        const int64_t id = t[static_cast<size_t>(i)];
+        auto& r = id >= steiner_base ? steiner_remap.try_emplace(id, -1).first->second : remap[static_cast<size_t>(id)];
         if (r < 0) {
           r = static_cast<int32_t>(m.vertices.size());
           m.vertices.push_back(vertex_pos(t[static_cast<size_t>(i)]));
