@@ -57,16 +57,25 @@ AtomGraph side_graph(const FlowComplex& fc, const std::vector<char>& in_side) {
 /// two clusters holding different seeds. Each atom ends with the seed its cluster reached first;
 /// so boundaries fall at the passes that are deepest relative to the lumens they separate
 /// (a cut of the merge hierarchy). Returns the seed index per atom (-1 unreached).
-std::vector<int32_t> watershed(const AtomGraph& g, const std::vector<int32_t>& seeds) {
+std::vector<int32_t> watershed_groups(const AtomGraph& g, const std::vector<std::vector<int32_t>>& groups) {
   const size_t n = g.atoms.size();
   std::vector<int32_t> parent(n), label(n, -1);
   std::vector<double> hmax(g.h);
   std::iota(parent.begin(), parent.end(), 0);
-  for (size_t s = 0; s < seeds.size(); ++s) label[static_cast<size_t>(seeds[s])] = static_cast<int32_t>(s);
   const auto find = [&](int32_t x) {
     while (parent[static_cast<size_t>(x)] != x) x = parent[static_cast<size_t>(x)] = parent[static_cast<size_t>(parent[static_cast<size_t>(x)])];
     return x;
   };
+  // Each group starts as one cluster (its smallest atom is the root) holding its label.
+  for (size_t s = 0; s < groups.size(); ++s) {
+    if (groups[s].empty()) continue;
+    const int32_t root = *std::min_element(groups[s].begin(), groups[s].end());
+    for (int32_t a : groups[s]) {
+      parent[static_cast<size_t>(a)] = root;
+      hmax[static_cast<size_t>(root)] = std::max(hmax[static_cast<size_t>(root)], g.h[static_cast<size_t>(a)]);
+    }
+    label[static_cast<size_t>(root)] = static_cast<int32_t>(s);
+  }
   struct E {
     double h;
     int32_t a, b;
@@ -94,6 +103,12 @@ std::vector<int32_t> watershed(const AtomGraph& g, const std::vector<int32_t>& s
   std::vector<int32_t> out(n);
   for (size_t a = 0; a < n; ++a) out[a] = label[static_cast<size_t>(find(static_cast<int32_t>(a)))];
   return out;
+}
+
+std::vector<int32_t> watershed(const AtomGraph& g, const std::vector<int32_t>& seeds) {
+  std::vector<std::vector<int32_t>> groups;
+  for (int32_t s : seeds) groups.push_back({s});
+  return watershed_groups(g, groups);
 }
 
 /// Per atom, the width of the narrowest passage on its widest path to any seed (Kruskal by
@@ -325,17 +340,20 @@ Segmentation segment(const FlowComplex& fc, const Curation& cur, const SegmentPa
           }
     }
   } else {
-    // Kept atoms in neither part join the side of their widest neighbour first.
+    // Kept atoms in neither part (at rho_split the great vessels are often clusters of their
+    // own) join a side by the same seeded clustering: the left and right parts are the seeds, and
+    // each remaining atom goes with the side its cluster reaches first as rho rises.
     std::vector<int8_t> side(cur.part.begin(), cur.part.end());
-    for (bool changed = true; changed;) {
-      changed = false;
-      for (const auto& s : fc.saddles) {
-        for (auto [x, y] : {std::pair{s.a, s.b}, std::pair{s.b, s.a}})
-          if (side[static_cast<size_t>(x)] == 3 && (side[static_cast<size_t>(y)] == 1 || side[static_cast<size_t>(y)] == 2)) {
-            side[static_cast<size_t>(x)] = side[static_cast<size_t>(y)];
-            changed = true;
-          }
+    {
+      const AtomGraph all = side_graph(fc, kept);
+      std::vector<std::vector<int32_t>> groups(2);
+      for (size_t a = 0; a < all.atoms.size(); ++a) {
+        const int8_t p = cur.part[static_cast<size_t>(all.atoms[a])];
+        if (p == 1 || p == 2) groups[static_cast<size_t>(p - 1)].push_back(static_cast<int32_t>(a));
       }
+      const std::vector<int32_t> grown = watershed_groups(all, groups);
+      for (size_t a = 0; a < all.atoms.size(); ++a)
+        if (side[static_cast<size_t>(all.atoms[a])] == 3 && grown[a] >= 0) side[static_cast<size_t>(all.atoms[a])] = static_cast<int8_t>(grown[a] + 1);
     }
     for (int s = 1; s <= 2; ++s) {
       std::vector<char> in_side(fc.maxima.size(), 0);
