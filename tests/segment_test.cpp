@@ -127,3 +127,14 @@ TEST(SegmentOrientation, RasVoxelOrderGivesTheSameCompartments) {
       for (int64_t i = 0; i < g.size[0]; ++i) back.at(i, j, k) = b.at(g.size[0] - 1 - i, g.size[1] - 1 - j, k);
   expect_all_above(dice(a, back, same), 0.99, "LPS vs RAS voxel order");
 }
+
+TEST(SegmentWholeHeart, ExperimentalWholeHeartLabellingOnThePhantom) {
+  PhantomParams p;
+  p.size = phantom_size("small");
+  const Phantom ph = make_phantom(p);
+  Recipe r;
+  r.whole_heart = true;
+  TempDir dir;
+  run_pipeline(ph.ct, r, dir.path, Stage::Segment);
+  expect_all_above(dice(ph.labels, read_label_map(dir / "labels.nii.gz"), same), 0.95, "whole-heart labelling, phantom");
+}

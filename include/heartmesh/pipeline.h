@@ -33,6 +33,7 @@ struct Recipe {
   /// (segment.h). Editing moves atoms between compartments.
   std::optional<std::vector<PieceAssignment>> assignments;
   bool totalsegmentator_labels = false;  ///< also write the label map in TotalSegmentator numbering
+  bool whole_heart = false;              ///< segment.h SegmentParams::whole_heart
   // offset
   OffsetParams offset;
   // mesh

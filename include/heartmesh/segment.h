@@ -37,7 +37,9 @@ struct PieceAssignment {
 };
 
 struct SegmentParams {
-  double rho_piece = 1.3;  ///< rho of the pieces (fine clusters) that get labels
+  /// Label the whole kept heart at once (six prominence seeds, names by the best fit of blood
+  /// connections and orientation) instead of side by side. Experimental.
+  bool whole_heart = false;
   /// Replayed or edited assignments; when set, pieces are labelled from these (each piece by the
   /// entry whose key is nearest its own, within 1 mm) instead of automatically.
   std::optional<std::vector<PieceAssignment>> assignments;

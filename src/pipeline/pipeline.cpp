@@ -207,6 +207,7 @@ PipelineResult run_pipeline(const Volume& input, const Recipe& recipe_in, const 
     start(Stage::Segment);
     SegmentParams sp;
     sp.assignments = r.assignments;
+    sp.whole_heart = r.whole_heart;
     const Segmentation seg = segment(fc, cur, sp);
     r.assignments = seg.assignments;
     const std::vector<int16_t> tl = seg.label_of_tet(fc);

@@ -47,7 +47,7 @@ json Recipe::to_json() const {
   json j;
   j["surface"] = {{"smooth_mm", smooth_mm}, {"isovalue", opt(isovalue)}};
   j["curate"] = {{"rho_clean", opt(rho_clean)}, {"rho_split", opt(rho_split)}, {"keep_clusters", keep_clusters}};
-  j["segment"] = {{"totalsegmentator_labels", totalsegmentator_labels},
+  j["segment"] = {{"totalsegmentator_labels", totalsegmentator_labels}, {"whole_heart", whole_heart},
                   {"assignments", assignments ? assignments_to_json(*assignments) : json(nullptr)}};
   json th = json::object();
   for (int l = kLV; l <= kPA; ++l) th[std::string(label_name(l))] = offset.thickness_mm[static_cast<size_t>(l)];
@@ -78,8 +78,9 @@ Recipe Recipe::from_json(const json& j) {
   }
   if (j.contains("segment")) {
     const json& s = j["segment"];
-    only_keys(s, "segment", {"totalsegmentator_labels", "assignments"});
+    only_keys(s, "segment", {"totalsegmentator_labels", "whole_heart", "assignments"});
     r.totalsegmentator_labels = boolean(s, "segment", "totalsegmentator_labels", false);
+    r.whole_heart = boolean(s, "segment", "whole_heart", false);
     if (s.contains("assignments") && !s["assignments"].is_null()) r.assignments = assignments_from_json(s["assignments"]);
   }
   if (j.contains("offset")) {

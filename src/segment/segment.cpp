@@ -253,6 +253,166 @@ std::vector<int8_t> label_side(const AtomGraph& g, double& confidence, std::vect
   return out;
 }
 
+/// Elongation of a set of atoms: sqrt(lambda1 / lambda2) of the covariance of its volume
+/// (from the atoms' second moments); about 1 for a ball, large for a tube.
+double elongation(const AtomGraph& g, const std::vector<int32_t>& atoms) {
+  double vol = 0;
+  Vec3 c{};
+  for (int32_t a : atoms) {
+    vol += g.volume[static_cast<size_t>(a)];
+    c += g.centre[static_cast<size_t>(a)] * g.volume[static_cast<size_t>(a)];
+  }
+  if (vol <= 0) return 1;
+  c = c / vol;
+  double A[3][3] = {};
+  for (int32_t a : atoms)
+    for (int r = 0; r < 3; ++r)
+      for (int q = 0; q < 3; ++q) A[r][q] += g.moment[static_cast<size_t>(a)](r, q) / vol;
+  for (int r = 0; r < 3; ++r)
+    for (int q = 0; q < 3; ++q) A[r][q] -= c[r] * c[q];
+  for (int sweep = 0; sweep < 20; ++sweep)  // Jacobi eigenvalues of the symmetric 3x3
+    for (int p = 0; p < 3; ++p)
+      for (int q = p + 1; q < 3; ++q) {
+        if (std::abs(A[p][q]) < 1e-12) continue;
+        const double th = 0.5 * std::atan2(2 * A[p][q], A[q][q] - A[p][p]);
+        const double cs = std::cos(th), sn = std::sin(th);
+        for (int k = 0; k < 3; ++k) {
+          const double akp = A[k][p], akq = A[k][q];
+          A[k][p] = cs * akp - sn * akq;
+          A[k][q] = sn * akp + cs * akq;
+        }
+        for (int k = 0; k < 3; ++k) {
+          const double apk = A[p][k], aqk = A[q][k];
+          A[p][k] = cs * apk - sn * aqk;
+          A[q][k] = sn * apk + cs * aqk;
+        }
+      }
+  double ev[3] = {A[0][0], A[1][1], A[2][2]};
+  std::sort(ev, ev + 3, std::greater<>());
+  return std::sqrt(std::max(ev[0], 1e-9) / std::max(ev[1], 1e-9));
+}
+
+/// Whole-heart labelling: six seeds by prominence over all kept atoms (each seeded region at
+/// least 4 % of the heart), seeded clustering, then the assignment of the six names to the six
+/// regions that best fits the heart's blood connections and orientation (exhaustive over 720):
+/// the chains LA-LV-AO and RA-RV-PA carry the contacts; other pairs should not touch; the left
+/// chain lies left and posterior of the right one; atria lie above their ventricle, and the
+/// aorta behind the pulmonary trunk. Returns a label per atom and writes a confidence.
+std::vector<int16_t> label_whole(const AtomGraph& g, double& confidence, std::vector<std::string>& warnings) {
+  const size_t n = g.atoms.size();
+  std::vector<int16_t> out(n, 0);
+  double total = 0;
+  for (double v : g.volume) total += v;
+  int32_t widest = 0;
+  for (size_t a = 1; a < n; ++a)
+    if (g.h[a] > g.h[static_cast<size_t>(widest)]) widest = static_cast<int32_t>(a);
+  std::vector<int32_t> seeds{widest};
+  std::vector<int32_t> region;
+  while (seeds.size() < 6) {
+    const std::vector<double> b = bottleneck_to(g, seeds);
+    std::vector<std::pair<double, int32_t>> r;
+    for (size_t a = 0; a < n; ++a)
+      if (g.h[a] >= 0.35 * g.h[static_cast<size_t>(widest)] && b[a] > 0 && std::isfinite(b[a])) r.push_back({-g.h[a] / b[a], static_cast<int32_t>(a)});
+    std::sort(r.begin(), r.end());
+    bool added = false;
+    for (size_t i = 0; i < r.size() && i < 12 && !added; ++i) {
+      std::vector<int32_t> trial = seeds;
+      trial.push_back(r[i].second);
+      const std::vector<int32_t> reg = watershed(g, trial);
+      std::vector<double> vol(trial.size(), 0.0);
+      for (size_t a = 0; a < n; ++a)
+        if (reg[a] >= 0) vol[static_cast<size_t>(reg[a])] += g.volume[a];
+      if (*std::min_element(vol.begin(), vol.end()) >= 0.04 * total) {
+        seeds = trial;
+        region = reg;
+        added = true;
+      }
+    }
+    if (!added) break;
+  }
+  if (seeds.size() < 6) {
+    warnings.push_back("the heart does not show six separated lumens");
+    confidence = 0;
+    return out;
+  }
+  // Region statistics and contacts.
+  std::array<double, 6> vol{};
+  std::array<Vec3, 6> cen{};
+  std::array<std::array<double, 6>, 6> contact{};
+  for (size_t a = 0; a < n; ++a) {
+    const int32_t r = region[a];
+    if (r < 0) continue;
+    vol[static_cast<size_t>(r)] += g.volume[a];
+    cen[static_cast<size_t>(r)] += g.centre[a] * g.volume[a];
+    for (const auto& [b, w] : g.adj[a]) {
+      const int32_t q = region[static_cast<size_t>(b)];
+      if (q >= 0 && q != r) contact[static_cast<size_t>(r)][static_cast<size_t>(q)] += w;
+    }
+  }
+  double csum = 0;
+  for (int i = 0; i < 6; ++i) {
+    cen[static_cast<size_t>(i)] = cen[static_cast<size_t>(i)] / std::max(vol[static_cast<size_t>(i)], 1e-9);
+    for (int j = 0; j < 6; ++j) csum += contact[static_cast<size_t>(i)][static_cast<size_t>(j)];
+  }
+  csum = std::max(csum / 2, 1e-9);
+  std::array<double, 6> elong{};
+  {
+    std::vector<std::vector<int32_t>> members(6);
+    for (size_t a = 0; a < n; ++a)
+      if (region[a] >= 0) members[static_cast<size_t>(region[a])].push_back(static_cast<int32_t>(a));
+    for (int i = 0; i < 6; ++i) elong[static_cast<size_t>(i)] = std::log(elongation(g, members[static_cast<size_t>(i)]));
+  }
+  // perm[label index] = region; label order LV RV LA RA AO PA.
+  std::array<int, 6> perm{0, 1, 2, 3, 4, 5}, best_perm = perm;
+  double best = -1e300, second = -1e300;
+  do {
+    const auto C = [&](int l1, int l2) { return contact[static_cast<size_t>(perm[static_cast<size_t>(l1)])][static_cast<size_t>(perm[static_cast<size_t>(l2)])] / csum; };
+    const auto P = [&](int l) { return cen[static_cast<size_t>(perm[static_cast<size_t>(l)])]; };
+    enum { LV, RV, LA, RA, AO, PA };
+    double sc = 0;
+    double chain = 0;
+    for (auto [x, y] : {std::pair{LV, LA}, std::pair{LV, AO}, std::pair{RV, RA}, std::pair{RV, PA}}) {
+      const double c = C(x, y);
+      sc += c > 0 ? std::log(1 + 20 * c) : -4.0;
+      chain += c;
+    }
+    sc -= 6.0 * (1.0 - chain);  // contact outside the two chains
+    const auto clamp1 = [](double v) { return std::clamp(v, -1.0, 1.0); };
+    sc += clamp1((P(LV).x - P(RV).x) / 20) + clamp1((P(LV).y - P(RV).y) / 20);  // LV left, posterior of RV
+    sc += clamp1((P(LA).y - P(RA).y) / 20) + clamp1((P(LA).x - P(RA).x) / 20);  // LA posterior, left of RA
+    sc += clamp1((P(LA).z - P(LV).z) / 20) + clamp1((P(RA).z - P(RV).z) / 20);  // atria above ventricles
+    sc += clamp1((P(AO).y - P(PA).y) / 20);                                     // pulmonary trunk anterior
+    const auto E = [&](int l) { return elong[static_cast<size_t>(perm[static_cast<size_t>(l)])]; };
+    sc += (E(AO) + E(PA)) - 0.5 * (E(LA) + E(RA) + E(LV) + E(RV));               // great vessels are the tubes
+    if (sc > best) {
+      second = best;
+      best = sc;
+      best_perm = perm;
+    } else if (sc > second) {
+      second = sc;
+    }
+  } while (std::next_permutation(perm.begin(), perm.end()));
+  confidence = std::clamp((best - second) / 2.0, 0.0, 1.0);
+  const int16_t names[6] = {kLV, kRV, kLA, kRA, kAO, kPA};
+  std::array<int16_t, 6> label_of_region{};
+  for (int l = 0; l < 6; ++l) label_of_region[static_cast<size_t>(best_perm[static_cast<size_t>(l)])] = names[l];
+  for (size_t a = 0; a < n; ++a) {
+    int32_t r = region[a];
+    if (r < 0) {  // unreached: nearest seed
+      double bd = 1e300;
+      for (int s2 = 0; s2 < 6; ++s2) {
+        const double d = norm(g.centre[a] - g.centre[static_cast<size_t>(seeds[static_cast<size_t>(s2)])]);
+        if (d < bd) {
+          bd = d;
+          r = s2;
+        }
+      }
+    }
+    out[a] = label_of_region[static_cast<size_t>(r)];
+  }
+  return out;
+}
+
 std::string key_string(const Vec3& k) {
   char b[96];
   std::snprintf(b, sizeof b, "%.3f,%.3f,%.3f", k.x, k.y, k.z);
@@ -355,7 +515,14 @@ Segmentation segment(const FlowComplex& fc, const Curation& cur, const SegmentPa
       for (size_t a = 0; a < all.atoms.size(); ++a)
         if (side[static_cast<size_t>(all.atoms[a])] == 3 && grown[a] >= 0) side[static_cast<size_t>(all.atoms[a])] = static_cast<int8_t>(grown[a] + 1);
     }
-    for (int s = 1; s <= 2; ++s) {
+    if (params.whole_heart) {
+      const AtomGraph g = side_graph(fc, kept);
+      double conf = 0;
+      const auto labels = label_whole(g, conf, seg.warnings);
+      for (size_t a = 0; a < g.atoms.size(); ++a) seg.label_of_maximum[static_cast<size_t>(g.atoms[a])] = labels[a];
+      for (int l = kLV; l <= kPA; ++l) seg.compartments[static_cast<size_t>(l)].confidence = conf;
+    }
+    for (int s = 1; s <= 2 && !params.whole_heart; ++s) {
       std::vector<char> in_side(fc.maxima.size(), 0);
       for (size_t m = 0; m < fc.maxima.size(); ++m) in_side[m] = side[m] == s;
       const AtomGraph g = side_graph(fc, in_side);
