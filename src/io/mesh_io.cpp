@@ -5,6 +5,7 @@
 #include <set>
 
 #include "core/atomic_file.h"
+#include "io/text_writer.h"
 #include "heartmesh/error.h"
 #include "heartmesh/labels.h"
 
@@ -19,8 +20,8 @@ std::string tag_name(int t) {
   return "boundary_" + std::to_string(t);
 }
 
-void write_vtu(const TetMesh& m, std::ostream& os) {
-  os.precision(10);
+void write_vtu(const TetMesh& m, std::ostream& stream) {
+  TextWriter os(stream);
   os << "<?xml version=\"1.0\"?>\n<VTKFile type=\"UnstructuredGrid\" version=\"1.0\" byte_order=\"LittleEndian\" header_type=\"UInt64\">\n"
      << "<UnstructuredGrid>\n<Piece NumberOfPoints=\"" << m.vertices.size() << "\" NumberOfCells=\"" << m.tets.size() << "\">\n"
      << "<Points><DataArray type=\"Float64\" NumberOfComponents=\"3\" format=\"ascii\">\n";
@@ -36,8 +37,8 @@ void write_vtu(const TetMesh& m, std::ostream& os) {
   os << "</DataArray></CellData>\n</Piece>\n</UnstructuredGrid>\n</VTKFile>\n";
 }
 
-void write_msh(const TetMesh& m, std::ostream& os) {
-  os.precision(12);
+void write_msh(const TetMesh& m, std::ostream& stream) {
+  TextWriter os(stream);
   std::map<int, std::vector<size_t>> by_label, by_tag;
   for (size_t i = 0; i < m.tets.size(); ++i) by_label[m.tet_labels.empty() ? 0 : m.tet_labels[i]].push_back(i);
   for (size_t i = 0; i < m.boundary.size(); ++i) by_tag[m.boundary_tags.empty() ? 0 : m.boundary_tags[i]].push_back(i);
@@ -85,8 +86,8 @@ void write_msh(const TetMesh& m, std::ostream& os) {
   os << "$EndElements\n";
 }
 
-void write_medit(const TetMesh& m, std::ostream& os) {
-  os.precision(12);
+void write_medit(const TetMesh& m, std::ostream& stream) {
+  TextWriter os(stream);
   os << "MeshVersionFormatted 2\nDimension 3\nVertices\n" << m.vertices.size() << "\n";
   for (const auto& v : m.vertices) os << v.x << " " << v.y << " " << v.z << " 0\n";
   os << "Triangles\n" << m.boundary.size() << "\n";
@@ -120,12 +121,13 @@ void write_tet_mesh(const TetMesh& m, const fs::path& path) {
   if (ext == ".mesh") return write_to(path, [&](std::ostream& os) { write_medit(m, os); });
   if (ext == ".elem" || ext == ".pts") {
     const fs::path base = fs::path(path).replace_extension("");
-    write_to(fs::path(base).concat(".pts"), [&](std::ostream& os) {
-      os.precision(10);
+    write_to(fs::path(base).concat(".pts"), [&](std::ostream& stream) {
+      TextWriter os(stream);
       os << m.vertices.size() << "\n";
       for (const auto& v : m.vertices) os << 1000 * v.x << " " << 1000 * v.y << " " << 1000 * v.z << "\n";
     });
-    write_to(fs::path(base).concat(".elem"), [&](std::ostream& os) {
+    write_to(fs::path(base).concat(".elem"), [&](std::ostream& stream) {
+      TextWriter os(stream);
       os << m.tets.size() << "\n";
       for (size_t i = 0; i < m.tets.size(); ++i)
         os << "Tt " << m.tets[i][0] << " " << m.tets[i][1] << " " << m.tets[i][2] << " " << m.tets[i][3] << " "
