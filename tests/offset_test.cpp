@@ -122,6 +122,7 @@ TEST(Offset, TrisectedCylinderBruteForceAndThickness) {
       // Away from the interface planes the nearest label is unambiguous.
       if (std::abs(std::abs(x.z) - 8) < 4) continue;
       const double w = label == kRV ? 0.3 : 0.5;
+      if (w * exact > 1.5) continue;  // exact where |g| <= 1.5 iso: the part that shapes the wall
       ASSERT_NEAR(d.g.at(i, j, k), (in ? -1 : 1) * w * exact, 1e-3);
       ++checked;
     }

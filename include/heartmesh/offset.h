@@ -44,7 +44,9 @@ struct DistanceVolume {
   double band_limit = 0;  ///< |p - x| beyond which g is clamped (mm)
 };
 
-/// Computes g on a grid covering the inner wall's box plus the largest thickness. Sign from
+/// Computes g on a grid covering the inner wall's box plus the largest thickness. g is the exact
+/// weighted distance wherever |g| <= 1.5 iso (everything that shapes the wall and its meshes);
+/// farther out the closest triangle found by propagation is kept without refinement. Sign from
 /// `blood` (a mask on any grid: voxel value > 0 = blood; nearest-voxel lookup) or, when it is
 /// empty, from the inner wall's orientation (ray parity; the wall must be closed).
 /// Throws InvalidParameter for thickness/weights <= 0, iso <= 0, or a band wider than a

@@ -296,25 +296,42 @@ DistanceVolume generalized_distance(const SurfaceMesh& S, const LabelMap& blood,
     std::vector<std::vector<int32_t>> vt(S.vertices.size());
     for (size_t t = 0; t < S.triangles.size(); ++t)
       for (int32_t v : S.triangles[t]) vt[static_cast<size_t>(v)].push_back(static_cast<int32_t>(t));
-    parallel_for(static_cast<long>(N), 1 << 12, [&](long b0, long b1) {
-      for (long v = b0; v < b1; ++v) {
-        if (tri[static_cast<size_t>(v)] < 0 || dist[static_cast<size_t>(v)] > limit) continue;
-        const int64_t i = v % g.size[0], j = (v / g.size[0]) % g.size[1], k = v / (g.size[0] * g.size[1]);
-        const Vec3 q = pos(i, j, k);
-        for (int round = 0; round < 8; ++round) {
-          const int32_t t0 = tri[static_cast<size_t>(v)];
-          for (int32_t corner : S.triangles[static_cast<size_t>(t0)])
-            for (int32_t t : vt[static_cast<size_t>(corner)]) {
-              const float d = static_cast<float>(tri_dist(q, t));
-              if (d < dist[static_cast<size_t>(v)] || (d == dist[static_cast<size_t>(v)] && t < tri[static_cast<size_t>(v)])) {
-                dist[static_cast<size_t>(v)] = d;
-                tri[static_cast<size_t>(v)] = t;
-              }
+    // Two passes, each reading a snapshot (deterministic): every voxel near the wall first tries
+    // the closest triangles of its 26 neighbours, then walks one-rings downhill.
+    for (int pass = 0; pass < 2; ++pass) {
+      const std::vector<int32_t> snapshot = tri;
+      parallel_for(static_cast<long>(N), 1 << 12, [&](long b0, long b1) {
+        for (long v = b0; v < b1; ++v) {
+          if (snapshot[static_cast<size_t>(v)] < 0 || dist[static_cast<size_t>(v)] > limit) continue;
+          // Only where g can matter (near the wall, |g| <= 1.3 iso, with a margin for the bands)
+          // does the exact closest triangle have to be found.
+          if (dist[static_cast<size_t>(v)] * w[static_cast<size_t>(S.labels[static_cast<size_t>(snapshot[static_cast<size_t>(v)])])] > 1.6 * p.iso) continue;
+          const int64_t i = v % g.size[0], j = (v / g.size[0]) % g.size[1], k = v / (g.size[0] * g.size[1]);
+          const Vec3 q = pos(i, j, k);
+          const auto consider = [&](int32_t t) {
+            const float d = static_cast<float>(tri_dist(q, t));
+            if (d < dist[static_cast<size_t>(v)] || (d == dist[static_cast<size_t>(v)] && t < tri[static_cast<size_t>(v)])) {
+              dist[static_cast<size_t>(v)] = d;
+              tri[static_cast<size_t>(v)] = t;
             }
-          if (tri[static_cast<size_t>(v)] == t0) break;
+          };
+          for (int dk = -1; dk <= 1; ++dk)
+            for (int dj = -1; dj <= 1; ++dj)
+              for (int di = -1; di <= 1; ++di) {
+                const int64_t a = i + di, b = j + dj, c = k + dk;
+                if (a < 0 || b < 0 || c < 0 || a >= g.size[0] || b >= g.size[1] || c >= g.size[2]) continue;
+                const int32_t t = snapshot[static_cast<size_t>(g.index(a, b, c))];
+                if (t >= 0 && t != tri[static_cast<size_t>(v)]) consider(t);
+              }
+          for (int round = 0; round < 8; ++round) {
+            const int32_t t0 = tri[static_cast<size_t>(v)];
+            for (int32_t corner : S.triangles[static_cast<size_t>(t0)])
+              for (int32_t t : vt[static_cast<size_t>(corner)]) consider(t);
+            if (tri[static_cast<size_t>(v)] == t0) break;
+          }
         }
-      }
-    });
+      });
+    }
   }
   // 3. Sign: blood mask, or ray parity along x through the closed wall.
   std::vector<char> inside(static_cast<size_t>(N), 0);
