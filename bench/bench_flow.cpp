@@ -50,7 +50,7 @@ int main() {
   ct = gaussian_smooth(ct, 0.5 * ct.grid.spacing.z);
   const double iso = auto_isovalue(ct).isovalue;
   const SurfaceMesh full = extract_surface(ct, iso);
-  run("seed-sized phantom", full);
+  run(std::getenv("HEARTMESH_BENCH_SIZE") ? "phantom (HEARTMESH_BENCH_SIZE)" : "seed-sized phantom", full);
   // A 351K-sample surface: the same phantom at the resolution whose surface has about 351K
   // vertices (resampled), as in the seed.
   Volume coarse = resample(ct, 0.439 * std::sqrt(double(full.vertices.size()) / 351000.0));

@@ -9,6 +9,8 @@
 #include <CGAL/Triangulation_cell_base_with_info_3.h>
 #include <CGAL/Triangulation_vertex_base_with_info_3.h>
 
+#include <tbb/parallel_sort.h>
+
 #include <algorithm>
 #include <chrono>
 #include <numeric>
@@ -81,7 +83,8 @@ void extract_tets(Dt& dt, FlowComplex& fc) {
   });
   std::vector<int32_t> order(cells.size());
   std::iota(order.begin(), order.end(), 0);
-  std::sort(order.begin(), order.end(), [&](int32_t a, int32_t b) { return keys[static_cast<size_t>(a)] < keys[static_cast<size_t>(b)]; });
+  // Keys are unique (distinct tetrahedra), so the parallel sort's result does not depend on threads.
+  tbb::parallel_sort(order.begin(), order.end(), [&](int32_t a, int32_t b) { return keys[static_cast<size_t>(a)] < keys[static_cast<size_t>(b)]; });
   for (size_t r = 0; r < order.size(); ++r) cells[static_cast<size_t>(order[r])]->info() = static_cast<int32_t>(r);
   fc.tets.resize(cells.size());
   fc.neighbors.resize(cells.size());
