@@ -130,3 +130,20 @@ TEST(Stuff, BoundaryFacesPointOutward) {
   EXPECT_NEAR(enclosed_volume(b), tet_quality(m).volume_mm3, 1e-6 * tet_quality(m).volume_mm3);
   EXPECT_GT(enclosed_volume(b), 0);
 }
+
+TEST(Stuff, DihedralAnglesOfKnownTetrahedra) {
+  // Regular tetrahedron: every dihedral angle is acos(1/3) = 70.5288 degrees.
+  const auto reg = dihedral_angles({1, 1, 1}, {1, -1, -1}, {-1, 1, -1}, {-1, -1, 1});
+  for (double a : reg) EXPECT_NEAR(a, std::acos(1.0 / 3.0) * 180 / M_PI, 1e-9);
+  // The corner tetrahedron (0, e1, e2, e3): three right angles at the corner edges, and
+  // acos(1/sqrt(3)) = 54.7356 degrees at the three others.
+  auto c = dihedral_angles({0, 0, 0}, {1, 0, 0}, {0, 1, 0}, {0, 0, 1});
+  std::sort(c.begin(), c.end());
+  for (int i = 0; i < 3; ++i) EXPECT_NEAR(c[size_t(i)], std::acos(1 / std::sqrt(3.0)) * 180 / M_PI, 1e-9);
+  for (int i = 3; i < 6; ++i) EXPECT_NEAR(c[size_t(i)], 90.0, 1e-9);
+  // A BCC lattice tetrahedron: four 60-degree and two 90-degree angles.
+  auto b = dihedral_angles({0, 0, 0}, {1, 0, 0}, {0.5, 0.5, 0.5}, {0.5, 0.5, -0.5});
+  std::sort(b.begin(), b.end());
+  for (int i = 0; i < 4; ++i) EXPECT_NEAR(b[size_t(i)], 60.0, 1e-9);
+  for (int i = 4; i < 6; ++i) EXPECT_NEAR(b[size_t(i)], 90.0, 1e-9);
+}
