@@ -10,3 +10,6 @@ target_link_libraries(bench_flow PRIVATE heartmesh)
 
 add_executable(bench_offset bench_offset.cpp)
 target_link_libraries(bench_offset PRIVATE heartmesh)
+
+add_executable(bench_mesh bench_mesh.cpp)
+target_link_libraries(bench_mesh PRIVATE heartmesh CGAL::CGAL)

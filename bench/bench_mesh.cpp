@@ -1,0 +1,81 @@
+// Muscle-wall tetrahedral meshing: heartmesh's isosurface stuffing against CGAL Mesh_3 on the
+// same domain (the interval volume 0 <= g <= iso of a distance volume), in the same run:
+// seconds, tetrahedra, tetrahedra per second, worst dihedral angles.
+// Run: build/bench/bench_mesh [distance.nii.gz] [lattice_mm]   (default: the small phantom's
+// wall, computed first; bench/pipeline.sh leaves seed-sized volumes in /tmp/heartmesh-bench)
+#include <CGAL/Exact_predicates_inexact_constructions_kernel.h>
+#include <CGAL/Labeled_mesh_domain_3.h>
+#include <CGAL/Mesh_complex_3_in_triangulation_3.h>
+#include <CGAL/Mesh_criteria_3.h>
+#include <CGAL/Mesh_triangulation_3.h>
+#include <CGAL/make_mesh_3.h>
+
+#include <chrono>
+#include <cstdio>
+#include <filesystem>
+
+#include "heartmesh/phantom.h"
+#include "heartmesh/pipeline.h"
+#include "heartmesh/stuff.h"
+
+using namespace heartmesh;
+
+using K = CGAL::Exact_predicates_inexact_constructions_kernel;
+using Domain = CGAL::Labeled_mesh_domain_3<K>;
+using Tr = CGAL::Mesh_triangulation_3<Domain, CGAL::Default, CGAL::Sequential_tag>::type;
+using C3t3 = CGAL::Mesh_complex_3_in_triangulation_3<Tr>;
+using Criteria = CGAL::Mesh_criteria_3<Tr>;
+
+int main(int argc, char** argv) {
+  std::filesystem::path dist = argc > 1 ? argv[1] : "";
+  const double h = argc > 2 ? std::atof(argv[2]) : 1.0;
+  if (dist.empty()) {
+    PhantomParams p;
+    p.size = phantom_size("small");
+    const auto dir = std::filesystem::temp_directory_path() / "heartmesh-bench-mesh";
+    run_pipeline(make_phantom(p).ct, Recipe{}, dir, Stage::Offset);
+    dist = dir / "distance.nii.gz";
+  }
+  const Volume g = read_volume(dist);
+  const double iso = 1.0;
+  const Field wall = interval_field(grid_field(g), 0.0, iso);
+  const auto seconds_since = [](auto t0) { return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count(); };
+
+  auto t0 = std::chrono::steady_clock::now();
+  StuffParams sp;
+  sp.spacing_mm = h;
+  const TetMesh ours = stuff(wall, sp);
+  const double t_ours = seconds_since(t0);
+  const TetQuality q = tet_quality(ours);
+  std::printf("stuffing  %8.2f s  %9zu tets  %9.0f tets/s  dihedral [%6.2f, %6.2f]\n", t_ours, ours.tets.size(),
+              static_cast<double>(ours.tets.size()) / t_ours, q.min_dihedral_deg, q.max_dihedral_deg);
+
+  t0 = std::chrono::steady_clock::now();
+  const Vec3 c = (wall.lo + wall.hi) * 0.5;
+  const double r = 0.5 * norm(wall.hi - wall.lo) + 2 * h;
+  const auto f = wall.f;
+  Domain domain = Domain::create_implicit_mesh_domain([f](const K::Point_3& p) { return f({p.x(), p.y(), p.z()}); },
+                                                      K::Sphere_3(K::Point_3(c.x, c.y, c.z), r * r),
+                                                      CGAL::parameters::relative_error_bound = 1e-6);
+  namespace P = CGAL::parameters;
+  Criteria criteria(P::facet_angle = 25, P::facet_size = h, P::facet_distance = 0.2 * h, P::cell_radius_edge_ratio = 3, P::cell_size = h);
+  const C3t3 c3t3 = CGAL::make_mesh_3<C3t3>(domain, criteria, P::no_perturb(), P::no_exude());
+  const double t_cgal = seconds_since(t0);
+  double lo = 180, hi = 0;
+  size_t n = 0;
+  for (auto cit = c3t3.cells_in_complex_begin(); cit != c3t3.cells_in_complex_end(); ++cit, ++n) {
+    Vec3 v[4];
+    for (int i = 0; i < 4; ++i) {
+      const auto& p = cit->vertex(i)->point().point();
+      v[i] = {p.x(), p.y(), p.z()};
+    }
+    for (double a : dihedral_angles(v[0], v[1], v[2], v[3])) {
+      lo = std::min(lo, a);
+      hi = std::max(hi, a);
+    }
+  }
+  std::printf("Mesh_3    %8.2f s  %9zu tets  %9.0f tets/s  dihedral [%6.2f, %6.2f]  (no perturb/exude)\n", t_cgal, n,
+              static_cast<double>(n) / t_cgal, lo, hi);
+  std::printf("speed ratio Mesh_3 / stuffing: %.1f\n", t_cgal / t_ours);
+  return 0;
+}
