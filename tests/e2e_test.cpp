@@ -15,21 +15,6 @@ using namespace heartmesh::test;
 
 namespace {
 
-std::map<std::string, std::string> read_back(const std::string& kind, const std::filesystem::path& p) {
-  const std::string cmd = "/usr/bin/python3 " + std::string(HEARTMESH_SOURCE_DIR) + "/tests/read_back.py " + kind + " " + p.string() + " 2>&1";
-  FILE* f = ::popen(cmd.c_str(), "r");
-  std::map<std::string, std::string> out;
-  char line[65536];
-  while (std::fgets(line, sizeof line, f)) {
-    std::string s(line);
-    while (!s.empty() && (s.back() == '\n' || s.back() == '\r')) s.pop_back();
-    const auto eq = s.find('=');
-    if (eq != std::string::npos) out[s.substr(0, eq)] = s.substr(eq + 1);
-    else out["output"] += s + "\n";
-  }
-  ::pclose(f);
-  return out;
-}
 
 std::string slurp(const std::filesystem::path& p) {
   std::ifstream is(p);

@@ -15,28 +15,12 @@ using namespace heartmesh::test;
 
 namespace {
 
-/// Isosurface of a solid given by its signed distance (negative inside), sampled on a grid.
-SurfaceMesh implicit_surface(const Grid& g, const std::function<double(const Vec3&)>& sdf) {
-  Volume v(g);
-  for (int64_t k = 0; k < g.size[2]; ++k)
-    for (int64_t j = 0; j < g.size[1]; ++j)
-      for (int64_t i = 0; i < g.size[0]; ++i) v.at(i, j, k) = static_cast<float>(-sdf(g.to_physical({double(i), double(j), double(k)})));
-  return extract_surface(v, 0.0);
-}
-
 double capsule(const Vec3& p, const Vec3& a, const Vec3& b, double r) {
   const Vec3 u = b - a;
   const double s = std::clamp(dot(p - a, u) / norm2(u), 0.0, 1.0);
   return norm(p - (a + u * s)) - r;
 }
 
-Grid box_grid(Vec3 lo, Vec3 hi, double h) {
-  Grid g;
-  g.spacing = {h, h, h};
-  g.origin = lo;
-  for (int a = 0; a < 3; ++a) g.size[size_t(a)] = int64_t((hi[a] - lo[a]) / h) + 1;
-  return g;
-}
 
 /// Volume (mL) of the cluster holding the maximum nearest to point p.
 int32_t cluster_near(const FlowComplex& fc, const Clustering& c, const Vec3& p) {

@@ -7,6 +7,10 @@
 #include <filesystem>
 #include <string>
 
+#include <functional>
+#include <map>
+
+#include "heartmesh/surface.h"
 #include "heartmesh/volume.h"
 
 namespace heartmesh::test {
@@ -68,6 +72,41 @@ inline Volume ball_volume(const Grid& g, Vec3 c, double r, float inside, float o
         v.at(i, j, k) = static_cast<float>(outside + t * (inside - outside));
       }
   return v;
+}
+
+/// A grid covering the box [lo, hi] with cubic voxels of size h.
+inline Grid box_grid(Vec3 lo, Vec3 hi, double h) {
+  Grid g;
+  g.spacing = {h, h, h};
+  g.origin = lo;
+  for (int a = 0; a < 3; ++a) g.size[size_t(a)] = int64_t((hi[a] - lo[a]) / h) + 1;
+  return g;
+}
+
+/// The isosurface of a solid given by its signed distance (negative inside), sampled on g.
+inline SurfaceMesh implicit_surface(const Grid& g, const std::function<double(const Vec3&)>& sdf) {
+  Volume v(g);
+  for (int64_t k = 0; k < g.size[2]; ++k)
+    for (int64_t j = 0; j < g.size[1]; ++j)
+      for (int64_t i = 0; i < g.size[0]; ++i) v.at(i, j, k) = static_cast<float>(-sdf(g.to_physical({double(i), double(j), double(k)})));
+  return extract_surface(v, 0.0);
+}
+
+/// Runs tests/read_back.py (Debian's python3 with VTK / Gmsh) on a file: its key=value lines.
+inline std::map<std::string, std::string> read_back(const std::string& kind, const std::filesystem::path& p) {
+  const std::string cmd = "/usr/bin/python3 " + std::string(HEARTMESH_SOURCE_DIR) + "/tests/read_back.py " + kind + " " + p.string() + " 2>&1";
+  FILE* f = ::popen(cmd.c_str(), "r");
+  std::map<std::string, std::string> out;
+  char line[65536];
+  while (std::fgets(line, sizeof line, f)) {
+    std::string s(line);
+    while (!s.empty() && (s.back() == '\n' || s.back() == '\r')) s.pop_back();
+    const auto eq = s.find('=');
+    if (eq != std::string::npos) out[s.substr(0, eq)] = s.substr(eq + 1);
+    else out["output"] += s + "\n";
+  }
+  ::pclose(f);
+  return out;
 }
 
 inline Grid cube_grid(int64_t n, double spacing, Vec3 origin = {0, 0, 0}) {

@@ -11,22 +11,6 @@ using namespace heartmesh::test;
 
 namespace {
 
-SurfaceMesh implicit_surface(const Grid& g, const std::function<double(const Vec3&)>& sdf) {
-  Volume v(g);
-  for (int64_t k = 0; k < g.size[2]; ++k)
-    for (int64_t j = 0; j < g.size[1]; ++j)
-      for (int64_t i = 0; i < g.size[0]; ++i) v.at(i, j, k) = static_cast<float>(-sdf(g.to_physical({double(i), double(j), double(k)})));
-  return extract_surface(v, 0.0);
-}
-
-Grid box(Vec3 lo, Vec3 hi, double h) {
-  Grid g;
-  g.spacing = {h, h, h};
-  g.origin = lo;
-  for (int a = 0; a < 3; ++a) g.size[size_t(a)] = int64_t((hi[a] - lo[a]) / h) + 1;
-  return g;
-}
-
 double brute_distance(const SurfaceMesh& s, const Vec3& p, int32_t* label) {
   double best = 1e300;
   for (size_t t = 0; t < s.triangles.size(); ++t) {
@@ -58,7 +42,7 @@ double brute_distance(const SurfaceMesh& s, const Vec3& p, int32_t* label) {
 
 /// The seed's trisected capped cylinder: radius 8, |z| <= 24, thirds labelled LV / RV / LV.
 SurfaceMesh trisected_cylinder() {
-  SurfaceMesh s = implicit_surface(box({-12, -12, -28}, {12, 12, 28}, 0.5), [](const Vec3& p) {
+  SurfaceMesh s = implicit_surface(box_grid({-12, -12, -28}, {12, 12, 28}, 0.5), [](const Vec3& p) {
     const double dr = std::sqrt(p.x * p.x + p.y * p.y) - 8, dz = std::abs(p.z) - 24;
     return std::max(dr, dz);
   });
@@ -83,7 +67,7 @@ OffsetParams weights_05_03(double band) {
 }  // namespace
 
 TEST(Offset, BallMatchesBruteForceExactDistance) {
-  SurfaceMesh s = implicit_surface(box({-9, -9, -9}, {9, 9, 9}, 0.5), [](const Vec3& p) { return norm(p) - 6; });
+  SurfaceMesh s = implicit_surface(box_grid({-9, -9, -9}, {9, 9, 9}, 0.5), [](const Vec3& p) { return norm(p) - 6; });
   s.labels.assign(s.triangles.size(), kLV);
   OffsetParams p;
   p.thickness_mm[kLV] = 3;
@@ -168,7 +152,7 @@ TEST(Offset, BandsMakeGContinuousAcrossInterfaces) {
 }
 
 TEST(Offset, OuterWallIsClosedAndEnclosesTheBall) {
-  SurfaceMesh s = implicit_surface(box({-9, -9, -9}, {9, 9, 9}, 0.5), [](const Vec3& p) { return norm(p) - 6; });
+  SurfaceMesh s = implicit_surface(box_grid({-9, -9, -9}, {9, 9, 9}, 0.5), [](const Vec3& p) { return norm(p) - 6; });
   s.labels.assign(s.triangles.size(), kLA);
   OffsetParams p;
   p.band_mm = 0;

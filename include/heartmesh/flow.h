@@ -78,6 +78,14 @@ FlowComplex build_flow(const SurfaceMesh& surface, const FlowParams& params = {}
 /// diametral ball of triangle abc; decided with exact predicates, no circumcentre computed.
 bool flows_across(const Vec3& a, const Vec3& b, const Vec3& c, const Vec3& v);
 
+/// Which faces of labelled tetrahedra form a surface: between different values (every
+/// compartment's own boundary, so shared faces appear twice, once per side), or only against
+/// unlabelled tetrahedra and the hull (the blood pool's inner wall).
+enum class FaceRule { DifferentValue, AgainstUnlabelled };
+/// The faces of tetrahedra with value(t) > 0 selected by `rule`, oriented out of their
+/// tetrahedron (CCW seen from outside), labelled with value(t); vertices shared, normals outward.
+SurfaceMesh labelled_faces(const FlowComplex& fc, const std::vector<int16_t>& value, FaceRule rule);
+
 /// Radius of the smallest ball enclosing triangle abc (half the longest edge if obtuse, else the
 /// circumradius).
 double smallest_enclosing_radius(const Vec3& a, const Vec3& b, const Vec3& c);

@@ -162,34 +162,8 @@ Curation curate(const FlowComplex& fc, const CurateParams& params) {
 
 namespace {
 
-/// Faces of tetrahedra with value(t) = v > 0 whose neighbour has a different value, oriented out
-/// of the tetrahedron, labelled with v.
 SurfaceMesh boundary_faces(const FlowComplex& fc, const std::vector<int16_t>& value) {
-  SurfaceMesh m;
-  std::vector<int32_t> remap(fc.points.size(), -1);
-  for (size_t t = 0; t < fc.tets.size(); ++t) {
-    const int16_t v = value[t];
-    if (v <= 0) continue;
-    for (int i = 0; i < 4; ++i) {
-      const int32_t s = fc.neighbors[t][static_cast<size_t>(i)];
-      if (s >= 0 && value[static_cast<size_t>(s)] == v) continue;
-      // Face opposite vertex i, ordered so its normal points away from vertex i.
-      std::array<int32_t, 3> tri{};
-      for (int k = 0; k < 3; ++k) {
-        const int32_t pv = fc.tets[t][static_cast<size_t>(kTetFace[i][k])];
-        auto& r = remap[static_cast<size_t>(pv)];
-        if (r < 0) {
-          r = static_cast<int32_t>(m.vertices.size());
-          m.vertices.push_back(fc.points[static_cast<size_t>(pv)]);
-        }
-        tri[static_cast<size_t>(k)] = r;
-      }
-      m.triangles.push_back(tri);
-      m.labels.push_back(v);
-    }
-  }
-  m.normals = vertex_normals(m);
-  return m;
+  return labelled_faces(fc, value, FaceRule::DifferentValue);
 }
 
 }  // namespace

@@ -113,6 +113,34 @@ bool flows_across(const Vec3& a, const Vec3& b, const Vec3& c, const Vec3& v) {
   return side(P(a), P(b), P(c), P(v)) == CGAL::ON_BOUNDED_SIDE;
 }
 
+SurfaceMesh labelled_faces(const FlowComplex& fc, const std::vector<int16_t>& value, FaceRule rule) {
+  SurfaceMesh m;
+  std::vector<int32_t> remap(fc.points.size(), -1);
+  for (size_t t = 0; t < fc.tets.size(); ++t) {
+    const int16_t v = value[t];
+    if (v <= 0) continue;
+    for (int i = 0; i < 4; ++i) {
+      const int32_t s = fc.neighbors[t][static_cast<size_t>(i)];
+      const int16_t other = s >= 0 ? value[static_cast<size_t>(s)] : int16_t(0);
+      if (rule == FaceRule::DifferentValue ? other == v : other > 0) continue;
+      std::array<int32_t, 3> tri{};
+      for (int k = 0; k < 3; ++k) {
+        const int32_t pv = fc.tets[t][static_cast<size_t>(kTetFace[i][k])];
+        auto& r = remap[static_cast<size_t>(pv)];
+        if (r < 0) {
+          r = static_cast<int32_t>(m.vertices.size());
+          m.vertices.push_back(fc.points[static_cast<size_t>(pv)]);
+        }
+        tri[static_cast<size_t>(k)] = r;
+      }
+      m.triangles.push_back(tri);
+      m.labels.push_back(v);
+    }
+  }
+  m.normals = vertex_normals(m);
+  return m;
+}
+
 double smallest_enclosing_radius(const Vec3& a, const Vec3& b, const Vec3& c) {
   const double ab = norm2(b - a), bc = norm2(c - b), ca = norm2(a - c);
   const double longest = std::max({ab, bc, ca});

@@ -156,29 +156,7 @@ OffsetParams offset_preset(const std::string& name) {
 }
 
 SurfaceMesh inner_wall(const FlowComplex& fc, const std::vector<int16_t>& tl) {
-  SurfaceMesh m;
-  std::vector<int32_t> remap(fc.points.size(), -1);
-  for (size_t t = 0; t < fc.tets.size(); ++t) {
-    if (tl[t] <= 0) continue;
-    for (int i = 0; i < 4; ++i) {
-      const int32_t s = fc.neighbors[t][static_cast<size_t>(i)];
-      if (s >= 0 && tl[static_cast<size_t>(s)] > 0) continue;
-      std::array<int32_t, 3> tri{};
-      for (int k = 0; k < 3; ++k) {
-        const int32_t pv = fc.tets[t][static_cast<size_t>(kTetFace[i][k])];
-        auto& r = remap[static_cast<size_t>(pv)];
-        if (r < 0) {
-          r = static_cast<int32_t>(m.vertices.size());
-          m.vertices.push_back(fc.points[static_cast<size_t>(pv)]);
-        }
-        tri[static_cast<size_t>(k)] = r;
-      }
-      m.triangles.push_back(tri);
-      m.labels.push_back(tl[t]);
-    }
-  }
-  m.normals = vertex_normals(m);
-  return m;
+  return labelled_faces(fc, tl, FaceRule::AgainstUnlabelled);
 }
 
 DistanceVolume generalized_distance(const SurfaceMesh& S, const LabelMap& blood, const OffsetParams& p) {

@@ -413,12 +413,6 @@ std::vector<int16_t> label_whole(const AtomGraph& g, double& confidence, std::ve
   return out;
 }
 
-std::string key_string(const Vec3& k) {
-  char b[96];
-  std::snprintf(b, sizeof b, "%.3f,%.3f,%.3f", k.x, k.y, k.z);
-  return b;
-}
-
 int16_t label_from_name(const std::string& s) {
   for (int l = kLV; l <= kPA; ++l)
     if (label_name(l) == s) return static_cast<int16_t>(l);
@@ -567,30 +561,7 @@ Segmentation segment(const FlowComplex& fc, const Curation& cur, const SegmentPa
 }
 
 SurfaceMesh compartment_surfaces(const FlowComplex& fc, const std::vector<int16_t>& tl) {
-  SurfaceMesh m;
-  std::vector<int32_t> remap(fc.points.size(), -1);
-  for (size_t t = 0; t < fc.tets.size(); ++t) {
-    const int16_t v = tl[t];
-    if (v <= 0) continue;
-    for (int i = 0; i < 4; ++i) {
-      const int32_t s = fc.neighbors[t][static_cast<size_t>(i)];
-      if (s >= 0 && tl[static_cast<size_t>(s)] == v) continue;
-      std::array<int32_t, 3> tri{};
-      for (int k = 0; k < 3; ++k) {
-        const int32_t pv = fc.tets[t][static_cast<size_t>(kTetFace[i][k])];
-        auto& r = remap[static_cast<size_t>(pv)];
-        if (r < 0) {
-          r = static_cast<int32_t>(m.vertices.size());
-          m.vertices.push_back(fc.points[static_cast<size_t>(pv)]);
-        }
-        tri[static_cast<size_t>(k)] = r;
-      }
-      m.triangles.push_back(tri);
-      m.labels.push_back(v);
-    }
-  }
-  m.normals = vertex_normals(m);
-  return m;
+  return labelled_faces(fc, tl, FaceRule::DifferentValue);
 }
 
 nlohmann::json label_table_json(bool ts) {
