@@ -1,8 +1,6 @@
 #include "heartmesh/segment.h"
 
 #include <algorithm>
-#include <cstdio>
-#include <cstdlib>
 #include <cmath>
 #include <limits>
 #include <map>
@@ -247,9 +245,6 @@ std::vector<int8_t> label_side(const AtomGraph& g, double& confidence, std::vect
   const double va = boundary_width(g, three, 0, 1) / std::min(h_of(seed_v), h_of(seed_a));
   const double vg = boundary_width(g, three, 0, 2) / std::min(h_of(seed_v), h_of(seed_g));
   confidence = std::clamp(1.0 - std::max(va, vg), 0.0, 1.0);
-  if (std::getenv("HEARTMESH_DEBUG_SEGMENT"))
-    std::fprintf(stderr, "%s seeds V (%.0f %.0f %.0f) A (%.0f %.0f %.0f) G (%.0f %.0f %.0f), passages %.2f %.2f\n", side, c(seed_v).x,
-                 c(seed_v).y, c(seed_v).z, c(seed_a).x, c(seed_a).y, c(seed_a).z, c(seed_g).x, c(seed_g).y, c(seed_g).z, va, vg);
   return out;
 }
 
