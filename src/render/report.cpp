@@ -173,6 +173,13 @@ std::string img_tag(const std::string& id, const Picture& im, const std::string&
   return "<figure><img id=\"" + id + "\" alt=\"" + caption + "\" src=\"data:image/png;base64," + base64(png) + "\"><figcaption>" + caption + "</figcaption></figure>\n";
 }
 
+/// Axis tick text: three significant digits (1.54e+06 style for large counts).
+std::string tick(double v) {
+  char b[32];
+  std::snprintf(b, sizeof b, "%.3g", v);
+  return b;
+}
+
 std::string esc(const std::string& s) {
   std::string o;
   for (char c : s) o += c == '<' ? "&lt;" : c == '>' ? "&gt;" : c == '&' ? "&amp;" : std::string(1, c);
@@ -182,7 +189,7 @@ std::string esc(const std::string& s) {
 /// A line plot (x log scale) with optional vertical markers, as SVG.
 std::string svg_lines(const std::string& id, const std::string& title, const std::vector<std::pair<std::string, std::vector<std::pair<double, double>>>>& series,
                       const std::vector<std::pair<std::string, double>>& markers, const std::string& xlabel, const std::string& ylabel, bool logx) {
-  const double W = 460, H = 280, L = 55, R = 15, T = 30, B = 40;
+  const double W = 460, H = 280, L = 72, R = 15, T = 30, B = 40;
   double x0 = 1e300, x1 = -1e300, y1 = 0;
   for (const auto& [n, s] : series)
     for (const auto& [x, y] : s) {
@@ -203,7 +210,7 @@ std::string svg_lines(const std::string& id, const std::string& title, const std
     << "<text x=\"12\" y=\"" << H / 2 << "\" transform=\"rotate(-90 12 " << H / 2 << ")\" text-anchor=\"middle\">" << esc(ylabel) << "</text>";
   for (int k = 0; k <= 4; ++k) {
     const double y = y1 * k / 4;
-    o << "<text x=\"" << L - 4 << "\" y=\"" << Y(y) + 4 << "\" text-anchor=\"end\">" << (y >= 100 ? std::to_string(static_cast<int>(y)) : std::to_string(y).substr(0, 4)) << "</text>";
+    o << "<text x=\"" << L - 4 << "\" y=\"" << Y(y) + 4 << "\" text-anchor=\"end\">" << tick(y) << "</text>";
   }
   for (double xv : {1.0, 2.0, 5.0, 10.0, 20.0, 40.0})
     if ((logx ? std::log(xv) : xv) >= x0 && (logx ? std::log(xv) : xv) <= x1)
@@ -213,7 +220,7 @@ std::string svg_lines(const std::string& id, const std::string& title, const std
   for (const auto& [name, s] : series) {
     o << "<polyline fill=\"none\" stroke=\"" << colours[ci % 4] << "\" stroke-width=\"1.8\" points=\"";
     for (const auto& [x, y] : s) o << X(x) << "," << Y(y) << " ";
-    o << "\"/><text x=\"" << W - R - 4 << "\" y=\"" << T + 14 * (ci + 1) << "\" text-anchor=\"end\" fill=\"" << colours[ci % 4] << "\">" << esc(name) << "</text>";
+    o << "\"/><text x=\"" << W - R - 4 << "\" y=\"" << H - B - 8 - 14 * ci << "\" text-anchor=\"end\" fill=\"" << colours[ci % 4] << "\">" << esc(name) << "</text>";
     ++ci;
   }
   for (const auto& [name, x] : markers)
@@ -226,7 +233,7 @@ std::string svg_lines(const std::string& id, const std::string& title, const std
 /// A bar chart, with optional whiskers (lo, hi) and reference ticks, as SVG.
 std::string svg_bars(const std::string& id, const std::string& title, const std::vector<std::string>& names, const std::vector<double>& values,
                      const std::vector<std::pair<double, double>>& whiskers, const std::vector<double>& reference, const std::string& ylabel) {
-  const double W = 460, H = 280, L = 55, R = 15, T = 30, B = 40;
+  const double W = 460, H = 280, L = 72, R = 15, T = 30, B = 40;
   double y1 = 0;
   for (double v : values) y1 = std::max(y1, v);
   for (const auto& w : whiskers) y1 = std::max(y1, w.second);
@@ -241,7 +248,7 @@ std::string svg_bars(const std::string& id, const std::string& title, const std:
     << "<line x1=\"" << L << "\" y1=\"" << H - B << "\" x2=\"" << W - R << "\" y2=\"" << H - B << "\" stroke=\"black\"/>"
     << "<text x=\"12\" y=\"" << H / 2 << "\" transform=\"rotate(-90 12 " << H / 2 << ")\" text-anchor=\"middle\">" << esc(ylabel) << "</text>";
   for (int k = 0; k <= 4; ++k)
-    o << "<text x=\"" << L - 4 << "\" y=\"" << Y(y1 * k / 4) + 4 << "\" text-anchor=\"end\">" << std::to_string(y1 * k / 4).substr(0, 5) << "</text>";
+    o << "<text x=\"" << L - 4 << "\" y=\"" << Y(y1 * k / 4) + 4 << "\" text-anchor=\"end\">" << tick(y1 * k / 4) << "</text>";
   for (size_t i = 0; i < names.size(); ++i) {
     const double x = L + bw * i + bw * 0.15, w = bw * 0.7;
     o << "<rect x=\"" << x << "\" y=\"" << Y(values[i]) << "\" width=\"" << w << "\" height=\"" << H - B - Y(values[i]) << "\" fill=\"#4c78a8\"/>"
