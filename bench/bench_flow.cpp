@@ -2,8 +2,6 @@
 // 351K-sample surface (the seed's size). Reports seconds for Delaunay, for flow + stable
 // manifolds, for one re-clustering, and the process's peak memory.
 // Run: scripts/bench.sh flow
-#include <sys/resource.h>
-
 #include <chrono>
 #include <cstdio>
 
@@ -18,11 +16,6 @@ using namespace heartmesh;
 
 namespace {
 
-double peak_mb() {
-  rusage u{};
-  getrusage(RUSAGE_SELF, &u);
-  return static_cast<double>(u.ru_maxrss) / 1024.0;
-}
 
 void run(const char* name, const SurfaceMesh& s) {
   FlowTimings t;
@@ -37,7 +30,7 @@ void run(const char* name, const SurfaceMesh& s) {
   }
   std::sort(times.begin(), times.end());
   std::printf("%-28s samples %8zu  tets %9zu  Delaunay %6.2f s  flow+manifolds %6.2f s  recluster %6.1f ms  peak %6.0f MB\n",
-              name, fc.points.size(), fc.tets.size(), t.delaunay, t.flow + t.manifolds, 1000 * times[10], peak_mb());
+              name, fc.points.size(), fc.tets.size(), t.delaunay, t.flow + t.manifolds, 1000 * times[10], peak_memory_mb());
 }
 
 }  // namespace

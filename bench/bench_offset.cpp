@@ -1,8 +1,6 @@
 // Generalized distance volume on a 257^3 grid for the segmented seed-sized phantom: seconds,
 // peak memory, and accuracy against brute force (all triangles) on a random sample of voxels in
 // the wall band. Run: scripts/bench.sh offset   (HEARTMESH_BENCH_SIZE=small for a quick run)
-#include <sys/resource.h>
-
 #include <chrono>
 #include <cstdio>
 #include <filesystem>
@@ -16,11 +14,6 @@
 using namespace heartmesh;
 
 namespace {
-double peak_mb() {
-  rusage u{};
-  getrusage(RUSAGE_SELF, &u);
-  return static_cast<double>(u.ru_maxrss) / 1024.0;
-}
 double point_triangle(const Vec3& p, const Vec3& a, const Vec3& b, const Vec3& c) {
   const Vec3 n = normalized(cross(b - a, c - a));
   const Vec3 q = p - n * dot(p - a, n);
@@ -74,6 +67,6 @@ int main() {
   std::printf("offset: grid %lld x %lld x %lld (%.3f mm), %zu wall triangles, threads %d\n", (long long)g.size[0], (long long)g.size[1],
               (long long)g.size[2], g.spacing.x, wall.triangles.size(), thread_count());
   std::printf("offset: median %.2f s (min %.2f), peak memory %.0f MB; worst |error| vs brute force on %d band voxels: %.2e mm (seed: ~120 s)\n",
-              secs[1], secs[0], peak_mb(), n, worst);
+              secs[1], secs[0], peak_memory_mb(), n, worst);
   return 0;
 }

@@ -55,3 +55,17 @@ TEST(Preprocess, DenoisingLowersNoiseAndKeepsTheMean) {
   EXPECT_NEAR(m1, m0, 2);
   EXPECT_NEAR(m2, m0, 2);
 }
+
+TEST(Preprocess, CombinedStepsCropThenResampleThenDenoise) {
+  const Grid g = cube_grid(40, 0.5, {-10, -10, -10});
+  const Volume v = ball_volume(g, {0, 0, 0}, 6, 400, 0);
+  PreprocessParams p;
+  p.crop = std::array<int64_t, 6>{4, 36, 4, 36, 4, 36};
+  p.spacing_mm = 1.0;
+  p.gaussian_mm = 0.5;
+  const Volume out = preprocess(v, p);
+  EXPECT_EQ(out.grid.size, (std::array<int64_t, 3>{16, 16, 16}));
+  EXPECT_NEAR(out.grid.spacing.x, 1.0, 1e-12);
+  const Vec3 c = out.grid.to_index({0, 0, 0});
+  EXPECT_GT(out.at(std::lround(c.x), std::lround(c.y), std::lround(c.z)), 380);
+}

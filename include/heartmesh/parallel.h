@@ -1,4 +1,4 @@
-// Thread control. The library never reads global options: the CLI calls set_thread_count().
+// Thread control and process resources. The library never reads global options: the CLI calls set_thread_count().
 // Every parallel loop in heartmesh writes to disjoint, pre-sized slots or reduces in a fixed
 // order, so results are identical whatever the thread count.
 #pragma once
@@ -11,6 +11,8 @@ namespace heartmesh {
 void set_thread_count(int n);
 /// The current limit (>= 1).
 int thread_count();
+/// Peak resident memory of this process so far, MB (getrusage).
+double peak_memory_mb();
 /// Runs body(begin, end) over [0, n) in chunks of about `grain`, in parallel, under the limit.
 void parallel_for(long n, long grain, const std::function<void(long, long)>& body);
 

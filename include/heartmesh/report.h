@@ -32,8 +32,4 @@ const std::vector<std::string>& report_pictures();
 /// Writes the report (temporary name + rename). Missing inputs leave their panel out.
 void write_report(const ReportInputs& in, const std::filesystem::path& html);
 
-/// A PNG of an RGB image (row-major, top row first); used by the report and for tests.
-void write_png(const std::vector<uint8_t>& rgb, int width, int height, const std::filesystem::path& path);
-std::string png_base64(const std::vector<uint8_t>& rgb, int width, int height);
-
 }  // namespace heartmesh

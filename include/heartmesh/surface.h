@@ -5,7 +5,6 @@
 #include <array>
 #include <cstdint>
 #include <filesystem>
-#include <optional>
 #include <string>
 #include <vector>
 
@@ -26,15 +25,6 @@ struct SurfaceMesh {
   std::vector<int32_t> labels;
 
   bool empty() const { return triangles.empty(); }
-};
-
-/// Parameters of the initial-surface extraction.
-struct ContourParams {
-  /// Isovalue in HU; blood is the region with value >= isovalue. Unset: chosen by
-  /// auto_isovalue(). Must lie strictly inside the data range.
-  std::optional<double> isovalue;
-  /// Keep only connected components with at least this many triangles (0 = keep all).
-  int64_t min_component_triangles = 0;
 };
 
 /// How the automatic isovalue was chosen, for the recipe and report.

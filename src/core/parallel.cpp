@@ -1,5 +1,7 @@
 #include "heartmesh/parallel.h"
 
+#include <sys/resource.h>
+
 #include <tbb/blocked_range.h>
 #include <tbb/global_control.h>
 #include <tbb/info.h>
@@ -22,6 +24,12 @@ void set_thread_count(int n) {
 
 int thread_count() {
   return static_cast<int>(tbb::global_control::active_value(tbb::global_control::max_allowed_parallelism));
+}
+
+double peak_memory_mb() {
+  rusage u{};
+  getrusage(RUSAGE_SELF, &u);
+  return static_cast<double>(u.ru_maxrss) / 1024.0;
 }
 
 void parallel_for(long n, long grain, const std::function<void(long, long)>& body) {

@@ -142,6 +142,7 @@ SurfaceMesh read_ply(const fs::path& p, std::istream& is) {
     }
   }
   if (nv < 0 || nf < 0) corrupt(p, "missing vertex or face element");
+  if (vprops.size() < 3 || vprops.size() > 16) corrupt(p, "vertices need x, y, z (and at most 16 properties)");
   SurfaceMesh m;
   m.vertices.resize(static_cast<size_t>(nv));
   m.triangles.resize(static_cast<size_t>(nf));
@@ -162,7 +163,7 @@ SurfaceMesh read_ply(const fs::path& p, std::istream& is) {
     corrupt(p, "unsupported PLY property type " + type);
   };
   for (int64_t i = 0; i < nv; ++i) {
-    double vals[16];
+    double vals[16] = {};
     for (size_t k = 0; k < vprops.size() && k < 16; ++k) vals[k] = read_scalar(vprops[k]);
     m.vertices[static_cast<size_t>(i)] = {vals[0], vals[1], vals[2]};
     if (has_normals) m.normals[static_cast<size_t>(i)] = {vals[3], vals[4], vals[5]};

@@ -133,7 +133,7 @@ struct Anatomy {
     for (const auto& s : lungs)
       if (s.inside(x)) return kLung;
     const double ex = x.x / 140.0, ey = (x.y - 20) / 112.0;
-    return ex * ex + ey * ey <= 1.0 ? kBackground : int16_t(-1);  // -1: air outside the body
+    return ex * ex + ey * ey <= 1.0 ? int16_t(kBackground) : int16_t(-1);  // -1: air outside the body
   }
 };
 
@@ -183,7 +183,7 @@ Grid phantom_grid(const std::array<int64_t, 3>& size) {
 
 int16_t phantom_label_at(const PhantomParams& p, const Vec3& x) {
   const int16_t l = anatomy().label_at(p, x);
-  return l < 0 ? kBackground : l;
+  return l < 0 ? int16_t(kBackground) : l;
 }
 
 Phantom make_phantom(const PhantomParams& p) {
@@ -199,7 +199,7 @@ Phantom make_phantom(const PhantomParams& p) {
           const Vec3 x = g.to_physical({static_cast<double>(i), static_cast<double>(j), static_cast<double>(k)});
           const int16_t l = A.label_at(p, x);
           const auto idx = static_cast<size_t>(g.index(i, j, k));
-          out.labels.data[idx] = l < 0 ? kBackground : l;
+          out.labels.data[idx] = l < 0 ? int16_t(kBackground) : l;
           out.ct.data[idx] = static_cast<float>(l == kBone && A.cancellous(x) ? p.hu_bone_cancellous : hu_of(p, l));
         }
   });

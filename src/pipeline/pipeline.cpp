@@ -1,7 +1,5 @@
 #include "heartmesh/pipeline.h"
 
-#include <sys/resource.h>
-
 #include <chrono>
 #include <fstream>
 
@@ -11,6 +9,7 @@
 #include "heartmesh/flow.h"
 #include "heartmesh/labels.h"
 #include "heartmesh/mesh_io.h"
+#include "heartmesh/parallel.h"
 #include "heartmesh/preprocess.h"
 #include "heartmesh/report.h"
 #include "heartmesh/surface.h"
@@ -25,12 +24,6 @@ struct Stopwatch {
   std::chrono::steady_clock::time_point t0 = std::chrono::steady_clock::now();
   double seconds() const { return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count(); }
 };
-
-double peak_memory_mb() {
-  rusage u{};
-  getrusage(RUSAGE_SELF, &u);
-  return static_cast<double>(u.ru_maxrss) / 1024.0;
-}
 
 void write_json(const json& j, const fs::path& p) {
   write_atomically(p, [&](const fs::path& tmp) {

@@ -271,20 +271,6 @@ const std::vector<std::string>& report_pictures() {
   return p;
 }
 
-void write_png(const std::vector<uint8_t>& rgb, int w, int h, const fs::path& path) {
-  std::vector<uint8_t> png;
-  png_to(rgb, w, h, png);
-  write_atomically(path, [&](const fs::path& tmp) {
-    std::ofstream(tmp, std::ios::binary).write(reinterpret_cast<const char*>(png.data()), static_cast<std::streamsize>(png.size()));
-  });
-}
-
-std::string png_base64(const std::vector<uint8_t>& rgb, int w, int h) {
-  std::vector<uint8_t> png;
-  png_to(rgb, w, h, png);
-  return base64(png);
-}
-
 void write_report(const ReportInputs& in, const fs::path& html) {
   std::ostringstream body;
   const json& S = in.summary;
