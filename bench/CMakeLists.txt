@@ -16,3 +16,6 @@ target_link_libraries(bench_mesh PRIVATE heartmesh CGAL::CGAL)
 
 add_executable(inspect_atoms inspect_atoms.cpp)
 target_link_libraries(inspect_atoms PRIVATE heartmesh)
+
+add_executable(inspect_hu inspect_hu.cpp)
+target_link_libraries(inspect_hu PRIVATE heartmesh)

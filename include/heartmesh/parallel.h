@@ -17,6 +17,8 @@ int thread_count();
 double peak_memory_mb();
 /// Runs body(begin, end) over [0, n) in chunks of about `grain`, in parallel, under the limit.
 void parallel_for(long n, long grain, const std::function<void(long, long)>& body);
+/// Runs a and b concurrently under the limit (each may itself use parallel_for).
+void parallel_invoke(const std::function<void()>& a, const std::function<void()>& b);
 /// Sorts in parallel (integers: the result is the same whatever the thread count).
 void parallel_sort(std::vector<uint64_t>& v);
 

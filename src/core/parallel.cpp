@@ -6,6 +6,7 @@
 #include <tbb/global_control.h>
 #include <tbb/info.h>
 #include <tbb/parallel_for.h>
+#include <tbb/parallel_invoke.h>
 #include <tbb/parallel_sort.h>
 
 #include <memory>
@@ -38,6 +39,8 @@ void parallel_for(long n, long grain, const std::function<void(long, long)>& bod
   tbb::parallel_for(tbb::blocked_range<long>(0, n, grain > 0 ? grain : 1),
                     [&](const tbb::blocked_range<long>& r) { body(r.begin(), r.end()); });
 }
+
+void parallel_invoke(const std::function<void()>& a, const std::function<void()>& b) { tbb::parallel_invoke(a, b); }
 
 void parallel_sort(std::vector<uint64_t>& v) { tbb::parallel_sort(v.begin(), v.end()); }
 

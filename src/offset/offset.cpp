@@ -1,10 +1,11 @@
 // The generalized signed distance volume and the outer wall.
 //
-// Distance: exact closest points on triangles, band-limited. Voxels within one voxel of a
+// Distance: exact closest points on triangles, band-limited. Voxels within half a voxel of a
 // triangle's box are initialised by direct evaluation; the closest-triangle labels are then
-// propagated outward in order of increasing distance (Dijkstra on the grid): each voxel tries the
-// closest triangles of its six neighbours. Every distance stored is an exact point-triangle
-// distance; the propagation decides only which triangle is tried.
+// propagated outward by synchronous waves (each voxel next to a change tries its neighbours'
+// triangles) and refined by a local search over the wall where g shapes the meshes. Every
+// distance stored is an exact point-triangle distance; propagation and search decide only
+// which triangles are tried.
 // Weights: w_k = iso / t_k per compartment, blended within the smoothing band around interfaces
 // between compartments on the inner wall, using the geodesic distance to the nearest interface
 // (Dijkstra along mesh edges, refined through triangles).
@@ -14,6 +15,7 @@
 #include <cmath>
 #include <limits>
 #include <queue>
+#include <span>
 
 #include "heartmesh/error.h"
 #include "heartmesh/parallel.h"
@@ -58,53 +60,89 @@ Vec3 closest_on_triangle(const Vec3& p, const Vec3& a, const Vec3& b, const Vec3
   return a + ab * v + ac * w;
 }
 
+/// Leaves elements default-initialised, so a large buffer is first touched by the parallel fill
+/// below rather than by one thread (page faults dominate allocating a 257^3 grid).
+template <class T>
+struct UninitAllocator : std::allocator<T> {
+  template <class U>
+  struct rebind {
+    using other = UninitAllocator<U>;
+  };
+  template <class U>
+  void construct(U* p) noexcept {
+    ::new (static_cast<void*>(p)) U;
+  }
+  template <class U, class... A>
+  void construct(U* p, A&&... a) {
+    ::new (static_cast<void*>(p)) U(std::forward<A>(a)...);
+  }
+};
+template <class T>
+using Buffer = std::vector<T, UninitAllocator<T>>;
+
+/// n copies of x, written in parallel.
+template <class T>
+Buffer<T> filled(int64_t n, T x) {
+  Buffer<T> v(static_cast<size_t>(n));
+  parallel_for(static_cast<long>(n), 1 << 16, [&](long a, long b) { std::fill(v.begin() + a, v.begin() + b, x); });
+  return v;
+}
+
+/// The triangles around each vertex, in compressed rows (triangle order within a row).
+struct VertexTriangles {
+  std::vector<int32_t> start, tris;
+  explicit VertexTriangles(const SurfaceMesh& s) : start(s.vertices.size() + 1, 0) {
+    for (const auto& T : s.triangles)
+      for (const int32_t v : T) ++start[static_cast<size_t>(v) + 1];
+    for (size_t v = 0; v < s.vertices.size(); ++v) start[v + 1] += start[v];
+    tris.resize(static_cast<size_t>(start.back()));
+    std::vector<int32_t> fill(start.begin(), start.end() - 1);
+    for (size_t t = 0; t < s.triangles.size(); ++t)
+      for (const int32_t v : s.triangles[t]) tris[static_cast<size_t>(fill[static_cast<size_t>(v)]++)] = static_cast<int32_t>(t);
+  }
+  std::span<const int32_t> of(int32_t v) const {
+    return {tris.data() + start[static_cast<size_t>(v)], tris.data() + start[static_cast<size_t>(v) + 1]};
+  }
+};
+
 /// Per vertex of the wall: geodesic distance to the nearest interface between compartments and
 /// the two compartments meeting at that interface. Dijkstra along edges with a one-triangle refinement
 /// (distance through the opposite edge of each incident triangle, a standard fast-marching
 /// update), which removes most of the edge-path overestimate.
-void interface_distance(const SurfaceMesh& s, std::vector<double>& dist, std::vector<std::array<int16_t, 2>>& src) {
+void interface_distance(const SurfaceMesh& s, const VertexTriangles& vt, double max_dist, std::vector<double>& dist,
+                        std::vector<std::array<int16_t, 2>>& src) {
   const size_t nv = s.vertices.size();
   dist.assign(nv, std::numeric_limits<double>::infinity());
-  std::vector<std::vector<int32_t>> vt(nv);
-  for (size_t t = 0; t < s.triangles.size(); ++t)
-    for (int32_t v : s.triangles[t]) vt[static_cast<size_t>(v)].push_back(static_cast<int32_t>(t));
-  using Item = std::pair<double, int32_t>;
-  std::priority_queue<Item, std::vector<Item>, std::greater<>> pq;
-  for (size_t v = 0; v < nv; ++v) {
-    int16_t a = -1, b = -1;
-    for (int32_t t : vt[v]) {
-      const int16_t l = static_cast<int16_t>(s.labels[static_cast<size_t>(t)]);
-      if (a < 0) a = l;
-      else if (l != a) b = l;
-    }
-    if (b >= 0) {
-      dist[v] = 0;
-      pq.push({0.0, static_cast<int32_t>(v)});
-    }
-  }
-  // Interface vertices know both labels through their triangles; record the pair as the label
-  // "across" for each side by taking, per vertex, the most frequent other label.
-  std::vector<std::array<int16_t, 2>> pair(nv, {0, 0});
-  for (size_t v = 0; v < nv; ++v) {
-    if (dist[v] != 0) continue;
-    std::array<int, 8> count{};
-    for (int32_t t : vt[v]) ++count[static_cast<size_t>(std::clamp<int32_t>(s.labels[static_cast<size_t>(t)], 0, 7))];
-    int first = -1, second = -1;
-    for (int l = 0; l < 8; ++l) {
-      if (count[static_cast<size_t>(l)] == 0) continue;
-      if (first < 0) first = l;
-      else if (second < 0) second = l;
-    }
-    pair[v] = {static_cast<int16_t>(first), static_cast<int16_t>(second < 0 ? first : second)};
-  }
   src.assign(nv, {0, 0});
-  for (size_t v = 0; v < nv; ++v)
-    if (dist[v] == 0) src[v] = pair[v];
-  while (!pq.empty()) {
-    const auto [d, v] = pq.top();
-    pq.pop();
+  using Item = std::pair<double, int32_t>;
+  std::vector<Item> heap;
+  // Interface vertices: their triangles carry two or more compartments; the pair recorded is
+  // the two smallest labels present, which every later vertex inherits from its source.
+  for (size_t v = 0; v < nv; ++v) {
+    int first = -1, second = -1;
+    for (const int32_t t : vt.of(static_cast<int32_t>(v))) {
+      const int l = s.labels[static_cast<size_t>(t)];
+      if (l == first || l == second) continue;
+      if (first < 0 || l < first) {
+        second = first;
+        first = l;
+      } else if (second < 0 || l < second) {
+        second = l;
+      }
+    }
+    if (second >= 0) {
+      dist[v] = 0;
+      src[v] = {static_cast<int16_t>(first), static_cast<int16_t>(second)};
+      heap.push_back({0.0, static_cast<int32_t>(v)});
+    }
+  }
+  std::make_heap(heap.begin(), heap.end(), std::greater<>());
+  while (!heap.empty()) {
+    std::pop_heap(heap.begin(), heap.end(), std::greater<>());
+    const auto [d, v] = heap.back();
+    heap.pop_back();
     if (d > dist[static_cast<size_t>(v)]) continue;
-    for (int32_t t : vt[static_cast<size_t>(v)]) {
+    for (const int32_t t : vt.of(v)) {
       const auto& T = s.triangles[static_cast<size_t>(t)];
       for (int k = 0; k < 3; ++k) {
         const int32_t u = T[static_cast<size_t>(k)];
@@ -128,15 +166,20 @@ void interface_distance(const SurfaceMesh& s, std::vector<double>& dist, std::ve
             if (xa > std::min(0.0, a) - 1e-9 && xa < std::max(L, a) + 1e-9) nd = std::min(nd, std::sqrt((xa - a) * (xa - a) + (xh + hs) * (xh + hs)));
           }
         }
-        if (nd < dist[static_cast<size_t>(u)]) {
+        if (nd < dist[static_cast<size_t>(u)] && nd <= max_dist) {
           dist[static_cast<size_t>(u)] = nd;
           src[static_cast<size_t>(u)] = src[static_cast<size_t>(v)];
-          pq.push({nd, u});
+          heap.push_back({nd, u});
+          std::push_heap(heap.begin(), heap.end(), std::greater<>());
         }
       }
     }
   }
 }
+
+/// Interface distances are needed up to 1.5 bands (the thickness report skips vertices closer
+/// than that); farther vertices are left at infinity.
+constexpr double interface_reach = 1.5;
 
 /// The compartment across the nearest interface, seen from compartment k.
 int16_t across(const std::array<int16_t, 2>& pair, int16_t k) { return pair[0] == k ? pair[1] : pair[0]; }
@@ -197,189 +240,269 @@ DistanceVolume generalized_distance(const SurfaceMesh& S, const LabelMap& blood,
                         " MB, over the budget");
   const int64_t N = g.voxel_count();
   const double limit = 1.5 * tmax + 2 * h;
-  std::vector<float> dist(static_cast<size_t>(N), std::numeric_limits<float>::infinity());
-  std::vector<int32_t> tri(static_cast<size_t>(N), -1);
-  const auto pos = [&](int64_t i, int64_t j, int64_t k) { return g.origin + Vec3{i * h, j * h, k * h}; };
-  const auto tri_dist = [&](const Vec3& q, int32_t t) {
-    const auto& T = S.triangles[static_cast<size_t>(t)];
-    double bary[3];
-    return norm(q - closest_on_triangle(q, S.vertices[static_cast<size_t>(T[0])], S.vertices[static_cast<size_t>(T[1])],
-                                        S.vertices[static_cast<size_t>(T[2])], bary));
+  Buffer<float> dist = filled<float>(N, std::numeric_limits<float>::infinity());
+  Buffer<int32_t> tri = filled<int32_t>(N, -1);
+  // Positions relative to the grid origin; triangle corners side by side in single precision
+  // (one cache line per distance, not four; 1e-5 mm at 200 mm from the origin).
+  const auto pos = [&](int64_t i, int64_t j, int64_t k) { return Vec3{i * h, j * h, k * h}; };
+  std::vector<std::array<float, 9>> corner(S.triangles.size());
+  parallel_for(static_cast<long>(S.triangles.size()), 1 << 14, [&](long t0, long t1) {
+    for (long t = t0; t < t1; ++t)
+      for (int c = 0; c < 3; ++c)
+        for (int x = 0; x < 3; ++x)
+          corner[static_cast<size_t>(t)][static_cast<size_t>(3 * c + x)] =
+              static_cast<float>(S.vertices[static_cast<size_t>(S.triangles[static_cast<size_t>(t)][static_cast<size_t>(c)])][x] - g.origin[x]);
+  });
+  const auto corner_of = [&](int32_t t, int c) {
+    const float* f = corner[static_cast<size_t>(t)].data() + 3 * c;
+    return Vec3{f[0], f[1], f[2]};
   };
-  // 1. Seed voxels near each triangle (per z-slab in parallel: a triangle touches only voxels of
-  //    its own box, and slabs partition the voxels, so writes never collide).
-  const int64_t nslab = std::max<int64_t>(1, std::min<int64_t>(g.size[2], 64));
-  std::vector<std::vector<int32_t>> slab_tris(static_cast<size_t>(nslab));
-  const auto slab_of = [&](int64_t k) { return std::min(nslab - 1, k * nslab / g.size[2]); };
-  std::vector<std::array<int64_t, 6>> tbox(S.triangles.size());
-  for (size_t t = 0; t < S.triangles.size(); ++t) {
-    Vec3 a = S.vertices[static_cast<size_t>(S.triangles[t][0])], b = a;
-    for (int32_t v : S.triangles[t])
-      for (int x = 0; x < 3; ++x) {
-        a[x] = std::min(a[x], S.vertices[static_cast<size_t>(v)][x]);
-        b[x] = std::max(b[x], S.vertices[static_cast<size_t>(v)][x]);
-      }
+  const auto tri_dist = [&](const Vec3& q, int32_t t) {
+    double bary[3];
+    return static_cast<float>(norm(q - closest_on_triangle(q, corner_of(t, 0), corner_of(t, 1), corner_of(t, 2), bary)));
+  };
+  // A candidate wins by smaller distance, ties by smaller triangle index (order-independent).
+  const auto better = [](float d, int32_t t, float d0, int32_t t0) { return d < d0 || (d == d0 && t < t0); };
+  // Fixed blocks of z-slices: every parallel pass below writes per block, so results do not
+  // depend on the thread count.
+  const int64_t plane = g.size[0] * g.size[1];
+  const int64_t nblock = std::min<int64_t>(g.size[2], 64);
+  const auto block_z = [&](int64_t b) { return g.size[2] * b / nblock; };
+  std::vector<int32_t> block_of_slice(static_cast<size_t>(g.size[2]));
+  for (int64_t b = 0; b < nblock; ++b)
+    for (int64_t k = block_z(b); k < block_z(b + 1); ++k) block_of_slice[static_cast<size_t>(k)] = static_cast<int32_t>(b);
+  // The wall's vertex-triangle rows, and the geodesic distances to the interfaces (one
+  // sequential Dijkstra) computed on the side while the distance volume is built.
+  const VertexTriangles vt(S);
+  std::vector<double> vdist;
+  std::vector<std::array<int16_t, 2>> vpair;
+  const auto bands = [&] {
+    if (p.band_mm > 0) interface_distance(S, vt, interface_reach * p.band_mm, vdist, vpair);
+  };
+  const auto distances = [&] {
+  // 1. Seeds: every voxel within half a voxel of a triangle's box gets the triangle's exact
+  //    distance (the nearest of all such triangles). Per block in parallel: triangles are
+  //    bucketed by the block of their lowest slice, a block reads the buckets that can reach
+  //    it and writes only its own slices.
+  const auto box_of = [&](int32_t t) {
+    std::array<int64_t, 6> B{};
     for (int x = 0; x < 3; ++x) {
-      tbox[t][static_cast<size_t>(2 * x)] = std::max<int64_t>(0, static_cast<int64_t>(std::floor((a[x] - g.origin[x]) / h)) - 1);
-      tbox[t][static_cast<size_t>(2 * x + 1)] = std::min<int64_t>(g.size[static_cast<size_t>(x)] - 1, static_cast<int64_t>(std::ceil((b[x] - g.origin[x]) / h)) + 1);
+      const float* f = corner[static_cast<size_t>(t)].data();
+      const double a = std::min({f[x], f[3 + x], f[6 + x]}), b = std::max({f[x], f[3 + x], f[6 + x]});
+      B[static_cast<size_t>(2 * x)] = std::max<int64_t>(0, static_cast<int64_t>(std::ceil(a / h - 0.5)));
+      B[static_cast<size_t>(2 * x + 1)] = std::min<int64_t>(g.size[static_cast<size_t>(x)] - 1, static_cast<int64_t>(std::floor(b / h + 0.5)));
     }
-    for (int64_t s = slab_of(tbox[t][4]); s <= slab_of(tbox[t][5]); ++s) slab_tris[static_cast<size_t>(s)].push_back(static_cast<int32_t>(t));
+    return B;
+  };
+  {
+    std::vector<int32_t> bucket_start(static_cast<size_t>(nblock) + 1, 0), bucket(S.triangles.size());
+    std::vector<int32_t> first_block(S.triangles.size());
+    int64_t reach = 0;  // blocks a triangle's box spans beyond its first
+    for (size_t t = 0; t < S.triangles.size(); ++t) {
+      const auto B = box_of(static_cast<int32_t>(t));
+      const int32_t b0 = block_of_slice[static_cast<size_t>(std::min(B[4], g.size[2] - 1))];
+      first_block[t] = b0;
+      reach = std::max<int64_t>(reach, block_of_slice[static_cast<size_t>(std::max(B[5], B[4]))] - b0);
+      ++bucket_start[static_cast<size_t>(b0) + 1];
+    }
+    for (int64_t b = 0; b < nblock; ++b) bucket_start[static_cast<size_t>(b) + 1] += bucket_start[static_cast<size_t>(b)];
+    {
+      std::vector<int32_t> fill(bucket_start.begin(), bucket_start.end() - 1);
+      for (size_t t = 0; t < S.triangles.size(); ++t) bucket[static_cast<size_t>(fill[static_cast<size_t>(first_block[t])]++)] = static_cast<int32_t>(t);
+    }
+    parallel_for(static_cast<long>(nblock), 1, [&](long b0, long b1) {
+      for (int64_t b = b0; b < b1; ++b)
+        for (int32_t e = bucket_start[static_cast<size_t>(std::max<int64_t>(0, b - reach))]; e < bucket_start[static_cast<size_t>(b) + 1]; ++e) {
+          const int32_t t = bucket[static_cast<size_t>(e)];
+          const auto B = box_of(t);
+          for (int64_t k = std::max(B[4], block_z(b)); k <= std::min(B[5], block_z(b + 1) - 1); ++k)
+            for (int64_t j = B[2]; j <= B[3]; ++j)
+              for (int64_t i = B[0]; i <= B[1]; ++i) {
+                const auto v = static_cast<size_t>(g.index(i, j, k));
+                const float d = tri_dist(pos(i, j, k), t);
+                if (better(d, t, dist[v], tri[v])) {
+                  dist[v] = d;
+                  tri[v] = t;
+                }
+              }
+        }
+    });
   }
-  parallel_for(static_cast<long>(nslab), 1, [&](long s0, long s1) {
-    for (int64_t s = s0; s < s1; ++s)
-      for (int32_t t : slab_tris[static_cast<size_t>(s)]) {
-        const auto& B = tbox[static_cast<size_t>(t)];
-        for (int64_t k = B[4]; k <= B[5]; ++k) {
-          if (slab_of(k) != s) continue;
-          for (int64_t j = B[2]; j <= B[3]; ++j)
-            for (int64_t i = B[0]; i <= B[1]; ++i) {
-              const auto idx = static_cast<size_t>(g.index(i, j, k));
-              const float d = static_cast<float>(tri_dist(pos(i, j, k), t));
-              if (d < dist[idx] || (d == dist[idx] && t < tri[idx])) {
-                dist[idx] = d;
-                tri[idx] = t;
+  // 2. Propagation to the band limit by synchronous waves: each round, every voxel next to one
+  //    that changed in the previous round tries those neighbours' closest triangles and keeps
+  //    the best. A round reads only the previous round's state and applies its changes
+  //    afterwards (Jacobi), so the fixed point reached does not depend on the order of work or
+  //    the thread count. Every stored distance is an exact point-triangle distance; the waves
+  //    only decide which triangles are tried.
+  const int64_t step[6] = {-1, 1, -g.size[0], g.size[0], -plane, plane};
+  const auto has_neighbour = [&](int64_t v, int n) {
+    switch (n) {
+      case 0: return v % g.size[0] > 0;
+      case 1: return v % g.size[0] + 1 < g.size[0];
+      case 2: return (v / g.size[0]) % g.size[1] > 0;
+      case 3: return (v / g.size[0]) % g.size[1] + 1 < g.size[1];
+      case 4: return v >= plane;
+      default: return v + plane < N;
+    }
+  };
+  const auto voxel_pos = [&](int64_t v) { return pos(v % g.size[0], (v / g.size[0]) % g.size[1], v / plane); };
+  struct Update {
+    int64_t v;
+    float d;
+    int32_t t;
+  };
+  {
+    std::vector<std::vector<int64_t>> changed(static_cast<size_t>(nblock));  // per block, in index order
+    std::vector<uint8_t> fresh(static_cast<size_t>(N), 0);                    // changed in the last round
+    parallel_for(static_cast<long>(nblock), 1, [&](long b0, long b1) {
+      for (int64_t b = b0; b < b1; ++b)
+        for (int64_t v = block_z(b) * plane; v < block_z(b + 1) * plane; ++v)
+          if (tri[static_cast<size_t>(v)] >= 0) {
+            changed[static_cast<size_t>(b)].push_back(v);
+            fresh[static_cast<size_t>(v)] = 1;
+          }
+    });
+    std::vector<uint8_t> queued(static_cast<size_t>(N), 0);
+    std::vector<std::vector<Update>> staged(static_cast<size_t>(nblock));
+    for (bool any = true; any;) {
+      parallel_for(static_cast<long>(nblock), 1, [&](long b0, long b1) {
+        std::vector<int64_t> todo;
+        for (int64_t b = b0; b < b1; ++b) {
+          const int64_t lo = block_z(b) * plane, hi = block_z(b + 1) * plane;
+          todo.clear();
+          for (int64_t c = std::max<int64_t>(0, b - 1); c <= std::min(nblock - 1, b + 1); ++c)
+            for (const int64_t x : changed[static_cast<size_t>(c)])
+              for (int n = 0; n < 6; ++n) {
+                const int64_t u = x + step[n];
+                if (u < lo || u >= hi || !has_neighbour(x, n) || queued[static_cast<size_t>(u)]) continue;
+                queued[static_cast<size_t>(u)] = 1;
+                todo.push_back(u);
+              }
+          auto& out = staged[static_cast<size_t>(b)];
+          out.clear();
+          for (const int64_t v : todo) {
+            queued[static_cast<size_t>(v)] = 0;
+            const int32_t own = tri[static_cast<size_t>(v)];
+            float bd = dist[static_cast<size_t>(v)];
+            int32_t bt = own;
+            int32_t tried[6];
+            int ntried = 0;
+            Vec3 q;
+            for (int n = 0; n < 6; ++n) {
+              const int64_t u = v + step[n];
+              if (!has_neighbour(v, n) || !fresh[static_cast<size_t>(u)]) continue;
+              const int32_t t = tri[static_cast<size_t>(u)];
+              if (t == own || dist[static_cast<size_t>(u)] > limit || std::find(tried, tried + ntried, t) != tried + ntried) continue;
+              if (ntried == 0) q = voxel_pos(v);
+              tried[ntried++] = t;
+              const float d = tri_dist(q, t);
+              if (better(d, t, bd, bt)) {
+                bd = d;
+                bt = t;
               }
             }
+            if (bt != own) out.push_back({v, bd, bt});
+          }
+        }
+      });
+      any = false;
+      for (int64_t b = 0; b < nblock; ++b) {
+        for (const int64_t v : changed[static_cast<size_t>(b)]) fresh[static_cast<size_t>(v)] = 0;
+        changed[static_cast<size_t>(b)].clear();
+      }
+      for (int64_t b = 0; b < nblock; ++b)
+        for (const Update& u : staged[static_cast<size_t>(b)]) {
+          dist[static_cast<size_t>(u.v)] = u.d;
+          tri[static_cast<size_t>(u.v)] = u.t;
+          fresh[static_cast<size_t>(u.v)] = 1;
+          changed[static_cast<size_t>(b)].push_back(u.v);
+          any = true;
+        }
+    }
+  }
+  // 2b. Refinement where g shapes the wall or the blood surface (|g| <= 1.6 iso with the
+  //     compartment's own weight, a margin over the 1.5 iso the meshes use): the propagated
+  //     triangle can be a near miss, since triangles are smaller than voxels and a voxel's closest
+  //     triangle need not be any neighbour's. Each such voxel tries its 26 neighbours' triangles,
+  //     then searches the wall outward from the best over edge-adjacent triangles, going on
+  //     through every triangle within a slack of 1/20 voxel of the best distance so far (the
+  //     inner wall is made of Delaunay faces and has many shallow local minima; a plain
+  //     descent stopped in them 0.05 mm short). Jacobi again: candidates come from the
+  //     propagated state, results are staged per block and applied afterwards.
+  {
+    // Triangles sharing an edge with each triangle (all of them at a non-manifold edge).
+    std::vector<int32_t> adj_start(S.triangles.size() + 1, 0), adj;
+    for (size_t t = 0; t < S.triangles.size(); ++t) {
+      const auto& T = S.triangles[t];
+      for (int c = 0; c < 3; ++c) {
+        const int32_t x = T[static_cast<size_t>(c)], y = T[static_cast<size_t>((c + 1) % 3)];
+        for (const int32_t u : vt.of(x)) {
+          const auto& U = S.triangles[static_cast<size_t>(u)];
+          if (u != static_cast<int32_t>(t) && (U[0] == y || U[1] == y || U[2] == y)) adj.push_back(u);
         }
       }
-  });
-  // 2. Propagate closest triangles outward in order of distance, up to the band limit.
-  //    A bucket queue (buckets of h / 64 by distance, first in first out within a bucket) instead
-  //    of a binary heap: the order differs only within 1/64 voxel, and the refinement below makes
-  //    the result exact wherever it shapes the wall. Two z-slabs run in parallel, each over its
-  //    own slices plus a halo of twice the band limit (every voxel on a propagation path to a
-  //    voxel lies within twice its distance of it), so a slab sees every front that can reach its
-  //    voxels. The slab count is fixed: the result does not depend on the thread count.
-  {
-    const double q = h / 64.0;
-    const size_t nb_buckets = static_cast<size_t>(limit / q) + 2;
-    const auto slot = [&](double d, size_t at_least) { return std::max(at_least, std::min(nb_buckets - 1, static_cast<size_t>(d / q))); };
-    constexpr int64_t kSlabs = 2;
-    const int64_t nz = g.size[2], plane = g.size[0] * g.size[1];
-    const int64_t halo = static_cast<int64_t>(std::ceil(2 * limit / h)) + 2;
-    std::vector<std::vector<float>> slab_dist(kSlabs);
-    std::vector<std::vector<int32_t>> slab_tri(kSlabs);
-    std::vector<std::array<int64_t, 4>> range(kSlabs);  // own z0, z1; extended e0, e1
-    for (int64_t s = 0; s < kSlabs; ++s) {
-      const int64_t z0 = nz * s / kSlabs, z1 = nz * (s + 1) / kSlabs;
-      range[static_cast<size_t>(s)] = {z0, z1, std::max<int64_t>(0, z0 - halo), std::min(nz, z1 + halo)};
+      adj_start[t + 1] = static_cast<int32_t>(adj.size());
     }
-    parallel_for(static_cast<long>(kSlabs), 1, [&](long s0, long s1) {
-      for (long s = s0; s < s1; ++s) {
-        const auto [z0, z1, e0, e1] = range[static_cast<size_t>(s)];
-        (void)z0;
-        (void)z1;
-        auto& D = slab_dist[static_cast<size_t>(s)];
-        auto& Tr = slab_tri[static_cast<size_t>(s)];
-        D.assign(dist.begin() + e0 * plane, dist.begin() + e1 * plane);
-        Tr.assign(tri.begin() + e0 * plane, tri.begin() + e1 * plane);
-        const int64_t NL = static_cast<int64_t>(D.size());
-        std::vector<std::vector<int64_t>> bucket(nb_buckets);
-        for (int64_t v = 0; v < NL; ++v)
-          if (Tr[static_cast<size_t>(v)] >= 0) bucket[slot(D[static_cast<size_t>(v)], 0)].push_back(v);
-        for (size_t b = 0; b < nb_buckets; ++b) {
-          for (size_t head = 0; head < bucket[b].size(); ++head) {
-            const int64_t v = bucket[b][head];
-            const float d = D[static_cast<size_t>(v)];
-            if (d > limit || slot(d, b) != b) continue;  // beyond the band, or improved since and queued later
-            const int64_t i = v % g.size[0], j = (v / g.size[0]) % g.size[1], k = v / plane + e0;
-            const int32_t t = Tr[static_cast<size_t>(v)];
-            const int64_t nb[6][3] = {{i - 1, j, k}, {i + 1, j, k}, {i, j - 1, k}, {i, j + 1, k}, {i, j, k - 1}, {i, j, k + 1}};
-            for (const auto& qq : nb) {
-              if (qq[0] < 0 || qq[1] < 0 || qq[2] < e0 || qq[0] >= g.size[0] || qq[1] >= g.size[1] || qq[2] >= e1) continue;
-              const int64_t u = g.index(qq[0], qq[1], qq[2]) - e0 * plane;
-              if (Tr[static_cast<size_t>(u)] == t) continue;
-              const float nd = static_cast<float>(tri_dist(pos(qq[0], qq[1], qq[2]), t));
-              if (nd < D[static_cast<size_t>(u)] || (nd == D[static_cast<size_t>(u)] && t < Tr[static_cast<size_t>(u)])) {
-                D[static_cast<size_t>(u)] = nd;
-                Tr[static_cast<size_t>(u)] = t;
-                if (nd <= limit) bucket[slot(nd, b)].push_back(u);
+    constexpr int kMaxVisit = 96;
+    const float slack = static_cast<float>(0.05 * h);
+    std::vector<std::vector<Update>> staged(static_cast<size_t>(nblock));
+    parallel_for(static_cast<long>(nblock), 1, [&](long b0, long b1) {
+      for (int64_t b = b0; b < b1; ++b) {
+        auto& out = staged[static_cast<size_t>(b)];
+        out.clear();
+        for (int64_t v = block_z(b) * plane; v < block_z(b + 1) * plane; ++v) {
+          const int32_t own = tri[static_cast<size_t>(v)];
+          if (own < 0 || dist[static_cast<size_t>(v)] > limit) continue;
+          if (dist[static_cast<size_t>(v)] * w[static_cast<size_t>(S.labels[static_cast<size_t>(own)])] > 1.6 * p.iso) continue;
+          const int64_t i = v % g.size[0], j = (v / g.size[0]) % g.size[1], k = v / plane;
+          const Vec3 q = pos(i, j, k);
+          float bd = dist[static_cast<size_t>(v)];
+          int32_t bt = own;
+          int32_t seen[27];
+          int nseen = 0;
+          seen[nseen++] = own;
+          for (int64_t c = std::max<int64_t>(0, k - 1); c <= std::min(g.size[2] - 1, k + 1); ++c)
+            for (int64_t bb = std::max<int64_t>(0, j - 1); bb <= std::min(g.size[1] - 1, j + 1); ++bb)
+              for (int64_t a = std::max<int64_t>(0, i - 1); a <= std::min(g.size[0] - 1, i + 1); ++a) {
+                const int32_t t = tri[static_cast<size_t>(g.index(a, bb, c))];
+                if (t < 0 || std::find(seen, seen + nseen, t) != seen + nseen) continue;
+                seen[nseen++] = t;
+                const float d = tri_dist(q, t);
+                if (better(d, t, bd, bt)) {
+                  bd = d;
+                  bt = t;
+                }
               }
+          // Search outward over edge-adjacent triangles while they come within `slack` of the
+          // best distance so far (a bumpy wall has many shallow local minima).
+          int32_t visit[kMaxVisit];
+          int nvisit = 0, head = 0;
+          visit[nvisit++] = bt;
+          while (head < nvisit) {
+            const int32_t t0 = visit[head++];
+            for (int32_t e = adj_start[static_cast<size_t>(t0)]; e < adj_start[static_cast<size_t>(t0) + 1]; ++e) {
+              const int32_t t = adj[static_cast<size_t>(e)];
+              if (std::find(visit, visit + nvisit, t) != visit + nvisit) continue;
+              const float d = tri_dist(q, t);
+              if (better(d, t, bd, bt)) {
+                bd = d;
+                bt = t;
+              }
+              if (d <= bd + slack && nvisit < kMaxVisit) visit[nvisit++] = t;
             }
           }
-          std::vector<int64_t>().swap(bucket[b]);
+          if (bt != own) out.push_back({v, bd, bt});
         }
       }
     });
-    for (int64_t s = 0; s < kSlabs; ++s) {
-      const auto [z0, z1, e0, e1] = range[static_cast<size_t>(s)];
-      (void)e1;
-      std::copy(slab_dist[static_cast<size_t>(s)].begin() + (z0 - e0) * plane, slab_dist[static_cast<size_t>(s)].begin() + (z1 - e0) * plane,
-                dist.begin() + z0 * plane);
-      std::copy(slab_tri[static_cast<size_t>(s)].begin() + (z0 - e0) * plane, slab_tri[static_cast<size_t>(s)].begin() + (z1 - e0) * plane,
-                tri.begin() + z0 * plane);
-    }
+    for (const auto& out : staged)
+      for (const Update& u : out) {
+        dist[static_cast<size_t>(u.v)] = u.d;
+        tri[static_cast<size_t>(u.v)] = u.t;
+      }
   }
-  // 2b. Refinement: the propagated triangle can be a neighbour of the true closest one (the
-  //     closest point moves continuously over the wall). Try every triangle sharing a vertex
-  //     with the current one until nothing improves.
-  {
-    std::vector<std::vector<int32_t>> vt(S.vertices.size());
-    for (size_t t = 0; t < S.triangles.size(); ++t)
-      for (int32_t v : S.triangles[t]) vt[static_cast<size_t>(v)].push_back(static_cast<int32_t>(t));
-    // Two passes, each reading a snapshot (deterministic): every voxel near the wall first tries
-    // the closest triangles of its 26 neighbours (each distinct one once), then walks one-rings
-    // downhill. The second pass only revisits voxels next to one the first pass changed.
-    std::vector<char> changed(static_cast<size_t>(N), 1);
-    for (int pass = 0; pass < 2; ++pass) {
-      const std::vector<int32_t> snapshot = tri;
-      const std::vector<char> was_changed = changed;
-      parallel_for(static_cast<long>(N), 1 << 12, [&](long b0, long b1) {
-        int32_t seen[27];
-        for (long v = b0; v < b1; ++v) {
-          changed[static_cast<size_t>(v)] = 0;
-          if (snapshot[static_cast<size_t>(v)] < 0 || dist[static_cast<size_t>(v)] > limit) continue;
-          // Only where g can matter (near the wall, |g| <= 1.3 iso, with a margin for the bands)
-          // does the exact closest triangle have to be found.
-          if (dist[static_cast<size_t>(v)] * w[static_cast<size_t>(S.labels[static_cast<size_t>(snapshot[static_cast<size_t>(v)])])] > 1.6 * p.iso) continue;
-          const int64_t i = v % g.size[0], j = (v / g.size[0]) % g.size[1], k = v / (g.size[0] * g.size[1]);
-          if (pass > 0) {
-            bool near_change = false;
-            for (int dk = -1; dk <= 1 && !near_change; ++dk)
-              for (int dj = -1; dj <= 1 && !near_change; ++dj)
-                for (int di = -1; di <= 1; ++di) {
-                  const int64_t a = i + di, b = j + dj, c = k + dk;
-                  if (a < 0 || b < 0 || c < 0 || a >= g.size[0] || b >= g.size[1] || c >= g.size[2]) continue;
-                  if (was_changed[static_cast<size_t>(g.index(a, b, c))]) {
-                    near_change = true;
-                    break;
-                  }
-                }
-            if (!near_change) continue;
-          }
-          const Vec3 q = pos(i, j, k);
-          const int32_t before = tri[static_cast<size_t>(v)];
-          const auto consider = [&](int32_t t) {
-            const float d = static_cast<float>(tri_dist(q, t));
-            if (d < dist[static_cast<size_t>(v)] || (d == dist[static_cast<size_t>(v)] && t < tri[static_cast<size_t>(v)])) {
-              dist[static_cast<size_t>(v)] = d;
-              tri[static_cast<size_t>(v)] = t;
-            }
-          };
-          int nseen = 0;
-          seen[nseen++] = before;
-          for (int dk = -1; dk <= 1; ++dk)
-            for (int dj = -1; dj <= 1; ++dj)
-              for (int di = -1; di <= 1; ++di) {
-                const int64_t a = i + di, b = j + dj, c = k + dk;
-                if (a < 0 || b < 0 || c < 0 || a >= g.size[0] || b >= g.size[1] || c >= g.size[2]) continue;
-                const int32_t t = snapshot[static_cast<size_t>(g.index(a, b, c))];
-                if (t < 0 || std::find(seen, seen + nseen, t) != seen + nseen) continue;
-                seen[nseen++] = t;
-                consider(t);
-              }
-          for (int round = 0; round < 16; ++round) {
-            const int32_t t0 = tri[static_cast<size_t>(v)];
-            for (int32_t corner : S.triangles[static_cast<size_t>(t0)])
-              for (int32_t t : vt[static_cast<size_t>(corner)])
-                if (t != t0) consider(t);
-            if (tri[static_cast<size_t>(v)] == t0) break;
-          }
-          changed[static_cast<size_t>(v)] = tri[static_cast<size_t>(v)] != before;
-        }
-      });
-    }
-  }
+  };
+  parallel_invoke(bands, distances);
   // 3. Sign: blood mask, or ray parity along x through the closed wall.
   std::vector<char> inside(static_cast<size_t>(N), 0);
   if (!blood.data.empty()) {
@@ -387,7 +510,7 @@ DistanceVolume generalized_distance(const SurfaceMesh& S, const LabelMap& blood,
       for (int64_t k = k0; k < k1; ++k)
         for (int64_t j = 0; j < g.size[1]; ++j)
           for (int64_t i = 0; i < g.size[0]; ++i) {
-            const Vec3 q = blood.grid.to_index(pos(i, j, k));
+            const Vec3 q = blood.grid.to_index(g.origin + pos(i, j, k));
             const int64_t a = std::lround(q.x), b = std::lround(q.y), c = std::lround(q.z);
             if (a < 0 || b < 0 || c < 0 || a >= blood.grid.size[0] || b >= blood.grid.size[1] || c >= blood.grid.size[2]) continue;
             inside[static_cast<size_t>(g.index(i, j, k))] = blood.at(a, b, c) > 0;
@@ -422,10 +545,7 @@ DistanceVolume generalized_distance(const SurfaceMesh& S, const LabelMap& blood,
       }
   }
   // 4. Weights with smoothing bands, and g.
-  std::vector<double> vdist;
-  std::vector<std::array<int16_t, 2>> vpair;
   if (p.band_mm > 0) {
-    interface_distance(S, vdist, vpair);
     // A band wider than a compartment leaves it no unblended core: refuse it.
     std::array<double, 7> far{};
     for (size_t t = 0; t < S.triangles.size(); ++t)
@@ -455,8 +575,7 @@ DistanceVolume generalized_distance(const SurfaceMesh& S, const LabelMap& blood,
         const int64_t i = v % g.size[0], j = (v / g.size[0]) % g.size[1], kk = v / (g.size[0] * g.size[1]);
         const auto& T = S.triangles[static_cast<size_t>(t)];
         double bary[3];
-        closest_on_triangle(pos(i, j, kk), S.vertices[static_cast<size_t>(T[0])], S.vertices[static_cast<size_t>(T[1])],
-                            S.vertices[static_cast<size_t>(T[2])], bary);
+        closest_on_triangle(pos(i, j, kk), corner_of(t, 0), corner_of(t, 1), corner_of(t, 2), bary);
         double delta = 0;
         int best = 0;
         for (int c = 0; c < 3; ++c) {
@@ -479,9 +598,27 @@ DistanceVolume generalized_distance(const SurfaceMesh& S, const LabelMap& blood,
   // nearest labelled voxel (breadth-first, 6-neighbours, seeds in index order: deterministic),
   // so every blood tetrahedron gets a compartment.
   {
+    // Only labelled voxels next to unlabelled blood can claim anything: start from those.
+    const auto open_neighbour = [&](int64_t i, int64_t j, int64_t k) {
+      const int64_t nb[6][3] = {{i - 1, j, k}, {i + 1, j, k}, {i, j - 1, k}, {i, j + 1, k}, {i, j, k - 1}, {i, j, k + 1}};
+      for (const auto& q : nb) {
+        if (q[0] < 0 || q[1] < 0 || q[2] < 0 || q[0] >= g.size[0] || q[1] >= g.size[1] || q[2] >= g.size[2]) continue;
+        const auto u = static_cast<size_t>(g.index(q[0], q[1], q[2]));
+        if (inside[u] && out.nearest.data[u] <= 0) return true;
+      }
+      return false;
+    };
+    std::vector<std::vector<int64_t>> front(static_cast<size_t>(g.size[2]));
+    parallel_for(static_cast<long>(g.size[2]), 1, [&](long k0, long k1) {
+      for (int64_t k = k0; k < k1; ++k)
+        for (int64_t j = 0; j < g.size[1]; ++j)
+          for (int64_t i = 0; i < g.size[0]; ++i) {
+            const int64_t v = g.index(i, j, k);
+            if (out.nearest.data[static_cast<size_t>(v)] > 0 && open_neighbour(i, j, k)) front[static_cast<size_t>(k)].push_back(v);
+          }
+    });
     std::vector<int64_t> queue;
-    for (int64_t v = 0; v < N; ++v)
-      if (out.nearest.data[static_cast<size_t>(v)] > 0) queue.push_back(v);
+    for (const auto& f : front) queue.insert(queue.end(), f.begin(), f.end());
     for (size_t head = 0; head < queue.size(); ++head) {
       const int64_t v = queue[head];
       const int64_t i = v % g.size[0], j = (v / g.size[0]) % g.size[1], k = v / (g.size[0] * g.size[1]);
@@ -506,7 +643,7 @@ std::array<double, 16> interval_volume_per_label(const DistanceVolume& d, double
   std::vector<std::array<double, 16>> per_k(static_cast<size_t>(n[2] - 1));
   const auto lab = [&](int64_t i, int64_t j, int64_t k) {
     const int16_t l = d.nearest.at(i, j, k);
-    return static_cast<size_t>(is_compartment(l) ? l : kMyocardium);
+    return static_cast<size_t>(is_compartment(l) ? static_cast<int>(l) : static_cast<int>(kMyocardium));
   };
   parallel_for(static_cast<long>(n[2] - 1), 1, [&](long k0, long k1) {
     for (int64_t k = k0; k < k1; ++k) {
@@ -565,7 +702,7 @@ std::array<ThicknessStats, 7> wall_thickness(const SurfaceMesh& S, const Distanc
   std::array<std::vector<double>, 7> samples;
   std::vector<double> vdist;
   std::vector<std::array<int16_t, 2>> vpair;
-  if (p.band_mm > 0) interface_distance(S, vdist, vpair);
+  if (p.band_mm > 0) interface_distance(S, VertexTriangles(S), interface_reach * p.band_mm, vdist, vpair);
   const Field gf = grid_field(d.g);
   std::vector<int16_t> vlabel(S.vertices.size(), 0);
   for (size_t t = 0; t < S.triangles.size(); ++t)
