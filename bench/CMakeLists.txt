@@ -19,3 +19,5 @@ target_link_libraries(inspect_atoms PRIVATE heartmesh)
 
 add_executable(inspect_hu inspect_hu.cpp)
 target_link_libraries(inspect_hu PRIVATE heartmesh)
+add_executable(bench_geodesic bench_geodesic.cpp)
+target_link_libraries(bench_geodesic PRIVATE heartmesh CGAL::CGAL CGAL::Eigen3_support)

@@ -33,7 +33,7 @@ void run(const SurfaceMesh& wall, const char* preset, int nsample) {
   const OffsetParams p = offset_preset(preset);  // bands 5 mm, 257 cells along the longest side
   std::vector<double> secs;
   DistanceVolume d;
-  for (int i = 0; i < 3; ++i) {
+  for (int i = 0; i < 5; ++i) {
     const auto t0 = std::chrono::steady_clock::now();
     d = generalized_distance(wall, LabelMap{}, p);
     secs.push_back(std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count());
@@ -61,8 +61,8 @@ void run(const SurfaceMesh& wall, const char* preset, int nsample) {
   }
   std::sort(err.begin(), err.end());
   const auto over = std::count_if(err.begin(), err.end(), [](double x) { return x > 1e-3; });
-  std::printf("offset %-10s grid %lld x %lld x %lld (%.3f mm), band limit %.1f mm: median %.2f s (min %.2f), peak memory %.0f MB\n", preset,
-              (long long)g.size[0], (long long)g.size[1], (long long)g.size[2], g.spacing.x, d.band_limit, secs[1], secs[0], peak_memory_mb());
+  std::printf("offset %-10s grid %lld x %lld x %lld (%.3f mm), band limit %.1f mm: median of 5 %.2f s (min %.2f), peak memory %.0f MB\n", preset,
+              (long long)g.size[0], (long long)g.size[1], (long long)g.size[2], g.spacing.x, d.band_limit, secs[2], secs[0], peak_memory_mb());
   std::printf("offset %-10s |error| vs brute force on %zu voxels with |g| <= 1.5 iso: median %.1e, 99th pct %.1e, worst %.1e mm; %ld over 1e-3 mm\n",
               preset, err.size(), err[err.size() / 2], err[err.size() * 99 / 100], err.back(), static_cast<long>(over));
 }

@@ -1,5 +1,11 @@
 #include <gtest/gtest.h>
 
+#include <CGAL/Exact_predicates_inexact_constructions_kernel.h>
+#include <CGAL/Heat_method_3/Surface_mesh_geodesic_distances_3.h>
+#include <CGAL/Polygon_mesh_processing/orient_polygon_soup.h>
+#include <CGAL/Polygon_mesh_processing/polygon_soup_to_polygon_mesh.h>
+#include <CGAL/Surface_mesh.h>
+
 #include <random>
 
 #include "helpers.h"
@@ -120,6 +126,66 @@ TEST(Offset, TrisectedCylinderBruteForceAndThickness) {
   EXPECT_GT(th[kRV].samples, 50);
   EXPECT_NEAR(th[kLV].mean, 2.0, h);
   EXPECT_NEAR(th[kRV].mean, 1.0 / 0.3, h);
+}
+
+// The bands' geodesic distances: on the trisected cylinder's side the distance to the interface
+// circles |z| = 8 is ||z| - 8| exactly; CGAL's heat method (intrinsic Delaunay) on the same mesh
+// is the library reference (too slow for the wall itself: ~9 s on the seed phantom's 380 K
+// vertices, bench/bench_geodesic).
+TEST(Offset, BandGeodesicsMatchTheCylinderAndCgalsHeatMethod) {
+  const SurfaceMesh s = trisected_cylinder();
+  const std::vector<double> d = interface_geodesic_distance(s, 1e9);
+  using K = CGAL::Exact_predicates_inexact_constructions_kernel;
+  using Mesh = CGAL::Surface_mesh<K::Point_3>;
+  std::vector<K::Point_3> pts;
+  for (const auto& v : s.vertices) pts.emplace_back(v.x, v.y, v.z);
+  std::vector<std::vector<size_t>> polys;
+  for (const auto& t : s.triangles) polys.push_back({size_t(t[0]), size_t(t[1]), size_t(t[2])});
+  namespace PMP = CGAL::Polygon_mesh_processing;
+  ASSERT_TRUE(PMP::orient_polygon_soup(pts, polys));
+  Mesh m;
+  PMP::polygon_soup_to_polygon_mesh(pts, polys, m);
+  ASSERT_EQ(m.number_of_vertices(), s.vertices.size());  // a clean closed surface: no vertex split
+  auto heat = m.add_property_map<Mesh::Vertex_index, double>("v:heat", 0).first;
+  CGAL::Heat_method_3::Surface_mesh_geodesic_distances_3<Mesh, CGAL::Heat_method_3::Intrinsic_Delaunay> hm(m);
+  int sources = 0;
+  for (const auto v : m.vertices())
+    if (d[v.idx()] == 0) {
+      hm.add_source(v);
+      ++sources;
+    }
+  ASSERT_GT(sources, 100);
+
+  hm.estimate_geodesic_distances(heat);
+  double worst_exact = 0, worst_heat = 0, sum_exact = 0, sum_heat = 0, heat_exact = 0, signed_exact = 0;
+  int n = 0;
+  for (size_t v = 0; v < s.vertices.size(); ++v) {
+    const Vec3& x = s.vertices[v];
+    const double r = std::sqrt(x.x * x.x + x.y * x.y), z = std::abs(x.z);
+    if (std::abs(r - 8) > 0.3 || z > 20 || std::abs(z - 8) < 1) continue;  // the side, off the caps and the interface rows
+    const double exact = std::abs(z - 8);
+    worst_exact = std::max(worst_exact, std::abs(d[v] - exact));
+    worst_heat = std::max(worst_heat, std::abs(d[v] - get(heat, Mesh::Vertex_index(static_cast<uint32_t>(v)))));
+    sum_exact += std::abs(d[v] - exact);
+    heat_exact += std::abs(get(heat, Mesh::Vertex_index(static_cast<uint32_t>(v))) - exact);
+    signed_exact += d[v] - exact;
+    sum_heat += std::abs(d[v] - get(heat, Mesh::Vertex_index(static_cast<uint32_t>(v))));
+    ++n;
+  }
+  ASSERT_GT(n, 1000);
+  std::printf("band geodesics on %d side vertices: vs exact mean |e| %.3f (mean e %.3f) worst %.3f mm; vs CGAL heat method mean %.3f worst %.3f mm; "
+              "heat method vs exact mean %.3f mm\n", n, sum_exact / n, signed_exact / n, worst_exact, sum_heat / n, worst_heat, heat_exact / n);
+  // A plane front on a developable surface: the fast-marching update is exact; the heat method
+  // (a smoothed distance) is within a few tenths of a millimetre.
+  EXPECT_LT(worst_exact, 0.01);
+  EXPECT_LT(sum_heat / n, 0.2);
+  EXPECT_LT(heat_exact / n, 0.2);
+  // Truncation: nothing is reported beyond the reach.
+  const std::vector<double> near = interface_geodesic_distance(s, 3.0);
+  for (size_t v = 0; v < near.size(); ++v) {
+    if (std::isfinite(near[v])) EXPECT_LE(near[v], 3.0);
+    if (d[v] < 2.5) EXPECT_NEAR(near[v], d[v], 1e-9);
+  }
 }
 
 TEST(Offset, BandsMakeGContinuousAcrossInterfaces) {

@@ -37,6 +37,12 @@ OffsetParams offset_preset(const std::string& name);
 /// out of the blood, labelled with their compartment.
 SurfaceMesh inner_wall(const FlowComplex& fc, const std::vector<int16_t>& tet_label);
 
+/// Geodesic distance (mm) along the wall from each vertex to the nearest interface between two
+/// compartments (vertices whose triangles carry two labels are at 0), up to `reach` mm (farther
+/// vertices: infinity). Dijkstra along edges with a through-triangle (fast-marching) update; the
+/// smoothing bands blend weights by it.
+std::vector<double> interface_geodesic_distance(const SurfaceMesh& wall, double reach);
+
 struct DistanceVolume {
   Volume g;           ///< generalized signed distance (dimensionless: w * mm); iso = outer wall
   LabelMap nearest;   ///< compartment of the closest inner-wall point

@@ -154,16 +154,18 @@ void interface_distance(const SurfaceMesh& s, const VertexTriangles& vt, double 
         if (std::isfinite(dist[static_cast<size_t>(w)])) {
           const Vec3 &P = s.vertices[static_cast<size_t>(v)], &Q = s.vertices[static_cast<size_t>(w)], &X = s.vertices[static_cast<size_t>(u)];
           const double dv = d, dw = dist[static_cast<size_t>(w)];
-          // Unfold: place a virtual source S with |S-P| = dv, |S-Q| = dw on the far side of PQ from X.
+          // Planar front across the triangle (Kimmel and Sethian's fast-marching update): the
+          // linear function with values dv at P, dw at Q and unit gradient, valid when its
+          // characteristic through X enters the triangle across the edge PQ.
           const double L = norm(Q - P);
-          if (L > 0 && std::abs(dv - dw) < L) {
+          if (L > 0 && std::abs(dw - dv) < L) {
             const Vec3 e = (Q - P) / L;
-            const double a = (dv * dv - dw * dw + L * L) / (2 * L);
-            const double hs = std::sqrt(std::max(0.0, dv * dv - a * a));
             const Vec3 xp = X - P;
             const double xa = dot(xp, e);
             const double xh = norm(xp - e * xa);
-            if (xa > std::min(0.0, a) - 1e-9 && xa < std::max(L, a) + 1e-9) nd = std::min(nd, std::sqrt((xa - a) * (xa - a) + (xh + hs) * (xh + hs)));
+            const double gx = (dw - dv) / L, gy = std::sqrt(1 - gx * gx);
+            const double foot = xa - gx * xh / gy;  // where the characteristic meets the line PQ
+            if (xh > 0 && foot >= 0 && foot <= L) nd = std::min(nd, dv + gx * xa + gy * xh);
           }
         }
         if (nd < dist[static_cast<size_t>(u)] && nd <= max_dist) {
@@ -185,6 +187,13 @@ constexpr double interface_reach = 1.5;
 int16_t across(const std::array<int16_t, 2>& pair, int16_t k) { return pair[0] == k ? pair[1] : pair[0]; }
 
 }  // namespace
+
+std::vector<double> interface_geodesic_distance(const SurfaceMesh& wall, double reach) {
+  std::vector<double> dist;
+  std::vector<std::array<int16_t, 2>> pair;
+  interface_distance(wall, VertexTriangles(wall), reach, dist, pair);
+  return dist;
+}
 
 OffsetParams offset_preset(const std::string& name) {
   OffsetParams p;
@@ -271,12 +280,31 @@ DistanceVolume generalized_distance(const SurfaceMesh& S, const LabelMap& blood,
   std::vector<int32_t> block_of_slice(static_cast<size_t>(g.size[2]));
   for (int64_t b = 0; b < nblock; ++b)
     for (int64_t k = block_z(b); k < block_z(b + 1); ++k) block_of_slice[static_cast<size_t>(k)] = static_cast<int32_t>(b);
-  // The wall's vertex-triangle rows, and the geodesic distances to the interfaces (one
-  // sequential Dijkstra) computed on the side while the distance volume is built.
-  const VertexTriangles vt(S);
+  // Work on the wall alone (edge adjacency, the geodesic distances to the interfaces: both
+  // sequential) runs beside seeding and propagation.
+  struct Update {
+    int64_t v;
+    float d;
+    int32_t t;
+  };
   std::vector<double> vdist;
   std::vector<std::array<int16_t, 2>> vpair;
-  const auto bands = [&] {
+  std::vector<int32_t> adj_start(S.triangles.size() + 1, 0), adj;
+  const auto wall_work = [&] {
+    const VertexTriangles vt(S);
+    // Triangles sharing an edge with each triangle (all of them at a non-manifold edge), for the
+    // refinement below.
+    for (size_t t = 0; t < S.triangles.size(); ++t) {
+      const auto& T = S.triangles[t];
+      for (int c = 0; c < 3; ++c) {
+        const int32_t x = T[static_cast<size_t>(c)], y = T[static_cast<size_t>((c + 1) % 3)];
+        for (const int32_t u : vt.of(x)) {
+          const auto& U = S.triangles[static_cast<size_t>(u)];
+          if (u != static_cast<int32_t>(t) && (U[0] == y || U[1] == y || U[2] == y)) adj.push_back(u);
+        }
+      }
+      adj_start[t + 1] = static_cast<int32_t>(adj.size());
+    }
     if (p.band_mm > 0) interface_distance(S, vt, interface_reach * p.band_mm, vdist, vpair);
   };
   const auto distances = [&] {
@@ -346,11 +374,6 @@ DistanceVolume generalized_distance(const SurfaceMesh& S, const LabelMap& blood,
     }
   };
   const auto voxel_pos = [&](int64_t v) { return pos(v % g.size[0], (v / g.size[0]) % g.size[1], v / plane); };
-  struct Update {
-    int64_t v;
-    float d;
-    int32_t t;
-  };
   {
     std::vector<std::vector<int64_t>> changed(static_cast<size_t>(nblock));  // per block, in index order
     std::vector<uint8_t> fresh(static_cast<size_t>(N), 0);                    // changed in the last round
@@ -420,6 +443,8 @@ DistanceVolume generalized_distance(const SurfaceMesh& S, const LabelMap& blood,
         }
     }
   }
+  };
+  parallel_invoke(wall_work, distances);
   // 2b. Refinement where g shapes the wall or the blood surface (|g| <= 1.6 iso with the
   //     compartment's own weight, a margin over the 1.5 iso the meshes use): the propagated
   //     triangle can be a near miss, since triangles are smaller than voxels and a voxel's closest
@@ -430,19 +455,6 @@ DistanceVolume generalized_distance(const SurfaceMesh& S, const LabelMap& blood,
   //     descent stopped in them 0.05 mm short). Jacobi again: candidates come from the
   //     propagated state, results are staged per block and applied afterwards.
   {
-    // Triangles sharing an edge with each triangle (all of them at a non-manifold edge).
-    std::vector<int32_t> adj_start(S.triangles.size() + 1, 0), adj;
-    for (size_t t = 0; t < S.triangles.size(); ++t) {
-      const auto& T = S.triangles[t];
-      for (int c = 0; c < 3; ++c) {
-        const int32_t x = T[static_cast<size_t>(c)], y = T[static_cast<size_t>((c + 1) % 3)];
-        for (const int32_t u : vt.of(x)) {
-          const auto& U = S.triangles[static_cast<size_t>(u)];
-          if (u != static_cast<int32_t>(t) && (U[0] == y || U[1] == y || U[2] == y)) adj.push_back(u);
-        }
-      }
-      adj_start[t + 1] = static_cast<int32_t>(adj.size());
-    }
     constexpr int kMaxVisit = 96;
     const float slack = static_cast<float>(0.05 * h);
     std::vector<std::vector<Update>> staged(static_cast<size_t>(nblock));
@@ -501,8 +513,6 @@ DistanceVolume generalized_distance(const SurfaceMesh& S, const LabelMap& blood,
         tri[static_cast<size_t>(u.v)] = u.t;
       }
   }
-  };
-  parallel_invoke(bands, distances);
   // 3. Sign: blood mask, or ray parity along x through the closed wall.
   std::vector<char> inside(static_cast<size_t>(N), 0);
   if (!blood.data.empty()) {

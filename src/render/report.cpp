@@ -167,6 +167,19 @@ Picture slice_picture(const Volume& ct, const LabelMap* labels, const DistanceVo
   return img;
 }
 
+/// The label colours as a row of swatches (every picture and cut uses them).
+std::string colour_legend() {
+  std::string out = "<p class=\"legend\">Colours:";
+  for (int l = 1; l <= 7; ++l) {
+    const auto c = render::label_color(l);
+    char hex[8];
+    std::snprintf(hex, sizeof hex, "#%02x%02x%02x", c[0], c[1], c[2]);
+    out += " <span style=\"display:inline-block;width:12px;height:12px;background:" + std::string(hex) + "\"></span> " +
+           std::string(label_name(l));
+  }
+  return out + "</p>\n";
+}
+
 std::string img_tag(const std::string& id, const Picture& im, const std::string& caption) {
   std::vector<uint8_t> png;
   png_to(im.rgb, im.w, im.h, png);
@@ -286,7 +299,7 @@ void write_report(const ReportInputs& in, const fs::path& html) {
     hi = box_hi(in.outer->vertices);
   }
   const Vec3 centre = (lo + hi) * 0.5;
-  body << "<h2>CT slices with compartments and the outer wall (yellow)</h2><div class=\"row\">";
+  body << "<h2>CT slices with compartments and the outer wall (yellow)</h2>" << colour_legend() << "<div class=\"row\">";
   if (in.ct) {
     body << img_tag("slice_axial", slice_picture(*in.ct, in.labels, in.distance, centre, 0, 1, false), "axial (patient right on the left, anterior up)");
     body << img_tag("slice_coronal", slice_picture(*in.ct, in.labels, in.distance, centre, 0, 2, true), "coronal (superior up)");
