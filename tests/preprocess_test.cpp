@@ -56,6 +56,44 @@ TEST(Preprocess, DenoisingLowersNoiseAndKeepsTheMean) {
   EXPECT_NEAR(m2, m0, 2);
 }
 
+// The Gaussian's impulse response: mass 1, centred, variance sigma^2 along each axis (anisotropic
+// spacing), and a linear ramp is left unchanged away from the edges.
+TEST(Preprocess, GaussianImpulseResponseHasUnitMassAndSigmaSquaredVariance) {
+  Grid g;
+  g.size = {41, 41, 41};
+  g.spacing = {0.4, 0.5, 0.7};
+  g.origin = {0, 0, 0};
+  Volume v(g);
+  v.at(20, 20, 20) = 1000;
+  const double sigma = 1.2;
+  const Volume s = gaussian_smooth(v, sigma);
+  double mass = 0, m[3] = {0, 0, 0}, var[3] = {0, 0, 0};
+  for (int64_t k = 0; k < 41; ++k)
+    for (int64_t j = 0; j < 41; ++j)
+      for (int64_t i = 0; i < 41; ++i) {
+        const double f = s.at(i, j, k) / 1000.0;
+        const double x[3] = {(i - 20) * 0.4, (j - 20) * 0.5, (k - 20) * 0.7};
+        mass += f;
+        for (int a = 0; a < 3; ++a) {
+          m[a] += f * x[a];
+          var[a] += f * x[a] * x[a];
+        }
+      }
+  EXPECT_NEAR(mass, 1.0, 1e-5);
+  for (int a = 0; a < 3; ++a) {
+    EXPECT_NEAR(m[a], 0.0, 1e-6);
+    EXPECT_NEAR(var[a], sigma * sigma, 0.03 * sigma * sigma) << "axis " << a;  // truncation at 3 sigma and sampling
+  }
+  Volume ramp(g);
+  for (int64_t k = 0; k < 41; ++k)
+    for (int64_t j = 0; j < 41; ++j)
+      for (int64_t i = 0; i < 41; ++i) ramp.at(i, j, k) = static_cast<float>(2.0 * i - 3.0 * j + 0.5 * k);
+  const Volume rs = gaussian_smooth(ramp, sigma);
+  for (int64_t k = 8; k < 33; k += 6)
+    for (int64_t j = 8; j < 33; j += 6)
+      for (int64_t i = 10; i < 31; i += 5) EXPECT_NEAR(rs.at(i, j, k), ramp.at(i, j, k), 1e-3);
+}
+
 TEST(Preprocess, CombinedStepsCropThenResampleThenDenoise) {
   const Grid g = cube_grid(40, 0.5, {-10, -10, -10});
   const Volume v = ball_volume(g, {0, 0, 0}, 6, 400, 0);

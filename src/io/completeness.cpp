@@ -2,6 +2,7 @@
 
 #include <zlib.h>
 
+#include <algorithm>
 #include <cstring>
 #include <fstream>
 #include <vector>
@@ -13,8 +14,28 @@ namespace fs = std::filesystem;
 namespace {
 
 std::string read_all(const fs::path& p) {
-  std::ifstream is(p, std::ios::binary);
-  return std::string((std::istreambuf_iterator<char>(is)), {});
+  std::ifstream is(p, std::ios::binary | std::ios::ate);
+  std::string bytes(static_cast<size_t>(std::max<std::streamoff>(0, is.tellg())), '\0');
+  is.seekg(0);
+  is.read(bytes.data(), static_cast<std::streamsize>(bytes.size()));
+  bytes.resize(static_cast<size_t>(is.gcount()));
+  return bytes;
+}
+
+/// The first `n` inflated bytes of a gzip stream (fewer if it is shorter).
+std::string inflate_prefix(const std::string& gz, size_t n) {
+  z_stream zs{};
+  std::string out(n, '\0');
+  if (inflateInit2(&zs, 32 + MAX_WBITS) != Z_OK) return {};
+  zs.next_in = reinterpret_cast<unsigned char*>(const_cast<char*>(gz.data()));
+  zs.avail_in = static_cast<uInt>(std::min<size_t>(gz.size(), 1 << 30));
+  zs.next_out = reinterpret_cast<unsigned char*>(out.data());
+  zs.avail_out = static_cast<uInt>(n);
+  while (zs.avail_out > 0 && inflate(&zs, Z_NO_FLUSH) == Z_OK) {
+  }
+  out.resize(n - zs.avail_out);
+  inflateEnd(&zs);
+  return out;
 }
 
 [[noreturn]] void truncated(const fs::path& p, const std::string& why) {
@@ -66,6 +87,23 @@ void check_data_complete(const fs::path& path, const std::string& ext, uint64_t 
     if (bytes.size() < need)
       truncated(path, std::to_string(bytes.size()) + " bytes, header needs " + std::to_string(need));
   } else if (ext == ".nii.gz") {
+    // Fast path, reading 64 KB and 4 bytes: a complete single-member gzip file ends with the
+    // uncompressed size mod 2^32; a truncated one ends in compressed data that matches it with
+    // probability 2^-32. Otherwise (several members, or truncated) inflate it all.
+    {
+      std::ifstream is(path, std::ios::binary | std::ios::ate);
+      const std::streamoff size = is.tellg();
+      if (size > 18) {
+        std::string head(static_cast<size_t>(std::min<std::streamoff>(size, 1 << 16)), '\0');
+        is.seekg(0);
+        is.read(head.data(), static_cast<std::streamsize>(head.size()));
+        uint32_t isize = 0;
+        is.seekg(size - 4);
+        is.read(reinterpret_cast<char*>(&isize), 4);
+        const uint64_t total = nifti_offset(inflate_prefix(head, 352)) + expected;
+        if (is && isize == static_cast<uint32_t>(total)) return;
+      }
+    }
     const std::string bytes = read_all(path);
     bool complete = false;
     const uint64_t n = inflated_size(reinterpret_cast<const unsigned char*>(bytes.data()), bytes.size(), complete);

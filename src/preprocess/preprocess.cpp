@@ -3,9 +3,12 @@
 #include <itkCurvatureAnisotropicDiffusionImageFilter.h>
 #include <itkLinearInterpolateImageFunction.h>
 #include <itkResampleImageFilter.h>
-#include <itkSmoothingRecursiveGaussianImageFilter.h>
+
+#include <algorithm>
+#include <cmath>
 
 #include "heartmesh/error.h"
+#include "heartmesh/parallel.h"
 #include "io/itk_convert.h"
 
 namespace heartmesh {
@@ -57,13 +60,50 @@ Volume resample(const Volume& v, double spacing_mm) {
   return itkconv::from_itk<float, float>(f->GetOutput());
 }
 
+// Separable convolution with the sampled Gaussian, truncated at 3 sigma and normalised to sum 1,
+// edges replicated; each pass runs over lines in parallel and writes its own line, so the
+// result does not depend on the thread count. (ITK's recursive Gaussian took 4.5 s on the
+// seed-sized 96 M-voxel volume, and its IIR approximation is poor below one voxel sigma, the
+// denoising default.)
 Volume gaussian_smooth(const Volume& v, double sigma_mm) {
   if (!(sigma_mm > 0)) throw InvalidParameter("Gaussian sigma must be > 0 mm");
-  auto f = itk::SmoothingRecursiveGaussianImageFilter<ItkF, ItkF>::New();
-  f->SetInput(itkconv::to_itk(v));
-  f->SetSigma(sigma_mm);
-  f->Update();
-  return itkconv::from_itk<float, float>(f->GetOutput());
+  const auto& n = v.grid.size;
+  Volume a = v, b(v.grid);
+  for (int axis = 0; axis < 3; ++axis) {
+    const double s = sigma_mm / v.grid.spacing[axis];
+    const int64_t r = std::min<int64_t>(n[static_cast<size_t>(axis)] - 1, static_cast<int64_t>(std::ceil(3 * s)));
+    if (r < 1) continue;
+    std::vector<float> w(static_cast<size_t>(2 * r + 1));
+    double sum = 0;
+    for (int64_t t = -r; t <= r; ++t) sum += w[static_cast<size_t>(t + r)] = static_cast<float>(std::exp(-0.5 * double(t * t) / (s * s)));
+    for (float& x : w) x = static_cast<float>(x / sum);
+    const int64_t len = n[static_cast<size_t>(axis)];
+    const int64_t stride = axis == 0 ? 1 : (axis == 1 ? n[0] : n[0] * n[1]);
+    // Lines of this axis, indexed by their first voxel: x lines over (j, k), y over (i, k), z over (i, j).
+    const int64_t lines = v.grid.voxel_count() / len;
+    const auto first = [&](int64_t l) {
+      if (axis == 0) return l * n[0];
+      if (axis == 1) return (l / n[0]) * n[0] * n[1] + l % n[0];
+      return l;
+    };
+    const float* in = a.data.data();
+    float* out = b.data.data();
+    parallel_for(static_cast<long>(lines), 256, [&](long l0, long l1) {
+      std::vector<float> line(static_cast<size_t>(len + 2 * r));
+      for (long l = l0; l < l1; ++l) {
+        const int64_t base = first(l);
+        for (int64_t q = 0; q < len + 2 * r; ++q)
+          line[static_cast<size_t>(q)] = in[base + std::clamp<int64_t>(q - r, 0, len - 1) * stride];
+        for (int64_t q = 0; q < len; ++q) {
+          float acc = 0;
+          for (int64_t t = 0; t <= 2 * r; ++t) acc += w[static_cast<size_t>(t)] * line[static_cast<size_t>(q + t)];
+          out[base + q * stride] = acc;
+        }
+      }
+    });
+    std::swap(a.data, b.data);
+  }
+  return a;
 }
 
 Volume anisotropic_diffusion(const Volume& v, int iterations) {
