@@ -307,14 +307,22 @@ PipelineResult run_pipeline(const Volume& input, const Recipe& recipe_in, const 
     // The sign comes from the inner wall itself (ray parity), so that g is continuous: a sign
     // taken from a voxel mask would flip where the mask and the wall disagree by a voxel.
     dv = generalized_distance(inner, LabelMap{}, r.offset);
-    write_volume(dv.g, out / "distance.nii.gz");
-    write_volume(dv.g, out / "distance.nrrd");
-    write_volume(dv.g, out / "distance.rawiv");
-    write_label_map(dv.nearest, out / "nearest_compartment.nii.gz");
-    outer = outer_wall(dv);
-    write_surface(outer, out / "outer_wall.ply");
-    write_surface(outer, out / "outer_wall.vtp");
-    const auto th = wall_thickness(inner, dv, r.offset);
+    // The compressed volume files (single-threaded deflate) are written beside the outer wall
+    // and the thickness report.
+    std::array<ThicknessStats, 7> th;
+    parallel_invoke(
+        [&] {
+          write_volume(dv.g, out / "distance.nii.gz");
+          write_volume(dv.g, out / "distance.nrrd");
+        },
+        [&] {
+          write_volume(dv.g, out / "distance.rawiv");
+          write_label_map(dv.nearest, out / "nearest_compartment.nii.gz");
+          outer = outer_wall(dv);
+          write_surface(outer, out / "outer_wall.ply");
+          write_surface(outer, out / "outer_wall.vtp");
+          th = wall_thickness(inner, dv, r.offset);
+        });
     json tj = json::object();
     for (int l = kLV; l <= kPA; ++l) {
       const auto& t = th[static_cast<size_t>(l)];
