@@ -61,7 +61,7 @@ target_link_libraries(heartmesh
   PUBLIC nlohmann_json::nlohmann_json
   PRIVATE ${ITK_LIBRARIES} CGAL::CGAL CGAL::TBB_support TBB::tbb PNG::PNG ZLIB::ZLIB)
 
-add_executable(heartmesh_cli apps/heartmesh/main.cpp)
+add_executable(heartmesh_cli apps/heartmesh/main.cpp apps/heartmesh/huge_pages.cpp)
 set_target_properties(heartmesh_cli PROPERTIES OUTPUT_NAME heartmesh)
 target_link_libraries(heartmesh_cli PRIVATE heartmesh CLI11::CLI11 TBB::tbb)
 

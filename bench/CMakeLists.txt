@@ -5,13 +5,13 @@ add_executable(bench_extract bench_extract.cpp)
 target_link_libraries(bench_extract PRIVATE heartmesh benchmark::benchmark ${VTK_LIBRARIES})
 vtk_module_autoinit(TARGETS bench_extract MODULES ${VTK_LIBRARIES})
 
-add_executable(bench_flow bench_flow.cpp)
+add_executable(bench_flow bench_flow.cpp ${CMAKE_SOURCE_DIR}/apps/heartmesh/huge_pages.cpp)
 target_link_libraries(bench_flow PRIVATE heartmesh)
 
-add_executable(bench_offset bench_offset.cpp)
+add_executable(bench_offset bench_offset.cpp ${CMAKE_SOURCE_DIR}/apps/heartmesh/huge_pages.cpp)
 target_link_libraries(bench_offset PRIVATE heartmesh)
 
-add_executable(bench_mesh bench_mesh.cpp)
+add_executable(bench_mesh bench_mesh.cpp ${CMAKE_SOURCE_DIR}/apps/heartmesh/huge_pages.cpp)
 target_link_libraries(bench_mesh PRIVATE heartmesh CGAL::CGAL)
 
 add_executable(inspect_atoms inspect_atoms.cpp)
