@@ -37,6 +37,12 @@ void run(const char* name, const SurfaceMesh& s) {
 
 int main() {
   std::printf("threads %d (seed, 2008, 4 x 2.4 GHz: Delaunay 80 s, tagging + manifolds 15 s, merge < 2 s)\n", thread_count());
+  if (const char* f = std::getenv("HEARTMESH_BENCH_SURFACE")) {  // a surface with normals (e.g. OUT/initial_surface.ply)
+    SurfaceMesh s = read_surface(f);
+    if (s.normals.size() != s.vertices.size()) s.normals = vertex_normals(s);
+    run(f, s);
+    return 0;
+  }
   PhantomParams p;
   p.size = phantom_size(std::getenv("HEARTMESH_BENCH_SIZE") ? std::getenv("HEARTMESH_BENCH_SIZE") : "seed");
   Volume ct = make_phantom(p).ct;
