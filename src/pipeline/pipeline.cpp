@@ -228,17 +228,24 @@ PipelineResult run_pipeline(const Volume& input, const Recipe& recipe_in, const 
     const Curation cur = curate(fc, cp);
     r.rho_clean = cur.rho_clean;
     r.rho_split = cur.rho_split;
-    curated = kept_surface(fc, cur.part);
-    discarded = discarded_surface(fc, cur.part);
-    write_surface(curated, out / "curated.vtp");
-    write_surface(curated, out / "curated.ply");
-    write_surface(discarded, out / "discarded.ply");
-    std::vector<int16_t> tet_part(fc.tets.size(), 0);
-    for (size_t t = 0; t < fc.tets.size(); ++t) {
-      const int32_t m = fc.manifold[t];
-      if (m >= 0 && fc.maxima[static_cast<size_t>(m)].in) tet_part[t] = cur.part[static_cast<size_t>(m)];
-    }
-    write_label_map(rasterize_tets(fc, input.grid, tet_part), out / "curated_labels.nii.gz");
+    // The label map on the CT's grid (a compressed file of the whole scan) is written beside
+    // the surfaces.
+    parallel_invoke(
+        [&] {
+          std::vector<int16_t> tet_part(fc.tets.size(), 0);
+          for (size_t t = 0; t < fc.tets.size(); ++t) {
+            const int32_t m = fc.manifold[t];
+            if (m >= 0 && fc.maxima[static_cast<size_t>(m)].in) tet_part[t] = cur.part[static_cast<size_t>(m)];
+          }
+          write_label_map(rasterize_tets(fc, input.grid, tet_part), out / "curated_labels.nii.gz");
+        },
+        [&] {
+          curated = kept_surface(fc, cur.part);
+          discarded = discarded_surface(fc, cur.part);
+          write_surface(curated, out / "curated.vtp");
+          write_surface(curated, out / "curated.ply");
+          write_surface(discarded, out / "discarded.ply");
+        });
     json clusters = json::array();
     for (const auto& c : cur.clean.clusters) {
       if (clusters.size() >= 50) break;
@@ -264,23 +271,28 @@ PipelineResult run_pipeline(const Volume& input, const Recipe& recipe_in, const 
     const Segmentation seg = segment(fc, cur, sp);
     r.assignments = seg.assignments;
     const std::vector<int16_t> tl = seg.label_of_tet(fc);
-    walls = compartment_surfaces(fc, tl);
-    write_surface(walls, out / "compartments.vtp");
-    write_surface(walls, out / "compartments.ply");
-    for (int l = kLV; l <= kPA; ++l) {
-      std::vector<char> keep(walls.triangles.size());
-      for (size_t t = 0; t < keep.size(); ++t) keep[t] = walls.labels[t] == l;
-      write_surface(select_triangles(walls, keep), out / ("inner_wall_" + std::string(label_name(l)) + ".ply"));
-    }
-    inner = inner_wall(fc, tl);
-    write_surface(inner, out / "inner_wall.ply");
-    labels = rasterize_tets(fc, input.grid, tl);
-    write_label_map(labels, out / "labels.nii.gz");
-    write_json(label_table_json(false), out / "labels.json");
-    if (r.totalsegmentator_labels) {
-      write_label_map(to_totalsegmentator(labels), out / "labels_totalsegmentator.nii.gz");
-      write_json(label_table_json(true), out / "labels_totalsegmentator.json");
-    }
+    parallel_invoke(
+        [&] {
+          labels = rasterize_tets(fc, input.grid, tl);
+          write_label_map(labels, out / "labels.nii.gz");
+          write_json(label_table_json(false), out / "labels.json");
+          if (r.totalsegmentator_labels) {
+            write_label_map(to_totalsegmentator(labels), out / "labels_totalsegmentator.nii.gz");
+            write_json(label_table_json(true), out / "labels_totalsegmentator.json");
+          }
+        },
+        [&] {
+          walls = compartment_surfaces(fc, tl);
+          write_surface(walls, out / "compartments.vtp");
+          write_surface(walls, out / "compartments.ply");
+          for (int l = kLV; l <= kPA; ++l) {
+            std::vector<char> keep(walls.triangles.size());
+            for (size_t t = 0; t < keep.size(); ++t) keep[t] = walls.labels[t] == l;
+            write_surface(select_triangles(walls, keep), out / ("inner_wall_" + std::string(label_name(l)) + ".ply"));
+          }
+          inner = inner_wall(fc, tl);
+          write_surface(inner, out / "inner_wall.ply");
+        });
     json comps = json::object();
     for (int l = kLV; l <= kPA; ++l) {
       const auto& c = seg.compartments[static_cast<size_t>(l)];
