@@ -81,11 +81,21 @@ void extract_tets(Dt& dt, FlowComplex& fc) {
       }
     }
   });
-  std::vector<int32_t> order(cells.size());
-  std::iota(order.begin(), order.end(), 0);
-  // Keys are unique (distinct tetrahedra), so the parallel sort's result does not depend on threads.
-  tbb::parallel_sort(order.begin(), order.end(), [&](int32_t a, int32_t b) { return keys[static_cast<size_t>(a)] < keys[static_cast<size_t>(b)]; });
-  for (size_t r = 0; r < order.size(); ++r) cells[static_cast<size_t>(order[r])]->info() = static_cast<int32_t>(r);
+  // Sorted by value (key and cell side by side: the comparisons stay in cache); keys are unique
+  // (distinct tetrahedra), so the parallel sort's result does not depend on threads.
+  struct Keyed {
+    std::array<int32_t, 4> key;
+    int32_t cell;
+    bool operator<(const Keyed& o) const { return key < o.key; }
+  };
+  std::vector<Keyed> sorted(cells.size());
+  parallel_for(static_cast<long>(cells.size()), 1 << 14, [&](long b, long e) {
+    for (long c = b; c < e; ++c) sorted[static_cast<size_t>(c)] = {keys[static_cast<size_t>(c)], static_cast<int32_t>(c)};
+  });
+  tbb::parallel_sort(sorted.begin(), sorted.end());
+  parallel_for(static_cast<long>(sorted.size()), 1 << 14, [&](long b, long e) {
+    for (long r = b; r < e; ++r) cells[static_cast<size_t>(sorted[static_cast<size_t>(r)].cell)]->info() = static_cast<int32_t>(r);
+  });
   fc.tets.resize(cells.size());
   fc.neighbors.resize(cells.size());
   parallel_for(static_cast<long>(cells.size()), 4096, [&](long b, long e) {
