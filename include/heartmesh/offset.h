@@ -16,8 +16,11 @@ namespace heartmesh {
 
 struct OffsetParams {
   /// Wall thickness per compartment (mm), index = label 1..6. Defaults (adult, end-diastole,
-  /// rounded from published CT/MR ranges): LV 10 (compact myocardium 8-12 mm), RV 4 (3-5 mm),
-  /// atria 2 (1.5-3 mm), aorta 2.5 (aortic wall 2-3 mm), pulmonary artery 2 (1-2 mm).
+  /// rounded, the upper end of normal): LV 10 (normal septal/posterior wall 6-10 mm, Lang et al.,
+  /// J Am Soc Echocardiogr 2015, chamber quantification), RV 4 (free wall normally < 5 mm,
+  /// Rudski et al., J Am Soc Echocardiogr 2010), atria 2 (left atrial wall by CT about 1-3 mm,
+  /// e.g. Beinart et al., J Cardiovasc Electrophysiol 2011), aorta 2.5 (wall 2-3 mm), pulmonary
+  /// artery 2 (thinner than the aorta). Docs: docs/DESIGN.md, "Offset".
   std::array<double, 7> thickness_mm{0, 10, 4, 2, 2, 2.5, 2};
   double iso = 1.0;          ///< isovalue of the outer wall; weights are w_k = iso / t_k
   double band_mm = 5.0;      ///< smoothing band half-width b on the inner wall (0 = no bands)
