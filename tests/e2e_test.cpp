@@ -202,6 +202,22 @@ TEST_F(EndToEnd, ReplayingTheRecipeGivesIdenticalFilesAndFromOffsetRerunsOnlyLat
   EXPECT_TRUE(std::filesystem::exists(*dir_ / "again/wall.msh"));
   for (const char* f : {"heart.vtu", "heart.msh", "heart.mesh", "heart.elem", "heart.pts"})
     EXPECT_FALSE(std::filesystem::exists(*dir_ / "again" / f)) << f << " survived from the earlier run";
+  // From the report: the meshes are read back, not remade; the report is written again.
+  const auto mesh_time = std::filesystem::last_write_time(*dir_ / "again/wall.vtu");
+  std::filesystem::remove(*dir_ / "again/report.html");
+  const auto r4 = run_cli("-v run " + (*dir_ / "ct.nii.gz").string() + " -o " + (*dir_ / "again").string() + " --from report");
+  ASSERT_EQ(r4.exit_code, 0) << r4.output;
+  EXPECT_EQ(r4.output.find("mesh "), std::string::npos) << r4.output;
+  EXPECT_NE(r4.output.find("report "), std::string::npos) << r4.output;
+  EXPECT_EQ(std::filesystem::last_write_time(*dir_ / "again/wall.vtu"), mesh_time);
+  const std::string html = slurp(*dir_ / "again/report.html");
+  EXPECT_NE(html.find("id=\"mesh_cut_axial\""), std::string::npos);
+  EXPECT_NE(html.find("id=\"mesh_cut_coronal\""), std::string::npos);
+  // Without meshes there is nothing to start the report from.
+  std::filesystem::remove(*dir_ / "again/wall.vtu");
+  const auto r5 = run_cli("-q run " + (*dir_ / "ct.nii.gz").string() + " -o " + (*dir_ / "again").string() + " --from report");
+  EXPECT_NE(r5.exit_code, 0);
+  EXPECT_NE(r5.output.find("holds no meshes"), std::string::npos) << r5.output;
 }
 
 TEST(EndToEndFailure, UnreadableInputLeavesNothingThatClaimsCompleteness) {

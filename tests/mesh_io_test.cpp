@@ -38,6 +38,25 @@ TEST(MeshIo, VtuReadByVtk) {
   EXPECT_EQ(r["labels"], "1,2");
 }
 
+// The report's restart (--from report) reads the wall mesh back from its .vtu.
+TEST(MeshIo, VtuReadsBackExactlyAndRefusesTruncatedOrForeignFiles) {
+  TempDir dir;
+  const TetMesh m = labelled_ball();
+  write_tet_mesh(m, dir / "m.vtu");
+  const TetMesh b = read_vtu(dir / "m.vtu");
+  ASSERT_EQ(b.vertices.size(), m.vertices.size());
+  ASSERT_EQ(b.tets, m.tets);
+  EXPECT_EQ(b.tet_labels, m.tet_labels);
+  for (size_t i = 0; i < m.vertices.size(); ++i) ASSERT_EQ(norm(b.vertices[i] - m.vertices[i]), 0.0);
+  std::ifstream is(dir / "m.vtu", std::ios::binary);
+  const std::string bytes((std::istreambuf_iterator<char>(is)), {});
+  std::ofstream(dir / "cut.vtu", std::ios::binary) << bytes.substr(0, bytes.size() - 100);
+  EXPECT_THROW(read_vtu(dir / "cut.vtu"), IoError);
+  std::ofstream(dir / "ascii.vtu") << "<?xml version=\"1.0\"?>\n<VTKFile type=\"UnstructuredGrid\">\n</VTKFile>\n";
+  EXPECT_THROW(read_vtu(dir / "ascii.vtu"), IoError);
+  EXPECT_THROW(read_vtu(dir / "missing.vtu"), IoError);
+}
+
 TEST(MeshIo, MshReadByGmshWithPhysicalGroups) {
   TempDir dir;
   const TetMesh m = labelled_ball();

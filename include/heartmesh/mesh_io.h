@@ -25,5 +25,8 @@ constexpr int16_t kBloodLabelOffset = 20;
 /// FEniCS/dolfinx), .mesh (Medit; MMG, CGAL, TetGen), .elem (openCARP: writes .pts and .elem
 /// beside each other, region = label). Temporary name + rename.
 void write_tet_mesh(const TetMesh& m, const std::filesystem::path& path);
+/// Reads back a .vtu written by write_tet_mesh (raw appended arrays, UInt64 headers, tetrahedra,
+/// Int32 labels): vertices, tetrahedra and labels. IoError for any other file.
+TetMesh read_vtu(const std::filesystem::path& path);
 
 }  // namespace heartmesh

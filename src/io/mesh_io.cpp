@@ -2,6 +2,7 @@
 
 #include <bit>
 #include <cstdint>
+#include <cstring>
 #include <fstream>
 #include <string>
 #include <vector>
@@ -158,6 +159,62 @@ void write_to(const fs::path& path, const std::function<void(std::ostream&)>& f)
 }
 
 }  // namespace
+
+TetMesh read_vtu(const fs::path& path) {
+  std::ifstream is(path, std::ios::binary);
+  if (!is) throw IoError("cannot read " + path.string() + ": file not found");
+  const auto bad = [&](const std::string& why) { return IoError("cannot read " + path.string() + ": " + why); };
+  std::string xml;
+  for (std::string line; std::getline(is, line);) {
+    xml += line + "\n";
+    if (line.find("<AppendedData encoding=\"raw\">") != std::string::npos) break;
+    if (xml.size() > (1 << 16)) throw bad("not a heartmesh .vtu (no raw appended data)");
+  }
+  if (is.get() != '_') throw bad("not a heartmesh .vtu (no raw appended data)");
+  const auto count = [&](const char* key) {
+    const size_t at = xml.find(key);
+    if (at == std::string::npos) throw bad(std::string("not a heartmesh .vtu (no ") + key + ")");
+    return static_cast<uint64_t>(std::stoull(xml.substr(at + std::strlen(key))));
+  };
+  const uint64_t n_pts = count("NumberOfPoints=\""), n_cells = count("NumberOfCells=\"");
+  if (xml.find("header_type=\"UInt64\"") == std::string::npos || xml.find("byte_order=\"LittleEndian\"") == std::string::npos)
+    throw bad("not a heartmesh .vtu (header type or byte order)");
+  const auto block = [&](uint64_t expect, const char* what) {
+    uint64_t bytes = 0;
+    is.read(reinterpret_cast<char*>(&bytes), 8);
+    if (!is || bytes != expect) throw bad(std::string("truncated or foreign ") + what + " array");
+    std::vector<char> data(bytes);
+    is.read(data.data(), static_cast<std::streamsize>(bytes));
+    if (!is) throw bad(std::string("truncated ") + what + " array");
+    return data;
+  };
+  TetMesh m;
+  static_assert(sizeof(Vec3) == 24, "Vec3 is three doubles");
+  const auto pts = block(24 * n_pts, "points");
+  m.vertices.resize(n_pts);
+  std::memcpy(m.vertices.data(), pts.data(), pts.size());
+  const auto conn = block(32 * n_cells, "connectivity");
+  m.tets.resize(n_cells);
+  for (uint64_t c = 0; c < n_cells; ++c)
+    for (int k = 0; k < 4; ++k) {
+      int64_t v;
+      std::memcpy(&v, conn.data() + 32 * c + 8 * k, 8);
+      if (v < 0 || static_cast<uint64_t>(v) >= n_pts) throw bad("vertex index out of range");
+      m.tets[c][static_cast<size_t>(k)] = static_cast<int32_t>(v);
+    }
+  block(8 * n_cells, "offsets");
+  const auto types = block(n_cells, "types");
+  for (char t : types)
+    if (t != 10) throw bad("not a tetrahedral mesh");
+  const auto lab = block(4 * n_cells, "label");
+  m.tet_labels.resize(n_cells);
+  for (uint64_t c = 0; c < n_cells; ++c) {
+    int32_t l;
+    std::memcpy(&l, lab.data() + 4 * c, 4);
+    m.tet_labels[c] = static_cast<int16_t>(l);
+  }
+  return m;
+}
 
 void write_tet_mesh(const TetMesh& m, const fs::path& path) {
   if (m.tets.empty()) throw EmptyResult("refusing to write an empty tetrahedral mesh to " + path.string());

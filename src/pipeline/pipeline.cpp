@@ -316,6 +316,7 @@ PipelineResult run_pipeline(const Volume& input, const Recipe& recipe_in, const 
   SurfaceMesh outer;
   if (opt.from <= Stage::Offset) {
     start(Stage::Offset);
+    S.erase("mesh");  // meshes of an earlier run do not belong to this distance volume
     // The sign comes from the inner wall itself (ray parity), so that g is continuous: a sign
     // taken from a voxel mask would flip where the mask and the wall disagree by a voxel.
     dv = generalized_distance(inner, LabelMap{}, r.offset);
@@ -352,38 +353,46 @@ PipelineResult run_pipeline(const Volume& input, const Recipe& recipe_in, const 
     outer = read_surface(out / "outer_wall.ply");
   }
 
-  // Meshes.
-  start(Stage::Mesh);
-  StuffParams sp;
-  sp.spacing_mm = r.lattice_mm;
-  sp.alpha_long = r.alpha_long;
-  sp.alpha_short = r.alpha_short;
-  sp.graded = r.graded;
-  sp.grading_levels = r.grading_levels;
-  TetMesh wall = stuff(interval_field(grid_field(dv.g), 0.0, dv.iso), sp);
-  label_mesh(wall, dv, true);
-  write_tet_mesh_formats(wall, out / "wall");
-  const SurfaceMesh wall_boundary = boundary_surface(wall);
-  write_surface(wall_boundary, out / "wall_boundary.vtp");
-  write_surface(wall_boundary, out / "wall_boundary.stl");
-  S["mesh"]["wall"] = quality_json(wall, interval_volume_per_label(dv, 0.0, dv.iso));
-  if (r.blood_mesh) {
-    TetMesh blood = stuff(grid_field(dv.g), sp);
-    label_mesh(blood, dv, false);
-    write_tet_mesh_formats(blood, out / "blood");
-    S["mesh"]["blood"] = quality_json(blood, interval_volume_per_label(dv, -std::numeric_limits<double>::infinity(), 0.0));
+  // Meshes (reused from OUT when the run starts at the report).
+  TetMesh wall;
+  if (opt.from == Stage::Report) {
+    if (!stages_done.contains("mesh") || !fs::exists(out / "wall.vtu"))
+      throw InvalidInput("cannot start at 'report': " + out.string() + " holds no meshes of an earlier run");
+    wall = read_vtu(out / "wall.vtu");
+  } else {
+    start(Stage::Mesh);
+    StuffParams sp;
+    sp.spacing_mm = r.lattice_mm;
+    sp.alpha_long = r.alpha_long;
+    sp.alpha_short = r.alpha_short;
+    sp.graded = r.graded;
+    sp.grading_levels = r.grading_levels;
+    wall = stuff(interval_field(grid_field(dv.g), 0.0, dv.iso), sp);
+    label_mesh(wall, dv, true);
+    write_tet_mesh_formats(wall, out / "wall");
+    const SurfaceMesh wall_boundary = boundary_surface(wall);
+    write_surface(wall_boundary, out / "wall_boundary.vtp");
+    write_surface(wall_boundary, out / "wall_boundary.stl");
+    S["mesh"]["wall"] = quality_json(wall, interval_volume_per_label(dv, 0.0, dv.iso));
+    if (r.blood_mesh) {
+      TetMesh blood = stuff(grid_field(dv.g), sp);
+      label_mesh(blood, dv, false);
+      write_tet_mesh_formats(blood, out / "blood");
+      S["mesh"]["blood"] = quality_json(blood, interval_volume_per_label(dv, -std::numeric_limits<double>::infinity(), 0.0));
+    }
+    // Meshes this run does not make must not survive from an earlier run into the same folder.
+    for (const auto& [made, name] : {std::pair{r.blood_mesh, "blood"}, std::pair{r.combined_mesh, "heart"}})
+      if (!made)
+        for (const char* ext : {".vtu", ".msh", ".mesh", ".elem", ".pts"}) fs::remove(out / (std::string(name) + ext), ec);
+    if (r.combined_mesh) {
+      TetMesh heart = stuff_regions(grid_field(dv.g), 0.0, dv.iso, sp);
+      S["mesh"]["combined"] = label_combined(heart, dv);
+      write_tet_mesh_formats(heart, out / "heart");
+    }
+    done(Stage::Mesh);
+    write_json(S, out / "summary_stages.json");  // what a later --from report starts from
+    if (opt.until == Stage::Mesh) return finish();
   }
-  // Meshes this run does not make must not survive from an earlier run into the same folder.
-  for (const auto& [made, name] : {std::pair{r.blood_mesh, "blood"}, std::pair{r.combined_mesh, "heart"}})
-    if (!made)
-      for (const char* ext : {".vtu", ".msh", ".mesh", ".elem", ".pts"}) fs::remove(out / (std::string(name) + ext), ec);
-  if (r.combined_mesh) {
-    TetMesh heart = stuff_regions(grid_field(dv.g), 0.0, dv.iso, sp);
-    S["mesh"]["combined"] = label_combined(heart, dv);
-    write_tet_mesh_formats(heart, out / "heart");
-  }
-  done(Stage::Mesh);
-  if (opt.until == Stage::Mesh) return finish();
 
   // Report.
   start(Stage::Report);
