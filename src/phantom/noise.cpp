@@ -1,11 +1,9 @@
 #include "phantom/noise.h"
 
-#include <itkSmoothingRecursiveGaussianImageFilter.h>
-
 #include <cmath>
 
 #include "heartmesh/parallel.h"
-#include "io/itk_convert.h"
+#include "heartmesh/preprocess.h"
 
 namespace heartmesh::phantom {
 namespace {
@@ -26,14 +24,7 @@ double gaussian(uint64_t seed, uint64_t index) {
 }
 
 void blur_and_noise(Volume& v, double blur_mm, double noise_hu, uint64_t seed) {
-  if (blur_mm > 0) {
-    using F = itk::SmoothingRecursiveGaussianImageFilter<itk::Image<float, 3>, itk::Image<float, 3>>;
-    auto f = F::New();
-    f->SetInput(itkconv::to_itk(v));
-    f->SetSigma(blur_mm);
-    f->Update();
-    v = itkconv::from_itk<float, float>(f->GetOutput());
-  }
+  if (blur_mm > 0) v = gaussian_smooth(v, blur_mm);  // the pipeline's own sampled Gaussian
   if (noise_hu > 0) {
     parallel_for(static_cast<long>(v.data.size()), 1 << 16, [&](long b, long e) {
       for (long i = b; i < e; ++i)
