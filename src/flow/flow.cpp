@@ -61,8 +61,15 @@ void extract_tets(Dt& dt, FlowComplex& fc) {
   std::vector<typename Dt::Cell_handle> cells;
   cells.reserve(dt.number_of_finite_cells());
   for (auto c = dt.finite_cells_begin(); c != dt.finite_cells_end(); ++c) cells.push_back(c);
-  // Canonical vertex order in each tetrahedron: smallest id first, positive orientation.
-  std::vector<std::array<int32_t, 4>> keys(cells.size());
+  // Canonical vertex order in each tetrahedron: smallest id first, positive orientation. Kept
+  // beside the cell's index, so the sort below compares values in cache; keys are unique
+  // (distinct tetrahedra), so the parallel sort's result does not depend on threads.
+  struct Keyed {
+    std::array<int32_t, 4> key;
+    int32_t cell;
+    bool operator<(const Keyed& o) const { return key < o.key; }
+  };
+  std::vector<Keyed> sorted(cells.size());
   std::vector<std::array<int8_t, 4>> local(cells.size());  // canonical slot -> CGAL index
   parallel_for(static_cast<long>(cells.size()), 4096, [&](long b, long e) {
     for (long t = b; t < e; ++t) {
@@ -76,21 +83,11 @@ void extract_tets(Dt& dt, FlowComplex& fc) {
         for (int j = i + 1; j < 4; ++j) inversions += v[static_cast<size_t>(i)].second > v[static_cast<size_t>(j)].second;
       if (inversions & 1) std::swap(v[2], v[3]);
       for (int i = 0; i < 4; ++i) {
-        keys[static_cast<size_t>(t)][static_cast<size_t>(i)] = v[static_cast<size_t>(i)].first;
+        sorted[static_cast<size_t>(t)].key[static_cast<size_t>(i)] = v[static_cast<size_t>(i)].first;
         local[static_cast<size_t>(t)][static_cast<size_t>(i)] = v[static_cast<size_t>(i)].second;
       }
+      sorted[static_cast<size_t>(t)].cell = static_cast<int32_t>(t);
     }
-  });
-  // Sorted by value (key and cell side by side: the comparisons stay in cache); keys are unique
-  // (distinct tetrahedra), so the parallel sort's result does not depend on threads.
-  struct Keyed {
-    std::array<int32_t, 4> key;
-    int32_t cell;
-    bool operator<(const Keyed& o) const { return key < o.key; }
-  };
-  std::vector<Keyed> sorted(cells.size());
-  parallel_for(static_cast<long>(cells.size()), 1 << 14, [&](long b, long e) {
-    for (long c = b; c < e; ++c) sorted[static_cast<size_t>(c)] = {keys[static_cast<size_t>(c)], static_cast<int32_t>(c)};
   });
   tbb::parallel_sort(sorted.begin(), sorted.end());
   parallel_for(static_cast<long>(sorted.size()), 1 << 14, [&](long b, long e) {
@@ -98,13 +95,13 @@ void extract_tets(Dt& dt, FlowComplex& fc) {
   });
   fc.tets.resize(cells.size());
   fc.neighbors.resize(cells.size());
-  parallel_for(static_cast<long>(cells.size()), 4096, [&](long b, long e) {
-    for (long c = b; c < e; ++c) {
-      const auto r = static_cast<size_t>(cells[static_cast<size_t>(c)]->info());
-      fc.tets[r] = keys[static_cast<size_t>(c)];
+  parallel_for(static_cast<long>(sorted.size()), 4096, [&](long b, long e) {
+    for (long r = b; r < e; ++r) {
+      const auto c = static_cast<size_t>(sorted[static_cast<size_t>(r)].cell);
+      fc.tets[static_cast<size_t>(r)] = sorted[static_cast<size_t>(r)].key;
       for (int i = 0; i < 4; ++i) {
-        const auto nb = cells[static_cast<size_t>(c)]->neighbor(local[static_cast<size_t>(c)][static_cast<size_t>(i)]);
-        fc.neighbors[r][static_cast<size_t>(i)] = dt.is_infinite(nb) ? -1 : nb->info();
+        const auto nb = cells[c]->neighbor(local[c][static_cast<size_t>(i)]);
+        fc.neighbors[static_cast<size_t>(r)][static_cast<size_t>(i)] = dt.is_infinite(nb) ? -1 : nb->info();
       }
     }
   });

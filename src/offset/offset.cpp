@@ -106,9 +106,8 @@ struct VertexTriangles {
 };
 
 /// Per vertex of the wall: geodesic distance to the nearest interface between compartments and
-/// the two compartments meeting at that interface. Dijkstra along edges with a one-triangle refinement
-/// (distance through the opposite edge of each incident triangle, a standard fast-marching
-/// update), which removes most of the edge-path overestimate.
+/// the two compartments meeting at that interface: fast marching in Dijkstra order (edge updates
+/// and the planar-front update through each triangle), up to max_dist.
 void interface_distance(const SurfaceMesh& s, const VertexTriangles& vt, double max_dist, std::vector<double>& dist,
                         std::vector<std::array<int16_t, 2>>& src) {
   const size_t nv = s.vertices.size();
@@ -710,9 +709,7 @@ SurfaceMesh outer_wall(const DistanceVolume& d) {
 
 std::array<ThicknessStats, 7> wall_thickness(const SurfaceMesh& S, const DistanceVolume& d, const OffsetParams& p) {
   std::array<std::vector<double>, 7> samples;
-  std::vector<double> vdist;
-  std::vector<std::array<int16_t, 2>> vpair;
-  if (p.band_mm > 0) interface_distance(S, VertexTriangles(S), interface_reach * p.band_mm, vdist, vpair);
+  const std::vector<double> vdist = p.band_mm > 0 ? interface_geodesic_distance(S, interface_reach * p.band_mm) : std::vector<double>{};
   const Field gf = grid_field(d.g);
   std::vector<int16_t> vlabel(S.vertices.size(), 0);
   for (size_t t = 0; t < S.triangles.size(); ++t)
