@@ -62,3 +62,44 @@ TEST(Recipe, UnknownKeysAndWrongTypesAreErrors) {
   EXPECT_EQ(*r.rho_clean, 3.5);
   EXPECT_FALSE(r.isovalue);
 }
+
+// Scan conversion against brute-force point location, on integer coordinates where every
+// orientation is exact and many voxel centres lie on faces, edges and vertices of the
+// tetrahedra: each centre gets the largest value of the closed tetrahedra containing it.
+TEST(RasterizeTets, MatchesBruteForcePointLocationIncludingCentresOnFaces) {
+  SurfaceMesh s;
+  for (int x = 0; x <= 8; x += 2)
+    for (int y = 0; y <= 8; y += 2)
+      for (int z = 0; z <= 8; z += 2) s.vertices.push_back({double(x), double(y), double(z)});
+  for (Vec3 p : {Vec3{3, 5, 1}, Vec3{1, 1, 7}, Vec3{5, 3, 3}, Vec3{7, 6, 5}}) s.vertices.push_back(p);
+  for (const Vec3& p : s.vertices) s.normals.push_back(normalized(p - Vec3{4.1, 3.9, 4.2}));
+  const FlowComplex fc = build_flow(s);
+  std::vector<int16_t> value(fc.tets.size());
+  for (size_t t = 0; t < value.size(); ++t) value[t] = static_cast<int16_t>(t % 4);  // 0 = unlabelled
+  Grid g;
+  g.size = {11, 11, 11};
+  g.origin = {-1, -1, -1};
+  const LabelMap got = rasterize_tets(fc, g, value);
+  auto orient = [](const Vec3& a, const Vec3& b, const Vec3& c, const Vec3& d) { return dot(b - a, cross(c - a, d - a)); };
+  int64_t on_faces = 0, labelled = 0;
+  for (int64_t k = 0; k < 11; ++k)
+    for (int64_t j = 0; j < 11; ++j)
+      for (int64_t i = 0; i < 11; ++i) {
+        const Vec3 p = g.to_physical({double(i), double(j), double(k)});
+        int16_t want = 0;
+        int containing = 0;
+        for (size_t t = 0; t < fc.tets.size(); ++t) {
+          const auto& q = fc.tets[t];
+          const Vec3 &a = fc.points[q[0]], &b = fc.points[q[1]], &c = fc.points[q[2]], &d = fc.points[q[3]];
+          if (orient(p, b, c, d) >= 0 && orient(a, p, c, d) >= 0 && orient(a, b, p, d) >= 0 && orient(a, b, c, p) >= 0) {
+            ++containing;
+            if (value[t]) want = std::max(want, value[t]);
+          }
+        }
+        on_faces += containing > 1;
+        labelled += want > 0;
+        ASSERT_EQ(got.at(i, j, k), want) << "voxel " << i << " " << j << " " << k;
+      }
+  EXPECT_GT(on_faces, 100);  // the test exercises shared faces
+  EXPECT_GT(labelled, 300);
+}

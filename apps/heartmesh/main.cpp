@@ -56,7 +56,7 @@ void cmd_phantom(CLI::App& app) {
       if (noise >= 0) fp.noise_hu = noise;
       fp.seed = p.seed;
       const LabelMap lm = read_label_map(from_labels);
-      write_volume(ct_from_labels(lm, fp), out);
+      write_ct_int16(ct_from_labels(lm, fp), out);
       std::printf("wrote %s (%lld x %lld x %lld)\n", out.c_str(), static_cast<long long>(lm.grid.size[0]),
                   static_cast<long long>(lm.grid.size[1]), static_cast<long long>(lm.grid.size[2]));
       return;
@@ -65,7 +65,7 @@ void cmd_phantom(CLI::App& app) {
     if (blur >= 0) p.blur_mm = blur;
     if (noise >= 0) p.noise_hu = noise;
     const Phantom ph = make_phantom(p);
-    write_volume(ph.ct, out);
+    write_ct_int16(ph.ct, out);
     if (!labels_out.empty()) write_label_map(ph.labels, labels_out);
     std::printf("wrote %s (%lld x %lld x %lld, %.3f x %.3f x %.3f mm)\n", out.c_str(), static_cast<long long>(p.size[0]),
                 static_cast<long long>(p.size[1]), static_cast<long long>(p.size[2]), ph.ct.grid.spacing.x,
@@ -205,7 +205,7 @@ void cmd_demo(CLI::App& app) {
     p.size = phantom_size(size);
     const Phantom ph = make_phantom(p);
     fs::create_directories(out);
-    write_volume(ph.ct, fs::path(out) / "phantom_ct.nii.gz");
+    write_ct_int16(ph.ct, fs::path(out) / "phantom_ct.nii.gz");
     write_label_map(ph.labels, fs::path(out) / "phantom_truth.nii.gz");
     RunOptions ro;
     ro.log = progress();

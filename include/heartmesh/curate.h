@@ -83,7 +83,8 @@ SurfaceMesh kept_surface(const FlowComplex& fc, const std::vector<int8_t>& part_
 SurfaceMesh discarded_surface(const FlowComplex& fc, const std::vector<int8_t>& part_of_maximum);
 
 /// A label map on `grid`: each voxel centre gets the value of the tetrahedron containing it,
-/// `value_of_tet(t)` (0 = none); tetrahedra are scan-converted, no point location needed.
+/// `value_of_tet(t)` (0 = none); tetrahedra are scan-converted row by row, no point location
+/// needed. A centre on a face shared by two labelled tetrahedra gets the larger value.
 LabelMap rasterize_tets(const FlowComplex& fc, const Grid& grid, const std::vector<int16_t>& value_of_tet);
 
 }  // namespace heartmesh

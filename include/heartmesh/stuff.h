@@ -87,8 +87,9 @@ TetQuality tet_quality(const TetMesh& m);
 std::array<double, 6> dihedral_angles(const Vec3& a, const Vec3& b, const Vec3& c, const Vec3& d);
 
 /// The faces of exactly one tetrahedron, outward (for a mesh whose `boundary` is not set, e.g.
-/// one region of a stuff_regions mesh).
-std::vector<std::array<int32_t, 3>> boundary_faces(const TetMesh& m);
+/// one region of a stuff_regions mesh). Ordered by sorted vertex ids; `tet_of_face`, when given,
+/// receives each face's tetrahedron.
+std::vector<std::array<int32_t, 3>> boundary_faces(const TetMesh& m, std::vector<int32_t>* tet_of_face = nullptr);
 /// The boundary as a surface (tags as labels).
 SurfaceMesh boundary_surface(const TetMesh& m);
 

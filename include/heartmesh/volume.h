@@ -62,6 +62,9 @@ LabelMap read_label_map(const std::filesystem::path& path);
 /// Written to a temporary name first and renamed, so a failure leaves no file behind.
 void write_volume(const Volume& v, const std::filesystem::path& path);
 void write_label_map(const LabelMap& v, const std::filesystem::path& path);
+/// Writes a CT as scanners store it: int16, values rounded to whole HU (clamped to the int16
+/// range). Half the size of float and faster to read back; .rawiv (float only) stays float.
+void write_ct_int16(const Volume& v, const std::filesystem::path& path);
 
 /// Writes a DICOM series (one int16 CT file per slice) into a new directory. `file_order[k]` is
 /// the number in the file name of slice k (default: k), so a test can name files out of order

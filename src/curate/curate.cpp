@@ -191,11 +191,13 @@ SurfaceMesh discarded_surface(const FlowComplex& fc, const std::vector<int8_t>& 
 LabelMap rasterize_tets(const FlowComplex& fc, const Grid& grid, const std::vector<int16_t>& value) {
   LabelMap out(grid);
   const Mat3 Minv = inverse(grid.index_to_physical());
-  // Scan-convert each tetrahedron over the voxel centres in its index-space bounding box.
-  // Tetrahedra are disjoint, so parallel writes never collide; a voxel centre on a shared face is
-  // claimed by the tetrahedron with the larger id (all write the same iff equal values).
-  std::vector<std::atomic<int32_t>> owner(static_cast<size_t>(grid.voxel_count()));
-  for (auto& o : owner) o.store(-1, std::memory_order_relaxed);
+  // Scan-convert each tetrahedron row by row: its barycentric coordinates are affine in the
+  // voxel index, so on each row (fixed j, k) the voxel centres inside form one interval, found
+  // from the four coordinates' signs. Tetrahedra are disjoint; a voxel centre on (or within
+  // rounding of) a shared face is claimed by both neighbours and keeps the larger value, so the
+  // result does not depend on the order of the writes or the thread count, and no centre on a
+  // face is lost to rounding.
+  constexpr double kTol = 1e-9;  // barycentric units: claim centres this close to a face
   parallel_for(static_cast<long>(fc.tets.size()), 2048, [&](long b, long e) {
     for (long t = b; t < e; ++t) {
       const int16_t v = value[static_cast<size_t>(t)];
@@ -205,33 +207,48 @@ LabelMap rasterize_tets(const FlowComplex& fc, const Grid& grid, const std::vect
       int64_t lo[3], hi[3];
       for (int a = 0; a < 3; ++a) {
         const double mn = std::min({q[0][a], q[1][a], q[2][a], q[3][a]}), mx = std::max({q[0][a], q[1][a], q[2][a], q[3][a]});
-        lo[a] = std::max<int64_t>(0, static_cast<int64_t>(std::ceil(mn)));
-        hi[a] = std::min<int64_t>(grid.size[static_cast<size_t>(a)] - 1, static_cast<int64_t>(std::floor(mx)));
+        lo[a] = std::max<int64_t>(0, static_cast<int64_t>(std::ceil(mn - 1e-6)));
+        hi[a] = std::min<int64_t>(grid.size[static_cast<size_t>(a)] - 1, static_cast<int64_t>(std::floor(mx + 1e-6)));
       }
       if (lo[0] > hi[0] || lo[1] > hi[1] || lo[2] > hi[2]) continue;
-      const double vol6 = dot(q[1] - q[0], cross(q[2] - q[0], q[3] - q[0]));
-      if (vol6 == 0) continue;
+      Mat3 T;
+      for (int c = 0; c < 3; ++c) {
+        const Vec3 d = q[c + 1] - q[0];
+        T(0, c) = d.x;
+        T(1, c) = d.y;
+        T(2, c) = d.z;
+      }
+      if (dot(T.column(0), cross(T.column(1), T.column(2))) == 0) continue;
+      // lambda_{1..3}(p) = rows of T^-1 applied to p - q0; lambda_0 = 1 - their sum.
+      const Mat3 Ti = inverse(T);
+      Vec3 g[4];
+      double h[4];
+      for (int i = 1; i < 4; ++i) {
+        g[i] = {Ti(i - 1, 0), Ti(i - 1, 1), Ti(i - 1, 2)};
+        h[i] = -dot(g[i], q[0]);
+      }
+      g[0] = Vec3{0, 0, 0} - (g[1] + g[2] + g[3]);
+      h[0] = 1.0 - h[1] - h[2] - h[3];
       for (int64_t k = lo[2]; k <= hi[2]; ++k)
-        for (int64_t j = lo[1]; j <= hi[1]; ++j)
-          for (int64_t i = lo[0]; i <= hi[0]; ++i) {
-            const Vec3 p{static_cast<double>(i), static_cast<double>(j), static_cast<double>(k)};
-            // Barycentric signs by sub-volumes.
-            const double b0 = dot(q[1] - p, cross(q[2] - p, q[3] - p)) / vol6;
-            const double b1 = dot(q[0] - p, cross(q[3] - p, q[2] - p)) / vol6;
-            const double b2 = dot(q[0] - p, cross(q[1] - p, q[3] - p)) / vol6;
-            const double b3 = 1.0 - b0 - b1 - b2;
-            if (b0 < 0 || b1 < 0 || b2 < 0 || b3 < 0) continue;
-            auto& o = owner[static_cast<size_t>(grid.index(i, j, k))];
-            int32_t cur = o.load(std::memory_order_relaxed);
-            while (cur < t && !o.compare_exchange_weak(cur, static_cast<int32_t>(t), std::memory_order_relaxed)) {
+        for (int64_t j = lo[1]; j <= hi[1]; ++j) {
+          double xl = static_cast<double>(lo[0]), xh = static_cast<double>(hi[0]);
+          bool empty = false;
+          for (int i = 0; i < 4 && !empty; ++i) {
+            const double A = g[i].x, B = g[i].y * static_cast<double>(j) + g[i].z * static_cast<double>(k) + h[i] + kTol;
+            if (A > 0) xl = std::max(xl, -B / A);
+            else if (A < 0) xh = std::min(xh, -B / A);
+            else empty = B < 0;
+          }
+          if (empty) continue;
+          for (int64_t i = static_cast<int64_t>(std::ceil(xl)); i <= static_cast<int64_t>(std::floor(xh)); ++i) {
+            std::atomic_ref<int16_t> o(out.data[static_cast<size_t>(grid.index(i, j, k))]);
+            int16_t cur = o.load(std::memory_order_relaxed);
+            while (cur < v && !o.compare_exchange_weak(cur, v, std::memory_order_relaxed)) {
             }
           }
+        }
     }
   });
-  for (size_t i = 0; i < owner.size(); ++i) {
-    const int32_t t = owner[i].load(std::memory_order_relaxed);
-    if (t >= 0) out.data[i] = value[static_cast<size_t>(t)];
-  }
   return out;
 }
 

@@ -6,6 +6,8 @@
 #include <itkImageIOFactory.h>
 #include <itkImageSeriesReader.h>
 
+#include <algorithm>
+#include <cmath>
 #include <fstream>
 #include <limits>
 #include <set>
@@ -13,6 +15,7 @@
 #include "core/atomic_file.h"
 #include "heartmesh/error.h"
 #include "heartmesh/volume.h"
+#include "heartmesh/parallel.h"
 #include "io/completeness.h"
 #include "io/itk_convert.h"
 #include "io/rawiv.h"
@@ -206,5 +209,13 @@ Volume read_volume(const fs::path& path) { return read_any<float>(path); }
 LabelMap read_label_map(const fs::path& path) { return read_any<int16_t>(path); }
 void write_volume(const Volume& v, const fs::path& path) { write_any(v, path); }
 void write_label_map(const LabelMap& v, const fs::path& path) { write_any(v, path); }
+void write_ct_int16(const Volume& v, const fs::path& path) {
+  if (full_extension(path) == ".rawiv") return write_any(v, path);
+  Image<int16_t> q(v.grid);
+  parallel_for(static_cast<long>(v.data.size()), 1 << 16, [&](long b, long e) {
+    for (long i = b; i < e; ++i) q.data[static_cast<size_t>(i)] = static_cast<int16_t>(std::clamp(std::lround(v.data[static_cast<size_t>(i)]), -32768L, 32767L));
+  });
+  write_any(q, path);
+}
 
 }  // namespace heartmesh

@@ -90,24 +90,19 @@ Picture surface_picture(const std::vector<const SurfaceMesh*>& meshes, const std
 /// The faces of the tetrahedra kept by `keep`, that are not shared by two kept tetrahedra.
 void cut_faces(const TetMesh& m, const std::function<bool(const Vec3&)>& keep, std::vector<std::array<int32_t, 3>>& tris,
                std::vector<std::array<uint8_t, 3>>& cols) {
-  std::map<std::array<int32_t, 3>, std::pair<int, size_t>> faces;
+  TetMesh kept;
+  kept.vertices = m.vertices;
   for (size_t t = 0; t < m.tets.size(); ++t) {
     Vec3 c{};
     for (int32_t v : m.tets[t]) c += m.vertices[static_cast<size_t>(v)];
     if (!keep(c / 4.0)) continue;
-    for (const auto& f : kTetFace) {
-      std::array<int32_t, 3> key{m.tets[t][static_cast<size_t>(f[0])], m.tets[t][static_cast<size_t>(f[1])], m.tets[t][static_cast<size_t>(f[2])]};
-      std::sort(key.begin(), key.end());
-      auto& e = faces[key];
-      ++e.first;
-      e.second = t;
-    }
+    kept.tets.push_back(m.tets[t]);
+    kept.tet_labels.push_back(m.tet_labels[t]);
   }
-  for (const auto& [k, e] : faces)
-    if (e.first == 1) {
-      tris.push_back(k);
-      cols.push_back(render::label_color(m.tet_labels[e.second]));
-    }
+  std::vector<int32_t> tet;
+  tris = boundary_faces(kept, &tet);
+  cols.resize(tris.size());
+  for (size_t i = 0; i < tris.size(); ++i) cols[i] = render::label_color(kept.tet_labels[static_cast<size_t>(tet[i])]);
 }
 
 /// A CT slice through `centre` spanning two LPS axes (a, b; b downward), with label overlay and

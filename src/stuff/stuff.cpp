@@ -1084,7 +1084,14 @@ TetQuality tet_quality(const TetMesh& m) {
   return q;
 }
 
-std::vector<std::array<int32_t, 3>> boundary_faces(const TetMesh& m) { return faces_of(m, boundary_refs(m)); }
+std::vector<std::array<int32_t, 3>> boundary_faces(const TetMesh& m, std::vector<int32_t>* tet_of_face) {
+  const std::vector<FaceRef> refs = boundary_refs(m);
+  if (tet_of_face) {
+    tet_of_face->resize(refs.size());
+    for (size_t i = 0; i < refs.size(); ++i) (*tet_of_face)[i] = refs[i].tet;
+  }
+  return faces_of(m, refs);
+}
 
 SurfaceMesh boundary_surface(const TetMesh& m) {
   SurfaceMesh s;

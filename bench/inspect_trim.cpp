@@ -1,0 +1,133 @@
+// Diagnostic (prototype): trimming thin vessels at their ostia. A kept tetrahedron is "thick" when
+// its centroid lies in the Delaunay ball of a kept in-tetrahedron of radius >= r; the rest is
+// removed. Prints purity / coverage / Dice figures for several r.
+//   build/bench/inspect_trim CT REF_HEART REF_AORTA REF_PA r1 r2 ...
+#include <cmath>
+#include <cstdio>
+#include <queue>
+#include <string>
+
+#include "heartmesh/curate.h"
+#include "heartmesh/flow.h"
+#include "heartmesh/labels.h"
+#include "heartmesh/preprocess.h"
+#include "heartmesh/segment.h"
+#include "heartmesh/surface.h"
+#include "heartmesh/volume.h"
+#include "../tests/reference_metrics.h"
+
+using namespace heartmesh;
+
+namespace {
+Vec3 circumcenter(const Vec3& a, const Vec3& b, const Vec3& c, const Vec3& d) {
+  const Vec3 u = b - a, v = c - a, w = d - a;
+  const double det = 2 * dot(u, cross(v, w));
+  return a + (cross(v, w) * dot(u, u) + cross(w, u) * dot(v, v) + cross(u, v) * dot(w, w)) / det;
+}
+}  // namespace
+
+int main(int argc, char** argv) {
+  const Volume in = read_volume(argv[1]);
+  const LabelMap heart = read_label_map(argv[2]), aorta = read_label_map(argv[3]), pa = read_label_map(argv[4]);
+  const double smax = std::max({in.grid.spacing.x, in.grid.spacing.y, in.grid.spacing.z});
+  const Volume ct = gaussian_smooth(in, 0.5 * smax);
+  const double iso = auto_isovalue(ct).isovalue;
+  const SurfaceMesh s = extract_surface(ct, iso);
+  const FlowComplex fc = build_flow(s);
+  const Curation cur = curate(fc, {});
+  const Segmentation seg = segment(fc, cur, {});
+  const std::vector<int16_t> lab0 = seg.label_of_tet(fc);
+  const size_t T = fc.tets.size();
+  std::vector<Vec3> cen(T), cc(T);
+  for (size_t t = 0; t < T; ++t) {
+    const auto& q = fc.tets[t];
+    const Vec3 &a = fc.points[q[0]], &b = fc.points[q[1]], &c = fc.points[q[2]], &d = fc.points[q[3]];
+    cen[t] = (a + b + c + d) / 4.0;
+    cc[t] = circumcenter(a, b, c, d);
+  }
+  // reference union dilated by 3 mm on the CT grid
+  const Grid& g = in.grid;
+  LabelMap ref(g);
+  for (int64_t k = 0; k < g.size[2]; ++k)
+    for (int64_t j = 0; j < g.size[1]; ++j)
+      for (int64_t i = 0; i < g.size[0]; ++i) {
+        const Vec3 p = g.to_physical({double(i), double(j), double(k)});
+        ref.at(i, j, k) = test::sample_nearest(heart, p) || test::sample_nearest(aorta, p) || test::sample_nearest(pa, p);
+      }
+  const std::vector<double> to_ref = test::distance_to_mask(ref);
+  const std::vector<double> dh = test::distance_to_mask(heart);
+  const auto w_ao = test::within_of(aorta.grid, heart, dh, 60.0);
+  const auto w_pa = test::within_of(pa.grid, heart, dh, 60.0);
+  for (int a = 5; a < argc; ++a) {
+    const double r = std::atof(argv[a]);
+    std::vector<double> margin(T, -1e30);
+    std::vector<int32_t> ball(T, -1);
+    using E = std::pair<double, int32_t>;
+    std::priority_queue<E> pq;
+    for (size_t t = 0; t < T; ++t)
+      if (lab0[t] > 0 && fc.circumradius[t] >= r) {
+        ball[t] = int32_t(t);
+        margin[t] = fc.circumradius[t] - norm(cen[t] - cc[t]);
+        pq.push({margin[t], int32_t(t)});
+      }
+    while (!pq.empty()) {
+      auto [m, t] = pq.top();
+      pq.pop();
+      if (m < margin[t]) continue;
+      const int32_t b = ball[t];
+      for (int32_t n : fc.neighbors[t]) {
+        if (n < 0 || lab0[n] <= 0) continue;
+        const double mn = fc.circumradius[b] - norm(cen[n] - cc[b]);
+        if (mn >= 0 && mn > margin[n]) {
+          margin[n] = mn;
+          ball[n] = b;
+          pq.push({mn, n});
+        }
+      }
+    }
+    std::vector<int16_t> lab = lab0;
+    double removed = 0;
+    for (size_t t = 0; t < T; ++t)
+      if (lab[t] > 0 && ball[t] < 0) {
+        lab[t] = 0;
+        removed += fc.volume[t];
+      }
+    const LabelMap L = rasterize_tets(fc, g, lab);
+    int64_t n = 0, inside = 0;
+    for (size_t i = 0; i < L.data.size(); ++i) {
+      n += L.data[i] > 0;
+      inside += L.data[i] > 0 && to_ref[i] <= 3.0 + 1e-9;
+    }
+    int64_t bright = 0, covered = 0;
+    const Grid& hg = heart.grid;
+    for (int64_t k = 0; k < hg.size[2]; ++k)
+      for (int64_t j = 0; j < hg.size[1]; ++j)
+        for (int64_t i = 0; i < hg.size[0]; ++i) {
+          if (!heart.at(i, j, k)) continue;
+          const Vec3 q = g.to_index(hg.to_physical({double(i), double(j), double(k)}));
+          const int64_t x = std::lround(q.x), y = std::lround(q.y), z = std::lround(q.z);
+          if (x < 0 || y < 0 || z < 0 || x >= g.size[0] || y >= g.size[1] || z >= g.size[2]) continue;
+          if (in.at(x, y, z) <= 200) continue;
+          ++bright;
+          covered += L.at(x, y, z) > 0;
+        }
+    std::printf("r %.1f: removed %.1f mL, kept %.1f mL, inside %.1f %%, coverage %.1f %%, AO %.3f PA %.3f chambers-in-heart %.1f %%\n", r, removed / 1000,
+                double(n) * g.voxel_volume() / 1000, 100.0 * double(inside) / double(n), 100.0 * double(covered) / double(bright),
+                test::dice_on_reference_grid(L, kAO, aorta, w_ao), test::dice_on_reference_grid(L, kPA, pa, w_pa), 100.0 * test::share_inside(L, kLV, kRA, heart));
+    for (int l = kLV; l <= kPA; ++l) std::printf("   %s in heart %.3f", std::string(label_name(l)).c_str(), test::share_inside(L, l, l, heart));
+    std::printf("\n");
+    if (const char* dir = std::getenv("TRIM_OUT")) {
+      write_label_map(L, std::string(dir) + "/trim_" + argv[a] + ".nii.gz");
+      // 10+l: compartment l inside ref_heart, 20+l: outside it, 1: ref_heart without a label
+      LabelMap d(g);
+      for (int64_t k = 0; k < g.size[2]; ++k)
+        for (int64_t j = 0; j < g.size[1]; ++j)
+          for (int64_t i = 0; i < g.size[0]; ++i) {
+            const bool h = test::sample_nearest(heart, g.to_physical({double(i), double(j), double(k)})) != 0;
+            const int16_t l = L.at(i, j, k);
+            d.at(i, j, k) = static_cast<int16_t>(l > 0 ? (h ? 10 + l : 20 + l) : (h ? 1 : 0));
+          }
+      write_label_map(d, std::string(dir) + "/inheart_" + argv[a] + ".nii.gz");
+    }
+  }
+}
