@@ -189,7 +189,9 @@ void cmd_run(CLI::App& app, const char* name, Stage until, const char* what) {
     }
     if (o.totalseg) r.totalsegmentator_labels = true;
     if (o.combined) r.combined_mesh = true;
+    const auto t0 = std::chrono::steady_clock::now();
     const Volume ct = read_volume(o.in);
+    ro.log("read", 1.0, std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count());
     run_pipeline(ct, r, o.out, ro);
     if (g_verbosity >= 0) std::printf("wrote %s%s\n", o.out.c_str(), until == Stage::Report ? " (report.html, summary.json, recipe.json)" : "");
   });

@@ -34,20 +34,26 @@ Point P(const Vec3& v) { return {v.x, v.y, v.z}; }
 
 /// Distinct samples with averaged normals, in lexicographic order of position.
 void distinct_samples(const SurfaceMesh& s, std::vector<Vec3>& pts, std::vector<Vec3>& nrm) {
-  std::vector<int32_t> order(s.vertices.size());
-  std::iota(order.begin(), order.end(), 0);
-  const auto less = [&](int32_t a, int32_t b) {
-    const Vec3 &p = s.vertices[static_cast<size_t>(a)], &q = s.vertices[static_cast<size_t>(b)];
-    return std::tie(p.x, p.y, p.z) < std::tie(q.x, q.y, q.z);
+  // Sorted by value (position, then index: a total order, so the parallel sort, and the order in
+  // which equal samples' normals are summed, do not depend on the threads).
+  struct Keyed {
+    Vec3 p;
+    int32_t i;
+    bool operator<(const Keyed& o) const { return std::tie(p.x, p.y, p.z, i) < std::tie(o.p.x, o.p.y, o.p.z, o.i); }
   };
-  std::sort(order.begin(), order.end(), less);
+  std::vector<Keyed> order(s.vertices.size());
+  parallel_for(static_cast<long>(order.size()), 1 << 14, [&](long b, long e) {
+    for (long i = b; i < e; ++i) order[static_cast<size_t>(i)] = {s.vertices[static_cast<size_t>(i)], static_cast<int32_t>(i)};
+  });
+  tbb::parallel_sort(order.begin(), order.end());
+  pts.reserve(order.size());
+  nrm.reserve(order.size());
   for (size_t i = 0; i < order.size();) {
     size_t j = i;
     Vec3 n{};
-    const Vec3& p = s.vertices[static_cast<size_t>(order[i])];
-    while (j < order.size() && s.vertices[static_cast<size_t>(order[j])].x == p.x &&
-           s.vertices[static_cast<size_t>(order[j])].y == p.y && s.vertices[static_cast<size_t>(order[j])].z == p.z) {
-      n += s.normals[static_cast<size_t>(order[j])];
+    const Vec3& p = order[i].p;
+    while (j < order.size() && order[j].p.x == p.x && order[j].p.y == p.y && order[j].p.z == p.z) {
+      n += s.normals[static_cast<size_t>(order[j].i)];
       ++j;
     }
     pts.push_back(p);
@@ -59,7 +65,7 @@ void distinct_samples(const SurfaceMesh& s, std::vector<Vec3>& pts, std::vector<
 template <class Dt>
 void extract_tets(Dt& dt, FlowComplex& fc) {
   std::vector<typename Dt::Cell_handle> cells;
-  cells.reserve(dt.number_of_finite_cells());
+cells.reserve(dt.number_of_finite_cells());
   for (auto c = dt.finite_cells_begin(); c != dt.finite_cells_end(); ++c) cells.push_back(c);
   // Canonical vertex order in each tetrahedron: smallest id first, positive orientation. Kept
   // beside the cell's index, so the sort below compares values in cache; keys are unique
@@ -69,7 +75,7 @@ void extract_tets(Dt& dt, FlowComplex& fc) {
     int32_t cell;
     bool operator<(const Keyed& o) const { return key < o.key; }
   };
-  std::vector<Keyed> sorted(cells.size());
+std::vector<Keyed> sorted(cells.size());
   std::vector<std::array<int8_t, 4>> local(cells.size());  // canonical slot -> CGAL index
   parallel_for(static_cast<long>(cells.size()), 4096, [&](long b, long e) {
     for (long t = b; t < e; ++t) {
@@ -90,19 +96,30 @@ void extract_tets(Dt& dt, FlowComplex& fc) {
     }
   });
   tbb::parallel_sort(sorted.begin(), sorted.end());
+  // Canonical index into every finite cell, -1 into the infinite ones (so a neighbour is one
+  // load, no is_infinite test); then each cell, in CGAL's memory order, writes its row.
+  std::vector<int32_t> rank(cells.size());
   parallel_for(static_cast<long>(sorted.size()), 1 << 14, [&](long b, long e) {
-    for (long r = b; r < e; ++r) cells[static_cast<size_t>(sorted[static_cast<size_t>(r)].cell)]->info() = static_cast<int32_t>(r);
+    for (long r = b; r < e; ++r) rank[static_cast<size_t>(sorted[static_cast<size_t>(r)].cell)] = static_cast<int32_t>(r);
   });
+  parallel_for(static_cast<long>(cells.size()), 1 << 14, [&](long b, long e) {
+    for (long c = b; c < e; ++c) cells[static_cast<size_t>(c)]->info() = rank[static_cast<size_t>(c)];
+  });
+  {
+    std::vector<typename Dt::Cell_handle> hull;
+    dt.incident_cells(dt.infinite_vertex(), std::back_inserter(hull));
+    for (auto h : hull) h->info() = -1;
+  }
   fc.tets.resize(cells.size());
   fc.neighbors.resize(cells.size());
-  parallel_for(static_cast<long>(sorted.size()), 4096, [&](long b, long e) {
-    for (long r = b; r < e; ++r) {
-      const auto c = static_cast<size_t>(sorted[static_cast<size_t>(r)].cell);
-      fc.tets[static_cast<size_t>(r)] = sorted[static_cast<size_t>(r)].key;
-      for (int i = 0; i < 4; ++i) {
-        const auto nb = cells[c]->neighbor(local[c][static_cast<size_t>(i)]);
-        fc.neighbors[static_cast<size_t>(r)][static_cast<size_t>(i)] = dt.is_infinite(nb) ? -1 : nb->info();
-      }
+  parallel_for(static_cast<long>(sorted.size()), 1 << 14, [&](long b, long e) {
+    for (long r = b; r < e; ++r) fc.tets[static_cast<size_t>(r)] = sorted[static_cast<size_t>(r)].key;
+  });
+  parallel_for(static_cast<long>(cells.size()), 4096, [&](long b, long e) {
+    for (long c = b; c < e; ++c) {
+      const auto& cell = cells[static_cast<size_t>(c)];
+      auto& row = fc.neighbors[static_cast<size_t>(rank[static_cast<size_t>(c)])];
+      for (int i = 0; i < 4; ++i) row[static_cast<size_t>(i)] = cell->neighbor(local[static_cast<size_t>(c)][static_cast<size_t>(i)])->info();
     }
   });
 }
@@ -180,7 +197,7 @@ FlowComplex build_flow(const SurfaceMesh& surface, const FlowParams& params, Flo
   if (surface.normals.size() != surface.vertices.size())
     throw InvalidInput("surface samples have no normals (the in/out test needs outward normals)");
   FlowComplex fc;
-  distinct_samples(surface, fc.points, fc.normals);
+distinct_samples(surface, fc.points, fc.normals);
   if (fc.points.size() < 8)
     throw InvalidInput("surface too small: " + std::to_string(fc.points.size()) + " distinct samples (need at least 8)");
   const auto t0 = std::chrono::steady_clock::now();
@@ -223,7 +240,6 @@ FlowComplex build_flow(const SurfaceMesh& surface, const FlowParams& params, Flo
     }
   });
 
-  // Maxima, by h descending.
   for (size_t t = 0; t < nt; ++t)
     if (fc.flows[t] == 0) {
       FlowComplex::Maximum m;
@@ -275,7 +291,6 @@ FlowComplex build_flow(const SurfaceMesh& surface, const FlowParams& params, Flo
     M.centroid = M.volume > 0 ? wsum / M.volume : M.center;
   }
 
-  // Saddle graph between in-manifolds.
   std::vector<FlowComplex::Saddle> pairs;
   for (size_t t = 0; t < nt; ++t) {
     const int32_t a = fc.manifold[t];

@@ -8,6 +8,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <atomic>
 #include <fstream>
 #include <limits>
 #include <set>
@@ -49,8 +50,19 @@ bool Grid::same_geometry(const Grid& o, double tol) const {
 
 std::pair<float, float> value_range(const Volume& v) {
   if (v.data.empty()) return {0.f, 0.f};
-  auto [lo, hi] = std::minmax_element(v.data.begin(), v.data.end());
-  return {*lo, *hi};
+  constexpr long kBlock = 1 << 20;  // fixed blocks; min and max are exact in any order
+  const long blocks = (static_cast<long>(v.data.size()) + kBlock - 1) / kBlock;
+  std::vector<std::pair<float, float>> part(static_cast<size_t>(blocks));
+  parallel_for(blocks, 1, [&](long b0, long b1) {
+    for (long b = b0; b < b1; ++b) {
+      const auto first = v.data.begin() + b * kBlock, last = v.data.begin() + std::min<long>(static_cast<long>(v.data.size()), (b + 1) * kBlock);
+      const auto [lo, hi] = std::minmax_element(first, last);
+      part[static_cast<size_t>(b)] = {*lo, *hi};
+    }
+  });
+  std::pair<float, float> r = part[0];
+  for (const auto& [lo, hi] : part) r = {std::min(r.first, lo), std::max(r.second, hi)};
+  return r;
 }
 
 namespace {
@@ -137,6 +149,61 @@ Image<T> read_any(const fs::path& path) {
   auto io = open_io(path);
   check_3d(io.GetPointer(), path);
   check_data_complete(path, full_extension(path), io->GetImageSizeInBytes());
+  // The ImageIO reads the file's own pixel type into one buffer, converted in parallel into
+  // ours: no intermediate ITK image (ImageFileReader allocates one and converts serially, which
+  // doubled the memory touched while reading a CT).
+  Image<T> v;
+  bool done = false;
+  const auto read_as = [&]<class U>(U) {
+    std::vector<U> buf(static_cast<size_t>(io->GetImageSizeInBytes() / sizeof(U)));
+    itk::ImageIORegion region(3);
+    for (unsigned a = 0; a < 3; ++a) {
+      region.SetIndex(a, 0);
+      region.SetSize(a, io->GetDimensions(a));
+    }
+    io->SetIORegion(region);
+    try {
+      io->Read(buf.data());
+    } catch (const itk::ExceptionObject& e) {
+      throw IoError("cannot read " + path.string() + ": truncated or corrupt data (" + one_line(e) + ")");
+    }
+    Grid g;
+    for (unsigned a = 0; a < 3; ++a) {
+      g.size[a] = static_cast<int64_t>(io->GetDimensions(a));
+      g.spacing[static_cast<int>(a)] = io->GetSpacing(a);
+      g.origin[static_cast<int>(a)] = io->GetOrigin(a);
+      const std::vector<double> d = io->GetDirection(a);  // axis a's direction: column a
+      for (unsigned r = 0; r < 3; ++r) g.direction(static_cast<int>(r), static_cast<int>(a)) = r < d.size() ? d[r] : (r == a ? 1.0 : 0.0);
+    }
+    if (buf.size() != static_cast<size_t>(g.voxel_count())) throw IoError("cannot read " + path.string() + ": data size does not match the header");
+    v.grid = g;
+    v.data.resize(buf.size());
+    std::atomic<bool> finite{true};
+    parallel_for(static_cast<long>(buf.size()), 1 << 16, [&](long b, long e) {
+      bool ok = true;
+      for (long i = b; i < e; ++i) {
+        const U x = buf[static_cast<size_t>(i)];
+        if constexpr (std::is_floating_point_v<U>) ok = ok && std::isfinite(x);
+        v.data[static_cast<size_t>(i)] = static_cast<T>(x);
+      }
+      if (!ok) finite = false;
+    });
+    if (!finite) throw InvalidInput("volume " + path.string() + " contains NaN or infinite values");
+    done = true;
+  };
+  using C = itk::IOComponentEnum;
+  switch (io->GetComponentType()) {
+    case C::UCHAR: read_as(uint8_t{}); break;
+    case C::CHAR: read_as(int8_t{}); break;
+    case C::USHORT: read_as(uint16_t{}); break;
+    case C::SHORT: read_as(int16_t{}); break;
+    case C::UINT: read_as(uint32_t{}); break;
+    case C::INT: read_as(int32_t{}); break;
+    case C::FLOAT: read_as(float{}); break;
+    case C::DOUBLE: read_as(double{}); break;
+    default: break;
+  }
+  if (done) return v;
   using Pixel = std::conditional_t<std::is_same_v<T, float>, float, int16_t>;
   using ItkT = itk::Image<Pixel, 3>;
   auto reader = itk::ImageFileReader<ItkT>::New();
@@ -147,7 +214,7 @@ Image<T> read_any(const fs::path& path) {
   } catch (const itk::ExceptionObject& e) {
     throw IoError("cannot read " + path.string() + ": truncated or corrupt data (" + one_line(e) + ")");
   }
-  Image<T> v = itkconv::from_itk<T, Pixel>(reader->GetOutput());
+  v = itkconv::from_itk<T, Pixel>(reader->GetOutput());
   for (auto x : v.data)
     if constexpr (std::is_floating_point_v<T>) {
       if (!std::isfinite(x)) throw InvalidInput("volume " + path.string() + " contains NaN or infinite values");

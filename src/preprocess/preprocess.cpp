@@ -61,14 +61,19 @@ Volume resample(const Volume& v, double spacing_mm) {
 }
 
 // Separable convolution with the sampled Gaussian, truncated at 3 sigma and normalised to sum 1,
-// edges replicated; each pass runs over lines in parallel and writes its own line, so the
-// result does not depend on the thread count. (ITK's recursive Gaussian took 4.5 s on the
-// seed-sized 96 M-voxel volume, and its IIR approximation is poor below one voxel sigma, the
-// denoising default.)
+// edges replicated, in place on one copy of the input: every line is read into a local buffer
+// before it is written, and lines are disjoint. Lines along y and z are taken 16 neighbouring x
+// at a time, so every load is a run of 16 floats instead of one float per cache line. Each
+// output value is the same sum in the same order whatever the blocking, so the result does not
+// depend on the thread count. (ITK's recursive Gaussian took 4.5 s on the seed-sized 96 M-voxel
+// volume, and its IIR approximation is poor below one voxel sigma, the denoising default.)
 Volume gaussian_smooth(const Volume& v, double sigma_mm) {
   if (!(sigma_mm > 0)) throw InvalidParameter("Gaussian sigma must be > 0 mm");
   const auto& n = v.grid.size;
-  Volume a = v, b(v.grid);
+  Volume a(v.grid);
+  parallel_for(static_cast<long>(v.data.size()), 1 << 16, [&](long b, long e) { std::copy(v.data.begin() + b, v.data.begin() + e, a.data.begin() + b); });
+  float* data = a.data.data();
+  constexpr int64_t kLanes = 16;
   for (int axis = 0; axis < 3; ++axis) {
     const double s = sigma_mm / v.grid.spacing[axis];
     const int64_t r = std::min<int64_t>(n[static_cast<size_t>(axis)] - 1, static_cast<int64_t>(std::ceil(3 * s)));
@@ -78,30 +83,50 @@ Volume gaussian_smooth(const Volume& v, double sigma_mm) {
     for (int64_t t = -r; t <= r; ++t) sum += w[static_cast<size_t>(t + r)] = static_cast<float>(std::exp(-0.5 * double(t * t) / (s * s)));
     for (float& x : w) x = static_cast<float>(x / sum);
     const int64_t len = n[static_cast<size_t>(axis)];
-    const int64_t stride = axis == 0 ? 1 : (axis == 1 ? n[0] : n[0] * n[1]);
-    // Lines of this axis, indexed by their first voxel: x lines over (j, k), y over (i, k), z over (i, j).
-    const int64_t lines = v.grid.voxel_count() / len;
-    const auto first = [&](int64_t l) {
-      if (axis == 0) return l * n[0];
-      if (axis == 1) return (l / n[0]) * n[0] * n[1] + l % n[0];
-      return l;
-    };
-    const float* in = a.data.data();
-    float* out = b.data.data();
-    parallel_for(static_cast<long>(lines), 256, [&](long l0, long l1) {
-      std::vector<float> line(static_cast<size_t>(len + 2 * r));
-      for (long l = l0; l < l1; ++l) {
-        const int64_t base = first(l);
-        for (int64_t q = 0; q < len + 2 * r; ++q)
-          line[static_cast<size_t>(q)] = in[base + std::clamp<int64_t>(q - r, 0, len - 1) * stride];
+    const int64_t padded = len + 2 * r;
+    if (axis == 0) {
+      const int64_t lines = n[1] * n[2];
+      parallel_for(static_cast<long>(lines), 256, [&](long l0, long l1) {
+        std::vector<float> line(static_cast<size_t>(padded));
+        for (long l = l0; l < l1; ++l) {
+          float* base = data + l * n[0];
+          for (int64_t q = 0; q < padded; ++q) line[static_cast<size_t>(q)] = base[std::clamp<int64_t>(q - r, 0, len - 1)];
+          for (int64_t q = 0; q < len; ++q) {
+            float acc = 0;
+            for (int64_t t = 0; t <= 2 * r; ++t) acc += w[static_cast<size_t>(t)] * line[static_cast<size_t>(q + t)];
+            base[q] = acc;
+          }
+        }
+      });
+      continue;
+    }
+    // y lines over (i, k), z lines over (i, j); blocks of kLanes consecutive i.
+    const int64_t stride = axis == 1 ? n[0] : n[0] * n[1];
+    const int64_t outer = axis == 1 ? n[2] : n[1];
+    const int64_t outer_step = axis == 1 ? n[0] * n[1] : n[0];
+    const int64_t iblocks = (n[0] + kLanes - 1) / kLanes;
+    parallel_for(static_cast<long>(outer * iblocks), 16, [&](long b0, long b1) {
+      std::vector<float> buf(static_cast<size_t>(padded * kLanes));
+      float acc[kLanes];
+      for (long blk = b0; blk < b1; ++blk) {
+        const int64_t o = blk / iblocks, i0 = (blk % iblocks) * kLanes, lanes = std::min(kLanes, n[0] - i0);
+        float* base = data + o * outer_step + i0;
+        for (int64_t q = 0; q < padded; ++q) {
+          const float* src = base + std::clamp<int64_t>(q - r, 0, len - 1) * stride;
+          for (int64_t c = 0; c < lanes; ++c) buf[static_cast<size_t>(q * kLanes + c)] = src[c];
+        }
         for (int64_t q = 0; q < len; ++q) {
-          float acc = 0;
-          for (int64_t t = 0; t <= 2 * r; ++t) acc += w[static_cast<size_t>(t)] * line[static_cast<size_t>(q + t)];
-          out[base + q * stride] = acc;
+          for (int64_t c = 0; c < kLanes; ++c) acc[c] = 0;
+          for (int64_t t = 0; t <= 2 * r; ++t) {
+            const float wt = w[static_cast<size_t>(t)];
+            const float* row = &buf[static_cast<size_t>((q + t) * kLanes)];
+            for (int64_t c = 0; c < kLanes; ++c) acc[c] += wt * row[c];
+          }
+          float* dst = base + q * stride;
+          for (int64_t c = 0; c < lanes; ++c) dst[c] = acc[c];
         }
       }
     });
-    std::swap(a.data, b.data);
   }
   return a;
 }

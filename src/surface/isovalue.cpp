@@ -4,6 +4,7 @@
 #include <vector>
 
 #include "heartmesh/error.h"
+#include "heartmesh/parallel.h"
 #include "heartmesh/surface.h"
 
 namespace heartmesh {
@@ -13,11 +14,24 @@ IsovalueChoice auto_isovalue(const Volume& ct) {
   // under noise.
   constexpr double lo = -200, hi = 1200, bin = 5;
   const int n = static_cast<int>((hi - lo) / bin);
+  // Counts per fixed block of voxels, summed afterwards: integers, so exact in any order.
+  constexpr long kBlock = 1 << 20;
+  const long blocks = (static_cast<long>(ct.data.size()) + kBlock - 1) / kBlock;
+  std::vector<std::vector<int64_t>> part(static_cast<size_t>(blocks));
+  parallel_for(blocks, 1, [&](long b0, long b1) {
+    for (long blk = b0; blk < b1; ++blk) {
+      std::vector<int64_t> c(static_cast<size_t>(n), 0);
+      const size_t e = std::min(ct.data.size(), static_cast<size_t>((blk + 1) * kBlock));
+      for (size_t i = static_cast<size_t>(blk * kBlock); i < e; ++i) {
+        const int b = static_cast<int>(std::floor((ct.data[i] - lo) / bin));
+        if (b >= 0 && b < n) ++c[static_cast<size_t>(b)];
+      }
+      part[static_cast<size_t>(blk)] = std::move(c);
+    }
+  });
   std::vector<double> h(static_cast<size_t>(n), 0.0);
-  for (float x : ct.data) {
-    const int b = static_cast<int>(std::floor((x - lo) / bin));
-    if (b >= 0 && b < n) h[static_cast<size_t>(b)] += 1;
-  }
+  for (const auto& c : part)
+    for (int b = 0; b < n; ++b) h[static_cast<size_t>(b)] += static_cast<double>(c[static_cast<size_t>(b)]);
   const int radius = 15;
   const double sigma = 5;
   std::vector<double> s(h.size(), 0.0);
