@@ -1,5 +1,9 @@
 #include <gtest/gtest.h>
 
+#include <fstream>
+
+#include <nlohmann/json.hpp>
+
 #include "helpers.h"
 #include "heartmesh/curate.h"
 #include "heartmesh/phantom.h"
@@ -102,4 +106,66 @@ TEST(RasterizeTets, MatchesBruteForcePointLocationIncludingCentresOnFaces) {
       }
   EXPECT_GT(on_faces, 100);  // the test exercises shared faces
   EXPECT_GT(labelled, 300);
+}
+
+// Component volumes before any triangulation: closed balls, a cavity (negative), a ball cut by
+// the scan's border (closed by the border plane), on a grid with a flipped axis too; and the
+// choice of what to triangulate.
+TEST(SurfaceComponents, VolumesCavitiesAndBorderCutsAndTheChoiceOfWhatToTriangulate) {
+  const double kPi = 3.14159265358979;
+  const auto ball = [](const Vec3& p, const Vec3& c, double r) { return norm(p - c) - r; };
+  const auto scene = [&](const Vec3& p) {
+    const double shell = std::max(ball(p, {15, 20, 20}, 10), -ball(p, {15, 20, 20}, 4));
+    return std::min({shell, ball(p, {40, 20, 20}, 5), ball(p, {57, 20, 20}, 6)});
+  };
+  Grid g = box_grid({0, 0, 0}, {60, 40, 40}, 0.5);
+  Grid flipped = g;
+  flipped.direction(0, 0) = -1;
+  flipped.origin.x = 60;
+  for (const Grid& grid : {g, flipped}) {
+    const SurfaceMesh s = implicit_surface(grid, scene);
+    std::vector<int32_t> of;
+    const std::vector<SurfaceComponent> c = surface_components(s, grid, of);
+    ASSERT_EQ(c.size(), 4u);
+    ASSERT_EQ(of.size(), s.triangles.size());
+    // Identify by box centre.
+    int shell = -1, cavity = -1, small = -1, cut = -1;
+    for (size_t k = 0; k < c.size(); ++k) {
+      const double cx = 0.5 * (c[k].lo.x + c[k].hi.x), w = c[k].hi.x - c[k].lo.x;
+      if (std::abs(cx - 15) < 1 && w > 15) shell = int(k);
+      else if (std::abs(cx - 15) < 1) cavity = int(k);
+      else if (std::abs(cx - 40) < 1) small = int(k);
+      else cut = int(k);
+    }
+    ASSERT_TRUE(shell >= 0 && cavity >= 0 && small >= 0 && cut >= 0);
+    EXPECT_NEAR(c[size_t(shell)].volume_mm3, 4.0 / 3 * kPi * 1000, 0.02 * 4.0 / 3 * kPi * 1000);
+    EXPECT_NEAR(c[size_t(cavity)].volume_mm3, -4.0 / 3 * kPi * 64, 0.03 * 4.0 / 3 * kPi * 64);
+    EXPECT_NEAR(c[size_t(small)].volume_mm3, 4.0 / 3 * kPi * 125, 0.03 * 4.0 / 3 * kPi * 125);
+    const double inside_box = 4.0 / 3 * kPi * 216 - kPi * 9 * (18 - 3) / 3;  // ball minus the 3 mm cap beyond x = 60
+    EXPECT_NEAR(c[size_t(cut)].volume_mm3, inside_box, 0.03 * inside_box);
+    std::vector<char> chosen = first_components(c);
+    EXPECT_TRUE(chosen[size_t(shell)] && chosen[size_t(cavity)]);  // the cavity belongs to the shell's flow
+    EXPECT_FALSE(chosen[size_t(small)] || chosen[size_t(cut)]);
+    EXPECT_FALSE(widen_components(c, 4000, chosen));  // nothing else could hold a 4 mL cluster
+    EXPECT_TRUE(widen_components(c, 540, chosen));     // 524 mm³ * 1.05 >= 540: the small ball could
+    EXPECT_TRUE(chosen[size_t(small)] && chosen[size_t(cut)]);
+  }
+}
+
+// Triangulating only the components that can hold the kept heart gives curation's result over
+// the whole surface.
+TEST(CuratePhantom, TriangulatingTheChosenComponentsGivesTheWholeSurfacesResult) {
+  PhantomParams p;
+  p.size = phantom_size("small");
+  const Phantom ph = make_phantom(p);
+  TempDir dir;
+  run_pipeline(ph.ct, Recipe{}, dir.path, Stage::Curate);
+  const nlohmann::json summary = nlohmann::json::parse(std::ifstream(dir / "clusters.json"));
+  ASSERT_FALSE(summary["untriangulated_components"].empty());  // bones were left out
+  const FlowComplex whole = build_flow(read_surface(dir / "initial_surface.ply"));
+  const Curation cur = curate(whole, {});
+  EXPECT_NEAR(summary["rho_clean"].get<double>(), cur.rho_clean, 1e-9);
+  EXPECT_NEAR(summary["rho_split"].get<double>(), cur.rho_split, 1e-9);
+  EXPECT_NEAR(summary["kept_ml"].get<double>(), cur.kept_ml, 0.005 * cur.kept_ml);
+  EXPECT_NEAR(summary["left_ml"].get<double>(), cur.left_ml, 0.005 * cur.left_ml);
 }

@@ -48,6 +48,28 @@ class ManifoldHierarchy {
   std::vector<FlowComplex::Saddle> saddles_;  // within the subset, by h descending
 };
 
+/// A connected component of the initial surface, measured before anything is triangulated, so
+/// that the flow need only be built for the components curation can keep (docs/DESIGN.md,
+/// "Which components are triangulated").
+struct SurfaceComponent {
+  /// Enclosed volume (mm³). Where the component leaves the scan it is closed by the scan's border
+  /// planes (exact for a component cut on one side of some axis); +infinity when it cannot be
+  /// closed that way; negative for the surface of a cavity.
+  double volume_mm3 = 0;
+  Vec3 lo{}, hi{};  ///< bounding box (mm)
+  int64_t triangles = 0;
+};
+/// Components by shared vertices, numbered as triangle_components() (0 = most triangles);
+/// `of_triangle` receives each triangle's component. `grid` is the scan the surface came from.
+std::vector<SurfaceComponent> surface_components(const SurfaceMesh& s, const Grid& grid, std::vector<int32_t>& of_triangle);
+/// The components to triangulate first: the most voluminous and every component inside its box
+/// (its cavities and islands, which belong to its flow).
+std::vector<char> first_components(const std::vector<SurfaceComponent>& c);
+/// Adds every component that could hold a cluster of at least `kept_mm3` / 1.05 (curation keeps
+/// clusters of that volume, and its plateau rule compares volumes within 5 %), and the
+/// components inside the boxes of chosen ones. Returns whether `chosen` grew.
+bool widen_components(const std::vector<SurfaceComponent>& c, double kept_mm3, std::vector<char>& chosen);
+
 struct CurateParams {
   std::optional<double> rho_clean;  ///< unset: chosen automatically
   std::optional<double> rho_split;  ///< unset: chosen automatically

@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <atomic>
 #include <cmath>
+#include <limits>
 #include <map>
 #include <numeric>
 
@@ -158,6 +159,103 @@ Curation curate(const FlowComplex& fc, const CurateParams& params) {
     if (cur.part[m] == 2) cur.right_ml += fc.maxima[m].volume / 1000.0;
   }
   return cur;
+}
+
+std::vector<SurfaceComponent> surface_components(const SurfaceMesh& s, const Grid& grid, std::vector<int32_t>& of_triangle) {
+  int32_t count = 0;
+  of_triangle = triangle_components(s, &count);
+  std::vector<SurfaceComponent> c(static_cast<size_t>(count));
+  for (auto& x : c) {
+    x.lo = {1e300, 1e300, 1e300};
+    x.hi = {-1e300, -1e300, -1e300};
+  }
+  // Index coordinates: the border planes are q_a = 0 and q_a = size_a - 1 (marching cubes runs
+  // between voxel centres), and where a component leaves the scan its open edges lie on them.
+  const Mat3 M = grid.index_to_physical();
+  const Mat3 Minv = inverse(M);
+  std::vector<Vec3> q(s.vertices.size());
+  parallel_for(static_cast<long>(q.size()), 1 << 14, [&](long b, long e) {
+    for (long i = b; i < e; ++i) q[static_cast<size_t>(i)] = Minv * (s.vertices[static_cast<size_t>(i)] - grid.origin);
+  });
+  std::vector<std::array<char, 6>> touches(c.size(), {0, 0, 0, 0, 0, 0});  // axis a: 2a low, 2a + 1 high
+  std::vector<std::array<double, 6>> flux(c.size(), {0, 0, 0, 0, 0, 0});   // volume by the field (q_a - plane) e_a
+  for (size_t t = 0; t < s.triangles.size(); ++t) {
+    auto& x = c[static_cast<size_t>(of_triangle[t])];
+    ++x.triangles;
+    const Vec3* v[3];
+    for (int k = 0; k < 3; ++k) {
+      const auto i = static_cast<size_t>(s.triangles[t][static_cast<size_t>(k)]);
+      v[k] = &q[i];
+      for (int a = 0; a < 3; ++a) {
+        x.lo[a] = std::min(x.lo[a], s.vertices[i][a]);
+        x.hi[a] = std::max(x.hi[a], s.vertices[i][a]);
+        const double top = static_cast<double>(grid.size[static_cast<size_t>(a)] - 1);
+        if ((*v[k])[a] <= 1e-6) touches[static_cast<size_t>(of_triangle[t])][static_cast<size_t>(2 * a)] = 1;
+        if ((*v[k])[a] >= top - 1e-6) touches[static_cast<size_t>(of_triangle[t])][static_cast<size_t>(2 * a + 1)] = 1;
+      }
+    }
+    // Divergence theorem with F = (q_a - p) e_a (divergence 1): the triangle contributes
+    // (centroid_a - p) times the a-component of its area vector. Missing patches on the border
+    // planes of other axes, or on the plane q_a = p itself, contribute nothing.
+    const Vec3 area = cross(*v[1] - *v[0], *v[2] - *v[0]) * 0.5;
+    for (int a = 0; a < 3; ++a) {
+      const double centroid = ((*v[0])[a] + (*v[1])[a] + (*v[2])[a]) / 3.0;
+      const double top = static_cast<double>(grid.size[static_cast<size_t>(a)] - 1);
+      flux[static_cast<size_t>(of_triangle[t])][static_cast<size_t>(2 * a)] += centroid * area[a];
+      flux[static_cast<size_t>(of_triangle[t])][static_cast<size_t>(2 * a + 1)] += (centroid - top) * area[a];
+    }
+  }
+  const double det = dot(M.column(0), cross(M.column(1), M.column(2)));
+  for (size_t k = 0; k < c.size(); ++k) {
+    const auto& T = touches[k];
+    double v = std::numeric_limits<double>::infinity();
+    for (int a = 0; a < 3 && std::isinf(v); ++a)  // an axis whose border planes it does not reach
+      if (!T[static_cast<size_t>(2 * a)] && !T[static_cast<size_t>(2 * a + 1)]) v = flux[k][static_cast<size_t>(2 * a)];
+    for (int a = 0; a < 3 && std::isinf(v); ++a)  // else one it leaves on one side only
+      if (T[static_cast<size_t>(2 * a)] != T[static_cast<size_t>(2 * a + 1)]) v = flux[k][static_cast<size_t>(T[static_cast<size_t>(2 * a)] ? 2 * a : 2 * a + 1)];
+    c[k].volume_mm3 = std::isinf(v) ? v : v * det;
+  }
+  return c;
+}
+
+namespace {
+bool inside_box(const SurfaceComponent& in, const SurfaceComponent& out) {
+  for (int a = 0; a < 3; ++a)
+    if (in.lo[a] < out.lo[a] || in.hi[a] > out.hi[a]) return false;
+  return true;
+}
+/// Chooses the components inside the boxes of chosen ones (repeatedly: islands in cavities).
+void add_contained(const std::vector<SurfaceComponent>& c, std::vector<char>& chosen) {
+  for (bool grew = true; grew;) {
+    grew = false;
+    for (size_t k = 0; k < c.size(); ++k) {
+      if (chosen[k]) continue;
+      for (size_t j = 0; j < c.size() && !chosen[k]; ++j)
+        if (chosen[j] && inside_box(c[k], c[j])) chosen[k] = grew = true;
+    }
+  }
+}
+}  // namespace
+
+std::vector<char> first_components(const std::vector<SurfaceComponent>& c) {
+  std::vector<char> chosen(c.size(), 0);
+  if (c.empty()) return chosen;
+  size_t best = 0;
+  for (size_t k = 1; k < c.size(); ++k)
+    if (c[k].volume_mm3 > c[best].volume_mm3) best = k;
+  chosen[best] = 1;
+  for (size_t k = 0; k < c.size(); ++k)
+    if (std::isinf(c[k].volume_mm3)) chosen[k] = 1;
+  add_contained(c, chosen);
+  return chosen;
+}
+
+bool widen_components(const std::vector<SurfaceComponent>& c, double kept_mm3, std::vector<char>& chosen) {
+  bool grew = false;
+  for (size_t k = 0; k < c.size(); ++k)
+    if (!chosen[k] && c[k].volume_mm3 * 1.05 >= kept_mm3) chosen[k] = grew = true;
+  if (grew) add_contained(c, chosen);
+  return grew;
 }
 
 namespace {

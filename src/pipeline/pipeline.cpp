@@ -210,13 +210,28 @@ PipelineResult run_pipeline(const Volume& input, const Recipe& recipe_in, const 
 
     // Flow.
     start(Stage::Flow);
+    // Only the surface components that can hold the kept heart are triangulated (curate.h,
+    // widen_components); the rest go to the discarded surface as they are.
+    std::vector<int32_t> component_of;
+    const std::vector<SurfaceComponent> components = surface_components(initial, input.grid, component_of);
+    std::vector<char> chosen = first_components(components);
+    const auto chosen_triangles = [&](bool want) {
+      std::vector<char> keep(initial.triangles.size());
+      for (size_t t = 0; t < keep.size(); ++t) keep[t] = (chosen[static_cast<size_t>(component_of[t])] != 0) == want;
+      return select_triangles(initial, keep);
+    };
     FlowTimings ft;
-    const FlowComplex fc = build_flow(initial, {}, &ft);
-    int64_t in_maxima = 0;
-    for (const auto& m : fc.maxima) in_maxima += m.in;
-    S["flow"] = {{"samples", fc.points.size()}, {"tetrahedra", fc.tets.size()}, {"maxima", fc.maxima.size()},
-                 {"in_maxima", in_maxima}, {"saddle_pairs", fc.saddles.size()},
-                 {"seconds", {{"delaunay", ft.delaunay}, {"flow", ft.flow}, {"manifolds", ft.manifolds}}}};
+    FlowComplex fc = build_flow(chosen_triangles(true), {}, &ft);
+    const auto flow_summary = [&] {
+      int64_t in_maxima = 0, n_chosen = 0;
+      for (const auto& m : fc.maxima) in_maxima += m.in;
+      for (char c : chosen) n_chosen += c;
+      S["flow"] = {{"samples", fc.points.size()}, {"tetrahedra", fc.tets.size()}, {"maxima", fc.maxima.size()},
+                   {"in_maxima", in_maxima}, {"saddle_pairs", fc.saddles.size()},
+                   {"surface_components", {{"total", components.size()}, {"triangulated", n_chosen}, {"surface_samples", initial.vertices.size()}}},
+                   {"seconds", {{"delaunay", ft.delaunay}, {"flow", ft.flow}, {"manifolds", ft.manifolds}}}};
+    };
+    flow_summary();
     done(Stage::Flow);
 
     // Curation.
@@ -225,7 +240,17 @@ PipelineResult run_pipeline(const Volume& input, const Recipe& recipe_in, const 
     cp.rho_clean = r.rho_clean;
     cp.rho_split = r.rho_split;
     cp.keep_clusters = r.keep_clusters;
-    const Curation cur = curate(fc, cp);
+    Curation cur = curate(fc, cp);
+    // A component left out could hold a cluster as large as a kept one: triangulate it too.
+    const auto smallest_kept = [&] {
+      const size_t k = std::min<size_t>(static_cast<size_t>(std::max(1, cp.keep_clusters)), cur.clean.clusters.size());
+      return k > 0 ? cur.clean.clusters[k - 1].volume : 0.0;
+    };
+    while (widen_components(components, smallest_kept(), chosen)) {
+      fc = build_flow(chosen_triangles(true), {}, &ft);
+      cur = curate(fc, cp);
+      flow_summary();
+    }
     r.rho_clean = cur.rho_clean;
     r.rho_split = cur.rho_split;
     // The label map on the CT's grid (a compressed file of the whole scan) is written beside
@@ -242,6 +267,12 @@ PipelineResult run_pipeline(const Volume& input, const Recipe& recipe_in, const 
         [&] {
           curated = kept_surface(fc, cur.part);
           discarded = discarded_surface(fc, cur.part);
+          const SurfaceMesh untouched = chosen_triangles(false);
+          const auto base = static_cast<int32_t>(discarded.vertices.size());
+          discarded.vertices.insert(discarded.vertices.end(), untouched.vertices.begin(), untouched.vertices.end());
+          discarded.normals.insert(discarded.normals.end(), untouched.normals.begin(), untouched.normals.end());
+          for (const auto& t : untouched.triangles) discarded.triangles.push_back({t[0] + base, t[1] + base, t[2] + base});
+          discarded.labels.resize(discarded.triangles.size(), 0);
           write_surface(curated, out / "curated.vtp");
           write_surface(curated, out / "curated.ply");
           write_surface(discarded, out / "discarded.ply");
@@ -259,6 +290,18 @@ PipelineResult run_pipeline(const Volume& input, const Recipe& recipe_in, const 
                      {"left_ml", cur.left_ml}, {"right_ml", cur.right_ml}, {"discarded_ml", cur.discarded_ml},
                      {"clusters", clusters}, {"clean_sweep [rho, clusters, largest_ml, second_ml]", sweep},
                      {"split_sweep [rho, clusters, largest_ml, second_ml]", split_sweep}};
+    {
+      json skipped = json::array();
+      std::vector<size_t> order;
+      for (size_t k = 0; k < components.size(); ++k)
+        if (!chosen[k] && components[k].volume_mm3 > 0) order.push_back(k);
+      std::sort(order.begin(), order.end(), [&](size_t a, size_t b) { return components[a].volume_mm3 > components[b].volume_mm3; });
+      for (size_t k : order) {
+        if (skipped.size() >= 20) break;
+        skipped.push_back({{"volume_ml", components[k].volume_mm3 / 1000.0}, {"triangles", components[k].triangles}});
+      }
+      S["curation"]["untriangulated_components"] = skipped;
+    }
     write_json(S["curation"], out / "clusters.json");
     done(Stage::Curate);
     if (opt.until == Stage::Curate) return finish();
