@@ -1,5 +1,5 @@
-// Flow complex and curation timings: the seed-sized phantom (512 x 512 x 368) surface, and a
-// 351K-sample surface (the seed's size). Reports seconds for Delaunay, for flow + stable
+// Flow complex and curation timings: the seed-sized phantom (512 x 512 x 368) surface (whole, and
+// the components the pipeline triangulates), and a 351K-sample surface (the seed's size). Reports seconds for Delaunay, for flow + stable
 // manifolds, for one re-clustering, and the process's peak memory.
 // Run: scripts/bench.sh flow
 #include <chrono>
@@ -50,6 +50,15 @@ int main() {
   const double iso = auto_isovalue(ct).isovalue;
   const SurfaceMesh full = extract_surface(ct, iso);
   run(std::getenv("HEARTMESH_BENCH_SIZE") ? "phantom (HEARTMESH_BENCH_SIZE)" : "seed-sized phantom", full);
+  {
+    // What the pipeline's flow stage triangulates: the components that can hold the kept heart.
+    std::vector<int32_t> of;
+    const auto comps = surface_components(full, ct.grid, of);
+    const std::vector<char> chosen = first_components(comps);
+    std::vector<char> keep(full.triangles.size());
+    for (size_t t = 0; t < keep.size(); ++t) keep[t] = chosen[static_cast<size_t>(of[t])];
+    run("  its heart's components", select_triangles(full, keep));
+  }
   // A 351K-sample surface: the same phantom at the resolution whose surface has about 351K
   // vertices (resampled), as in the seed.
   Volume coarse = resample(ct, 0.439 * std::sqrt(double(full.vertices.size()) / 351000.0));

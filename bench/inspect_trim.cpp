@@ -1,7 +1,10 @@
-// Diagnostic (prototype): trimming thin vessels at their ostia. A kept tetrahedron is "thick" when
-// its centroid lies in the Delaunay ball of a kept in-tetrahedron of radius >= r; the rest is
-// removed. Prints purity / coverage / Dice figures for several r.
+// Diagnostic (an experiment kept for the record, docs/DESIGN.md "Flow and curation"): trimming
+// thin vessels at their ostia by an opening with Delaunay balls. A kept tetrahedron stays when its
+// centroid lies in the Delaunay ball of a kept in-tetrahedron of radius >= r (found by a best-
+// first propagation of the covering balls); the rest is removed. Prints, per r, the curation
+// purity and coverage of issue 3 and the Dice figures of issue 4 on the real CT.
 //   build/bench/inspect_trim CT REF_HEART REF_AORTA REF_PA r1 r2 ...
+//   (TRIM_OUT=DIR also writes the trimmed label maps and an inside/outside-the-heart map)
 #include <cmath>
 #include <cstdio>
 #include <queue>
@@ -47,13 +50,7 @@ int main(int argc, char** argv) {
   }
   // reference union dilated by 3 mm on the CT grid
   const Grid& g = in.grid;
-  LabelMap ref(g);
-  for (int64_t k = 0; k < g.size[2]; ++k)
-    for (int64_t j = 0; j < g.size[1]; ++j)
-      for (int64_t i = 0; i < g.size[0]; ++i) {
-        const Vec3 p = g.to_physical({double(i), double(j), double(k)});
-        ref.at(i, j, k) = test::sample_nearest(heart, p) || test::sample_nearest(aorta, p) || test::sample_nearest(pa, p);
-      }
+  const LabelMap ref = test::union_on_grid(g, {&heart, &aorta, &pa});
   const std::vector<double> to_ref = test::distance_to_mask(ref);
   const std::vector<double> dh = test::distance_to_mask(heart);
   const auto w_ao = test::within_of(aorta.grid, heart, dh, 60.0);

@@ -21,13 +21,7 @@ TEST(CurateRealCt, DiscardsClutterAndKeepsTheHeartBloodPool) {
   const LabelMap heart = read_label_map(heart_path), aorta = read_label_map(aorta_path), pa = read_label_map(pa_path);
   const Grid& g = ct.grid;
   // Union of the references on the CT grid, dilated by 3 mm.
-  LabelMap ref(g);
-  for (int64_t k = 0; k < g.size[2]; ++k)
-    for (int64_t j = 0; j < g.size[1]; ++j)
-      for (int64_t i = 0; i < g.size[0]; ++i) {
-        const Vec3 p = g.to_physical({double(i), double(j), double(k)});
-        ref.at(i, j, k) = sample_nearest(heart, p) || sample_nearest(aorta, p) || sample_nearest(pa, p);
-      }
+  const LabelMap ref = union_on_grid(g, {&heart, &aorta, &pa});
   const std::vector<double> to_ref = distance_to_mask(ref);
   std::vector<char> dil(to_ref.size());
   for (size_t i = 0; i < dil.size(); ++i) dil[i] = to_ref[i] <= 3.0 + 1e-9;

@@ -20,6 +20,23 @@ inline int16_t sample_nearest(const LabelMap& m, const Vec3& p) {
   return m.at(i, j, k);
 }
 
+/// The union of reference masks (any grids) on `g`: 1 where a voxel centre falls on a nonzero
+/// voxel of any of them (nearest voxel).
+inline LabelMap union_on_grid(const Grid& g, const std::vector<const LabelMap*>& masks) {
+  LabelMap out(g);
+  for (int64_t k = 0; k < g.size[2]; ++k)
+    for (int64_t j = 0; j < g.size[1]; ++j)
+      for (int64_t i = 0; i < g.size[0]; ++i) {
+        const Vec3 p = g.to_physical({double(i), double(j), double(k)});
+        for (const LabelMap* m : masks)
+          if (sample_nearest(*m, p)) {
+            out.at(i, j, k) = 1;
+            break;
+          }
+      }
+  return out;
+}
+
 /// Exact Euclidean distance (mm) from every voxel centre of `mask`'s grid to the nearest
 /// nonzero voxel centre (separable squared-distance transform of Felzenszwalb and Huttenlocher,
 /// axis-aligned grids with any spacing). Infinity when the mask is empty.
