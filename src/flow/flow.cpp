@@ -65,7 +65,7 @@ void distinct_samples(const SurfaceMesh& s, std::vector<Vec3>& pts, std::vector<
 template <class Dt>
 void extract_tets(Dt& dt, FlowComplex& fc) {
   std::vector<typename Dt::Cell_handle> cells;
-cells.reserve(dt.number_of_finite_cells());
+  cells.reserve(dt.number_of_finite_cells());
   for (auto c = dt.finite_cells_begin(); c != dt.finite_cells_end(); ++c) cells.push_back(c);
   // Canonical vertex order in each tetrahedron: smallest id first, positive orientation. Kept
   // beside the cell's index, so the sort below compares values in cache; keys are unique
@@ -75,7 +75,7 @@ cells.reserve(dt.number_of_finite_cells());
     int32_t cell;
     bool operator<(const Keyed& o) const { return key < o.key; }
   };
-std::vector<Keyed> sorted(cells.size());
+  std::vector<Keyed> sorted(cells.size());
   std::vector<std::array<int8_t, 4>> local(cells.size());  // canonical slot -> CGAL index
   parallel_for(static_cast<long>(cells.size()), 4096, [&](long b, long e) {
     for (long t = b; t < e; ++t) {
@@ -197,7 +197,7 @@ FlowComplex build_flow(const SurfaceMesh& surface, const FlowParams& params, Flo
   if (surface.normals.size() != surface.vertices.size())
     throw InvalidInput("surface samples have no normals (the in/out test needs outward normals)");
   FlowComplex fc;
-distinct_samples(surface, fc.points, fc.normals);
+  distinct_samples(surface, fc.points, fc.normals);
   if (fc.points.size() < 8)
     throw InvalidInput("surface too small: " + std::to_string(fc.points.size()) + " distinct samples (need at least 8)");
   const auto t0 = std::chrono::steady_clock::now();
@@ -240,6 +240,7 @@ distinct_samples(surface, fc.points, fc.normals);
     }
   });
 
+  // Maxima, by h descending.
   for (size_t t = 0; t < nt; ++t)
     if (fc.flows[t] == 0) {
       FlowComplex::Maximum m;
@@ -291,6 +292,7 @@ distinct_samples(surface, fc.points, fc.normals);
     M.centroid = M.volume > 0 ? wsum / M.volume : M.center;
   }
 
+  // Saddle graph between in-manifolds.
   std::vector<FlowComplex::Saddle> pairs;
   for (size_t t = 0; t < nt; ++t) {
     const int32_t a = fc.manifold[t];
