@@ -33,11 +33,11 @@ TEST(SegmentRealCt, GreatVesselsMatchTheReferencesAndChambersLieInTheHeart) {
   std::printf("real CT: Dice AO %.3f PA %.3f (goal 0.80 each); chambers %.1f %% inside ref_heart (goal 95 %%)\n", dice_ao, dice_pa,
               100 * chambers_inside);
   // The goals of issue 4 are not reached yet (see docs/DESIGN.md, "Segmentation", and the issue
-  // notes: the SVC takes the PA seed, the reference aorta holds the dissection's dark false
-  // lumen, pulmonary veins and arch branches stay attached). These guard what is reached: do
-  // not lower them.
+  // notes: the PA trunk goes with the RV outflow tract, the reference aorta holds the
+  // dissection's dark false lumen, pulmonary veins and arch branches stay attached). These guard
+  // what is reached (PA 0.79 since the SVC is recognised as a vein): do not lower them.
   EXPECT_GE(dice_ao, 0.72);
-  EXPECT_GE(dice_pa, 0.60);
+  EXPECT_GE(dice_pa, 0.77);
   EXPECT_GE(chambers_inside, 0.88);
 
   // The same scan with i and j reversed (RAS-style voxel order) gives the same compartments.

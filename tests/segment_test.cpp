@@ -138,3 +138,35 @@ TEST(SegmentWholeHeart, ExperimentalWholeHeartLabellingOnThePhantom) {
   run_pipeline(ph.ct, r, dir.path, Stage::Segment);
   expect_all_above(dice(ph.labels, read_label_map(dir / "labels.nii.gz"), same), 0.95, "whole-heart labelling, phantom");
 }
+
+// "none" in the recipe takes an atom out of every compartment (how a vein is recorded), and only
+// that atom's voxels change.
+TEST(SegmentRecipe, AssigningAnAtomToNoneRemovesExactlyIt) {
+  PhantomParams p;
+  p.size = phantom_size("small");
+  const Phantom ph = make_phantom(p);
+  TempDir dir;
+  run_pipeline(ph.ct, Recipe{}, dir / "a", Stage::Segment);
+  nlohmann::json recipe;
+  std::ifstream(dir / "a/recipe.json") >> recipe;
+  ASSERT_TRUE(recipe["segment"]["assignments"].contains("none"));
+  auto& pa = recipe["segment"]["assignments"]["PA"];
+  ASSERT_FALSE(pa.empty());
+  recipe["segment"]["assignments"]["none"].push_back(pa[0]);
+  pa.erase(pa.begin());
+  std::ofstream(dir / "edited.json") << recipe.dump(1);
+  run_pipeline(ph.ct, Recipe::load(dir / "edited.json"), dir / "b", Stage::Segment);
+  const LabelMap a = read_label_map(dir / "a/labels.nii.gz"), b = read_label_map(dir / "b/labels.nii.gz");
+  int64_t changed = 0;
+  for (size_t i = 0; i < a.data.size(); ++i) {
+    if (a.data[i] == b.data[i]) continue;
+    ++changed;
+    ASSERT_EQ(a.data[i], kPA);
+    ASSERT_EQ(b.data[i], 0);
+  }
+  EXPECT_GT(changed, 0);
+  // The edited recipe written back keeps the atom under "none".
+  nlohmann::json written;
+  std::ifstream(dir / "b/recipe.json") >> written;
+  EXPECT_EQ(written["segment"]["assignments"]["none"].size(), recipe["segment"]["assignments"]["none"].size());
+}

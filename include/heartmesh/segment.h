@@ -10,7 +10,10 @@
 //     seeds never merge): boundaries at the passes deepest relative to the lumens they separate;
 //  3. names by patient orientation (LPS from the direction cosines, so voxel order does not
 //     matter): the vessel is the most superior-anterior seed (max z - y), the ventricle the more
-//     inferior-anterior of the other two (min z + y).
+//     inferior-anterior of the other two (min z + y);
+//  4. a vein in the vessel's region: where that region opens into both the atrium and the
+//     ventricle, the part that opens into the atrium (through an ostium at least half its own
+//     width, wider than into the ventricle) is a vein and belongs to no compartment.
 // docs/DESIGN.md ("Segmentation") has the measurements and the known failure on the real CT.
 // Every atom's compartment is written to the recipe's assignment list and can be edited.
 #pragma once
@@ -33,7 +36,7 @@ namespace heartmesh {
 /// One piece's assignment: the piece is identified by the centre (mm) of its highest maximum.
 struct PieceAssignment {
   Vec3 key;
-  int16_t label;  ///< kLV..kPA
+  int16_t label;  ///< kLV..kPA, or 0: no compartment ("none" in the recipe: a vein cut off)
 };
 
 struct SegmentParams {
@@ -56,6 +59,7 @@ struct Segmentation {
   std::vector<int16_t> label_of_maximum;  ///< kLV..kPA, or 0 (not kept / out)
   std::vector<PieceAssignment> assignments;
   std::array<CompartmentSummary, 7> compartments{};  ///< index = label
+  double veins_ml = 0;  ///< kept by curation but in no compartment (veins cut off at the atrium)
   std::vector<std::string> warnings;
   std::vector<int16_t> label_of_tet(const FlowComplex& fc) const;
 };

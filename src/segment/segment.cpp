@@ -14,7 +14,7 @@
 namespace heartmesh {
 namespace {
 
-enum Role { kVentricle = 0, kAtrium = 1, kVessel = 2 };
+enum Role { kVentricle = 0, kAtrium = 1, kVessel = 2, kVein = 3 };
 
 /// Weighted undirected graph on the atoms of one side (local ids).
 struct AtomGraph {
@@ -165,6 +165,80 @@ double boundary_width(const AtomGraph& g, const std::vector<int32_t>& region, in
   return best;
 }
 
+/// The atoms of `g` where keep[a] holds, as a graph of their own; `back` maps its ids to g's.
+AtomGraph subgraph(const AtomGraph& g, const std::vector<char>& keep, std::vector<int32_t>& back) {
+  AtomGraph s;
+  std::vector<int32_t> local(g.atoms.size(), -1);
+  back.clear();
+  for (size_t a = 0; a < g.atoms.size(); ++a)
+    if (keep[a]) {
+      local[a] = static_cast<int32_t>(back.size());
+      back.push_back(static_cast<int32_t>(a));
+      s.atoms.push_back(g.atoms[a]);
+      s.volume.push_back(g.volume[a]);
+      s.centre.push_back(g.centre[a]);
+      s.moment.push_back(g.moment[a]);
+      s.h.push_back(g.h[a]);
+    }
+  s.adj.resize(back.size());
+  s.at.resize(back.size());
+  for (size_t i = 0; i < back.size(); ++i) {
+    const auto a = static_cast<size_t>(back[i]);
+    for (size_t k = 0; k < g.adj[a].size(); ++k) {
+      const int32_t b = local[static_cast<size_t>(g.adj[a][k].first)];
+      if (b < 0) continue;
+      s.adj[i].push_back({b, g.adj[a][k].second});
+      s.at[i].push_back(g.at[a][k]);
+    }
+  }
+  return s;
+}
+
+/// A vein inside the vessel region. Veins open into the atrium, the great artery leaves the
+/// ventricle; when the vessel region opens into both (real CT: the superior vena cava enters the
+/// right atrium and touches the right pulmonary artery more widely than it opens into the atrium,
+/// so it joins the PA), it is split by seeded clustering between its atom with the widest passage
+/// into the atrium and its atom with the widest passage into the ventricle. The atrium's part is
+/// a vein (role kVein: no compartment) when it opens into the atrium through a real ostium (at
+/// least half its own widest lumen) and more widely than into the ventricle.
+void split_vein(const AtomGraph& g, std::vector<int8_t>& role) {
+  const size_t n = g.atoms.size();
+  int32_t to_a = -1, to_v = -1;
+  double wa = 0, wv = 0;
+  for (size_t x = 0; x < n; ++x) {
+    if (role[x] != kVessel) continue;
+    for (const auto& [y, w2] : g.adj[x]) {
+      const double w = std::sqrt(w2);
+      if (role[static_cast<size_t>(y)] == kAtrium && w > wa) wa = w, to_a = static_cast<int32_t>(x);
+      if (role[static_cast<size_t>(y)] == kVentricle && w > wv) wv = w, to_v = static_cast<int32_t>(x);
+    }
+  }
+  if (to_a < 0 || to_v < 0 || to_a == to_v) return;
+  std::vector<char> in_vessel(n);
+  for (size_t x = 0; x < n; ++x) in_vessel[x] = role[x] == kVessel;
+  std::vector<int32_t> back;
+  const AtomGraph vg = subgraph(g, in_vessel, back);
+  int32_t sa = -1, sv = -1;
+  for (size_t i = 0; i < back.size(); ++i) {
+    if (back[i] == to_a) sa = static_cast<int32_t>(i);
+    if (back[i] == to_v) sv = static_cast<int32_t>(i);
+  }
+  const std::vector<int32_t> part = watershed(vg, {sv, sa});
+  double hmax = 0, into_a = 0, into_v = 0;
+  for (size_t i = 0; i < back.size(); ++i) {
+    if (part[i] != 1) continue;
+    const auto x = static_cast<size_t>(back[i]);
+    hmax = std::max(hmax, g.h[x]);
+    for (const auto& [y, w2] : g.adj[x]) {
+      if (role[static_cast<size_t>(y)] == kAtrium) into_a = std::max(into_a, std::sqrt(w2));
+      if (role[static_cast<size_t>(y)] == kVentricle) into_v = std::max(into_v, std::sqrt(w2));
+    }
+  }
+  if (into_a < 0.5 * hmax || into_a <= into_v) return;
+  for (size_t i = 0; i < back.size(); ++i)
+    if (part[i] == 1) role[static_cast<size_t>(back[i])] = kVein;
+}
+
 /// Labels one side: three seeds by prominence, named by patient orientation, then seeded
 /// watershed. The first seed is the side's widest atom; each next one is the atom (at least half
 /// as wide) with the largest prominence h / b, b = the narrowest passage on its widest path to the
@@ -242,6 +316,7 @@ std::vector<int8_t> label_side(const AtomGraph& g, double& confidence, std::vect
     }
     out[a] = static_cast<int8_t>(r == 0 ? kVentricle : (r == 1 ? kAtrium : kVessel));
   }
+  split_vein(g, out);
   // Confidence from the two valve passages.
   const auto h_of = [&](int32_t a) { return g.h[static_cast<size_t>(a)]; };
   const double va = boundary_width(g, three, 0, 1) / std::min(h_of(seed_v), h_of(seed_a));
@@ -410,10 +485,12 @@ std::vector<int16_t> label_whole(const AtomGraph& g, double& confidence, std::ve
   return out;
 }
 
+/// A compartment's name, or "none" (0): kept by curation but in no compartment (a vein cut off).
 int16_t label_from_name(const std::string& s) {
+  if (s == "none") return 0;
   for (int l = kLV; l <= kPA; ++l)
     if (label_name(l) == s) return static_cast<int16_t>(l);
-  throw InvalidInput("unknown compartment '" + s + "' in the recipe (use LV, RV, LA, RA, AO or PA)");
+  throw InvalidInput("unknown compartment '" + s + "' in the recipe (use LV, RV, LA, RA, AO, PA or none)");
 }
 
 }  // namespace
@@ -445,10 +522,10 @@ Segmentation segment(const FlowComplex& fc, const Curation& cur, const SegmentPa
     };
     const auto& A = *params.assignments;
     for (size_t i = 0; i < A.size(); ++i) {
-      if (!is_compartment(A[i].label)) throw InvalidInput("recipe assigns an atom to an invalid compartment");
+      if (A[i].label != 0 && !is_compartment(A[i].label)) throw InvalidInput("recipe assigns an atom to an invalid compartment");
       cells[cell(A[i].key)].push_back(i);
     }
-    std::vector<char> used(A.size(), 0);
+    std::vector<char> used(A.size(), 0), matched(fc.maxima.size(), 0);
     double kept_vol = 0, unmatched_vol = 0;
     for (size_t m = 0; m < fc.maxima.size(); ++m) {
       if (!kept[m]) continue;
@@ -472,6 +549,7 @@ Segmentation segment(const FlowComplex& fc, const Curation& cur, const SegmentPa
       if (hit >= 0) {
         seg.label_of_maximum[m] = A[static_cast<size_t>(hit)].label;
         used[static_cast<size_t>(hit)] = 1;
+        matched[m] = 1;
       } else {
         unmatched_vol += fc.maxima[m].volume;
       }
@@ -485,8 +563,9 @@ Segmentation segment(const FlowComplex& fc, const Curation& cur, const SegmentPa
       changed = false;
       for (const auto& sd : fc.saddles)
         for (auto [x, y] : {std::pair{sd.a, sd.b}, std::pair{sd.b, sd.a}})
-          if (kept[static_cast<size_t>(x)] && seg.label_of_maximum[static_cast<size_t>(x)] == 0 && seg.label_of_maximum[static_cast<size_t>(y)] > 0) {
+          if (kept[static_cast<size_t>(x)] && !matched[static_cast<size_t>(x)] && matched[static_cast<size_t>(y)] && seg.label_of_maximum[static_cast<size_t>(y)] > 0) {
             seg.label_of_maximum[static_cast<size_t>(x)] = seg.label_of_maximum[static_cast<size_t>(y)];
+            matched[static_cast<size_t>(x)] = 1;
             changed = true;
           }
     }
@@ -529,13 +608,14 @@ Segmentation segment(const FlowComplex& fc, const Curation& cur, const SegmentPa
       const auto roles = label_side(g, conf, seg.warnings, s == 1 ? "left" : "right");
       const int16_t names[3] = {static_cast<int16_t>(s == 1 ? kLV : kRV), static_cast<int16_t>(s == 1 ? kLA : kRA),
                                 static_cast<int16_t>(s == 1 ? kAO : kPA)};
-      for (size_t a = 0; a < g.atoms.size(); ++a) seg.label_of_maximum[static_cast<size_t>(g.atoms[a])] = names[roles[a]];
+      for (size_t a = 0; a < g.atoms.size(); ++a) seg.label_of_maximum[static_cast<size_t>(g.atoms[a])] = roles[a] == kVein ? int16_t(0) : names[roles[a]];
       for (int16_t l : names) seg.compartments[static_cast<size_t>(l)].confidence = conf;
     }
   }
-  // Assignments for the recipe: every kept atom by its key (grouped by label when written).
+  // Assignments for the recipe: every kept atom by its key (grouped by label when written; kept
+  // atoms in no compartment, the veins, under "none").
   for (size_t m = 0; m < fc.maxima.size(); ++m)
-    if (seg.label_of_maximum[m] > 0) seg.assignments.push_back({fc.maxima[m].center, seg.label_of_maximum[m]});
+    if (kept[m]) seg.assignments.push_back({fc.maxima[m].center, seg.label_of_maximum[m]});
   // Summary.
   const std::vector<int16_t> tl = seg.label_of_tet(fc);
   for (size_t m = 0; m < fc.maxima.size(); ++m) {
@@ -552,6 +632,8 @@ Segmentation segment(const FlowComplex& fc, const Curation& cur, const SegmentPa
         0.5 * norm(cross(walls.vertices[static_cast<size_t>(T[1])] - walls.vertices[static_cast<size_t>(T[0])],
                          walls.vertices[static_cast<size_t>(T[2])] - walls.vertices[static_cast<size_t>(T[0])]));
   }
+  for (size_t m = 0; m < fc.maxima.size(); ++m)
+    if (kept[m] && seg.label_of_maximum[m] == 0) seg.veins_ml += fc.maxima[m].volume / 1000.0;
   double total = 0;
   for (int l = kLV; l <= kPA; ++l) total += seg.compartments[static_cast<size_t>(l)].volume_ml;
   for (int l = kLV; l <= kPA; ++l) {
@@ -587,7 +669,8 @@ LabelMap to_totalsegmentator(const LabelMap& m) {
 nlohmann::json assignments_to_json(const std::vector<PieceAssignment>& a) {
   nlohmann::json j = nlohmann::json::object();
   for (int l = kLV; l <= kPA; ++l) j[std::string(label_name(l))] = nlohmann::json::array();
-  for (const auto& p : a) j[std::string(label_name(p.label))].push_back({p.key.x, p.key.y, p.key.z});
+  j["none"] = nlohmann::json::array();
+  for (const auto& p : a) j[p.label ? std::string(label_name(p.label)) : std::string("none")].push_back({p.key.x, p.key.y, p.key.z});
   return j;
 }
 
