@@ -3,6 +3,7 @@
 #include <fstream>
 
 #include "helpers.h"
+#include "segment/atom_graph.h"
 #include "heartmesh/error.h"
 #include "heartmesh/phantom.h"
 #include "heartmesh/pipeline.h"
@@ -169,4 +170,58 @@ TEST(SegmentRecipe, AssigningAnAtomToNoneRemovesExactlyIt) {
   nlohmann::json written;
   std::ifstream(dir / "b/recipe.json") >> written;
   EXPECT_EQ(written["segment"]["assignments"]["none"].size(), recipe["segment"]["assignments"]["none"].size());
+}
+
+// The vein rule on a hand-made atom graph shaped like the real CT's right heart: RV and RA
+// chambers; a vessel region holding the pulmonary trunk and branches (leaving the RV through an
+// 8.4 mm passage) and the superior vena cava (entering the RA through a 7.1 mm ostium, touching
+// the right pulmonary branch through 8 mm).
+TEST(SegmentVein, AVeinInTheVesselsRegionIsSplitOffAndAnArteryTouchingTheAtriumIsNot) {
+  using namespace segment_detail;
+  const auto make = [](double svc_ostium) {
+    AtomGraph g;
+    const std::vector<double> h{14.4, 18.6, 11.7, 10.6, 9.0, 11.2, 10.8};  // RV RA trunk bifurcation rPA svc svc2
+    for (size_t i = 0; i < h.size(); ++i) {
+      g.atoms.push_back(static_cast<int32_t>(i));
+      g.volume.push_back(1000.0 * h[i]);
+      g.centre.push_back({double(i), 0, 0});
+      g.moment.push_back({});
+      g.h.push_back(h[i]);
+    }
+    g.adj.resize(h.size());
+    g.at.resize(h.size());
+    const auto edge = [&](int a, int b, double w) {
+      g.adj[size_t(a)].push_back({b, w * w});
+      g.adj[size_t(b)].push_back({a, w * w});
+      g.at[size_t(a)].push_back({});
+      g.at[size_t(b)].push_back({});
+    };
+    edge(0, 1, 15.5);          // tricuspid
+    edge(0, 2, 8.4);           // RV outflow into the trunk
+    edge(2, 3, 9.5);           // trunk - bifurcation
+    edge(3, 4, 8.5);           // bifurcation - right PA
+    edge(4, 5, 8.0);           // right PA touches the SVC
+    edge(5, 6, 10.0);          // along the SVC
+    if (svc_ostium > 0) edge(1, 5, svc_ostium);  // SVC into the RA
+    return g;
+  };
+  const std::vector<int8_t> start{kVentricleRole, kAtriumRole, kVesselRole, kVesselRole, kVesselRole, kVesselRole, kVesselRole};
+  {
+    std::vector<int8_t> role = start;
+    split_vein(make(7.1), role);
+    EXPECT_EQ(role, (std::vector<int8_t>{kVentricleRole, kAtriumRole, kVesselRole, kVesselRole, kVesselRole, kVeinRole, kVeinRole}));
+  }
+  {
+    // The same vessel touching the atrium through a narrow contact (2 mm for an 11 mm lumen) is
+    // an artery passing by, not a vein's ostium: nothing changes.
+    std::vector<int8_t> role = start;
+    split_vein(make(2.0), role);
+    EXPECT_EQ(role, start);
+  }
+  {
+    // A vessel region that does not touch the atrium: nothing changes.
+    std::vector<int8_t> role = start;
+    split_vein(make(0.0), role);
+    EXPECT_EQ(role, start);
+  }
 }

@@ -10,22 +10,11 @@
 #include <cstdlib>
 
 #include "heartmesh/error.h"
+#include "segment/atom_graph.h"
 
 namespace heartmesh {
+using namespace segment_detail;
 namespace {
-
-enum Role { kVentricle = 0, kAtrium = 1, kVessel = 2, kVein = 3 };
-
-/// Weighted undirected graph on the atoms of one side (local ids).
-struct AtomGraph {
-  std::vector<int32_t> atoms;                       // local -> maximum id
-  std::vector<double> volume;                       // mm³
-  std::vector<Vec3> centre;                         // maximum centres
-  std::vector<Mat3> moment;                         // second moments of the stable manifolds
-  std::vector<double> h;                            // distance-function value at the maximum (mm)
-  std::vector<std::vector<std::pair<int32_t, double>>> adj;  // (neighbour, weight = h²)
-  std::vector<std::vector<Vec3>> at;                         // saddle position per adjacency
-};
 
 AtomGraph side_graph(const FlowComplex& fc, const std::vector<char>& in_side) {
   AtomGraph g;
@@ -199,23 +188,23 @@ AtomGraph subgraph(const AtomGraph& g, const std::vector<char>& keep, std::vecto
 /// right atrium and touches the right pulmonary artery more widely than it opens into the atrium,
 /// so it joins the PA), it is split by seeded clustering between its atom with the widest passage
 /// into the atrium and its atom with the widest passage into the ventricle. The atrium's part is
-/// a vein (role kVein: no compartment) when it opens into the atrium through a real ostium (at
+/// a vein (role kVeinRole: no compartment) when it opens into the atrium through a real ostium (at
 /// least half its own widest lumen) and more widely than into the ventricle.
-void split_vein(const AtomGraph& g, std::vector<int8_t>& role) {
+void split_vein_impl(const AtomGraph& g, std::vector<int8_t>& role) {
   const size_t n = g.atoms.size();
   int32_t to_a = -1, to_v = -1;
   double wa = 0, wv = 0;
   for (size_t x = 0; x < n; ++x) {
-    if (role[x] != kVessel) continue;
+    if (role[x] != kVesselRole) continue;
     for (const auto& [y, w2] : g.adj[x]) {
       const double w = std::sqrt(w2);
-      if (role[static_cast<size_t>(y)] == kAtrium && w > wa) wa = w, to_a = static_cast<int32_t>(x);
-      if (role[static_cast<size_t>(y)] == kVentricle && w > wv) wv = w, to_v = static_cast<int32_t>(x);
+      if (role[static_cast<size_t>(y)] == kAtriumRole && w > wa) wa = w, to_a = static_cast<int32_t>(x);
+      if (role[static_cast<size_t>(y)] == kVentricleRole && w > wv) wv = w, to_v = static_cast<int32_t>(x);
     }
   }
   if (to_a < 0 || to_v < 0 || to_a == to_v) return;
   std::vector<char> in_vessel(n);
-  for (size_t x = 0; x < n; ++x) in_vessel[x] = role[x] == kVessel;
+  for (size_t x = 0; x < n; ++x) in_vessel[x] = role[x] == kVesselRole;
   std::vector<int32_t> back;
   const AtomGraph vg = subgraph(g, in_vessel, back);
   int32_t sa = -1, sv = -1;
@@ -230,13 +219,13 @@ void split_vein(const AtomGraph& g, std::vector<int8_t>& role) {
     const auto x = static_cast<size_t>(back[i]);
     hmax = std::max(hmax, g.h[x]);
     for (const auto& [y, w2] : g.adj[x]) {
-      if (role[static_cast<size_t>(y)] == kAtrium) into_a = std::max(into_a, std::sqrt(w2));
-      if (role[static_cast<size_t>(y)] == kVentricle) into_v = std::max(into_v, std::sqrt(w2));
+      if (role[static_cast<size_t>(y)] == kAtriumRole) into_a = std::max(into_a, std::sqrt(w2));
+      if (role[static_cast<size_t>(y)] == kVentricleRole) into_v = std::max(into_v, std::sqrt(w2));
     }
   }
   if (into_a < 0.5 * hmax || into_a <= into_v) return;
   for (size_t i = 0; i < back.size(); ++i)
-    if (part[i] == 1) role[static_cast<size_t>(back[i])] = kVein;
+    if (part[i] == 1) role[static_cast<size_t>(back[i])] = kVeinRole;
 }
 
 /// Labels one side: three seeds by prominence, named by patient orientation, then seeded
@@ -249,7 +238,7 @@ std::vector<int8_t> label_side(const AtomGraph& g, double& confidence, std::vect
   const size_t n = g.atoms.size();
   double total = 0;
   for (double v : g.volume) total += v;
-  std::vector<int8_t> out(n, kVentricle);
+  std::vector<int8_t> out(n, kVentricleRole);
   const auto c = [&](int32_t a) { return g.centre[static_cast<size_t>(a)]; };
   // Candidates: lumen cores, i.e. atoms at least half as wide as the side's widest.
   int32_t widest = 0;
@@ -314,9 +303,9 @@ std::vector<int8_t> label_side(const AtomGraph& g, double& confidence, std::vect
         }
       }
     }
-    out[a] = static_cast<int8_t>(r == 0 ? kVentricle : (r == 1 ? kAtrium : kVessel));
+    out[a] = static_cast<int8_t>(r == 0 ? kVentricleRole : (r == 1 ? kAtriumRole : kVesselRole));
   }
-  split_vein(g, out);
+  split_vein_impl(g, out);
   // Confidence from the two valve passages.
   const auto h_of = [&](int32_t a) { return g.h[static_cast<size_t>(a)]; };
   const double va = boundary_width(g, three, 0, 1) / std::min(h_of(seed_v), h_of(seed_a));
@@ -495,6 +484,8 @@ int16_t label_from_name(const std::string& s) {
 
 }  // namespace
 
+void segment_detail::split_vein(const AtomGraph& g, std::vector<int8_t>& role) { split_vein_impl(g, role); }
+
 std::vector<int16_t> Segmentation::label_of_tet(const FlowComplex& fc) const {
   std::vector<int16_t> out(fc.tets.size(), 0);
   for (size_t t = 0; t < fc.tets.size(); ++t) {
@@ -608,7 +599,7 @@ Segmentation segment(const FlowComplex& fc, const Curation& cur, const SegmentPa
       const auto roles = label_side(g, conf, seg.warnings, s == 1 ? "left" : "right");
       const int16_t names[3] = {static_cast<int16_t>(s == 1 ? kLV : kRV), static_cast<int16_t>(s == 1 ? kLA : kRA),
                                 static_cast<int16_t>(s == 1 ? kAO : kPA)};
-      for (size_t a = 0; a < g.atoms.size(); ++a) seg.label_of_maximum[static_cast<size_t>(g.atoms[a])] = roles[a] == kVein ? int16_t(0) : names[roles[a]];
+      for (size_t a = 0; a < g.atoms.size(); ++a) seg.label_of_maximum[static_cast<size_t>(g.atoms[a])] = roles[a] == kVeinRole ? int16_t(0) : names[roles[a]];
       for (int16_t l : names) seg.compartments[static_cast<size_t>(l)].confidence = conf;
     }
   }
