@@ -1,5 +1,7 @@
 #include <gtest/gtest.h>
 
+#include <cstdlib>
+#include <cstring>
 #include <fstream>
 
 #include "helpers.h"
@@ -138,4 +140,44 @@ TEST(VolumeIo, TwoDimensionalImageIsRejected) {
   g.size = {8, 8, 1};
   write_volume(Volume(g, 1.f), dir / "flat.nii.gz");
   EXPECT_THROW(read_volume(dir / "flat.nii.gz"), InvalidInput);
+}
+
+// Scanners often store CT as unsigned 16-bit with a rescale intercept (NIfTI scl_slope /
+// scl_inter): the values read must be the rescaled HU. The header is written byte by byte here,
+// as a scanner's converter would.
+TEST(VolumeIo, NiftiRescaleSlopeAndInterceptAreApplied) {
+  TempDir dir;
+  const int nx = 4, ny = 3, nz = 2;
+  for (const auto [slope, inter] : {std::pair{1.0f, -1024.0f}, std::pair{2.0f, -1000.0f}}) {
+    std::vector<char> h(352, 0);
+    const auto put = [&](size_t at, auto v) { std::memcpy(h.data() + at, &v, sizeof v); };
+    put(0, int32_t(348));
+    const int16_t dim[8] = {3, nx, ny, nz, 1, 1, 1, 1};
+    std::memcpy(h.data() + 40, dim, sizeof dim);
+    put(70, int16_t(512));  // DT_UINT16
+    put(72, int16_t(16));
+    const float pixdim[8] = {1, 0.5f, 0.5f, 1.0f, 0, 0, 0, 0};
+    std::memcpy(h.data() + 76, pixdim, sizeof pixdim);
+    put(108, 352.0f);
+    put(112, slope);
+    put(116, inter);
+    h[123] = 2;  // mm
+    put(252, int16_t(1));  // qform: identity rotation, origin 0
+    std::memcpy(h.data() + 344, "n+1\0", 4);
+    std::vector<uint16_t> data(static_cast<size_t>(nx * ny * nz));
+    for (size_t i = 0; i < data.size(); ++i) data[i] = static_cast<uint16_t>(900 + 50 * i);
+    const auto path = dir / "ct.nii";
+    {
+      std::ofstream os(path, std::ios::binary);
+      os.write(h.data(), static_cast<std::streamsize>(h.size()));
+      os.write(reinterpret_cast<const char*>(data.data()), static_cast<std::streamsize>(2 * data.size()));
+    }
+    ASSERT_EQ(std::system(("gzip -kf " + path.string()).c_str()), 0);  // and the .nii.gz a converter writes
+    for (const auto& file : {path, dir / "ct.nii.gz"}) {
+      const Volume v = read_volume(file);
+      ASSERT_EQ(v.grid.size, (std::array<int64_t, 3>{nx, ny, nz}));
+      EXPECT_DOUBLE_EQ(v.grid.spacing.x, 0.5);
+      for (size_t i = 0; i < data.size(); ++i) ASSERT_FLOAT_EQ(v.data[i], slope * float(data[i]) + inter) << file << " voxel " << i;
+    }
+  }
 }

@@ -78,12 +78,36 @@ uint64_t nifti_offset(const std::string& header) {
   return off >= 348 ? static_cast<uint64_t>(off) : 352;
 }
 
+/// Voxel data bytes a NIfTI-1 header promises, on disk: dim[1..dim[0]] times bitpix / 8 (the
+/// ImageIO's size is in memory, which differs when it rescales integers to float: scl_slope /
+/// scl_inter, common in CT). `fallback` when the header is not NIfTI-1.
+uint64_t nifti_data_bytes(const std::string& header, uint64_t fallback) {
+  if (header.size() < 112) return fallback;
+  int32_t sizeof_hdr;
+  std::memcpy(&sizeof_hdr, header.data(), 4);
+  const bool swap = sizeof_hdr != 348;
+  if (swap && __builtin_bswap32(static_cast<uint32_t>(sizeof_hdr)) != 348) return fallback;
+  const auto i16 = [&](size_t at) {
+    uint16_t v;
+    std::memcpy(&v, header.data() + at, 2);
+    return static_cast<int16_t>(swap ? __builtin_bswap16(v) : v);
+  };
+  const int16_t n = i16(40), bitpix = i16(72);
+  if (n < 1 || n > 7 || bitpix <= 0 || bitpix % 8) return fallback;
+  uint64_t count = 1;
+  for (int a = 1; a <= n; ++a) {
+    const int16_t d = i16(40 + 2 * static_cast<size_t>(a));
+    if (d < 1) return fallback;
+    count *= static_cast<uint64_t>(d);
+  }
+  return count * static_cast<uint64_t>(bitpix / 8);
+}
 }  // namespace
 
 void check_data_complete(const fs::path& path, const std::string& ext, uint64_t expected) {
   if (ext == ".nii") {
     const std::string bytes = read_all(path);
-    const uint64_t need = nifti_offset(bytes) + expected;
+    const uint64_t need = nifti_offset(bytes) + nifti_data_bytes(bytes, expected);
     if (bytes.size() < need)
       truncated(path, std::to_string(bytes.size()) + " bytes, header needs " + std::to_string(need));
   } else if (ext == ".nii.gz") {
@@ -100,7 +124,9 @@ void check_data_complete(const fs::path& path, const std::string& ext, uint64_t 
         uint32_t isize = 0;
         is.seekg(size - 4);
         is.read(reinterpret_cast<char*>(&isize), 4);
-        const uint64_t total = nifti_offset(inflate_prefix(head, 352)) + expected;
+        const std::string header = inflate_prefix(head, 352);
+        expected = nifti_data_bytes(header, expected);
+        const uint64_t total = nifti_offset(header) + expected;
         if (is && isize == static_cast<uint32_t>(total)) return;
       }
     }
