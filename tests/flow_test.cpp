@@ -240,10 +240,10 @@ TEST(Flow, BadInput) {
   EXPECT_THROW(build_flow(no_normals), InvalidInput);
 }
 
-// The stable manifolds, collected in parallel, are the seed's collection backwards along the
+// The stable manifolds are the seed's collection backwards along the
 // flow with higher maxima first (a serial walk written out here), on a surface with many maxima
 // whose manifolds meet; volumes and centroids agree to rounding.
-TEST(Flow, ParallelManifoldsAreTheSerialCollectionHigherMaximaFirst) {
+TEST(Flow, ManifoldsAreTheCollectionBackwardsAlongTheFlowHigherMaximaFirst) {
   const Grid g = box_grid({-24, -16, -16}, {24, 16, 16}, 0.6);
   const SurfaceMesh s = implicit_surface(g, [&](const Vec3& p) {
     return std::min({norm(p - Vec3{-10, 0, 0}) - 9, norm(p - Vec3{9, 2, 1}) - 7, capsule(p, {-10, 0, 0}, {9, 2, 1}, 4),
