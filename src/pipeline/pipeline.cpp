@@ -1,5 +1,6 @@
 #include "heartmesh/pipeline.h"
 
+#include <algorithm>
 #include <chrono>
 #include <fstream>
 #include <limits>
@@ -240,7 +241,20 @@ PipelineResult run_pipeline(const Volume& input, const Recipe& recipe_in, const 
     cp.rho_clean = r.rho_clean;
     cp.rho_split = r.rho_split;
     cp.keep_clusters = r.keep_clusters;
-    Curation cur = curate(fc, cp);
+    // Curation of the chosen components; when they cannot be curated (no blood pool, no left /
+    // right split: the most voluminous component was not the heart's), every component is.
+    const auto curate_chosen = [&] {
+      try {
+        return curate(fc, cp);
+      } catch (const EmptyResult&) {
+        if (std::all_of(chosen.begin(), chosen.end(), [](char c) { return c != 0; })) throw;
+        std::fill(chosen.begin(), chosen.end(), 1);
+        fc = build_flow(chosen_triangles(true), {}, &ft);
+        flow_summary();
+        return curate(fc, cp);
+      }
+    };
+    Curation cur = curate_chosen();
     // A component left out could hold a cluster as large as a kept one: triangulate it too.
     const auto smallest_kept = [&] {
       const size_t k = std::min<size_t>(static_cast<size_t>(std::max(1, cp.keep_clusters)), cur.clean.clusters.size());
@@ -248,8 +262,8 @@ PipelineResult run_pipeline(const Volume& input, const Recipe& recipe_in, const 
     };
     while (widen_components(components, smallest_kept(), chosen)) {
       fc = build_flow(chosen_triangles(true), {}, &ft);
-      cur = curate(fc, cp);
       flow_summary();
+      cur = curate_chosen();
     }
     r.rho_clean = cur.rho_clean;
     r.rho_split = cur.rho_split;
