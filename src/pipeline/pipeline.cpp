@@ -426,16 +426,29 @@ PipelineResult run_pipeline(const Volume& input, const Recipe& recipe_in, const 
     sp.grading_levels = r.grading_levels;
     wall = stuff(interval_field(grid_field(dv.g), 0.0, dv.iso), sp);
     label_mesh(wall, dv, true);
-    write_tet_mesh_formats(wall, out / "wall");
-    const SurfaceMesh wall_boundary = boundary_surface(wall);
-    write_surface(wall_boundary, out / "wall_boundary.vtp");
-    write_surface(wall_boundary, out / "wall_boundary.stl");
-    S["mesh"]["wall"] = quality_json(wall, interval_volume_per_label(dv, 0.0, dv.iso));
+    // The wall's files and quality are written while the blood is stuffed (largely serial
+    // formatting and I/O beside a parallel stage; independent files, each written whole).
+    TetMesh blood;
+    json wall_quality;
+    parallel_invoke(
+        [&] {
+          write_tet_mesh_formats(wall, out / "wall");
+          const SurfaceMesh wall_boundary = boundary_surface(wall);
+          write_surface(wall_boundary, out / "wall_boundary.vtp");
+          write_surface(wall_boundary, out / "wall_boundary.stl");
+          wall_quality = quality_json(wall, interval_volume_per_label(dv, 0.0, dv.iso));
+        },
+        [&] {
+          if (!r.blood_mesh) return;
+          blood = stuff(grid_field(dv.g), sp);
+          label_mesh(blood, dv, false);
+        });
+    S["mesh"]["wall"] = wall_quality;
     if (r.blood_mesh) {
-      TetMesh blood = stuff(grid_field(dv.g), sp);
-      label_mesh(blood, dv, false);
-      write_tet_mesh_formats(blood, out / "blood");
-      S["mesh"]["blood"] = quality_json(blood, interval_volume_per_label(dv, -std::numeric_limits<double>::infinity(), 0.0));
+      json blood_quality;
+      parallel_invoke([&] { write_tet_mesh_formats(blood, out / "blood"); },
+                      [&] { blood_quality = quality_json(blood, interval_volume_per_label(dv, -std::numeric_limits<double>::infinity(), 0.0)); });
+      S["mesh"]["blood"] = blood_quality;
     }
     // Meshes this run does not make must not survive from an earlier run into the same folder.
     for (const auto& [made, name] : {std::pair{r.blood_mesh, "blood"}, std::pair{r.combined_mesh, "heart"}})
