@@ -62,34 +62,44 @@ TEST(SegmentMmwhs, RealAnatomyEveryCompartmentAbove090) {
   expect_all_above(dice(truth, read_label_map(dir / "labels.nii.gz"), from_mmwhs), 0.90, "mmwhs-labels CT");
 }
 
-TEST(SegmentRecipe, EditingOneAssignmentChangesExactlyThatCompartment) {
-  PhantomParams p;
-  p.size = phantom_size("small");
-  const Phantom ph = make_phantom(p);
-  TempDir dir;
-  run_pipeline(ph.ct, Recipe{}, dir / "a", Stage::Segment);
+namespace {
+/// Segments the small phantom into dir/a, moves the first atom listed under `from` to `to` in
+/// its recipe, replays that into dir/b, and checks that exactly voxels of `from_label` became
+/// `to_label` (and some did). Returns the edited recipe.
+nlohmann::json move_one_atom(const TempDir& dir, const Volume& ct, const char* from, const char* to, int16_t from_label, int16_t to_label) {
+  run_pipeline(ct, Recipe{}, dir / "a", Stage::Segment);
   nlohmann::json recipe;
   std::ifstream(dir / "a/recipe.json") >> recipe;
-  // Move the first LA atom to LV.
-  auto& la = recipe["segment"]["assignments"]["LA"];
-  ASSERT_FALSE(la.empty());
-  const auto moved = la[0];
-  recipe["segment"]["assignments"]["LV"].push_back(moved);
-  la.erase(la.begin());
+  auto& list = recipe["segment"]["assignments"][from];
+  EXPECT_FALSE(list.empty());
+  if (list.empty()) return recipe;
+  recipe["segment"]["assignments"][to].push_back(list[0]);
+  list.erase(list.begin());
   std::ofstream(dir / "edited.json") << recipe.dump(1);
-  run_pipeline(ph.ct, Recipe::load(dir / "edited.json"), dir / "b", Stage::Segment);
+  run_pipeline(ct, Recipe::load(dir / "edited.json"), dir / "b", Stage::Segment);
   const LabelMap a = read_label_map(dir / "a/labels.nii.gz"), b = read_label_map(dir / "b/labels.nii.gz");
   int64_t changed = 0;
   for (size_t i = 0; i < a.data.size(); ++i) {
     if (a.data[i] == b.data[i]) continue;
     ++changed;
-    ASSERT_EQ(a.data[i], kLA);
-    ASSERT_EQ(b.data[i], kLV);
+    EXPECT_EQ(a.data[i], from_label);
+    EXPECT_EQ(b.data[i], to_label);
+    if (a.data[i] != from_label || b.data[i] != to_label) break;
   }
   EXPECT_GT(changed, 0);
+  return recipe;
+}
+}  // namespace
+
+TEST(SegmentRecipe, EditingOneAssignmentChangesExactlyThatCompartment) {
+  PhantomParams p;
+  p.size = phantom_size("small");
+  const Phantom ph = make_phantom(p);
+  TempDir dir;
+  move_one_atom(dir, ph.ct, "LA", "LV", kLA, kLV);
   // Replaying the unedited recipe gives identical files.
   run_pipeline(ph.ct, Recipe::load(dir / "a/recipe.json"), dir / "c", Stage::Segment);
-  EXPECT_EQ(read_label_map(dir / "c/labels.nii.gz").data, a.data);
+  EXPECT_EQ(read_label_map(dir / "c/labels.nii.gz").data, read_label_map(dir / "a/labels.nii.gz").data);
 }
 
 TEST(SegmentRecipe, ImpossibleAssignmentsAreErrors) {
@@ -147,25 +157,7 @@ TEST(SegmentRecipe, AssigningAnAtomToNoneRemovesExactlyIt) {
   p.size = phantom_size("small");
   const Phantom ph = make_phantom(p);
   TempDir dir;
-  run_pipeline(ph.ct, Recipe{}, dir / "a", Stage::Segment);
-  nlohmann::json recipe;
-  std::ifstream(dir / "a/recipe.json") >> recipe;
-  ASSERT_TRUE(recipe["segment"]["assignments"].contains("none"));
-  auto& pa = recipe["segment"]["assignments"]["PA"];
-  ASSERT_FALSE(pa.empty());
-  recipe["segment"]["assignments"]["none"].push_back(pa[0]);
-  pa.erase(pa.begin());
-  std::ofstream(dir / "edited.json") << recipe.dump(1);
-  run_pipeline(ph.ct, Recipe::load(dir / "edited.json"), dir / "b", Stage::Segment);
-  const LabelMap a = read_label_map(dir / "a/labels.nii.gz"), b = read_label_map(dir / "b/labels.nii.gz");
-  int64_t changed = 0;
-  for (size_t i = 0; i < a.data.size(); ++i) {
-    if (a.data[i] == b.data[i]) continue;
-    ++changed;
-    ASSERT_EQ(a.data[i], kPA);
-    ASSERT_EQ(b.data[i], 0);
-  }
-  EXPECT_GT(changed, 0);
+  const nlohmann::json recipe = move_one_atom(dir, ph.ct, "PA", "none", kPA, 0);
   // The edited recipe written back keeps the atom under "none".
   nlohmann::json written;
   std::ifstream(dir / "b/recipe.json") >> written;
