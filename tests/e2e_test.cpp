@@ -181,6 +181,13 @@ TEST_F(EndToEnd, ReplayingTheRecipeGivesIdenticalFilesAndFromOffsetRerunsOnlyLat
   ASSERT_EQ(r.exit_code, 0) << r.output;
   for (const char* f : {"labels.nii.gz", "distance.nii.gz", "wall.msh", "compartments.ply"})
     EXPECT_EQ(slurp(out(f)), slurp(*dir_ / ("again/" + std::string(f)))) << f;
+  // The summary and the report say the names came from the recipe (no confidence computed).
+  nlohmann::json first, replayed;
+  std::ifstream(out("summary.json")) >> first;
+  std::ifstream(*dir_ / "again/summary.json") >> replayed;
+  EXPECT_EQ(first["segmentation"]["naming"], "automatic");
+  EXPECT_EQ(replayed["segmentation"]["naming"], "recipe");
+  EXPECT_NE(slurp(*dir_ / "again/report.html").find("from the recipe"), std::string::npos);
   // A changed weight from the offset stage on: segmentation files untouched, the wall changes.
   const auto labels_time = std::filesystem::last_write_time(*dir_ / "again/labels.nii.gz");
   const std::string wall_before = slurp(*dir_ / "again/wall.msh");

@@ -382,10 +382,15 @@ void write_report(const ReportInputs& in, const fs::path& html) {
     body << svg_bars("plot_timing", "seconds per stage", names, vals, {}, {}, "s");
   }
   body << "</div><h2>Summary</h2><table><tr><th>compartment</th><th>volume (mL)</th><th>inner-wall area (cm²)</th><th>naming confidence</th></tr>";
-  if (S.contains("segmentation"))
+  if (S.contains("segmentation")) {
+    const bool replayed = S["segmentation"].value("naming", "automatic") == "recipe";
     for (const auto& [k, v] : S["segmentation"]["compartments"].items())
       body << "<tr><td>" << k << "</td><td>" << std::to_string(v["volume_ml"].get<double>()).substr(0, 6) << "</td><td>"
-           << std::to_string(v["area_mm2"].get<double>() / 100).substr(0, 6) << "</td><td>" << std::to_string(v["confidence"].get<double>()).substr(0, 4) << "</td></tr>";
+           << std::to_string(v["area_mm2"].get<double>() / 100).substr(0, 6) << "</td><td>"
+           << (replayed ? std::string("from the recipe") : std::to_string(v["confidence"].get<double>()).substr(0, 4)) << "</td></tr>";
+    if (S["segmentation"].contains("veins_ml") && S["segmentation"]["veins_ml"].get<double>() > 0)
+      body << "<tr><td>veins (no compartment)</td><td>" << std::to_string(S["segmentation"]["veins_ml"].get<double>()).substr(0, 6) << "</td><td></td><td></td></tr>";
+  }
   body << "</table>";
   if (S.contains("segmentation") && !S["segmentation"]["warnings"].empty()) {
     body << "<p class=\"warn\">Warnings:</p><ul>";

@@ -500,6 +500,7 @@ Segmentation segment(const FlowComplex& fc, const Curation& cur, const SegmentPa
   seg.label_of_maximum.assign(fc.maxima.size(), 0);
   std::vector<char> kept(fc.maxima.size(), 0);
   for (size_t m = 0; m < fc.maxima.size(); ++m) kept[m] = cur.part[m] > 0;
+  seg.from_recipe = params.assignments.has_value();
   if (params.assignments) {
     // Match every kept atom to the assignment key nearest its centre (within 0.05 mm: the same
     // scan read back through a file may move centres by float rounding). Atoms left unmatched
