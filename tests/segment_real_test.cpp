@@ -34,11 +34,11 @@ TEST(SegmentRealCt, GreatVesselsMatchTheReferencesAndChambersLieInTheHeart) {
               100 * chambers_inside);
   // The goals of issue 4 are not reached yet (see docs/DESIGN.md, "Segmentation", and the issue
   // notes: the PA trunk goes with the RV outflow tract, the reference aorta holds the
-  // dissection's dark false lumen, pulmonary veins and arch branches stay attached). These guard
+  // dissection's dark false lumen, pulmonary vein confluences and arch branches stay attached). These guard
   // what is reached (PA 0.79 since the SVC is recognised as a vein): do not lower them.
   EXPECT_GE(dice_ao, 0.72);
   EXPECT_GE(dice_pa, 0.77);
-  EXPECT_GE(chambers_inside, 0.88);
+  EXPECT_GE(chambers_inside, 0.92);  // 0.928 since veins hanging off the atria are cut off
 
   // The same scan with i and j reversed (RAS-style voxel order) gives the same compartments.
   Volume flipped(ct.grid);

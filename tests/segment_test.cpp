@@ -217,3 +217,38 @@ TEST(SegmentVein, AVeinInTheVesselsRegionIsSplitOffAndAnArteryTouchingTheAtriumI
     EXPECT_EQ(role, start);
   }
 }
+
+// Veins hanging off the atrium: a pulmonary vein (7 mm lumen) joined to a 20 mm atrial body
+// through a 5 mm passage (narrower than a third of 20 mm) leaves the atrium; an appendage-like
+// pouch joined through 9 mm, and the atrium's own sub-lumens joined widely, stay.
+TEST(SegmentVein, TubesHangingOffTheAtriumThroughNarrowPassagesAreVeins) {
+  using namespace segment_detail;
+  AtomGraph g;
+  const std::vector<double> h{20, 18, 7, 6.5, 9};  // body, body, vein, vein further out, pouch
+  for (size_t i = 0; i < h.size(); ++i) {
+    g.atoms.push_back(static_cast<int32_t>(i));
+    g.volume.push_back(1000.0 * h[i]);
+    g.centre.push_back({double(i), 0, 0});
+    g.moment.push_back({});
+    g.h.push_back(h[i]);
+  }
+  g.adj.resize(h.size());
+  g.at.resize(h.size());
+  const auto edge = [&](int a, int b, double w) {
+    g.adj[size_t(a)].push_back({b, w * w});
+    g.adj[size_t(b)].push_back({a, w * w});
+    g.at[size_t(a)].push_back({});
+    g.at[size_t(b)].push_back({});
+  };
+  edge(0, 1, 16);   // within the body
+  edge(1, 2, 5);    // vein ostium
+  edge(2, 3, 6);    // along the vein
+  edge(0, 4, 9);    // the pouch's neck
+  std::vector<int8_t> role(h.size(), kAtriumRole);
+  split_atrial_vein(g, role);
+  EXPECT_EQ(role, (std::vector<int8_t>{kAtriumRole, kAtriumRole, kVeinRole, kVeinRole, kAtriumRole}));
+  // Other roles are left alone.
+  std::vector<int8_t> other(h.size(), kVentricleRole);
+  split_atrial_vein(g, other);
+  EXPECT_EQ(other, std::vector<int8_t>(h.size(), kVentricleRole));
+}

@@ -11,9 +11,11 @@
 //  3. names by patient orientation (LPS from the direction cosines, so voxel order does not
 //     matter): the vessel is the most superior-anterior seed (max z - y), the ventricle the more
 //     inferior-anterior of the other two (min z + y);
-//  4. a vein in the vessel's region: where that region opens into both the atrium and the
-//     ventricle, the part that opens into the atrium (through an ostium at least half its own
-//     width, wider than into the ventricle) is a vein and belongs to no compartment.
+//  4. veins belong to no compartment: in the vessel's region, where it opens into both the
+//     atrium and the ventricle, the part that opens into the atrium (through an ostium at least
+//     half its own width, wider than into the ventricle); in the atrium's region, the lumens
+//     joined to its body only through passages narrower than a third of its widest lumen (the
+//     merge rule at rho = 3).
 // docs/DESIGN.md ("Segmentation") has the measurements and the known failure on the real CT.
 // Every atom's compartment is written to the recipe's assignment list and can be edited.
 #pragma once

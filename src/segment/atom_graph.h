@@ -29,5 +29,8 @@ struct AtomGraph {
 /// widest passage into the ventricle, gets role kVeinRole when it opens into the atrium through an
 /// ostium at least half its own widest lumen and more widely than into the ventricle.
 void split_vein(const AtomGraph& g, std::vector<int8_t>& role);
+/// Veins hanging off the atrium (segment.h, step 4): within the atoms with role kAtriumRole, the
+/// clusters of the merge rule at rho = 3 that do not hold the widest lumen get role kVeinRole.
+void split_atrial_vein(const AtomGraph& g, std::vector<int8_t>& role);
 
 }  // namespace heartmesh::segment_detail

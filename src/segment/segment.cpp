@@ -228,6 +228,46 @@ void split_vein_impl(const AtomGraph& g, std::vector<int8_t>& role) {
     if (part[i] == 1) role[static_cast<size_t>(back[i])] = kVeinRole;
 }
 
+/// Veins hanging off the atrium (pulmonary veins, venae cavae): within the atrium's region, the
+/// clusters of the merge rule at rho = 3 (the low end of the seed's 3-5 for re-merging
+/// compartments) that do not hold its widest lumen: lumens joined to the atrium's body only
+/// through passages narrower than a third of its widest lumen.
+void split_atrial_veins(const AtomGraph& g, std::vector<int8_t>& role) {
+  constexpr double rho = 3.0;
+  const size_t n = g.atoms.size();
+  std::vector<char> in_a(n);
+  for (size_t x = 0; x < n; ++x) in_a[x] = role[x] == kAtriumRole;
+  std::vector<int32_t> back;
+  const AtomGraph ag = subgraph(g, in_a, back);
+  const size_t m = back.size();
+  if (m == 0) return;
+  std::vector<int32_t> parent(m);
+  std::iota(parent.begin(), parent.end(), 0);
+  std::vector<double> hmax(ag.h);
+  const auto find = [&](int32_t x) {
+    while (parent[static_cast<size_t>(x)] != x) x = parent[static_cast<size_t>(x)] = parent[static_cast<size_t>(parent[static_cast<size_t>(x)])];
+    return x;
+  };
+  struct E { double h; int32_t a, b; };
+  std::vector<E> edges;
+  for (size_t a = 0; a < m; ++a)
+    for (const auto& [b, w] : ag.adj[a])
+      if (static_cast<int32_t>(a) < b) edges.push_back({std::sqrt(w), static_cast<int32_t>(a), b});
+  std::sort(edges.begin(), edges.end(), [](const E& x, const E& y) { return x.h != y.h ? x.h > y.h : std::tie(x.a, x.b) < std::tie(y.a, y.b); });
+  for (const E& e : edges) {
+    const int32_t ra = find(e.a), rb = find(e.b);
+    if (ra == rb || !should_merge(hmax[static_cast<size_t>(ra)], hmax[static_cast<size_t>(rb)], e.h, rho)) continue;
+    parent[static_cast<size_t>(std::max(ra, rb))] = std::min(ra, rb);
+    hmax[static_cast<size_t>(std::min(ra, rb))] = std::max(hmax[static_cast<size_t>(ra)], hmax[static_cast<size_t>(rb)]);
+  }
+  int32_t widest = 0;
+  for (size_t i = 1; i < m; ++i)
+    if (ag.h[i] > ag.h[static_cast<size_t>(widest)]) widest = static_cast<int32_t>(i);
+  const int32_t main = find(widest);
+  for (size_t i = 0; i < m; ++i)
+    if (find(static_cast<int32_t>(i)) != main) role[static_cast<size_t>(back[i])] = kVeinRole;
+}
+
 /// Labels one side: three seeds by prominence, named by patient orientation, then seeded
 /// watershed. The first seed is the side's widest atom; each next one is the atom (at least half
 /// as wide) with the largest prominence h / b, b = the narrowest passage on its widest path to the
@@ -306,6 +346,7 @@ std::vector<int8_t> label_side(const AtomGraph& g, double& confidence, std::vect
     out[a] = static_cast<int8_t>(r == 0 ? kVentricleRole : (r == 1 ? kAtriumRole : kVesselRole));
   }
   split_vein_impl(g, out);
+  split_atrial_veins(g, out);
   // Confidence from the two valve passages.
   const auto h_of = [&](int32_t a) { return g.h[static_cast<size_t>(a)]; };
   const double va = boundary_width(g, three, 0, 1) / std::min(h_of(seed_v), h_of(seed_a));
@@ -485,6 +526,7 @@ int16_t label_from_name(const std::string& s) {
 }  // namespace
 
 void segment_detail::split_vein(const AtomGraph& g, std::vector<int8_t>& role) { split_vein_impl(g, role); }
+void segment_detail::split_atrial_vein(const AtomGraph& g, std::vector<int8_t>& role) { split_atrial_veins(g, role); }
 
 std::vector<int16_t> Segmentation::label_of_tet(const FlowComplex& fc) const {
   std::vector<int16_t> out(fc.tets.size(), 0);
