@@ -95,21 +95,9 @@ int main(int argc, char** argv) {
       n += L.data[i] > 0;
       inside += L.data[i] > 0 && to_ref[i] <= 3.0 + 1e-9;
     }
-    int64_t bright = 0, covered = 0;
-    const Grid& hg = heart.grid;
-    for (int64_t k = 0; k < hg.size[2]; ++k)
-      for (int64_t j = 0; j < hg.size[1]; ++j)
-        for (int64_t i = 0; i < hg.size[0]; ++i) {
-          if (!heart.at(i, j, k)) continue;
-          const Vec3 q = g.to_index(hg.to_physical({double(i), double(j), double(k)}));
-          const int64_t x = std::lround(q.x), y = std::lround(q.y), z = std::lround(q.z);
-          if (x < 0 || y < 0 || z < 0 || x >= g.size[0] || y >= g.size[1] || z >= g.size[2]) continue;
-          if (in.at(x, y, z) <= 200) continue;
-          ++bright;
-          covered += L.at(x, y, z) > 0;
-        }
+    const double coverage = test::bright_coverage(in, L, heart, 200);
     std::printf("r %.1f: removed %.1f mL, kept %.1f mL, inside %.1f %%, coverage %.1f %%, AO %.3f PA %.3f chambers-in-heart %.1f %%\n", r, removed / 1000,
-                double(n) * g.voxel_volume() / 1000, 100.0 * double(inside) / double(n), 100.0 * double(covered) / double(bright),
+                double(n) * g.voxel_volume() / 1000, 100.0 * double(inside) / double(n), 100.0 * coverage,
                 test::dice_on_reference_grid(L, kAO, aorta, w_ao), test::dice_on_reference_grid(L, kPA, pa, w_pa), 100.0 * test::share_inside(L, kLV, kRA, heart));
     for (int l = kLV; l <= kPA; ++l) std::printf("   %s in heart %.3f", std::string(label_name(l)).c_str(), test::share_inside(L, l, l, heart));
     std::printf("\n");

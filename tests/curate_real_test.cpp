@@ -39,21 +39,7 @@ TEST(CurateRealCt, DiscardsClutterAndKeepsTheHeartBloodPool) {
   }
   const double inside = double(kept_inside) / double(kept_n);
   // Coverage: reference heart voxels brighter than 200 HU that the kept blood pool holds.
-  int64_t bright = 0, covered = 0;
-  const Grid& hg = heart.grid;
-  for (int64_t k = 0; k < hg.size[2]; ++k)
-    for (int64_t j = 0; j < hg.size[1]; ++j)
-      for (int64_t i = 0; i < hg.size[0]; ++i) {
-        if (!heart.at(i, j, k)) continue;
-        const Vec3 p = hg.to_physical({double(i), double(j), double(k)});
-        const Vec3 q = g.to_index(p);
-        const int64_t a = std::lround(q.x), b = std::lround(q.y), c = std::lround(q.z);
-        if (a < 0 || b < 0 || c < 0 || a >= g.size[0] || b >= g.size[1] || c >= g.size[2]) continue;
-        if (ct.at(a, b, c) <= 200) continue;
-        ++bright;
-        covered += kept.at(a, b, c) > 0;
-      }
-  const double coverage = double(covered) / double(bright);
+  const double coverage = bright_coverage(ct, kept, heart, 200);
   std::printf("kept %.1f mL, %.1f %% inside the dilated references, covers %.1f %% of heart voxels > 200 HU\n",
               double(kept_n) * g.voxel_volume() / 1000, 100 * inside, 100 * coverage);
   // Issue 3 asks for >= 95 % inside; the automatic rho_clean (final-plateau rule) reaches 90 % on

@@ -122,6 +122,25 @@ inline std::vector<char> within_of(const Grid& grid, const LabelMap& mask, const
   return out;
 }
 
+/// Share of the reference heart's voxels brighter than `hu` in the CT (sampled at the nearest CT
+/// voxel) that `kept` (on the CT's grid) holds: issue 3's coverage of the blood pool.
+inline double bright_coverage(const Volume& ct, const LabelMap& kept, const LabelMap& heart, double hu = 200) {
+  int64_t bright = 0, covered = 0;
+  const Grid &hg = heart.grid, &g = ct.grid;
+  for (int64_t k = 0; k < hg.size[2]; ++k)
+    for (int64_t j = 0; j < hg.size[1]; ++j)
+      for (int64_t i = 0; i < hg.size[0]; ++i) {
+        if (!heart.at(i, j, k)) continue;
+        const Vec3 q = g.to_index(hg.to_physical({double(i), double(j), double(k)}));
+        const int64_t a = std::lround(q.x), b = std::lround(q.y), c = std::lround(q.z);
+        if (a < 0 || b < 0 || c < 0 || a >= g.size[0] || b >= g.size[1] || c >= g.size[2]) continue;
+        if (ct.at(a, b, c) <= hu) continue;
+        ++bright;
+        covered += kept.at(a, b, c) > 0;
+      }
+  return bright > 0 ? double(covered) / double(bright) : 0.0;
+}
+
 /// Share of the voxels of `labels` with a value in [lo, hi] whose centres fall on a nonzero voxel
 /// of `mask` (any grid; nearest voxel).
 inline double share_inside(const LabelMap& labels, int16_t lo, int16_t hi, const LabelMap& mask) {

@@ -1,6 +1,7 @@
 #include <gtest/gtest.h>
 
 #include <fstream>
+#include <tuple>
 
 #include "helpers.h"
 #include "segment/atom_graph.h"
@@ -164,6 +165,30 @@ TEST(SegmentRecipe, AssigningAnAtomToNoneRemovesExactlyIt) {
   EXPECT_EQ(written["segment"]["assignments"]["none"].size(), recipe["segment"]["assignments"]["none"].size());
 }
 
+namespace {
+/// A hand-made atom graph: lumens of widths `h` (mm, volume 1 mL per mm), joined by passages
+/// (atom, atom, width in mm).
+segment_detail::AtomGraph atom_graph(const std::vector<double>& h, const std::vector<std::tuple<int, int, double>>& passages) {
+  segment_detail::AtomGraph g;
+  for (size_t i = 0; i < h.size(); ++i) {
+    g.atoms.push_back(static_cast<int32_t>(i));
+    g.volume.push_back(1000.0 * h[i]);
+    g.centre.push_back({double(i), 0, 0});
+    g.moment.push_back({});
+    g.h.push_back(h[i]);
+  }
+  g.adj.resize(h.size());
+  g.at.resize(h.size());
+  for (const auto& [a, b, w] : passages) {
+    g.adj[size_t(a)].push_back({b, w * w});
+    g.adj[size_t(b)].push_back({a, w * w});
+    g.at[size_t(a)].push_back({});
+    g.at[size_t(b)].push_back({});
+  }
+  return g;
+}
+}  // namespace
+
 // The vein rule on a hand-made atom graph shaped like the real CT's right heart: RV and RA
 // chambers; a vessel region holding the pulmonary trunk and branches (leaving the RV through an
 // 8.4 mm passage) and the superior vena cava (entering the RA through a 7.1 mm ostium, touching
@@ -171,31 +196,15 @@ TEST(SegmentRecipe, AssigningAnAtomToNoneRemovesExactlyIt) {
 TEST(SegmentVein, AVeinInTheVesselsRegionIsSplitOffAndAnArteryTouchingTheAtriumIsNot) {
   using namespace segment_detail;
   const auto make = [](double svc_ostium) {
-    AtomGraph g;
-    const std::vector<double> h{14.4, 18.6, 11.7, 10.6, 9.0, 11.2, 10.8};  // RV RA trunk bifurcation rPA svc svc2
-    for (size_t i = 0; i < h.size(); ++i) {
-      g.atoms.push_back(static_cast<int32_t>(i));
-      g.volume.push_back(1000.0 * h[i]);
-      g.centre.push_back({double(i), 0, 0});
-      g.moment.push_back({});
-      g.h.push_back(h[i]);
-    }
-    g.adj.resize(h.size());
-    g.at.resize(h.size());
-    const auto edge = [&](int a, int b, double w) {
-      g.adj[size_t(a)].push_back({b, w * w});
-      g.adj[size_t(b)].push_back({a, w * w});
-      g.at[size_t(a)].push_back({});
-      g.at[size_t(b)].push_back({});
-    };
-    edge(0, 1, 15.5);          // tricuspid
-    edge(0, 2, 8.4);           // RV outflow into the trunk
-    edge(2, 3, 9.5);           // trunk - bifurcation
-    edge(3, 4, 8.5);           // bifurcation - right PA
-    edge(4, 5, 8.0);           // right PA touches the SVC
-    edge(5, 6, 10.0);          // along the SVC
-    if (svc_ostium > 0) edge(1, 5, svc_ostium);  // SVC into the RA
-    return g;
+    // RV RA trunk bifurcation rPA svc svc2
+    std::vector<std::tuple<int, int, double>> p{{0, 1, 15.5},   // tricuspid
+                                                {0, 2, 8.4},    // RV outflow into the trunk
+                                                {2, 3, 9.5},    // trunk - bifurcation
+                                                {3, 4, 8.5},    // bifurcation - right PA
+                                                {4, 5, 8.0},    // right PA touches the SVC
+                                                {5, 6, 10.0}};  // along the SVC
+    if (svc_ostium > 0) p.push_back({1, 5, svc_ostium});        // SVC into the RA
+    return atom_graph({14.4, 18.6, 11.7, 10.6, 9.0, 11.2, 10.8}, p);
   };
   const std::vector<int8_t> start{kVentricleRole, kAtriumRole, kVesselRole, kVesselRole, kVesselRole, kVesselRole, kVesselRole};
   {
@@ -223,27 +232,11 @@ TEST(SegmentVein, AVeinInTheVesselsRegionIsSplitOffAndAnArteryTouchingTheAtriumI
 // pouch joined through 9 mm, and the atrium's own sub-lumens joined widely, stay.
 TEST(SegmentVein, TubesHangingOffTheAtriumThroughNarrowPassagesAreVeins) {
   using namespace segment_detail;
-  AtomGraph g;
   const std::vector<double> h{20, 18, 7, 6.5, 9};  // body, body, vein, vein further out, pouch
-  for (size_t i = 0; i < h.size(); ++i) {
-    g.atoms.push_back(static_cast<int32_t>(i));
-    g.volume.push_back(1000.0 * h[i]);
-    g.centre.push_back({double(i), 0, 0});
-    g.moment.push_back({});
-    g.h.push_back(h[i]);
-  }
-  g.adj.resize(h.size());
-  g.at.resize(h.size());
-  const auto edge = [&](int a, int b, double w) {
-    g.adj[size_t(a)].push_back({b, w * w});
-    g.adj[size_t(b)].push_back({a, w * w});
-    g.at[size_t(a)].push_back({});
-    g.at[size_t(b)].push_back({});
-  };
-  edge(0, 1, 16);   // within the body
-  edge(1, 2, 5);    // vein ostium
-  edge(2, 3, 6);    // along the vein
-  edge(0, 4, 9);    // the pouch's neck
+  const AtomGraph g = atom_graph(h, {{0, 1, 16},    // within the body
+                                     {1, 2, 5},     // vein ostium
+                                     {2, 3, 6},     // along the vein
+                                     {0, 4, 9}});   // the pouch's neck
   std::vector<int8_t> role(h.size(), kAtriumRole);
   split_atrial_vein(g, role);
   EXPECT_EQ(role, (std::vector<int8_t>{kAtriumRole, kAtriumRole, kVeinRole, kVeinRole, kAtriumRole}));

@@ -41,6 +41,21 @@ AtomGraph side_graph(const FlowComplex& fc, const std::vector<char>& in_side) {
   return g;
 }
 
+/// A passage between two atoms: the saddle's width (mm) and the atoms (a < b).
+struct Passage {
+  double h;
+  int32_t a, b;
+};
+/// Every passage of `g` once, widest first (ties by atoms): the order all merging walks use.
+std::vector<Passage> passages_widest_first(const AtomGraph& g) {
+  std::vector<Passage> edges;
+  for (size_t a = 0; a < g.atoms.size(); ++a)
+    for (const auto& [b, w] : g.adj[a])
+      if (static_cast<int32_t>(a) < b) edges.push_back({std::sqrt(w), static_cast<int32_t>(a), b});
+  std::sort(edges.begin(), edges.end(), [](const Passage& x, const Passage& y) { return x.h != y.h ? x.h > y.h : std::tie(x.a, x.b) < std::tie(y.a, y.b); });
+  return edges;
+}
+
 /// Seeded clustering on the saddle graph with the merge rule: rho rises from 1 in 2 % steps and
 /// at each rho clusters merge by decreasing saddle value when should_merge() allows it, except
 /// two clusters holding different seeds. Each atom ends with the seed its cluster reached first;
@@ -65,18 +80,10 @@ std::vector<int32_t> watershed_groups(const AtomGraph& g, const std::vector<std:
     }
     label[static_cast<size_t>(root)] = static_cast<int32_t>(s);
   }
-  struct E {
-    double h;
-    int32_t a, b;
-  };
-  std::vector<E> edges;
-  for (size_t a = 0; a < n; ++a)
-    for (const auto& [b, w] : g.adj[a])
-      if (static_cast<int32_t>(a) < b) edges.push_back({std::sqrt(w), static_cast<int32_t>(a), b});
-  std::sort(edges.begin(), edges.end(), [](const E& x, const E& y) { return x.h != y.h ? x.h > y.h : std::tie(x.a, x.b) < std::tie(y.a, y.b); });
+  const std::vector<Passage> edges = passages_widest_first(g);
   for (double rho = 1.0; rho < 50.0; rho *= 1.02) {
     bool any = false;
-    for (const E& e : edges) {
+    for (const Passage& e : edges) {
       const int32_t ra = find(e.a), rb = find(e.b);
       if (ra == rb || !should_merge(hmax[static_cast<size_t>(ra)], hmax[static_cast<size_t>(rb)], e.h, rho)) continue;
       const int32_t la = label[static_cast<size_t>(ra)], lb = label[static_cast<size_t>(rb)];
@@ -119,21 +126,12 @@ std::vector<double> bottleneck_to(const AtomGraph& g, const std::vector<int32_t>
     while (parent[static_cast<size_t>(x)] != x) x = parent[static_cast<size_t>(x)] = parent[static_cast<size_t>(parent[static_cast<size_t>(x)])];
     return x;
   };
-  struct E {
-    double w;
-    int32_t a, b;
-  };
-  std::vector<E> edges;
-  for (size_t a = 0; a < n; ++a)
-    for (const auto& [b, w] : g.adj[a])
-      if (static_cast<int32_t>(a) < b) edges.push_back({std::sqrt(w), static_cast<int32_t>(a), b});
-  std::sort(edges.begin(), edges.end(), [](const E& x, const E& y) { return x.w != y.w ? x.w > y.w : std::tie(x.a, x.b) < std::tie(y.a, y.b); });
-  for (const E& e : edges) {
+  for (const Passage& e : passages_widest_first(g)) {
     int32_t ra = find(e.a), rb = find(e.b);
     if (ra == rb) continue;
     const bool sa = seeded[static_cast<size_t>(ra)], sb = seeded[static_cast<size_t>(rb)];
     if (sa != sb)
-      for (int32_t x : members[static_cast<size_t>(sa ? rb : ra)]) out[static_cast<size_t>(x)] = e.w;
+      for (int32_t x : members[static_cast<size_t>(sa ? rb : ra)]) out[static_cast<size_t>(x)] = e.h;
     if (members[static_cast<size_t>(ra)].size() < members[static_cast<size_t>(rb)].size()) std::swap(ra, rb);
     parent[static_cast<size_t>(rb)] = ra;
     members[static_cast<size_t>(ra)].insert(members[static_cast<size_t>(ra)].end(), members[static_cast<size_t>(rb)].begin(),
@@ -183,6 +181,8 @@ AtomGraph subgraph(const AtomGraph& g, const std::vector<char>& keep, std::vecto
   return s;
 }
 
+}  // namespace
+
 /// A vein inside the vessel region. Veins open into the atrium, the great artery leaves the
 /// ventricle; when the vessel region opens into both (real CT: the superior vena cava enters the
 /// right atrium and touches the right pulmonary artery more widely than it opens into the atrium,
@@ -190,7 +190,7 @@ AtomGraph subgraph(const AtomGraph& g, const std::vector<char>& keep, std::vecto
 /// into the atrium and its atom with the widest passage into the ventricle. The atrium's part is
 /// a vein (role kVeinRole: no compartment) when it opens into the atrium through a real ostium (at
 /// least half its own widest lumen) and more widely than into the ventricle.
-void split_vein_impl(const AtomGraph& g, std::vector<int8_t>& role) {
+void segment_detail::split_vein(const AtomGraph& g, std::vector<int8_t>& role) {
   const size_t n = g.atoms.size();
   int32_t to_a = -1, to_v = -1;
   double wa = 0, wv = 0;
@@ -232,7 +232,7 @@ void split_vein_impl(const AtomGraph& g, std::vector<int8_t>& role) {
 /// clusters of the merge rule at rho = 3 (the low end of the seed's 3-5 for re-merging
 /// compartments) that do not hold its widest lumen: lumens joined to the atrium's body only
 /// through passages narrower than a third of its widest lumen.
-void split_atrial_veins(const AtomGraph& g, std::vector<int8_t>& role) {
+void segment_detail::split_atrial_vein(const AtomGraph& g, std::vector<int8_t>& role) {
   constexpr double rho = 3.0;
   const size_t n = g.atoms.size();
   std::vector<char> in_a(n);
@@ -248,13 +248,7 @@ void split_atrial_veins(const AtomGraph& g, std::vector<int8_t>& role) {
     while (parent[static_cast<size_t>(x)] != x) x = parent[static_cast<size_t>(x)] = parent[static_cast<size_t>(parent[static_cast<size_t>(x)])];
     return x;
   };
-  struct E { double h; int32_t a, b; };
-  std::vector<E> edges;
-  for (size_t a = 0; a < m; ++a)
-    for (const auto& [b, w] : ag.adj[a])
-      if (static_cast<int32_t>(a) < b) edges.push_back({std::sqrt(w), static_cast<int32_t>(a), b});
-  std::sort(edges.begin(), edges.end(), [](const E& x, const E& y) { return x.h != y.h ? x.h > y.h : std::tie(x.a, x.b) < std::tie(y.a, y.b); });
-  for (const E& e : edges) {
+  for (const Passage& e : passages_widest_first(ag)) {
     const int32_t ra = find(e.a), rb = find(e.b);
     if (ra == rb || !should_merge(hmax[static_cast<size_t>(ra)], hmax[static_cast<size_t>(rb)], e.h, rho)) continue;
     parent[static_cast<size_t>(std::max(ra, rb))] = std::min(ra, rb);
@@ -267,6 +261,8 @@ void split_atrial_veins(const AtomGraph& g, std::vector<int8_t>& role) {
   for (size_t i = 0; i < m; ++i)
     if (find(static_cast<int32_t>(i)) != main) role[static_cast<size_t>(back[i])] = kVeinRole;
 }
+
+namespace {
 
 /// Labels one side: three seeds by prominence, named by patient orientation, then seeded
 /// watershed. The first seed is the side's widest atom; each next one is the atom (at least half
@@ -345,8 +341,8 @@ std::vector<int8_t> label_side(const AtomGraph& g, double& confidence, std::vect
     }
     out[a] = static_cast<int8_t>(r == 0 ? kVentricleRole : (r == 1 ? kAtriumRole : kVesselRole));
   }
-  split_vein_impl(g, out);
-  split_atrial_veins(g, out);
+  split_vein(g, out);
+  split_atrial_vein(g, out);
   // Confidence from the two valve passages.
   const auto h_of = [&](int32_t a) { return g.h[static_cast<size_t>(a)]; };
   const double va = boundary_width(g, three, 0, 1) / std::min(h_of(seed_v), h_of(seed_a));
@@ -524,9 +520,6 @@ int16_t label_from_name(const std::string& s) {
 }
 
 }  // namespace
-
-void segment_detail::split_vein(const AtomGraph& g, std::vector<int8_t>& role) { split_vein_impl(g, role); }
-void segment_detail::split_atrial_vein(const AtomGraph& g, std::vector<int8_t>& role) { split_atrial_veins(g, role); }
 
 std::vector<int16_t> Segmentation::label_of_tet(const FlowComplex& fc) const {
   std::vector<int16_t> out(fc.tets.size(), 0);
