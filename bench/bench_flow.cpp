@@ -61,8 +61,12 @@ int main() {
   }
   // A 351K-sample surface: the same phantom at the resolution whose surface has about 351K
   // vertices (resampled), as in the seed.
-  Volume coarse = resample(ct, 0.439 * std::sqrt(double(full.vertices.size()) / 351000.0));
-  const SurfaceMesh s351 = extract_surface(coarse, iso);
-  run("~351K-sample surface", s351);
+  // The sample count scales with the inverse square of the spacing: one correction after the
+  // first estimate lands within about 1 %.
+  double spacing = 0.439 * std::sqrt(double(full.vertices.size()) / 351000.0);
+  SurfaceMesh s351 = extract_surface(resample(ct, spacing), iso);
+  spacing *= std::sqrt(double(s351.vertices.size()) / 351000.0);
+  s351 = extract_surface(resample(ct, spacing), iso);
+  run("351K-sample surface", s351);
   return 0;
 }
