@@ -29,14 +29,19 @@ TEST(SegmentRealCt, GreatVesselsMatchTheReferencesAndChambersLieInTheHeart) {
   const double dice_ao = dice_on_reference_grid(labels, kAO, aorta, within_of(aorta.grid, heart, to_heart, 60.0));
   const double dice_pa = dice_on_reference_grid(labels, kPA, pa, within_of(pa.grid, heart, to_heart, 60.0));
   const double chambers_inside = share_inside(labels, kLV, kRA, heart);
+  // The model's blood pool (the six compartments, without the vessels cut off) by issue 3's
+  // purity measure: inside the union of the references dilated by 3 mm.
+  const double pool_inside = share_near(labels, kLV, kPA, {&heart, &aorta, &pa});
   const Grid& g = labels.grid;
-  std::printf("real CT: Dice AO %.3f PA %.3f (goal 0.80 each); chambers %.1f %% inside ref_heart (goal 95 %%)\n", dice_ao, dice_pa,
-              100 * chambers_inside);
+  std::printf("real CT: Dice AO %.3f PA %.3f (goal 0.80 each); chambers %.1f %% inside ref_heart (goal 95 %%); six compartments %.1f %% within 3 mm of the references\n",
+              dice_ao, dice_pa, 100 * chambers_inside, 100 * pool_inside);
   // The goals of issue 4 are not reached yet (see docs/DESIGN.md, "Segmentation", and the issue
   // notes: the PA trunk goes with the RV outflow tract, the reference aorta holds the
-  // dissection's dark false lumen, pulmonary vein confluences and arch branches stay attached). These guard
-  // what is reached (PA 0.79 since the SVC is recognised as a vein): do not lower them.
-  EXPECT_GE(dice_ao, 0.72);
+  // dissection's dark false lumen, pulmonary vein confluences stay attached). These guard what is
+  // reached (PA 0.79 since the SVC is recognised as a vein, AO 0.76 since the arch branches are
+  // cut off): do not lower them.
+  EXPECT_GE(dice_ao, 0.75);
+  EXPECT_GE(pool_inside, 0.97);  // 0.975 (0.942 with the arch branches)
   EXPECT_GE(dice_pa, 0.77);
   EXPECT_GE(chambers_inside, 0.92);  // 0.928 since veins hanging off the atria are cut off
 

@@ -61,7 +61,7 @@ struct Segmentation {
   std::vector<int16_t> label_of_maximum;  ///< kLV..kPA, or 0 (not kept / out)
   std::vector<PieceAssignment> assignments;
   std::array<CompartmentSummary, 7> compartments{};  ///< index = label
-  double veins_ml = 0;  ///< kept by curation but in no compartment (veins cut off at the atrium)
+  double cut_vessels_ml = 0;  ///< kept by curation but in no compartment: veins cut off at the atria, branches of the aorta
   bool from_recipe = false;  ///< names replayed from assignments (confidence not computed, 0)
   std::vector<std::string> warnings;
   std::vector<int16_t> label_of_tet(const FlowComplex& fc) const;

@@ -355,7 +355,7 @@ PipelineResult run_pipeline(const Volume& input, const Recipe& recipe_in, const 
       const auto& c = seg.compartments[static_cast<size_t>(l)];
       comps[std::string(label_name(l))] = {{"volume_ml", c.volume_ml}, {"area_mm2", c.area_mm2}, {"confidence", c.confidence}, {"atoms", c.pieces}};
     }
-    S["segmentation"] = {{"compartments", comps}, {"naming", seg.from_recipe ? "recipe" : "automatic"}, {"veins_ml", seg.veins_ml}, {"warnings", seg.warnings}};
+    S["segmentation"] = {{"compartments", comps}, {"naming", seg.from_recipe ? "recipe" : "automatic"}, {"cut_vessels_ml", seg.cut_vessels_ml}, {"warnings", seg.warnings}};
     done(Stage::Segment);
     write_json(S, out / "summary_stages.json");  // what a later --from offset starts from
     if (opt.until == Stage::Segment) return finish();

@@ -388,8 +388,8 @@ void write_report(const ReportInputs& in, const fs::path& html) {
       body << "<tr><td>" << k << "</td><td>" << std::to_string(v["volume_ml"].get<double>()).substr(0, 6) << "</td><td>"
            << std::to_string(v["area_mm2"].get<double>() / 100).substr(0, 6) << "</td><td>"
            << (replayed ? std::string("from the recipe") : std::to_string(v["confidence"].get<double>()).substr(0, 4)) << "</td></tr>";
-    if (S["segmentation"].contains("veins_ml") && S["segmentation"]["veins_ml"].get<double>() > 0)
-      body << "<tr><td>veins (no compartment)</td><td>" << std::to_string(S["segmentation"]["veins_ml"].get<double>()).substr(0, 6) << "</td><td></td><td></td></tr>";
+    if (S["segmentation"].contains("cut_vessels_ml") && S["segmentation"]["cut_vessels_ml"].get<double>() > 0)
+      body << "<tr><td>vessels cut off (veins, artery branches)</td><td>" << std::to_string(S["segmentation"]["cut_vessels_ml"].get<double>()).substr(0, 6) << "</td><td></td><td></td></tr>";
   }
   body << "</table>";
   if (S.contains("segmentation") && !S["segmentation"]["warnings"].empty()) {

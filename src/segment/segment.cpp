@@ -188,7 +188,7 @@ AtomGraph subgraph(const AtomGraph& g, const std::vector<char>& keep, std::vecto
 /// right atrium and touches the right pulmonary artery more widely than it opens into the atrium,
 /// so it joins the PA), it is split by seeded clustering between its atom with the widest passage
 /// into the atrium and its atom with the widest passage into the ventricle. The atrium's part is
-/// a vein (role kVeinRole: no compartment) when it opens into the atrium through a real ostium (at
+/// a vein (role kCutRole: no compartment) when it opens into the atrium through a real ostium (at
 /// least half its own widest lumen) and more widely than into the ventricle.
 void segment_detail::split_vein(const AtomGraph& g, std::vector<int8_t>& role) {
   const size_t n = g.atoms.size();
@@ -225,7 +225,7 @@ void segment_detail::split_vein(const AtomGraph& g, std::vector<int8_t>& role) {
   }
   if (into_a < 0.5 * hmax || into_a <= into_v) return;
   for (size_t i = 0; i < back.size(); ++i)
-    if (part[i] == 1) role[static_cast<size_t>(back[i])] = kVeinRole;
+    if (part[i] == 1) role[static_cast<size_t>(back[i])] = kCutRole;
 }
 
 /// Veins hanging off the atrium (pulmonary veins, venae cavae): within the atrium's region, the
@@ -259,7 +259,116 @@ void segment_detail::split_atrial_vein(const AtomGraph& g, std::vector<int8_t>& 
     if (ag.h[i] > ag.h[static_cast<size_t>(widest)]) widest = static_cast<int32_t>(i);
   const int32_t main = find(widest);
   for (size_t i = 0; i < m; ++i)
-    if (find(static_cast<int32_t>(i)) != main) role[static_cast<size_t>(back[i])] = kVeinRole;
+    if (find(static_cast<int32_t>(i)) != main) role[static_cast<size_t>(back[i])] = kCutRole;
+}
+
+/// Branches of the aorta. The aorta is one tube from its root to the far end of the descending
+/// aorta; what leaves it (arch vessels, coronary arteries) is not the aorta. Width cannot tell a
+/// branch from the trunk (real CT: a dissection compresses the true lumen to the arch vessels' h
+/// of 6.3-6.6 mm), but length can: a branch runs away from the trunk, a bulge of the wall does
+/// not. Distances run through the atoms' centroids and the saddles between them.
+void segment_detail::split_artery_branches(const AtomGraph& g, std::vector<int8_t>& role, std::vector<int32_t>* trunk_out) {
+  const size_t n = g.atoms.size();
+  // The trunk lies in the vessel's most voluminous connected part; its root is that part's atom
+  // with the widest passage into the ventricle.
+  std::vector<int32_t> comp(n, -1);
+  int32_t main_comp = -1;
+  double main_vol = 0;
+  for (size_t x0 = 0; x0 < n; ++x0) {
+    if (role[x0] != kVesselRole || comp[x0] >= 0) continue;
+    std::vector<int32_t> members{static_cast<int32_t>(x0)};
+    comp[x0] = static_cast<int32_t>(x0);
+    double vol = 0;
+    for (size_t i = 0; i < members.size(); ++i) {
+      vol += g.volume[static_cast<size_t>(members[i])];
+      for (const auto& [y, w2] : g.adj[static_cast<size_t>(members[i])])
+        if (role[static_cast<size_t>(y)] == kVesselRole && comp[static_cast<size_t>(y)] < 0) {
+          comp[static_cast<size_t>(y)] = static_cast<int32_t>(x0);
+          members.push_back(y);
+        }
+    }
+    if (vol > main_vol) main_vol = vol, main_comp = static_cast<int32_t>(x0);
+  }
+  int32_t root = -1;
+  double wroot = 0;
+  for (size_t x = 0; x < n; ++x) {
+    if (comp[x] != main_comp || main_comp < 0) continue;
+    for (const auto& [y, w2] : g.adj[x])
+      if (role[static_cast<size_t>(y)] == kVentricleRole && std::sqrt(w2) > wroot) wroot = std::sqrt(w2), root = static_cast<int32_t>(x);
+  }
+  if (root < 0) return;
+  const auto in_vessel = [&](int32_t x) { return role[static_cast<size_t>(x)] == kVesselRole; };
+  // Dijkstra over the vessel's atoms from the root (ties by atom id: deterministic).
+  const auto dijkstra = [&](int32_t source, const std::vector<char>& allowed, std::vector<double>& dist, std::vector<int32_t>& from) {
+    dist.assign(n, std::numeric_limits<double>::infinity());
+    from.assign(n, -1);
+    std::set<std::pair<double, int32_t>> open;
+    dist[static_cast<size_t>(source)] = 0;
+    open.insert({0.0, source});
+    while (!open.empty()) {
+      const auto [d, x] = *open.begin();
+      open.erase(open.begin());
+      for (size_t k = 0; k < g.adj[static_cast<size_t>(x)].size(); ++k) {
+        const int32_t y = g.adj[static_cast<size_t>(x)][k].first;
+        if (!allowed[static_cast<size_t>(y)]) continue;
+        const Vec3& s = g.at[static_cast<size_t>(x)][k];
+        const double nd = d + norm(s - g.centre[static_cast<size_t>(x)]) + norm(g.centre[static_cast<size_t>(y)] - s);
+        if (nd < dist[static_cast<size_t>(y)]) {
+          open.erase({dist[static_cast<size_t>(y)], y});
+          dist[static_cast<size_t>(y)] = nd;
+          from[static_cast<size_t>(y)] = x;
+          open.insert({nd, y});
+        }
+      }
+    }
+  };
+  std::vector<char> vessel(n);
+  for (size_t x = 0; x < n; ++x) vessel[x] = in_vessel(static_cast<int32_t>(x));
+  std::vector<double> dist;
+  std::vector<int32_t> from;
+  dijkstra(root, vessel, dist, from);
+  int32_t far = root;
+  for (size_t x = 0; x < n; ++x)
+    if (vessel[x] && std::isfinite(dist[x]) && dist[x] > dist[static_cast<size_t>(far)]) far = static_cast<int32_t>(x);
+  std::vector<char> on_trunk(n, 0);
+  std::vector<int32_t> trunk;
+  for (int32_t x = far; x >= 0; x = from[static_cast<size_t>(x)]) {
+    on_trunk[static_cast<size_t>(x)] = 1;
+    trunk.push_back(x);
+  }
+  std::reverse(trunk.begin(), trunk.end());
+  if (trunk_out) *trunk_out = trunk;
+  // Off the trunk, in connected parts: how far each part reaches beyond the trunk's wall (the
+  // distance of its atoms' centroids from the nearest trunk atom's centroid, less that atom's h).
+  // Straight-line distance, not along the part: a second lumen running beside the trunk (a
+  // dissection's lumens) stays near it however long it is; a branch runs away from it.
+  std::vector<char> off(n);
+  for (size_t x = 0; x < n; ++x) off[x] = vessel[x] && !on_trunk[x];
+  std::vector<int32_t> part(n, -1);
+  for (size_t x0 = 0; x0 < n; ++x0) {
+    if (!off[x0] || part[x0] >= 0) continue;
+    std::vector<int32_t> members{static_cast<int32_t>(x0)};
+    part[x0] = static_cast<int32_t>(x0);
+    bool touches_trunk = false;
+    double longest = 0, widest = 0;
+    for (size_t i = 0; i < members.size(); ++i) {
+      const auto x = static_cast<size_t>(members[i]);
+      double beyond = std::numeric_limits<double>::infinity();
+      for (int32_t t : trunk) beyond = std::min(beyond, norm(g.centre[x] - g.centre[static_cast<size_t>(t)]) - g.h[static_cast<size_t>(t)]);
+      longest = std::max(longest, beyond);
+      widest = std::max(widest, g.h[x]);
+      for (const auto& [y, w2] : g.adj[x]) {
+        touches_trunk = touches_trunk || on_trunk[static_cast<size_t>(y)];
+        if (off[static_cast<size_t>(y)] && part[static_cast<size_t>(y)] < 0) {
+          part[static_cast<size_t>(y)] = static_cast<int32_t>(x0);
+          members.push_back(y);
+        }
+      }
+    }
+    if (!touches_trunk) continue;
+      if (longest > kBranchLength * widest)
+      for (int32_t x : members) role[static_cast<size_t>(x)] = kCutRole;
+  }
 }
 
 namespace {
@@ -270,7 +379,7 @@ namespace {
 /// seeds so far — the lumen most separated from those already found (a chamber behind a valve,
 /// however wide the valve: RA 18.6 mm behind a 15.5 mm tricuspid opening still has 1.2). Confidence: how narrow the
 /// separating passages are relative to the smaller seed's radius (1 = a thin neck, 0 = no neck).
-std::vector<int8_t> label_side(const AtomGraph& g, double& confidence, std::vector<std::string>& warnings, const char* side) {
+std::vector<int8_t> label_side(const AtomGraph& g, double& confidence, std::vector<std::string>& warnings, const char* side, bool aorta) {
   const size_t n = g.atoms.size();
   double total = 0;
   for (double v : g.volume) total += v;
@@ -343,6 +452,7 @@ std::vector<int8_t> label_side(const AtomGraph& g, double& confidence, std::vect
   }
   split_vein(g, out);
   split_atrial_vein(g, out);
+  if (aorta) split_artery_branches(g, out);
   // Confidence from the two valve passages.
   const auto h_of = [&](int32_t a) { return g.h[static_cast<size_t>(a)]; };
   const double va = boundary_width(g, three, 0, 1) / std::min(h_of(seed_v), h_of(seed_a));
@@ -632,10 +742,10 @@ Segmentation segment(const FlowComplex& fc, const Curation& cur, const SegmentPa
       const AtomGraph g = side_graph(fc, in_side);
       if (g.atoms.empty()) continue;
       double conf = 0;
-      const auto roles = label_side(g, conf, seg.warnings, s == 1 ? "left" : "right");
+      const auto roles = label_side(g, conf, seg.warnings, s == 1 ? "left" : "right", s == 1);
       const int16_t names[3] = {static_cast<int16_t>(s == 1 ? kLV : kRV), static_cast<int16_t>(s == 1 ? kLA : kRA),
                                 static_cast<int16_t>(s == 1 ? kAO : kPA)};
-      for (size_t a = 0; a < g.atoms.size(); ++a) seg.label_of_maximum[static_cast<size_t>(g.atoms[a])] = roles[a] == kVeinRole ? int16_t(0) : names[roles[a]];
+      for (size_t a = 0; a < g.atoms.size(); ++a) seg.label_of_maximum[static_cast<size_t>(g.atoms[a])] = roles[a] == kCutRole ? int16_t(0) : names[roles[a]];
       for (int16_t l : names) seg.compartments[static_cast<size_t>(l)].confidence = conf;
     }
   }
@@ -660,7 +770,7 @@ Segmentation segment(const FlowComplex& fc, const Curation& cur, const SegmentPa
                          walls.vertices[static_cast<size_t>(T[2])] - walls.vertices[static_cast<size_t>(T[0])]));
   }
   for (size_t m = 0; m < fc.maxima.size(); ++m)
-    if (kept[m] && seg.label_of_maximum[m] == 0) seg.veins_ml += fc.maxima[m].volume / 1000.0;
+    if (kept[m] && seg.label_of_maximum[m] == 0) seg.cut_vessels_ml += fc.maxima[m].volume / 1000.0;
   double total = 0;
   for (int l = kLV; l <= kPA; ++l) total += seg.compartments[static_cast<size_t>(l)].volume_ml;
   for (int l = kLV; l <= kPA; ++l) {
