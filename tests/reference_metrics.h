@@ -159,7 +159,8 @@ inline double share_inside(const LabelMap& labels, int16_t lo, int16_t hi, const
 
 /// Share of the voxels of `labels` with a value in [lo, hi] (on the CT grid) that lie within `mm`
 /// of the union of the references: issue 3's purity measure, for any set of labels.
-inline double share_near(const LabelMap& labels, int16_t lo, int16_t hi, const std::vector<const LabelMap*>& refs, double mm = 3.0) {
+inline double share_near(const LabelMap& labels, int16_t lo, int16_t hi, const std::vector<const LabelMap*>& refs,
+                         double mm = 3.0) {
   const std::vector<double> d = distance_to_mask(union_on_grid(labels.grid, refs));
   int64_t n = 0, in = 0;
   for (size_t i = 0; i < labels.data.size(); ++i) {

@@ -33,8 +33,10 @@ TEST(SegmentRealCt, GreatVesselsMatchTheReferencesAndChambersLieInTheHeart) {
   // purity measure: inside the union of the references dilated by 3 mm.
   const double pool_inside = share_near(labels, kLV, kPA, {&heart, &aorta, &pa});
   const Grid& g = labels.grid;
-  std::printf("real CT: Dice AO %.3f PA %.3f (goal 0.80 each); chambers %.1f %% inside ref_heart (goal 95 %%); six compartments %.1f %% within 3 mm of the references\n",
-              dice_ao, dice_pa, 100 * chambers_inside, 100 * pool_inside);
+  std::printf(
+      "real CT: Dice AO %.3f PA %.3f (goal 0.80 each); chambers %.1f %% inside ref_heart (goal 95 %%); six "
+      "compartments %.1f %% within 3 mm of the references\n",
+      dice_ao, dice_pa, 100 * chambers_inside, 100 * pool_inside);
   // The goals of issue 4 are not reached yet (see docs/DESIGN.md, "Segmentation", and the issue
   // notes: the PA trunk goes with the RV outflow tract, the reference aorta holds the
   // dissection's dark false lumen, pulmonary vein confluences stay attached). These guard what is

@@ -170,7 +170,8 @@ namespace {
 /// A hand-made atom graph: lumens of widths `h` (mm, volume 1 mL per mm), joined by passages
 /// (atom, atom, width in mm).
 /// Centres default to (i, 0, 0); saddles lie midway between the two centres.
-segment_detail::AtomGraph atom_graph(const std::vector<double>& h, const std::vector<std::tuple<int, int, double>>& passages,
+segment_detail::AtomGraph atom_graph(const std::vector<double>& h,
+                                     const std::vector<std::tuple<int, int, double>>& passages,
                                      const std::vector<Vec3>& centres = {}) {
   segment_detail::AtomGraph g;
   for (size_t i = 0; i < h.size(); ++i) {
@@ -213,7 +214,8 @@ TEST(SegmentVein, AVeinInTheVesselsRegionIsSplitOffAndAnArteryTouchingTheAtriumI
   {
     std::vector<int8_t> role = start;
     split_vein(make(7.1), role);
-    EXPECT_EQ(role, (std::vector<int8_t>{kVentricleRole, kAtriumRole, kVesselRole, kVesselRole, kVesselRole, kCutRole, kCutRole}));
+    EXPECT_EQ(role, (std::vector<int8_t>{kVentricleRole, kAtriumRole, kVesselRole, kVesselRole, kVesselRole, kCutRole,
+                                         kCutRole}));
   }
   {
     // The same vessel touching the atrium through a narrow contact (2 mm for an 11 mm lumen) is
@@ -249,43 +251,49 @@ TEST(SegmentVein, TubesHangingOffTheAtriumThroughNarrowPassagesAreVeins) {
   EXPECT_EQ(other, std::vector<int8_t>(h.size(), kVentricleRole));
 }
 
-// Branches of the aorta on a hand-made graph: a 20-atom trunk (h 10 mm, 10 mm apart) leaving the
-// ventricle; beside it a second lumen (h 8, running alongside for 50 mm, as a dissection's); a
-// bulge of the wall (h 6); and a branch (h 4) leaving the trunk at right angles for 50 mm. Only
-// the branch is cut off, whatever the passages' widths (all are narrow here).
+// Branches of the aorta on a hand-made graph (LPS, z superior): a 20-atom trunk (h 10 mm, 10 mm
+// apart) rising from the root above the ventricle, then turning down past it (the arch and the
+// descending aorta); beside it a second lumen (h 8, running alongside for 50 mm, as a
+// dissection's); a bulge of the wall (h 6); and a branch (h 4) leaving the arch upwards, at right
+// angles, for 50 mm. Only the branch is cut off, whatever the passages' widths (all are narrow
+// here). With a longer branch (the scan showing more of it than of the descending aorta) the
+// trunk still ends below the root.
 TEST(SegmentBranches, ABranchRunningAwayFromTheTrunkIsCutAndLumensBesideItAreNot) {
   using namespace segment_detail;
-  std::vector<double> h{20};
-  std::vector<Vec3> c{{0, 0, -25}};
-  std::vector<std::tuple<int, int, double>> p{{0, 1, 9}};
-  for (int k = 0; k < 20; ++k) {  // trunk: atoms 1-20
-    h.push_back(10);
-    c.push_back({0, 0, 10.0 * k});
-    if (k > 0) p.push_back({k, k + 1, 8});
-  }
-  for (int k = 0; k < 6; ++k) {  // second lumen: atoms 21-26, touching trunk atom 3
-    h.push_back(8);
-    c.push_back({18, 0, 20.0 + 10 * k});
-    p.push_back({k == 0 ? 3 : 20 + k, 21 + k, k == 0 ? 5 : 7});
-  }
-  h.push_back(6);  // bulge: atom 27 on trunk atom 2
-  c.push_back({0, 14, 10});
-  p.push_back({2, 27, 5});
-  for (int k = 0; k < 5; ++k) {  // branch: atoms 28-32 from trunk atom 8
-    h.push_back(4);
-    c.push_back({0, 15.0 + 10 * k, 70});
-    p.push_back({k == 0 ? 8 : 27 + k, 28 + k, 3.5});
-  }
-  const AtomGraph g = atom_graph(h, p, c);
-  std::vector<int8_t> role(h.size(), kVesselRole);
-  role[0] = kVentricleRole;
-  std::vector<int32_t> trunk;
-  split_artery_branches(g, role, &trunk);
-  std::vector<int32_t> expected_trunk(20);
-  std::iota(expected_trunk.begin(), expected_trunk.end(), 1);
-  EXPECT_EQ(trunk, expected_trunk);
-  for (size_t a = 0; a < h.size(); ++a) {
-    const int8_t want = a == 0 ? kVentricleRole : (a >= 28 ? kCutRole : kVesselRole);
-    EXPECT_EQ(role[a], want) << "atom " << a;
+  for (const int branch_atoms : {5, 15}) {
+    std::vector<double> h{20};
+    std::vector<Vec3> c{{0, 0, -25}};
+    std::vector<std::tuple<int, int, double>> p{{0, 1, 9}};
+    for (int k = 0; k < 20; ++k) {  // trunk: atoms 1-20, up 60 mm, across 40, down 60 (to z = -10)
+      h.push_back(10);
+      c.push_back(k < 7 ? Vec3{0, 0, 10.0 * k}
+                        : (k < 12 ? Vec3{0, 10.0 * (k - 6), 60} : Vec3{0, 50, 60 - 10.0 * (k - 11)}));
+      if (k > 0) p.push_back({k, k + 1, 8});
+    }
+    for (int k = 0; k < 6; ++k) {  // second lumen: atoms 21-26, touching trunk atom 3
+      h.push_back(8);
+      c.push_back({18, 0, 20.0 + 10 * k});
+      p.push_back({k == 0 ? 3 : 20 + k, 21 + k, k == 0 ? 5 : 7});
+    }
+    h.push_back(6);  // bulge: atom 27 on trunk atom 2
+    c.push_back({0, 14, 10});
+    p.push_back({2, 27, 5});
+    for (int k = 0; k < branch_atoms; ++k) {  // branch: atoms 28- from trunk atom 9 at (0, 20, 60), upwards
+      h.push_back(4);
+      c.push_back({0, 20, 75.0 + 10 * k});
+      p.push_back({k == 0 ? 9 : 27 + k, 28 + k, 3.5});
+    }
+    const AtomGraph g = atom_graph(h, p, c);
+    std::vector<int8_t> role(h.size(), kVesselRole);
+    role[0] = kVentricleRole;
+    std::vector<int32_t> trunk;
+    split_artery_branches(g, role, &trunk);
+    std::vector<int32_t> expected_trunk(20);
+    std::iota(expected_trunk.begin(), expected_trunk.end(), 1);
+    EXPECT_EQ(trunk, expected_trunk);
+    for (size_t a = 0; a < h.size(); ++a) {
+      const int8_t want = a == 0 ? kVentricleRole : (a >= 28 ? kCutRole : kVesselRole);
+      EXPECT_EQ(role[a], want) << "atom " << a << ", branch of " << branch_atoms << " atoms";
+    }
   }
 }

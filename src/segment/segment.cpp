@@ -267,7 +267,8 @@ void segment_detail::split_atrial_vein(const AtomGraph& g, std::vector<int8_t>& 
 /// branch from the trunk (real CT: a dissection compresses the true lumen to the arch vessels' h
 /// of 6.3-6.6 mm), but length can: a branch runs away from the trunk, a bulge of the wall does
 /// not. Distances run through the atoms' centroids and the saddles between them.
-void segment_detail::split_artery_branches(const AtomGraph& g, std::vector<int8_t>& role, std::vector<int32_t>* trunk_out) {
+void segment_detail::split_artery_branches(const AtomGraph& g, std::vector<int8_t>& role,
+                                           std::vector<int32_t>* trunk_out) {
   const size_t n = g.atoms.size();
   // The trunk lies in the vessel's most voluminous connected part; its root is that part's atom
   // with the widest passage into the ventricle.
@@ -294,12 +295,14 @@ void segment_detail::split_artery_branches(const AtomGraph& g, std::vector<int8_
   for (size_t x = 0; x < n; ++x) {
     if (comp[x] != main_comp || main_comp < 0) continue;
     for (const auto& [y, w2] : g.adj[x])
-      if (role[static_cast<size_t>(y)] == kVentricleRole && std::sqrt(w2) > wroot) wroot = std::sqrt(w2), root = static_cast<int32_t>(x);
+      if (role[static_cast<size_t>(y)] == kVentricleRole && std::sqrt(w2) > wroot)
+        wroot = std::sqrt(w2), root = static_cast<int32_t>(x);
   }
   if (root < 0) return;
   const auto in_vessel = [&](int32_t x) { return role[static_cast<size_t>(x)] == kVesselRole; };
   // Dijkstra over the vessel's atoms from the root (ties by atom id: deterministic).
-  const auto dijkstra = [&](int32_t source, const std::vector<char>& allowed, std::vector<double>& dist, std::vector<int32_t>& from) {
+  const auto dijkstra = [&](int32_t source, const std::vector<char>& allowed, std::vector<double>& dist,
+                            std::vector<int32_t>& from) {
     dist.assign(n, std::numeric_limits<double>::infinity());
     from.assign(n, -1);
     std::set<std::pair<double, int32_t>> open;
@@ -327,9 +330,17 @@ void segment_detail::split_artery_branches(const AtomGraph& g, std::vector<int8_
   std::vector<double> dist;
   std::vector<int32_t> from;
   dijkstra(root, vessel, dist, from);
-  int32_t far = root;
-  for (size_t x = 0; x < n; ++x)
-    if (vessel[x] && std::isfinite(dist[x]) && dist[x] > dist[static_cast<size_t>(far)]) far = static_cast<int32_t>(x);
+  // The far end: the descending aorta runs down beside the spine past the heart, so the farthest
+  // atom below the root (LPS z is superior) when there is one; arch vessels that the scan shows
+  // for longer than the descending aorta then cannot become the trunk. Else the farthest atom.
+  int32_t far = -1;
+  for (int pass = 0; pass < 2 && far < 0; ++pass)
+    for (size_t x = 0; x < n; ++x) {
+      if (!vessel[x] || !std::isfinite(dist[x]) ||
+          (pass == 0 && g.centre[x].z >= g.centre[static_cast<size_t>(root)].z))
+        continue;
+      if (far < 0 || dist[x] > dist[static_cast<size_t>(far)]) far = static_cast<int32_t>(x);
+    }
   std::vector<char> on_trunk(n, 0);
   std::vector<int32_t> trunk;
   for (int32_t x = far; x >= 0; x = from[static_cast<size_t>(x)]) {
@@ -354,7 +365,8 @@ void segment_detail::split_artery_branches(const AtomGraph& g, std::vector<int8_
     for (size_t i = 0; i < members.size(); ++i) {
       const auto x = static_cast<size_t>(members[i]);
       double beyond = std::numeric_limits<double>::infinity();
-      for (int32_t t : trunk) beyond = std::min(beyond, norm(g.centre[x] - g.centre[static_cast<size_t>(t)]) - g.h[static_cast<size_t>(t)]);
+      for (int32_t t : trunk)
+        beyond = std::min(beyond, norm(g.centre[x] - g.centre[static_cast<size_t>(t)]) - g.h[static_cast<size_t>(t)]);
       longest = std::max(longest, beyond);
       widest = std::max(widest, g.h[x]);
       for (const auto& [y, w2] : g.adj[x]) {
@@ -366,7 +378,7 @@ void segment_detail::split_artery_branches(const AtomGraph& g, std::vector<int8_
       }
     }
     if (!touches_trunk) continue;
-      if (longest > kBranchLength * widest)
+    if (longest > kBranchLength * widest)
       for (int32_t x : members) role[static_cast<size_t>(x)] = kCutRole;
   }
 }
@@ -379,7 +391,8 @@ namespace {
 /// seeds so far — the lumen most separated from those already found (a chamber behind a valve,
 /// however wide the valve: RA 18.6 mm behind a 15.5 mm tricuspid opening still has 1.2). Confidence: how narrow the
 /// separating passages are relative to the smaller seed's radius (1 = a thin neck, 0 = no neck).
-std::vector<int8_t> label_side(const AtomGraph& g, double& confidence, std::vector<std::string>& warnings, const char* side, bool aorta) {
+std::vector<int8_t> label_side(const AtomGraph& g, double& confidence, std::vector<std::string>& warnings,
+                               const char* side, bool aorta) {
   const size_t n = g.atoms.size();
   double total = 0;
   for (double v : g.volume) total += v;
@@ -745,7 +758,8 @@ Segmentation segment(const FlowComplex& fc, const Curation& cur, const SegmentPa
       const auto roles = label_side(g, conf, seg.warnings, s == 1 ? "left" : "right", s == 1);
       const int16_t names[3] = {static_cast<int16_t>(s == 1 ? kLV : kRV), static_cast<int16_t>(s == 1 ? kLA : kRA),
                                 static_cast<int16_t>(s == 1 ? kAO : kPA)};
-      for (size_t a = 0; a < g.atoms.size(); ++a) seg.label_of_maximum[static_cast<size_t>(g.atoms[a])] = roles[a] == kCutRole ? int16_t(0) : names[roles[a]];
+      for (size_t a = 0; a < g.atoms.size(); ++a)
+        seg.label_of_maximum[static_cast<size_t>(g.atoms[a])] = roles[a] == kCutRole ? int16_t(0) : names[roles[a]];
       for (int16_t l : names) seg.compartments[static_cast<size_t>(l)].confidence = conf;
     }
   }
