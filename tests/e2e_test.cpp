@@ -94,9 +94,13 @@ CliResult* EndToEnd::result_ = nullptr;
 
 TEST_F(EndToEnd, RunSucceedsAndWritesEveryFile) {
   ASSERT_EQ(result_->exit_code, 0) << result_->output;
-  for (const char* f : {"labels.nii.gz", "labels.json", "inner_wall.ply", "compartments.vtp", "outer_wall.vtp", "distance.nii.gz",
-                        "distance.nrrd", "distance.rawiv", "wall.vtu", "wall.msh", "wall.mesh", "wall.elem", "wall.pts", "blood.vtu",
-                        "blood.msh", "heart.vtu", "heart.msh", "heart.mesh", "heart.elem", "heart.pts", "recipe.json", "summary.json", "report.html", "initial_surface.ply", "curated.vtp", "discarded.ply"})
+  for (const char* f : {"labels.nii.gz",  "labels.json",     "inner_wall.ply", "compartments.vtp",
+                        "outer_wall.vtp", "distance.nii.gz", "distance.nrrd",  "distance.rawiv",
+                        "wall.vtu",       "wall.msh",        "wall.mesh",      "wall.elem",
+                        "wall.pts",       "blood.vtu",       "blood.msh",      "heart.vtu",
+                        "heart.msh",      "heart.mesh",      "heart.elem",     "heart.pts",
+                        "recipe.json",    "summary.json",    "report.html",    "initial_surface.ply",
+                        "curated.vtp",    "discarded.ply",   "cut_vessels.ply"})
     EXPECT_TRUE(std::filesystem::exists(out(f))) << f;
 }
 

@@ -21,6 +21,7 @@ struct ReportInputs {
   const SurfaceMesh* curated = nullptr;      ///< kept heart (labels 1 left, 2 right)
   const SurfaceMesh* discarded = nullptr;
   const SurfaceMesh* compartments = nullptr; ///< labelled by compartment
+  const SurfaceMesh* cut_vessels = nullptr;  ///< kept by curation, in no compartment (veins, aortic branches)
   const SurfaceMesh* outer = nullptr;        ///< outer wall
   const TetMesh* wall = nullptr;             ///< muscle-wall tetrahedra, labelled
   nlohmann::json summary;                    ///< the run's summary (timings, sweeps, quality)

@@ -185,7 +185,7 @@ PipelineResult run_pipeline(const Volume& input, const Recipe& recipe_in, const 
   if (opt.from > Stage::Offset && !fs::exists(out / "distance.nii.gz"))
     throw InvalidInput("cannot start at '" + stage_name(opt.from) + "': " + out.string() + " holds no distance volume");
 
-  SurfaceMesh initial, curated, discarded, walls, inner;
+  SurfaceMesh initial, curated, discarded, walls, inner, cut_vessels;
   LabelMap labels;
   json stages_done = resume ? json::parse(std::ifstream(out / "summary_stages.json")) : json::object();
   if (resume) S = stages_done;
@@ -349,6 +349,12 @@ PipelineResult run_pipeline(const Volume& input, const Recipe& recipe_in, const 
           }
           inner = inner_wall(fc, tl);
           write_surface(inner, out / "inner_wall.ply");
+          // Kept by curation but in no compartment (veins, the aorta's branches): shown grey in
+          // the report, restorable by editing the recipe's "none" list.
+          std::vector<int8_t> cut(fc.maxima.size(), 0);
+          for (size_t m = 0; m < cut.size(); ++m) cut[m] = cur.part[m] > 0 && seg.label_of_maximum[m] == 0;
+          cut_vessels = kept_surface(fc, cut);
+          write_surface(cut_vessels, out / "cut_vessels.ply");
         });
     json comps = json::object();
     for (int l = kLV; l <= kPA; ++l) {
@@ -366,6 +372,7 @@ PipelineResult run_pipeline(const Volume& input, const Recipe& recipe_in, const 
     curated = read_surface(out / "curated.ply");
     discarded = read_surface(out / "discarded.ply");
     walls = read_surface(out / "compartments.ply");
+    if (std::filesystem::exists(out / "cut_vessels.ply")) cut_vessels = read_surface(out / "cut_vessels.ply");
   }
 
   // Offset.
@@ -474,6 +481,7 @@ PipelineResult run_pipeline(const Volume& input, const Recipe& recipe_in, const 
   ri.curated = &curated;
   ri.discarded = &discarded;
   ri.compartments = &walls;
+  ri.cut_vessels = &cut_vessels;
   ri.outer = &outer;
   ri.wall = &wall;
   S["timings"]["report"] = 0.0;

@@ -305,6 +305,7 @@ void write_report(const ReportInputs& in, const fs::path& html) {
   const auto kept = [](int) { return std::array<uint8_t, 3>{230, 200, 190}; };
   const auto red = [](int) { return std::array<uint8_t, 3>{220, 30, 30}; };
   const auto lab = [](int l) { return render::label_color(l); };
+  const auto dim = [](int) { return std::array<uint8_t, 3>{150, 150, 150}; };
   if (in.initial && !in.initial->empty())
     body << img_tag("initial_surface", surface_picture({in.initial}, {grey}, anterior(box_lo(in.initial->vertices), box_hi(in.initial->vertices))),
                     "initial model: the isosurface");
@@ -322,7 +323,21 @@ void write_report(const ReportInputs& in, const fs::path& html) {
     body << img_tag("curated_model", surface_picture({in.discarded, in.curated}, {red, kept}, anterior(l2, h2)),
                     "curated model, discarded parts in red (kept heart drawn on top)");
   }
-  if (in.compartments) body << img_tag("compartments", surface_picture({in.compartments}, {lab}, anterior(lo, hi)), "six compartments");
+  if (in.compartments) {
+    // The vessels cut off (veins, the aorta's branches) in grey behind the compartments, framed
+    // with them: what the model leaves out is seen next to what it keeps.
+    Vec3 l2 = lo, h2 = hi;
+    const bool cut = in.cut_vessels && !in.cut_vessels->empty();
+    if (cut) {
+      const Vec3 a = box_lo(in.cut_vessels->vertices), b = box_hi(in.cut_vessels->vertices);
+      for (int x = 0; x < 3; ++x) {
+        l2[x] = std::min(l2[x], a[x]);
+        h2[x] = std::max(h2[x], b[x]);
+      }
+    }
+    body << img_tag("compartments", surface_picture({in.cut_vessels, in.compartments}, {dim, lab}, anterior(l2, h2)),
+                    cut ? "six compartments, vessels cut off in grey" : "six compartments");
+  }
   if (in.outer) body << img_tag("muscle_wall", surface_picture({in.outer}, {lab}, anterior(lo, hi)), "muscle wall (outer wall by nearest compartment)");
   if (in.wall && !in.wall->tets.empty()) {
     std::vector<std::array<int32_t, 3>> t1, t2;
