@@ -257,6 +257,25 @@ FlowComplex build_flow(const SurfaceMesh& surface, const FlowParams& params, Flo
   std::sort(fc.maxima.begin(), fc.maxima.end(), [](const auto& a, const auto& b) { return a.h != b.h ? a.h > b.h : a.tet < b.tet; });
   const auto t2 = std::chrono::steady_clock::now();
 
+  // Per tetrahedron, which neighbours flow into it (bit i: neighbour i), so the serial collection
+  // below reads one byte instead of searching each neighbour's faces.
+  std::vector<uint8_t> incoming(nt, 0);
+  parallel_for(static_cast<long>(nt), 1 << 14, [&](long b, long e) {
+    for (long t = b; t < e; ++t) {
+      uint8_t in = 0;
+      for (int i = 0; i < 4; ++i) {
+        const int32_t s = fc.neighbors[static_cast<size_t>(t)][static_cast<size_t>(i)];
+        if (s < 0) continue;
+        const auto& nb = fc.neighbors[static_cast<size_t>(s)];
+        for (int j = 0; j < 4; ++j)
+          if (nb[static_cast<size_t>(j)] == t) {
+            if (fc.flows[static_cast<size_t>(s)] >> j & 1) in |= static_cast<uint8_t>(1 << i);
+            break;
+          }
+      }
+      incoming[static_cast<size_t>(t)] = in;
+    }
+  });
   // Stable manifolds: collect backwards along the flow, higher maxima first.
   fc.manifold.assign(nt, -1);
   std::vector<int32_t> stack;
@@ -278,15 +297,11 @@ FlowComplex build_flow(const SurfaceMesh& surface, const FlowParams& params, Flo
       for (int r = 0; r < 3; ++r)
         for (int c = 0; c < 3; ++c) M.moment(r, c) += vol * tc[r] * tc[c];
       for (int i = 0; i < 4; ++i) {
+        if (!(incoming[static_cast<size_t>(tau)] >> i & 1)) continue;
         const int32_t s = fc.neighbors[static_cast<size_t>(tau)][static_cast<size_t>(i)];
-        if (s < 0 || fc.manifold[static_cast<size_t>(s)] >= 0) continue;
-        const auto& nb = fc.neighbors[static_cast<size_t>(s)];
-        for (int j = 0; j < 4; ++j)
-          if (nb[static_cast<size_t>(j)] == tau && (fc.flows[static_cast<size_t>(s)] >> j & 1)) {
-            fc.manifold[static_cast<size_t>(s)] = static_cast<int32_t>(m);
-            stack.push_back(s);
-            break;
-          }
+        if (fc.manifold[static_cast<size_t>(s)] >= 0) continue;
+        fc.manifold[static_cast<size_t>(s)] = static_cast<int32_t>(m);
+        stack.push_back(s);
       }
     }
     M.centroid = M.volume > 0 ? wsum / M.volume : M.center;
