@@ -2,8 +2,10 @@
 // the components the pipeline triangulates), and a 351K-sample surface (the seed's size). Reports seconds for Delaunay, for flow + stable
 // manifolds, for one re-clustering, and the process's peak memory.
 // Run: scripts/bench.sh flow
+#include <algorithm>
 #include <chrono>
 #include <cstdio>
+#include <vector>
 
 #include "heartmesh/curate.h"
 #include "heartmesh/flow.h"
@@ -17,9 +19,16 @@ using namespace heartmesh;
 namespace {
 
 
-void run(const char* name, const SurfaceMesh& s) {
-  FlowTimings t;
-  const FlowComplex fc = build_flow(s, {}, &t);
+/// Builds the flow complex `repeats` times (the median run's figures are printed: timings on a
+/// shared virtual machine vary by 10-20 % from run to run), then times re-clustering.
+void run(const char* name, const SurfaceMesh& s, int repeats = 1) {
+  std::vector<FlowTimings> runs(static_cast<size_t>(repeats));
+  FlowComplex fc;
+  for (auto& r : runs) fc = build_flow(s, {}, &r);
+  std::sort(runs.begin(), runs.end(), [](const FlowTimings& a, const FlowTimings& b) {
+    return a.delaunay + a.flow + a.manifolds < b.delaunay + b.flow + b.manifolds;
+  });
+  const FlowTimings t = runs[runs.size() / 2];
   const ManifoldHierarchy h(fc);
   // One re-clustering (the slider): median of 21.
   std::vector<double> times;
@@ -29,8 +38,8 @@ void run(const char* name, const SurfaceMesh& s) {
     times.push_back(std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count());
   }
   std::sort(times.begin(), times.end());
-  std::printf("%-28s samples %8zu  tets %9zu  Delaunay %6.2f s  flow+manifolds %6.2f s  recluster %6.1f ms  peak %6.0f MB\n",
-              name, fc.points.size(), fc.tets.size(), t.delaunay, t.flow + t.manifolds, 1000 * times[10], peak_memory_mb());
+  std::printf("%-28s samples %8zu  tets %9zu  Delaunay %6.2f s  flow+manifolds %6.2f s  (median of %d)  recluster %6.1f ms  peak %6.0f MB\n",
+              name, fc.points.size(), fc.tets.size(), t.delaunay, t.flow + t.manifolds, repeats, 1000 * times[10], peak_memory_mb());
 }
 
 }  // namespace
@@ -67,6 +76,6 @@ int main() {
   SurfaceMesh s351 = extract_surface(resample(ct, spacing), iso);
   spacing *= std::sqrt(double(s351.vertices.size()) / 351000.0);
   s351 = extract_surface(resample(ct, spacing), iso);
-  run("351K-sample surface", s351);
+  run("351K-sample surface", s351, 5);
   return 0;
 }
