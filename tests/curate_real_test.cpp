@@ -42,9 +42,10 @@ TEST(CurateRealCt, DiscardsClutterAndKeepsTheHeartBloodPool) {
   const double coverage = bright_coverage(ct, kept, heart, 200);
   std::printf("kept %.1f mL, %.1f %% inside the dilated references, covers %.1f %% of heart voxels > 200 HU\n",
               double(kept_n) * g.voxel_volume() / 1000, 100 * inside, 100 * coverage);
-  // Issue 3 asks for >= 95 % inside; the automatic rho_clean (final-plateau rule) reaches 90 % on
-  // this scan (rho 9.4; rho 3 with isovalue 200 reaches 95.5 %, see the issue note). This guards
-  // what is reached until the rule is improved: do not lower it.
-  EXPECT_GE(inside, 0.89);
+  // Issue 3's goals: >= 95 % inside, >= 90 % coverage. The kept cluster alone (rho_clean 9.4) is
+  // 753 mL and 90.2 % inside: the superior vena cava, brachiocephalic and pulmonary veins and the
+  // arch vessels join through openings as wide as the chambers'. Without the vessels the
+  // compartments leave out (veins, the aorta's branches) it is 690 mL, 97.5 % inside, 93.8 %.
+  EXPECT_GE(inside, 0.95);
   EXPECT_GE(coverage, 0.90);
 }

@@ -236,7 +236,8 @@ int main(int argc, char** argv) {
   cmd_phantom(app);
   cmd_extract(app);
   cmd_run(app, "run", Stage::Report, "CT to heart model: every stage, every output, report.html");
-  cmd_run(app, "curate", Stage::Curate, "CT to curated heart: surface, flow, clusters, left/right parts");
+  cmd_run(app, "curate", Stage::Curate,
+          "CT to curated heart: surface, flow, clusters, left/right parts, vessels cut off");
   cmd_run(app, "segment", Stage::Segment, "CT to six compartments (LV RV LA RA AO PA): surfaces, label map, recipe");
   cmd_run(app, "offset", Stage::Offset, "CT to the muscle wall: generalized distance volume, outer wall, thickness");
   cmd_run(app, "mesh", Stage::Mesh, "CT to labelled tetrahedral meshes of the wall and the blood (.vtu .msh .mesh .elem)");

@@ -167,10 +167,11 @@ PipelineResult run_pipeline(const Volume& input, const Recipe& recipe_in, const 
     w = Stopwatch{};
     if (opt.log) opt.log(stage_name(s), 0.0, 0.0);
   };
-  const auto done = [&](Stage s) {
-    S["timings"][stage_name(s)] = w.seconds();
+  // `moved`: seconds of work done in this stage's block that belong to another stage.
+  const auto done = [&](Stage s, double moved = 0.0) {
+    S["timings"][stage_name(s)] = w.seconds() + moved;
     S["peak_memory_mb"] = peak_memory_mb();
-    if (opt.log) opt.log(stage_name(s), 1.0, w.seconds());
+    if (opt.log) opt.log(stage_name(s), 1.0, w.seconds() + moved);
   };
   const auto finish = [&] {
     S["timings"]["total"] = total.seconds();
@@ -186,6 +187,7 @@ PipelineResult run_pipeline(const Volume& input, const Recipe& recipe_in, const 
     throw InvalidInput("cannot start at '" + stage_name(opt.from) + "': " + out.string() + " holds no distance volume");
 
   SurfaceMesh initial, curated, discarded, walls, inner, cut_vessels;
+  Segmentation seg;
   LabelMap labels;
   json stages_done = resume ? json::parse(std::ifstream(out / "summary_stages.json")) : json::object();
   if (resume) S = stages_done;
@@ -267,6 +269,25 @@ PipelineResult run_pipeline(const Volume& input, const Recipe& recipe_in, const 
     }
     r.rho_clean = cur.rho_clean;
     r.rho_split = cur.rho_split;
+    // The heart is the kept cluster without the vessels that anatomy leaves out of it: veins
+    // opening into the atria and the aorta's branches, which join through openings as wide as
+    // the chambers' so that no rho separates them (docs/DESIGN.md, "Flow and curation"). Which
+    // they are follows from the compartments, so the atoms are named here (from the recipe when
+    // it has assignments), and the curated surface and label map are the model's blood pool. The
+    // naming's time counts as segmentation's.
+    SegmentParams sp;
+    sp.assignments = r.assignments;
+    sp.whole_heart = r.whole_heart;
+    Stopwatch naming;
+    seg = segment(fc, cur, sp);
+    const double naming_seconds = naming.seconds();
+    r.assignments = seg.assignments;
+    std::vector<int8_t> heart = cur.part, cut(fc.maxima.size(), 0);
+    for (size_t m = 0; m < heart.size(); ++m)
+      if (heart[m] > 0 && seg.label_of_maximum[m] == 0) {
+        heart[m] = 0;
+        cut[m] = 1;
+      }
     // The label map on the CT's grid (a compressed file of the whole scan) is written beside
     // the surfaces.
     parallel_invoke(
@@ -274,18 +295,23 @@ PipelineResult run_pipeline(const Volume& input, const Recipe& recipe_in, const 
           std::vector<int16_t> tet_part(fc.tets.size(), 0);
           for (size_t t = 0; t < fc.tets.size(); ++t) {
             const int32_t m = fc.manifold[t];
-            if (m >= 0 && fc.maxima[static_cast<size_t>(m)].in) tet_part[t] = cur.part[static_cast<size_t>(m)];
+            if (m >= 0 && fc.maxima[static_cast<size_t>(m)].in) tet_part[t] = heart[static_cast<size_t>(m)];
           }
           write_label_map(rasterize_tets(fc, input.grid, tet_part), out / "curated_labels.nii.gz");
         },
         [&] {
-          curated = kept_surface(fc, cur.part);
+          // Kept by curation's rule but in no compartment: shown grey in the report, restorable
+          // by editing the recipe's "none" list.
+          cut_vessels = kept_surface(fc, cut);
+          write_surface(cut_vessels, out / "cut_vessels.ply");
+          curated = kept_surface(fc, heart);
           discarded = discarded_surface(fc, cur.part);
           const SurfaceMesh untouched = chosen_triangles(false);
           const auto base = static_cast<int32_t>(discarded.vertices.size());
           discarded.vertices.insert(discarded.vertices.end(), untouched.vertices.begin(), untouched.vertices.end());
           discarded.normals.insert(discarded.normals.end(), untouched.normals.begin(), untouched.normals.end());
-          for (const auto& t : untouched.triangles) discarded.triangles.push_back({t[0] + base, t[1] + base, t[2] + base});
+          for (const auto& t : untouched.triangles)
+            discarded.triangles.push_back({t[0] + base, t[1] + base, t[2] + base});
           discarded.labels.resize(discarded.triangles.size(), 0);
           write_surface(curated, out / "curated.vtp");
           write_surface(curated, out / "curated.ply");
@@ -300,9 +326,15 @@ PipelineResult run_pipeline(const Volume& input, const Recipe& recipe_in, const 
     json sweep = json::array(), split_sweep = json::array();
     for (const auto& s : cur.clean_sweep) sweep.push_back({s.rho, s.clusters, s.largest_ml, s.second_ml});
     for (const auto& s : cur.split_sweep) split_sweep.push_back({s.rho, s.clusters, s.largest_ml, s.second_ml});
-    S["curation"] = {{"rho_clean", cur.rho_clean}, {"rho_split", cur.rho_split}, {"kept_ml", cur.kept_ml},
-                     {"left_ml", cur.left_ml}, {"right_ml", cur.right_ml}, {"discarded_ml", cur.discarded_ml},
-                     {"clusters", clusters}, {"clean_sweep [rho, clusters, largest_ml, second_ml]", sweep},
+    S["curation"] = {{"rho_clean", cur.rho_clean},
+                     {"rho_split", cur.rho_split},
+                     {"kept_ml", cur.kept_ml},
+                     {"left_ml", cur.left_ml},
+                     {"right_ml", cur.right_ml},
+                     {"discarded_ml", cur.discarded_ml},
+                     {"cut_vessels_ml", seg.cut_vessels_ml},
+                     {"clusters", clusters},
+                     {"clean_sweep [rho, clusters, largest_ml, second_ml]", sweep},
                      {"split_sweep [rho, clusters, largest_ml, second_ml]", split_sweep}};
     {
       json skipped = json::array();
@@ -317,16 +349,11 @@ PipelineResult run_pipeline(const Volume& input, const Recipe& recipe_in, const 
       S["curation"]["untriangulated_components"] = skipped;
     }
     write_json(S["curation"], out / "clusters.json");
-    done(Stage::Curate);
+    done(Stage::Curate, -naming_seconds);
     if (opt.until == Stage::Curate) return finish();
 
     // Segmentation.
     start(Stage::Segment);
-    SegmentParams sp;
-    sp.assignments = r.assignments;
-    sp.whole_heart = r.whole_heart;
-    const Segmentation seg = segment(fc, cur, sp);
-    r.assignments = seg.assignments;
     const std::vector<int16_t> tl = seg.label_of_tet(fc);
     parallel_invoke(
         [&] {
@@ -349,12 +376,6 @@ PipelineResult run_pipeline(const Volume& input, const Recipe& recipe_in, const 
           }
           inner = inner_wall(fc, tl);
           write_surface(inner, out / "inner_wall.ply");
-          // Kept by curation but in no compartment (veins, the aorta's branches): shown grey in
-          // the report, restorable by editing the recipe's "none" list.
-          std::vector<int8_t> cut(fc.maxima.size(), 0);
-          for (size_t m = 0; m < cut.size(); ++m) cut[m] = cur.part[m] > 0 && seg.label_of_maximum[m] == 0;
-          cut_vessels = kept_surface(fc, cut);
-          write_surface(cut_vessels, out / "cut_vessels.ply");
         });
     json comps = json::object();
     for (int l = kLV; l <= kPA; ++l) {
@@ -362,7 +383,7 @@ PipelineResult run_pipeline(const Volume& input, const Recipe& recipe_in, const 
       comps[std::string(label_name(l))] = {{"volume_ml", c.volume_ml}, {"area_mm2", c.area_mm2}, {"confidence", c.confidence}, {"atoms", c.pieces}};
     }
     S["segmentation"] = {{"compartments", comps}, {"naming", seg.from_recipe ? "recipe" : "automatic"}, {"cut_vessels_ml", seg.cut_vessels_ml}, {"warnings", seg.warnings}};
-    done(Stage::Segment);
+    done(Stage::Segment, naming_seconds);
     write_json(S, out / "summary_stages.json");  // what a later --from offset starts from
     if (opt.until == Stage::Segment) return finish();
   } else {

@@ -320,8 +320,9 @@ void write_report(const ReportInputs& in, const fs::path& html) {
     }
     // Discarded parts first, the kept heart drawn over them (each mesh has its own depth buffer),
     // so ribs and sternum in front do not hide the heart.
-    body << img_tag("curated_model", surface_picture({in.discarded, in.curated}, {red, kept}, anterior(l2, h2)),
-                    "curated model, discarded parts in red (kept heart drawn on top)");
+    body << img_tag("curated_model",
+                    surface_picture({in.discarded, in.cut_vessels, in.curated}, {red, dim, kept}, anterior(l2, h2)),
+                    "curated model, discarded parts in red, vessels cut off in grey (kept heart drawn on top)");
   }
   if (in.compartments) {
     // The vessels cut off (veins, the aorta's branches) in grey behind the compartments, framed
