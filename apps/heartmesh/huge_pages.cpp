@@ -4,6 +4,7 @@
 // pages the seed-sized run spends far less time in the kernel (docs/DESIGN.md, "Measured
 // pipeline"). Only the executables (CLI and benchmarks) replace operator new; the library does
 // not. Allocation never changes results.
+#include <malloc.h>
 #include <sys/mman.h>
 
 #include <cstdint>
@@ -45,3 +46,16 @@ void operator delete(void* p) noexcept { std::free(p); }
 void operator delete[](void* p) noexcept { std::free(p); }
 void operator delete(void* p, std::size_t) noexcept { std::free(p); }
 void operator delete[](void* p, std::size_t) noexcept { std::free(p); }
+
+namespace {
+// The stages allocate and free arrays of hundreds of MB one after another. glibc serves those
+// with mmap and unmaps them on free, so every new array is faulted in page by page again
+// (seed-sized phantom, surface to curation: 1.49 M page faults, 35.6 s; with freed memory kept
+// for reuse: 0.73 M, 29.0 s; peak memory 2.35 -> 2.56 GB for the whole run). Set before main,
+// for the CLI and the benchmarks alike, so the benchmarks measure what the CLI does.
+const bool kFreedMemoryKept = [] {
+  mallopt(M_MMAP_THRESHOLD, 1 << 30);
+  mallopt(M_TRIM_THRESHOLD, 1 << 30);
+  return true;
+}();
+}  // namespace

@@ -3,15 +3,14 @@
 // exit non-zero (the exit code says which kind).
 #include <CLI/CLI.hpp>
 
+#include <unistd.h>
 #include <chrono>
 #include <cstdio>
 #include <filesystem>
 #include <functional>
 #include <iostream>
-#include <sstream>
-#include <malloc.h>
-#include <unistd.h>
 #include <memory>
+#include <sstream>
 #include <vector>
 
 #include "heartmesh/error.h"
@@ -219,12 +218,7 @@ void cmd_demo(CLI::App& app) {
 }  // namespace
 
 int main(int argc, char** argv) {
-  // The stages allocate and free arrays of hundreds of MB one after another. glibc serves those
-  // with mmap and unmaps them on free, so every new array is faulted in page by page again
-  // (seed-sized phantom, surface to curation: 1.49 M page faults, 35.6 s; with freed memory kept
-  // for reuse: 0.73 M, 29.0 s; peak memory 2.35 -> 2.56 GB for the whole run).
-  mallopt(M_MMAP_THRESHOLD, 1 << 30);
-  mallopt(M_TRIM_THRESHOLD, 1 << 30);
+  // Freed memory is kept for reuse and large arrays are advised onto huge pages: huge_pages.cpp.
   CLI::App app{"heartmesh: cardiac CT to a labelled, simulation-ready heart model"};
   app.require_subcommand(1);
   app.fallthrough();  // global options (--threads, -q, -v) may follow the subcommand
