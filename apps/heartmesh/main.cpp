@@ -211,7 +211,7 @@ void cmd_demo(CLI::App& app) {
     RunOptions ro;
     ro.log = progress();
     run_pipeline(ph.ct, Recipe{}, out, ro);
-    std::printf("report: %s\n", fs::absolute(fs::path(out) / "report.html").c_str());
+    if (g_verbosity >= 0) std::printf("report: %s\n", fs::absolute(fs::path(out) / "report.html").c_str());
   });
 }
 
