@@ -164,6 +164,21 @@ TEST(SegmentRecipe, AssigningAnAtomToNoneRemovesExactlyIt) {
   nlohmann::json written;
   std::ifstream(dir / "b/recipe.json") >> written;
   EXPECT_EQ(written["segment"]["assignments"]["none"].size(), recipe["segment"]["assignments"]["none"].size());
+  // The atom leaves the curated heart as well (exactly the voxels it leaves PA for), and is drawn
+  // as a vessel cut off.
+  const LabelMap la = read_label_map(dir / "a/labels.nii.gz"), lb = read_label_map(dir / "b/labels.nii.gz");
+  const LabelMap ca = read_label_map(dir / "a/curated_labels.nii.gz"),
+                 cb = read_label_map(dir / "b/curated_labels.nii.gz");
+  int64_t removed = 0, wrong = 0;
+  for (size_t i = 0; i < ca.data.size(); ++i) {
+    const bool cut = la.data[i] == kPA && lb.data[i] == 0;
+    removed += cut && ca.data[i] > 0;
+    wrong += cb.data[i] != (cut ? int16_t(0) : ca.data[i]);
+  }
+  EXPECT_GT(removed, 0);
+  EXPECT_EQ(wrong, 0);
+  EXPECT_TRUE(read_surface(dir / "a/cut_vessels.ply").triangles.empty());
+  EXPECT_FALSE(read_surface(dir / "b/cut_vessels.ply").triangles.empty());
 }
 
 namespace {
