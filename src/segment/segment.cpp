@@ -265,8 +265,9 @@ void segment_detail::split_atrial_vein(const AtomGraph& g, std::vector<int8_t>& 
 /// Branches of the aorta. The aorta is one tube from its root to the far end of the descending
 /// aorta; what leaves it (arch vessels, coronary arteries) is not the aorta. Width cannot tell a
 /// branch from the trunk (real CT: a dissection compresses the true lumen to the arch vessels' h
-/// of 6.3-6.6 mm), but length can: a branch runs away from the trunk, a bulge of the wall does
-/// not. Distances run through the atoms' centroids and the saddles between them.
+/// of 6.3-6.6 mm), but reach can: a branch runs away from the trunk, a bulge of the wall or a
+/// second lumen beside it does not. Path lengths run through the atoms' centroids and the
+/// saddles between them.
 void segment_detail::split_artery_branches(const AtomGraph& g, std::vector<int8_t>& role,
                                            std::vector<int32_t>* trunk_out) {
   const size_t n = g.atoms.size();
@@ -299,21 +300,21 @@ void segment_detail::split_artery_branches(const AtomGraph& g, std::vector<int8_
         wroot = std::sqrt(w2), root = static_cast<int32_t>(x);
   }
   if (root < 0) return;
-  const auto in_vessel = [&](int32_t x) { return role[static_cast<size_t>(x)] == kVesselRole; };
-  // Dijkstra over the vessel's atoms from the root (ties by atom id: deterministic).
-  const auto dijkstra = [&](int32_t source, const std::vector<char>& allowed, std::vector<double>& dist,
-                            std::vector<int32_t>& from) {
-    dist.assign(n, std::numeric_limits<double>::infinity());
-    from.assign(n, -1);
+  std::vector<char> vessel(n);
+  for (size_t x = 0; x < n; ++x) vessel[x] = role[x] == kVesselRole;
+  // Shortest paths over the vessel's atoms from the root (Dijkstra; ties by atom id).
+  std::vector<double> dist(n, std::numeric_limits<double>::infinity());
+  std::vector<int32_t> from(n, -1);
+  {
     std::set<std::pair<double, int32_t>> open;
-    dist[static_cast<size_t>(source)] = 0;
-    open.insert({0.0, source});
+    dist[static_cast<size_t>(root)] = 0;
+    open.insert({0.0, root});
     while (!open.empty()) {
       const auto [d, x] = *open.begin();
       open.erase(open.begin());
       for (size_t k = 0; k < g.adj[static_cast<size_t>(x)].size(); ++k) {
         const int32_t y = g.adj[static_cast<size_t>(x)][k].first;
-        if (!allowed[static_cast<size_t>(y)]) continue;
+        if (!vessel[static_cast<size_t>(y)]) continue;
         const Vec3& s = g.at[static_cast<size_t>(x)][k];
         const double nd = d + norm(s - g.centre[static_cast<size_t>(x)]) + norm(g.centre[static_cast<size_t>(y)] - s);
         if (nd < dist[static_cast<size_t>(y)]) {
@@ -324,12 +325,7 @@ void segment_detail::split_artery_branches(const AtomGraph& g, std::vector<int8_
         }
       }
     }
-  };
-  std::vector<char> vessel(n);
-  for (size_t x = 0; x < n; ++x) vessel[x] = in_vessel(static_cast<int32_t>(x));
-  std::vector<double> dist;
-  std::vector<int32_t> from;
-  dijkstra(root, vessel, dist, from);
+  }
   // The far end: the descending aorta runs down beside the spine past the heart, so the farthest
   // atom below the root (LPS z is superior) when there is one; arch vessels that the scan shows
   // for longer than the descending aorta then cannot become the trunk. Else the farthest atom.
