@@ -3,6 +3,8 @@
 // maxima, in/out marks, stable manifolds and the saddle graph.
 #include "heartmesh/flow.h"
 
+#include <atomic>
+
 #include <CGAL/Delaunay_triangulation_3.h>
 #include <CGAL/Delaunay_triangulation_cell_base_3.h>
 #include <CGAL/Exact_predicates_inexact_constructions_kernel.h>
@@ -225,6 +227,10 @@ FlowComplex build_flow(const SurfaceMesh& surface, const FlowParams& params, Flo
   fc.circumradius.resize(nt);
   fc.volume.resize(nt);
   std::vector<Vec3> centers(nt);
+  // Per tetrahedron, which neighbours flow into it (bit i: neighbour i), set by the neighbour
+  // that flows (an atomic OR: the result does not depend on the order), so the serial collection
+  // of stable manifolds below reads one byte instead of searching each neighbour's faces.
+  std::vector<uint8_t> incoming(nt, 0);
   parallel_for(static_cast<long>(nt), 4096, [&](long b, long e) {
     for (long t = b; t < e; ++t) {
       const auto& T = fc.tets[static_cast<size_t>(t)];
@@ -234,6 +240,17 @@ FlowComplex build_flow(const SurfaceMesh& surface, const FlowParams& params, Flo
       for (int i = 0; i < 4; ++i)
         if (flows_across(*p[(i + 1) % 4], *p[(i + 2) % 4], *p[(i + 3) % 4], *p[i])) f |= static_cast<uint8_t>(1 << i);
       fc.flows[static_cast<size_t>(t)] = f;
+      for (int i = 0; i < 4; ++i) {
+        const int32_t s = fc.neighbors[static_cast<size_t>(t)][static_cast<size_t>(i)];
+        if (!(f >> i & 1) || s < 0) continue;
+        const auto& nb = fc.neighbors[static_cast<size_t>(s)];
+        for (int j = 0; j < 4; ++j)
+          if (nb[static_cast<size_t>(j)] == t) {
+            std::atomic_ref<uint8_t>(incoming[static_cast<size_t>(s)])
+                .fetch_or(static_cast<uint8_t>(1 << j), std::memory_order_relaxed);
+            break;
+          }
+      }
       centers[static_cast<size_t>(t)] = circumcenter(*p[0], *p[1], *p[2], *p[3]);
       fc.circumradius[static_cast<size_t>(t)] = norm(centers[static_cast<size_t>(t)] - *p[0]);
       fc.volume[static_cast<size_t>(t)] = dot(*p[1] - *p[0], cross(*p[2] - *p[0], *p[3] - *p[0])) / 6.0;
@@ -257,25 +274,6 @@ FlowComplex build_flow(const SurfaceMesh& surface, const FlowParams& params, Flo
   std::sort(fc.maxima.begin(), fc.maxima.end(), [](const auto& a, const auto& b) { return a.h != b.h ? a.h > b.h : a.tet < b.tet; });
   const auto t2 = std::chrono::steady_clock::now();
 
-  // Per tetrahedron, which neighbours flow into it (bit i: neighbour i), so the serial collection
-  // below reads one byte instead of searching each neighbour's faces.
-  std::vector<uint8_t> incoming(nt, 0);
-  parallel_for(static_cast<long>(nt), 1 << 14, [&](long b, long e) {
-    for (long t = b; t < e; ++t) {
-      uint8_t in = 0;
-      for (int i = 0; i < 4; ++i) {
-        const int32_t s = fc.neighbors[static_cast<size_t>(t)][static_cast<size_t>(i)];
-        if (s < 0) continue;
-        const auto& nb = fc.neighbors[static_cast<size_t>(s)];
-        for (int j = 0; j < 4; ++j)
-          if (nb[static_cast<size_t>(j)] == t) {
-            if (fc.flows[static_cast<size_t>(s)] >> j & 1) in |= static_cast<uint8_t>(1 << i);
-            break;
-          }
-      }
-      incoming[static_cast<size_t>(t)] = in;
-    }
-  });
   // Stable manifolds: collect backwards along the flow, higher maxima first.
   fc.manifold.assign(nt, -1);
   std::vector<int32_t> stack;
@@ -307,22 +305,38 @@ FlowComplex build_flow(const SurfaceMesh& surface, const FlowParams& params, Flo
     M.centroid = M.volume > 0 ? wsum / M.volume : M.center;
   }
 
-  // Saddle graph between in-manifolds.
-  std::vector<FlowComplex::Saddle> pairs;
-  for (size_t t = 0; t < nt; ++t) {
-    const int32_t a = fc.manifold[t];
-    if (a < 0 || !fc.maxima[static_cast<size_t>(a)].in) continue;
-    for (int i = 0; i < 4; ++i) {
-      const int32_t s = fc.neighbors[t][static_cast<size_t>(i)];
-      if (s < static_cast<int32_t>(t)) continue;  // each interior face once (and skip the hull)
-      const int32_t b = fc.manifold[static_cast<size_t>(s)];
-      if (b < 0 || b == a || !fc.maxima[static_cast<size_t>(b)].in) continue;
-      const auto& T = fc.tets[t];
-      const Vec3& p0 = fc.points[static_cast<size_t>(T[static_cast<size_t>((i + 1) % 4)])];
-      const Vec3& p1 = fc.points[static_cast<size_t>(T[static_cast<size_t>((i + 2) % 4)])];
-      const Vec3& p2 = fc.points[static_cast<size_t>(T[static_cast<size_t>((i + 3) % 4)])];
-      pairs.push_back({std::min(a, b), std::max(a, b), smallest_enclosing_radius(p0, p1, p2), (p0 + p1 + p2) / 3.0});
+  // Saddle graph between in-manifolds: each chunk of tetrahedra lists its faces between two
+  // in-manifolds, and the lists are joined in chunk order (the serial order).
+  constexpr long kChunk = 1 << 15;
+  const long chunks = (static_cast<long>(nt) + kChunk - 1) / kChunk;
+  std::vector<std::vector<FlowComplex::Saddle>> found(static_cast<size_t>(chunks));
+  parallel_for(chunks, 1, [&](long cb, long ce) {
+    for (long ch = cb; ch < ce; ++ch) {
+      auto& out = found[static_cast<size_t>(ch)];
+      const size_t end = std::min(nt, static_cast<size_t>((ch + 1) * kChunk));
+      for (size_t t = static_cast<size_t>(ch * kChunk); t < end; ++t) {
+        const int32_t a = fc.manifold[t];
+        if (a < 0 || !fc.maxima[static_cast<size_t>(a)].in) continue;
+        for (int i = 0; i < 4; ++i) {
+          const int32_t s = fc.neighbors[t][static_cast<size_t>(i)];
+          if (s < static_cast<int32_t>(t)) continue;  // each interior face once (and skip the hull)
+          const int32_t b = fc.manifold[static_cast<size_t>(s)];
+          if (b < 0 || b == a || !fc.maxima[static_cast<size_t>(b)].in) continue;
+          const auto& T = fc.tets[t];
+          const Vec3& p0 = fc.points[static_cast<size_t>(T[static_cast<size_t>((i + 1) % 4)])];
+          const Vec3& p1 = fc.points[static_cast<size_t>(T[static_cast<size_t>((i + 2) % 4)])];
+          const Vec3& p2 = fc.points[static_cast<size_t>(T[static_cast<size_t>((i + 3) % 4)])];
+          out.push_back({std::min(a, b), std::max(a, b), smallest_enclosing_radius(p0, p1, p2), (p0 + p1 + p2) / 3.0});
+        }
+      }
     }
+  });
+  std::vector<FlowComplex::Saddle> pairs;
+  {
+    size_t total = 0;
+    for (const auto& f : found) total += f.size();
+    pairs.reserve(total);
+    for (const auto& f : found) pairs.insert(pairs.end(), f.begin(), f.end());
   }
   std::sort(pairs.begin(), pairs.end(), [](const auto& x, const auto& y) { return std::tie(x.a, x.b, y.h) < std::tie(y.a, y.b, x.h); });
   for (size_t i = 0; i < pairs.size(); ++i)
