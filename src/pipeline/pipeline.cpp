@@ -349,7 +349,8 @@ PipelineResult run_pipeline(const Volume& input, const Recipe& recipe_in, const 
       S["curation"]["untriangulated_components"] = skipped;
     }
     write_json(S["curation"], out / "clusters.json");
-    done(Stage::Curate, -naming_seconds);
+    done(Stage::Curate,
+         opt.until == Stage::Curate ? 0.0 : -naming_seconds);  // a run that stops here has no segment stage to count it
     if (opt.until == Stage::Curate) return finish();
 
     // Segmentation.
