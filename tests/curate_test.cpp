@@ -14,12 +14,20 @@
 using namespace heartmesh;
 using namespace heartmesh::test;
 
-TEST(CuratePhantom, KeepsTheHeartDropsBoneAndSplitsLeftFromRight) {
+namespace {
+/// The small phantom, run through curation into `dir`.
+Phantom curated_small_phantom(const TempDir& dir) {
   PhantomParams p;
   p.size = phantom_size("small");
-  const Phantom ph = make_phantom(p);
-  TempDir dir;
+  Phantom ph = make_phantom(p);
   run_pipeline(ph.ct, Recipe{}, dir.path, Stage::Curate);
+  return ph;
+}
+}  // namespace
+
+TEST(CuratePhantom, KeepsTheHeartDropsBoneAndSplitsLeftFromRight) {
+  TempDir dir;
+  const Phantom ph = curated_small_phantom(dir);
   const LabelMap c = read_label_map(dir / "curated_labels.nii.gz");
   ASSERT_TRUE(c.grid.same_geometry(ph.labels.grid));
   int64_t blood = 0, blood_kept = 0, kept = 0, bone_kept = 0;
@@ -155,11 +163,8 @@ TEST(SurfaceComponents, VolumesCavitiesAndBorderCutsAndTheChoiceOfWhatToTriangul
 // Triangulating only the components that can hold the kept heart gives curation's result over
 // the whole surface.
 TEST(CuratePhantom, TriangulatingTheChosenComponentsGivesTheWholeSurfacesResult) {
-  PhantomParams p;
-  p.size = phantom_size("small");
-  const Phantom ph = make_phantom(p);
   TempDir dir;
-  run_pipeline(ph.ct, Recipe{}, dir.path, Stage::Curate);
+  curated_small_phantom(dir);
   const nlohmann::json summary = nlohmann::json::parse(std::ifstream(dir / "clusters.json"));
   ASSERT_FALSE(summary["untriangulated_components"].empty());  // bones were left out
   const FlowComplex whole = build_flow(read_surface(dir / "initial_surface.ply"));

@@ -70,6 +70,15 @@ Vec3 box_hi(const std::vector<Vec3>& v) {
     for (int a = 0; a < 3; ++a) hi[a] = std::max(hi[a], p[a]);
   return hi;
 }
+/// Grows the box [lo, hi] to hold mesh `m` (nothing for a missing or empty mesh).
+void widen_box(Vec3& lo, Vec3& hi, const SurfaceMesh* m) {
+  if (!m || m->empty()) return;
+  const Vec3 a = box_lo(m->vertices), b = box_hi(m->vertices);
+  for (int x = 0; x < 3; ++x) {
+    lo[x] = std::min(lo[x], a[x]);
+    hi[x] = std::max(hi[x], b[x]);
+  }
+}
 
 /// Anterior view (patient facing the viewer): right = +x (patient left on the image right),
 /// up = +z, depth = +y.
@@ -311,13 +320,8 @@ void write_report(const ReportInputs& in, const fs::path& html) {
                     "initial model: the isosurface");
   if (in.curated) {
     Vec3 l2 = lo, h2 = hi;
-    if (in.discarded && !in.discarded->empty()) {
-      const Vec3 a = box_lo(in.discarded->vertices), b = box_hi(in.discarded->vertices);
-      for (int x = 0; x < 3; ++x) {
-        l2[x] = std::min(l2[x], a[x]);
-        h2[x] = std::max(h2[x], b[x]);
-      }
-    }
+    widen_box(l2, h2, in.discarded);
+    widen_box(l2, h2, in.cut_vessels);
     // Discarded parts first, the kept heart drawn over them (each mesh has its own depth buffer),
     // so ribs and sternum in front do not hide the heart.
     body << img_tag("curated_model",
@@ -328,14 +332,8 @@ void write_report(const ReportInputs& in, const fs::path& html) {
     // The vessels cut off (veins, the aorta's branches) in grey behind the compartments, framed
     // with them: what the model leaves out is seen next to what it keeps.
     Vec3 l2 = lo, h2 = hi;
+    widen_box(l2, h2, in.cut_vessels);
     const bool cut = in.cut_vessels && !in.cut_vessels->empty();
-    if (cut) {
-      const Vec3 a = box_lo(in.cut_vessels->vertices), b = box_hi(in.cut_vessels->vertices);
-      for (int x = 0; x < 3; ++x) {
-        l2[x] = std::min(l2[x], a[x]);
-        h2[x] = std::max(h2[x], b[x]);
-      }
-    }
     body << img_tag("compartments", surface_picture({in.cut_vessels, in.compartments}, {dim, lab}, anterior(l2, h2)),
                     cut ? "six compartments, vessels cut off in grey" : "six compartments");
   }

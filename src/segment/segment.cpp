@@ -153,6 +153,27 @@ double boundary_width(const AtomGraph& g, const std::vector<int32_t>& region, in
 }
 
 /// The atoms of `g` where keep[a] holds, as a graph of their own; `back` maps its ids to g's.
+/// The connected parts of the atoms where in[a] holds (through passages between such atoms);
+/// each part's atoms in increasing order, parts by their smallest atom.
+std::vector<std::vector<int32_t>> connected_parts(const AtomGraph& g, const std::vector<char>& in) {
+  std::vector<std::vector<int32_t>> parts;
+  std::vector<char> seen(g.atoms.size(), 0);
+  for (size_t x0 = 0; x0 < g.atoms.size(); ++x0) {
+    if (!in[x0] || seen[x0]) continue;
+    std::vector<int32_t> members{static_cast<int32_t>(x0)};
+    seen[x0] = 1;
+    for (size_t i = 0; i < members.size(); ++i)
+      for (const auto& [y, w2] : g.adj[static_cast<size_t>(members[i])])
+        if (in[static_cast<size_t>(y)] && !seen[static_cast<size_t>(y)]) {
+          seen[static_cast<size_t>(y)] = 1;
+          members.push_back(y);
+        }
+    std::sort(members.begin(), members.end());
+    parts.push_back(std::move(members));
+  }
+  return parts;
+}
+
 AtomGraph subgraph(const AtomGraph& g, const std::vector<char>& keep, std::vector<int32_t>& back) {
   AtomGraph s;
   std::vector<int32_t> local(g.atoms.size(), -1);
@@ -271,37 +292,25 @@ void segment_detail::split_atrial_vein(const AtomGraph& g, std::vector<int8_t>& 
 void segment_detail::split_artery_branches(const AtomGraph& g, std::vector<int8_t>& role,
                                            std::vector<int32_t>* trunk_out) {
   const size_t n = g.atoms.size();
-  // The trunk lies in the vessel's most voluminous connected part; its root is that part's atom
-  // with the widest passage into the ventricle.
-  std::vector<int32_t> comp(n, -1);
-  int32_t main_comp = -1;
-  double main_vol = 0;
-  for (size_t x0 = 0; x0 < n; ++x0) {
-    if (role[x0] != kVesselRole || comp[x0] >= 0) continue;
-    std::vector<int32_t> members{static_cast<int32_t>(x0)};
-    comp[x0] = static_cast<int32_t>(x0);
-    double vol = 0;
-    for (size_t i = 0; i < members.size(); ++i) {
-      vol += g.volume[static_cast<size_t>(members[i])];
-      for (const auto& [y, w2] : g.adj[static_cast<size_t>(members[i])])
-        if (role[static_cast<size_t>(y)] == kVesselRole && comp[static_cast<size_t>(y)] < 0) {
-          comp[static_cast<size_t>(y)] = static_cast<int32_t>(x0);
-          members.push_back(y);
-        }
-    }
-    if (vol > main_vol) main_vol = vol, main_comp = static_cast<int32_t>(x0);
-  }
-  int32_t root = -1;
-  double wroot = 0;
-  for (size_t x = 0; x < n; ++x) {
-    if (comp[x] != main_comp || main_comp < 0) continue;
-    for (const auto& [y, w2] : g.adj[x])
-      if (role[static_cast<size_t>(y)] == kVentricleRole && std::sqrt(w2) > wroot)
-        wroot = std::sqrt(w2), root = static_cast<int32_t>(x);
-  }
-  if (root < 0) return;
   std::vector<char> vessel(n);
   for (size_t x = 0; x < n; ++x) vessel[x] = role[x] == kVesselRole;
+  // The trunk lies in the vessel's most voluminous connected part; its root is that part's atom
+  // with the widest passage into the ventricle.
+  const std::vector<std::vector<int32_t>> parts = connected_parts(g, vessel);
+  const std::vector<int32_t>* main = nullptr;
+  double main_vol = 0;
+  for (const auto& p : parts) {
+    double vol = 0;
+    for (int32_t x : p) vol += g.volume[static_cast<size_t>(x)];
+    if (vol > main_vol) main_vol = vol, main = &p;
+  }
+  if (!main) return;
+  int32_t root = -1;
+  double wroot = 0;
+  for (int32_t x : *main)
+    for (const auto& [y, w2] : g.adj[static_cast<size_t>(x)])
+      if (role[static_cast<size_t>(y)] == kVentricleRole && std::sqrt(w2) > wroot) wroot = std::sqrt(w2), root = x;
+  if (root < 0) return;
   // Shortest paths over the vessel's atoms from the root (Dijkstra; ties by atom id).
   std::vector<double> dist(n, std::numeric_limits<double>::infinity());
   std::vector<int32_t> from(n, -1);
@@ -351,27 +360,17 @@ void segment_detail::split_artery_branches(const AtomGraph& g, std::vector<int8_
   // dissection's lumens) stays near it however long it is; a branch runs away from it.
   std::vector<char> off(n);
   for (size_t x = 0; x < n; ++x) off[x] = vessel[x] && !on_trunk[x];
-  std::vector<int32_t> part(n, -1);
-  for (size_t x0 = 0; x0 < n; ++x0) {
-    if (!off[x0] || part[x0] >= 0) continue;
-    std::vector<int32_t> members{static_cast<int32_t>(x0)};
-    part[x0] = static_cast<int32_t>(x0);
+  for (const auto& members : connected_parts(g, off)) {
     bool touches_trunk = false;
     double longest = 0, widest = 0;
-    for (size_t i = 0; i < members.size(); ++i) {
-      const auto x = static_cast<size_t>(members[i]);
+    for (int32_t xi : members) {
+      const auto x = static_cast<size_t>(xi);
       double beyond = std::numeric_limits<double>::infinity();
       for (int32_t t : trunk)
         beyond = std::min(beyond, norm(g.centre[x] - g.centre[static_cast<size_t>(t)]) - g.h[static_cast<size_t>(t)]);
       longest = std::max(longest, beyond);
       widest = std::max(widest, g.h[x]);
-      for (const auto& [y, w2] : g.adj[x]) {
-        touches_trunk = touches_trunk || on_trunk[static_cast<size_t>(y)];
-        if (off[static_cast<size_t>(y)] && part[static_cast<size_t>(y)] < 0) {
-          part[static_cast<size_t>(y)] = static_cast<int32_t>(x0);
-          members.push_back(y);
-        }
-      }
+      for (const auto& [y, w2] : g.adj[x]) touches_trunk = touches_trunk || on_trunk[static_cast<size_t>(y)];
     }
     if (!touches_trunk) continue;
     if (longest > kBranchLength * widest)
