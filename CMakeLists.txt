@@ -47,6 +47,7 @@ add_library(heartmesh STATIC
   src/flow/flow.cpp
   src/curate/curate.cpp
   src/segment/segment.cpp
+  src/segment/vein_stubs.cpp
   src/offset/offset.cpp
   src/stuff/stuff.cpp
   src/stuff/graded_lattice.cpp

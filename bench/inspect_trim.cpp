@@ -5,6 +5,11 @@
 // purity and coverage of issue 3 and the Dice figures of issue 4 on the real CT.
 //   build/bench/inspect_trim CT REF_HEART REF_AORTA REF_PA r1 r2 ...
 //   (TRIM_OUT=DIR also writes the trimmed label maps and an inside/outside-the-heart map)
+// TRIM_VEINS=1: the experiment behind segmentation step 6 (vein stubs): each r is a fraction of
+// the atrium's widest h; only atrium tetrahedra are trimmed, and only the uncovered ones that
+// connect to a cut vessel. With it: TRIM_ONLY_LA=1 trims the LA alone (step 6 as built),
+// TRIM_REACH=k stops k vein h from the vein, TRIM_VEIN_FRAC=f passes only tetrahedra whose local
+// radius (the widest Delaunay ball covering them) is at most f vein h.
 #include <cmath>
 #include <cstdio>
 #include <queue>
@@ -55,6 +60,46 @@ int main(int argc, char** argv) {
   const std::vector<double> dh = test::distance_to_mask(heart);
   const auto w_ao = test::within_of(aorta.grid, heart, dh, 60.0);
   const auto w_pa = test::within_of(pa.grid, heart, dh, 60.0);
+  const bool vein_mode = std::getenv("TRIM_VEINS") != nullptr;
+  double hmax[8] = {0, 0, 0, 0, 0, 0, 0, 0};
+  for (size_t m = 0; m < fc.maxima.size(); ++m)
+    hmax[seg.label_of_maximum[m]] = std::max(hmax[seg.label_of_maximum[m]], fc.maxima[m].h);
+  std::vector<char> cutv(T, 0);
+  for (size_t t = 0; t < T; ++t) {
+    const int32_t m = fc.manifold[t];
+    cutv[t] = m >= 0 && fc.maxima[size_t(m)].in && cur.part[size_t(m)] > 0 && seg.label_of_maximum[size_t(m)] == 0;
+  }
+  const bool only_la = std::getenv("TRIM_ONLY_LA") != nullptr;
+  const auto atrium = [&](int16_t l) { return l == kLA || (!only_la && l == kRA); };
+  // local radius: the largest Delaunay ball (of a blood tet) covering each tet's centroid, by
+  // best-first propagation of the covering balls (largest first)
+  std::vector<double> rho(T, 0);
+  {
+    std::vector<int32_t> by(T, -1);
+    using E = std::pair<double, int32_t>;
+    std::priority_queue<E> pq;
+    for (size_t t = 0; t < T; ++t)
+      if (lab0[t] > 0 || cutv[t]) {
+        by[t] = int32_t(t);
+        rho[t] = fc.circumradius[t];
+        pq.push({rho[t], int32_t(t)});
+      }
+    while (!pq.empty()) {
+      auto [R, t] = pq.top();
+      pq.pop();
+      if (R < rho[size_t(t)]) continue;
+      const int32_t b = by[size_t(t)];
+      for (int32_t n : fc.neighbors[size_t(t)]) {
+        if (n < 0 || !(lab0[size_t(n)] > 0 || cutv[size_t(n)])) continue;
+        if (R > rho[size_t(n)] && norm(cen[size_t(n)] - cc[size_t(b)]) <= fc.circumradius[size_t(b)]) {
+          rho[size_t(n)] = R;
+          by[size_t(n)] = b;
+          pq.push({R, n});
+        }
+      }
+    }
+  }
+  const double vein_frac = std::getenv("TRIM_VEIN_FRAC") ? std::atof(std::getenv("TRIM_VEIN_FRAC")) : 1e9;
   for (int a = 5; a < argc; ++a) {
     const double r = std::atof(argv[a]);
     std::vector<double> margin(T, -1e30);
@@ -62,7 +107,8 @@ int main(int argc, char** argv) {
     using E = std::pair<double, int32_t>;
     std::priority_queue<E> pq;
     for (size_t t = 0; t < T; ++t)
-      if (lab0[t] > 0 && fc.circumradius[t] >= r) {
+      if (vein_mode ? (atrium(lab0[t]) && fc.circumradius[t] >= r * hmax[lab0[t]])
+                    : (lab0[t] > 0 && fc.circumradius[t] >= r)) {
         ball[t] = int32_t(t);
         margin[t] = fc.circumradius[t] - norm(cen[t] - cc[t]);
         pq.push({margin[t], int32_t(t)});
@@ -73,7 +119,7 @@ int main(int argc, char** argv) {
       if (m < margin[t]) continue;
       const int32_t b = ball[t];
       for (int32_t n : fc.neighbors[t]) {
-        if (n < 0 || lab0[n] <= 0) continue;
+        if (n < 0 || lab0[n] <= 0 || (vein_mode && lab0[n] != lab0[t])) continue;
         const double mn = fc.circumradius[b] - norm(cen[n] - cc[b]);
         if (mn >= 0 && mn > margin[n]) {
           margin[n] = mn;
@@ -84,6 +130,38 @@ int main(int argc, char** argv) {
     }
     std::vector<int16_t> lab = lab0;
     double removed = 0;
+    if (vein_mode) {
+      // uncovered atrium tets connected (through uncovered tets of the same atrium) to a cut vessel
+      std::vector<char> cut_here(T, 0);
+      const double reach = std::getenv("TRIM_REACH") ? std::atof(std::getenv("TRIM_REACH")) : 1e9;
+      std::vector<double> dist(T, 1e300), limit(T, 0);
+      using Q = std::pair<double, int32_t>;
+      std::priority_queue<Q, std::vector<Q>, std::greater<Q>> q;
+      for (size_t t = 0; t < T; ++t)
+        if (cutv[t]) {
+          dist[t] = 0;
+          limit[t] = reach * fc.maxima[size_t(fc.manifold[t])].h;
+          q.push({0.0, int32_t(t)});
+        }
+      while (!q.empty()) {
+        const auto [d, t] = q.top();
+        q.pop();
+        if (d > dist[size_t(t)]) continue;
+        if (!cutv[size_t(t)]) cut_here[size_t(t)] = 1;
+        for (int32_t n : fc.neighbors[size_t(t)])
+          if (n >= 0 && !cutv[size_t(n)] && atrium(lab0[size_t(n)]) && ball[size_t(n)] < 0 &&
+              rho[size_t(n)] <= vein_frac * limit[size_t(t)] / std::max(reach, 1e-9) &&
+              (cutv[size_t(t)] || lab0[size_t(n)] == lab0[size_t(t)])) {
+            const double nd = d + norm(cen[size_t(n)] - cen[size_t(t)]);
+            if (nd < dist[size_t(n)] && nd <= limit[size_t(t)]) {
+              dist[size_t(n)] = nd;
+              limit[size_t(n)] = limit[size_t(t)];
+              q.push({nd, n});
+            }
+          }
+      }
+      for (size_t t = 0; t < T; ++t) ball[t] = (atrium(lab0[t]) && cut_here[t]) ? -1 : 0;
+    }
     for (size_t t = 0; t < T; ++t)
       if (lab[t] > 0 && ball[t] < 0) {
         lab[t] = 0;

@@ -43,9 +43,9 @@ TEST(SegmentRealCt, GreatVesselsMatchTheReferencesAndChambersLieInTheHeart) {
   // reached (PA 0.79 since the SVC is recognised as a vein, AO 0.76 since the arch branches are
   // cut off): do not lower them.
   EXPECT_GE(dice_ao, 0.75);
-  EXPECT_GE(pool_inside, 0.97);  // 0.975 (0.942 with the arch branches)
+  EXPECT_GE(pool_inside, 0.98);  // 0.983 (0.975 with the pulmonary veins' stubs, 0.942 with the arch branches)
   EXPECT_GE(dice_pa, 0.77);
-  EXPECT_GE(chambers_inside, 0.92);  // 0.928 since veins hanging off the atria are cut off
+  EXPECT_GE(chambers_inside, 0.935);  // 0.943 since the veins' stubs in the LA are cut off (0.928 before)
 
   // The same scan with i and j reversed (RAS-style voxel order) gives the same compartments.
   Volume flipped(ct.grid);

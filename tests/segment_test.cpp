@@ -4,11 +4,13 @@
 #include <numeric>
 #include <tuple>
 
-#include "helpers.h"
-#include "segment/atom_graph.h"
 #include "heartmesh/error.h"
+#include "heartmesh/flow.h"
 #include "heartmesh/phantom.h"
 #include "heartmesh/pipeline.h"
+#include "helpers.h"
+#include "segment/atom_graph.h"
+#include "segment/vein_stubs.h"
 
 using namespace heartmesh;
 using namespace heartmesh::test;
@@ -311,4 +313,68 @@ TEST(SegmentBranches, ABranchRunningAwayFromTheTrunkIsCutAndLumensBesideItAreNot
       EXPECT_EQ(role[a], want) << "atom " << a << ", branch of " << branch_atoms << " atoms";
     }
   }
+}
+
+namespace {
+double capsule_sdf(const Vec3& p, const Vec3& a, const Vec3& b, double r) {
+  const Vec3 u = b - a;
+  const double s = std::clamp(dot(p - a, u) / norm2(u), 0.0, 1.0);
+  return norm(p - (a + u * s)) - r;
+}
+}  // namespace
+
+TEST(SegmentVeinStubs, AVeinsStubInsideTheAtriumsManifoldsIsCutAtTheBodyAndAnAppendageIsNot) {
+  // An atrium (ball R = 10) with a vein (tube r = 2.5 along +x) and an appendage (tube r = 2.5
+  // along -y). The vein's atoms beyond x = R + 8 are cut off; everything else is the atrium.
+  const double R = 10, r = 2.5;
+  const Grid g = box_grid({-13, -34, -13}, {34, 13, 13}, 0.4);
+  const SurfaceMesh s = implicit_surface(g, [&](const Vec3& p) {
+    return std::min({norm(p) - R, capsule_sdf(p, {0, 0, 0}, {30, 0, 0}, r), capsule_sdf(p, {0, 0, 0}, {0, -30, 0}, r)});
+  });
+  const FlowComplex fc = build_flow(s);
+  std::vector<int16_t> label(fc.tets.size(), 0);
+  std::vector<char> cut(fc.tets.size(), 0), none(fc.tets.size(), 0);
+  std::vector<Vec3> cen(fc.tets.size());
+  for (size_t t = 0; t < fc.tets.size(); ++t) {
+    const auto& q = fc.tets[t];
+    cen[t] =
+        (fc.points[size_t(q[0])] + fc.points[size_t(q[1])] + fc.points[size_t(q[2])] + fc.points[size_t(q[3])]) / 4.0;
+    if (!fc.tet_in(int32_t(t))) continue;
+    if (fc.maxima[size_t(fc.manifold[t])].center.x > R + 8)
+      cut[t] = 1;
+    else
+      label[t] = kLA;
+  }
+  EXPECT_TRUE(segment_detail::vein_stubs(fc, label, none, kLA).empty()) << "no cut vessel, no stub";
+  const std::vector<int32_t> stubs = segment_detail::vein_stubs(fc, label, cut, kLA);
+  ASSERT_FALSE(stubs.empty());
+  EXPECT_TRUE(std::is_sorted(stubs.begin(), stubs.end()));
+  std::vector<char> is_stub(fc.tets.size(), 0);
+  for (int32_t t : stubs) is_stub[size_t(t)] = 1;
+  double body = 0, body_cut = 0, stub_tube = 0, stub_tube_cut = 0, appendage = 0, appendage_cut = 0;
+  for (size_t t = 0; t < fc.tets.size(); ++t) {
+    if (label[t] != kLA) {
+      EXPECT_FALSE(is_stub[t]) << "only the atrium's tetrahedra";
+      continue;
+    }
+    const double v = fc.volume[t];
+    const Vec3& c = cen[t];
+    if (norm(c) < R - 1) {
+      body += v;
+      body_cut += is_stub[t] * v;
+    } else if (c.x > R + 1) {
+      stub_tube += v;
+      stub_tube_cut += is_stub[t] * v;
+    } else if (c.y < -R - 1) {
+      appendage += v;
+      appendage_cut += is_stub[t] * v;
+    }
+  }
+  std::printf(
+      "atrium body %.0f mm3 (%.2f %% cut), vein stub %.0f mm3 (%.1f %% cut), appendage %.0f mm3 (%.2f %% cut)\n", body,
+      100 * body_cut / body, stub_tube, 100 * stub_tube_cut / stub_tube, appendage, 100 * appendage_cut / appendage);
+  ASSERT_GT(stub_tube, 0.5 * M_PI * r * r * 7) << "the atrium's atoms reach into the vein (the test's premise)";
+  EXPECT_GT(stub_tube_cut, 0.95 * stub_tube);
+  EXPECT_LT(body_cut, 0.002 * body);
+  EXPECT_EQ(appendage_cut, 0.0);
 }

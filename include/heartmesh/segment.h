@@ -15,7 +15,11 @@
 //     atrium and the ventricle, the part that opens into the atrium (through an ostium at least
 //     half its own width, wider than into the ventricle); in the atrium's region, the lumens
 //     joined to its body only through passages narrower than a third of its widest lumen (the
-//     merge rule at rho = 3).
+//     merge rule at rho = 3);
+//  5. the aorta's branches are cut off like veins (parts off its trunk that run away from it);
+//  6. a cut vein's stub inside the left atrium's stable manifolds (the tetrahedra beyond the
+//     atrium's body, the union of its balls at least half as wide as its widest lumen, that
+//     connect to the vein) is cut off with the vein.
 // docs/DESIGN.md ("Segmentation") has the measurements and the known failure on the real CT.
 // Every atom's compartment is written to the recipe's assignment list and can be edited.
 #pragma once
@@ -62,6 +66,10 @@ struct Segmentation {
   std::vector<PieceAssignment> assignments;
   std::array<CompartmentSummary, 7> compartments{};  ///< index = label
   double cut_vessels_ml = 0;  ///< kept by curation but in no compartment: veins cut off at the atria, branches of the aorta
+  /// Tetrahedra of left-atrium atoms that are a cut vein's stub (step 6): in no compartment.
+  /// Derived from the assignments, so a replayed or edited recipe recomputes them. Ascending.
+  std::vector<int32_t> vein_stub_tets;
+  double vein_stubs_ml = 0;  ///< their volume (part of cut_vessels_ml)
   bool from_recipe = false;  ///< names replayed from assignments (confidence not computed, 0)
   std::vector<std::string> warnings;
   std::vector<int16_t> label_of_tet(const FlowComplex& fc) const;

@@ -188,6 +188,7 @@ PipelineResult run_pipeline(const Volume& input, const Recipe& recipe_in, const 
 
   SurfaceMesh initial, curated, discarded, walls, inner, cut_vessels;
   Segmentation seg;
+  std::vector<int16_t> tet_label;  // the compartment of every tetrahedron (seg.label_of_tet)
   LabelMap labels;
   json stages_done = resume ? json::parse(std::ifstream(out / "summary_stages.json")) : json::object();
   if (resume) S = stages_done;
@@ -282,29 +283,25 @@ PipelineResult run_pipeline(const Volume& input, const Recipe& recipe_in, const 
     seg = segment(fc, cur, sp);
     const double naming_seconds = naming.seconds();
     r.assignments = seg.assignments;
-    std::vector<int8_t> heart = cur.part, cut(fc.maxima.size(), 0);
-    for (size_t m = 0; m < heart.size(); ++m)
-      if (heart[m] > 0 && seg.label_of_maximum[m] == 0) {
-        heart[m] = 0;
-        cut[m] = 1;
-      }
+    // Per tetrahedron: the curation part of the heart's (in a compartment), 1 for the cut vessels
+    // (kept by curation's rule but in no compartment, with the veins' stubs).
+    tet_label = seg.label_of_tet(fc);
+    std::vector<int16_t> heart(fc.tets.size(), 0), cut(fc.tets.size(), 0);
+    for (size_t t = 0; t < fc.tets.size(); ++t) {
+      if (!fc.tet_in(static_cast<int32_t>(t))) continue;
+      const int8_t p = cur.part[static_cast<size_t>(fc.manifold[t])];
+      if (p > 0 && tet_label[t] > 0) heart[t] = p;
+      if (p > 0 && tet_label[t] == 0) cut[t] = 1;
+    }
     // The label map on the CT's grid (a compressed file of the whole scan) is written beside
     // the surfaces.
     parallel_invoke(
+        [&] { write_label_map(rasterize_tets(fc, input.grid, heart), out / "curated_labels.nii.gz"); },
         [&] {
-          std::vector<int16_t> tet_part(fc.tets.size(), 0);
-          for (size_t t = 0; t < fc.tets.size(); ++t) {
-            const int32_t m = fc.manifold[t];
-            if (m >= 0 && fc.maxima[static_cast<size_t>(m)].in) tet_part[t] = heart[static_cast<size_t>(m)];
-          }
-          write_label_map(rasterize_tets(fc, input.grid, tet_part), out / "curated_labels.nii.gz");
-        },
-        [&] {
-          // Kept by curation's rule but in no compartment: shown grey in the report, restorable
-          // by editing the recipe's "none" list.
-          cut_vessels = kept_surface(fc, cut);
+          // Shown grey in the report, restorable by editing the recipe's "none" list.
+          cut_vessels = labelled_faces(fc, cut, FaceRule::DifferentValue);
           write_surface(cut_vessels, out / "cut_vessels.ply");
-          curated = kept_surface(fc, heart);
+          curated = labelled_faces(fc, heart, FaceRule::DifferentValue);
           discarded = discarded_surface(fc, cur.part);
           const SurfaceMesh untouched = chosen_triangles(false);
           const auto base = static_cast<int32_t>(discarded.vertices.size());
@@ -355,7 +352,7 @@ PipelineResult run_pipeline(const Volume& input, const Recipe& recipe_in, const 
 
     // Segmentation.
     start(Stage::Segment);
-    const std::vector<int16_t> tl = seg.label_of_tet(fc);
+    const std::vector<int16_t>& tl = tet_label;
     parallel_invoke(
         [&] {
           labels = rasterize_tets(fc, input.grid, tl);
@@ -383,7 +380,11 @@ PipelineResult run_pipeline(const Volume& input, const Recipe& recipe_in, const 
       const auto& c = seg.compartments[static_cast<size_t>(l)];
       comps[std::string(label_name(l))] = {{"volume_ml", c.volume_ml}, {"area_mm2", c.area_mm2}, {"confidence", c.confidence}, {"atoms", c.pieces}};
     }
-    S["segmentation"] = {{"compartments", comps}, {"naming", seg.from_recipe ? "recipe" : "automatic"}, {"cut_vessels_ml", seg.cut_vessels_ml}, {"warnings", seg.warnings}};
+    S["segmentation"] = {{"compartments", comps},
+                         {"naming", seg.from_recipe ? "recipe" : "automatic"},
+                         {"cut_vessels_ml", seg.cut_vessels_ml},
+                         {"vein_stubs_ml", seg.vein_stubs_ml},
+                         {"warnings", seg.warnings}};
     done(Stage::Segment, naming_seconds);
     write_json(S, out / "summary_stages.json");  // what a later --from offset starts from
     if (opt.until == Stage::Segment) return finish();

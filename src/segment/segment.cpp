@@ -11,6 +11,7 @@
 
 #include "heartmesh/error.h"
 #include "segment/atom_graph.h"
+#include "segment/vein_stubs.h"
 
 namespace heartmesh {
 using namespace segment_detail;
@@ -645,6 +646,7 @@ std::vector<int16_t> Segmentation::label_of_tet(const FlowComplex& fc) const {
     const int32_t m = fc.manifold[t];
     if (m >= 0 && fc.maxima[static_cast<size_t>(m)].in) out[t] = label_of_maximum[static_cast<size_t>(m)];
   }
+  for (int32_t t : vein_stub_tets) out[static_cast<size_t>(t)] = 0;
   return out;
 }
 
@@ -762,6 +764,17 @@ Segmentation segment(const FlowComplex& fc, const Curation& cur, const SegmentPa
   // atoms in no compartment, the veins, under "none").
   for (size_t m = 0; m < fc.maxima.size(); ++m)
     if (kept[m]) seg.assignments.push_back({fc.maxima[m].center, seg.label_of_maximum[m]});
+  // Step 6: the stubs of the cut veins inside the left atrium's atoms (derived from the names,
+  // so replaying or editing a recipe recomputes them).
+  {
+    const std::vector<int16_t> by_atom = seg.label_of_tet(fc);
+    std::vector<char> cut_tet(fc.tets.size(), 0);
+    for (size_t t = 0; t < fc.tets.size(); ++t) {
+      const int32_t m = fc.manifold[t];
+      cut_tet[t] = fc.tet_in(static_cast<int32_t>(t)) && kept[static_cast<size_t>(m)] && by_atom[t] == 0;
+    }
+    seg.vein_stub_tets = vein_stubs(fc, by_atom, cut_tet, kLA);
+  }
   // Summary.
   const std::vector<int16_t> tl = seg.label_of_tet(fc);
   for (size_t m = 0; m < fc.maxima.size(); ++m) {
@@ -771,6 +784,14 @@ Segmentation segment(const FlowComplex& fc, const Curation& cur, const SegmentPa
     seg.compartments[static_cast<size_t>(l)].volume_ml += fc.maxima[m].volume / 1000.0;
     ++seg.compartments[static_cast<size_t>(l)].pieces;
   }
+  for (int32_t t : seg.vein_stub_tets) {
+    const double ml = fc.volume[static_cast<size_t>(t)] / 1000.0;
+    seg.compartments[static_cast<size_t>(
+                         seg.label_of_maximum[static_cast<size_t>(fc.manifold[static_cast<size_t>(t)])])]
+        .volume_ml -= ml;
+    seg.vein_stubs_ml += ml;
+  }
+  seg.cut_vessels_ml += seg.vein_stubs_ml;
   const SurfaceMesh walls = compartment_surfaces(fc, tl);
   for (size_t t = 0; t < walls.triangles.size(); ++t) {
     const auto& T = walls.triangles[t];
