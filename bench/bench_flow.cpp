@@ -38,8 +38,11 @@ void run(const char* name, const SurfaceMesh& s, int repeats = 1) {
     times.push_back(std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count());
   }
   std::sort(times.begin(), times.end());
-  std::printf("%-28s samples %8zu  tets %9zu  Delaunay %6.2f s  flow+manifolds %6.2f s  (median of %d)  recluster %6.1f ms  peak %6.0f MB\n",
-              name, fc.points.size(), fc.tets.size(), t.delaunay, t.flow + t.manifolds, repeats, 1000 * times[10], peak_memory_mb());
+  std::printf(
+      "%-28s samples %8zu  tets %9zu  Delaunay %6.2f s  flow+manifolds %6.2f s (%.2f + %.2f)  total %6.2f s  (median "
+      "of %d)  recluster %6.1f ms  peak %6.0f MB\n",
+      name, fc.points.size(), fc.tets.size(), t.delaunay, t.flow + t.manifolds, t.flow, t.manifolds,
+      t.delaunay + t.flow + t.manifolds, repeats, 1000 * times[10], peak_memory_mb());
 }
 
 }  // namespace
@@ -58,8 +61,10 @@ int main() {
   ct = gaussian_smooth(ct, 0.5 * ct.grid.spacing.z);
   const double iso = auto_isovalue(ct).isovalue;
   const SurfaceMesh full = extract_surface(ct, iso);
-  run(std::getenv("HEARTMESH_BENCH_SIZE") ? "phantom (HEARTMESH_BENCH_SIZE)" : "seed-sized phantom", full);
-  {
+  const bool only_351k = std::getenv("HEARTMESH_BENCH_ONLY_351K") != nullptr;  // skip the phantom's own runs
+  if (!only_351k)
+    run(std::getenv("HEARTMESH_BENCH_SIZE") ? "phantom (HEARTMESH_BENCH_SIZE)" : "seed-sized phantom", full);
+  if (!only_351k) {
     // What the pipeline's flow stage triangulates: the components that can hold the kept heart.
     std::vector<int32_t> of;
     const auto comps = surface_components(full, ct.grid, of);

@@ -44,7 +44,9 @@ int main(int argc, char** argv) {
   const FlowComplex fc = build_flow(s);
   const Curation cur = curate(fc, {});
   const Segmentation seg = segment(fc, cur, {});
-  const std::vector<int16_t> lab0 = seg.label_of_tet(fc);
+  Segmentation by_atom = seg;  // the atoms' names, without step 6's stubs
+  by_atom.vein_stub_tets.clear();
+  const std::vector<int16_t> lab0 = by_atom.label_of_tet(fc);
   const size_t T = fc.tets.size();
   std::vector<Vec3> cen(T), cc(T);
   for (size_t t = 0; t < T; ++t) {
@@ -133,6 +135,14 @@ int main(int argc, char** argv) {
     if (vein_mode) {
       // uncovered atrium tets connected (through uncovered tets of the same atrium) to a cut vessel
       std::vector<char> cut_here(T, 0);
+      // TRIM_ADJACENT=1: only atrium atoms that share a saddle with a cut atom
+      std::vector<char> adj_atom(fc.maxima.size(), !std::getenv("TRIM_ADJACENT"));
+      for (const auto& sd : fc.saddles) {
+        const bool ca = cur.part[size_t(sd.a)] > 0 && seg.label_of_maximum[size_t(sd.a)] == 0;
+        const bool cb = cur.part[size_t(sd.b)] > 0 && seg.label_of_maximum[size_t(sd.b)] == 0;
+        if (ca) adj_atom[size_t(sd.b)] = 1;
+        if (cb) adj_atom[size_t(sd.a)] = 1;
+      }
       const double reach = std::getenv("TRIM_REACH") ? std::atof(std::getenv("TRIM_REACH")) : 1e9;
       std::vector<double> dist(T, 1e300), limit(T, 0);
       using Q = std::pair<double, int32_t>;
@@ -150,6 +160,7 @@ int main(int argc, char** argv) {
         if (!cutv[size_t(t)]) cut_here[size_t(t)] = 1;
         for (int32_t n : fc.neighbors[size_t(t)])
           if (n >= 0 && !cutv[size_t(n)] && atrium(lab0[size_t(n)]) && ball[size_t(n)] < 0 &&
+              adj_atom[size_t(fc.manifold[size_t(n)])] &&
               rho[size_t(n)] <= vein_frac * limit[size_t(t)] / std::max(reach, 1e-9) &&
               (cutv[size_t(t)] || lab0[size_t(n)] == lab0[size_t(t)])) {
             const double nd = d + norm(cen[size_t(n)] - cen[size_t(t)]);

@@ -21,7 +21,7 @@ struct FlowParams {
 
 /// All arrays are indexed by tetrahedron (t), sample (v) or maximum (m). Units mm.
 struct FlowComplex {
-  std::vector<Vec3> points;   ///< samples (distinct surface vertices), v
+  std::vector<Vec3> points;   ///< samples (distinct surface vertices) in Z-order of position, v
   std::vector<Vec3> normals;  ///< outward unit normal per sample
   /// Finite Delaunay tetrahedra, vertex ids, positively oriented; sorted lexicographically.
   std::vector<std::array<int32_t, 4>> tets;

@@ -15,6 +15,7 @@
 
 #include <algorithm>
 #include <chrono>
+#include <cstdio>
 #include <numeric>
 
 #include "heartmesh/error.h"
@@ -64,8 +65,81 @@ void distinct_samples(const SurfaceMesh& s, std::vector<Vec3>& pts, std::vector<
   }
 }
 
+/// Spreads the low 21 bits of x to every third bit (for a 63-bit Morton key).
+uint64_t spread_bits(uint64_t x) {
+  x &= 0x1fffff;
+  x = (x | x << 32) & 0x1f00000000ffffULL;
+  x = (x | x << 16) & 0x1f0000ff0000ffULL;
+  x = (x | x << 8) & 0x100f00f00f00f00fULL;
+  x = (x | x << 4) & 0x10c30c30c30c30c3ULL;
+  x = (x | x << 2) & 0x1249249249249249ULL;
+  return x;
+}
+
+/// Renumbers the samples along a Z-order (Morton) curve of their positions, so that the
+/// tetrahedra, sorted by their smallest vertex, are numbered coherently in space and every pass
+/// over them (flow relation, stable manifolds, saddles) finds its neighbours in cache. Samples
+/// with equal keys (within one cell of the 2^21 grid) keep their lexicographic order.
+void morton_order(std::vector<Vec3>& pts, std::vector<Vec3>& nrm) {
+  Vec3 lo = pts[0], hi = pts[0];
+  for (const Vec3& p : pts) {
+    lo = {std::min(lo.x, p.x), std::min(lo.y, p.y), std::min(lo.z, p.z)};
+    hi = {std::max(hi.x, p.x), std::max(hi.y, p.y), std::max(hi.z, p.z)};
+  }
+  const double extent = std::max({hi.x - lo.x, hi.y - lo.y, hi.z - lo.z, 1e-300});
+  const double scale = double((1 << 21) - 1) / extent;
+  std::vector<std::pair<uint64_t, int32_t>> key(pts.size());
+  parallel_for(static_cast<long>(pts.size()), 1 << 14, [&](long b, long e) {
+    for (long i = b; i < e; ++i) {
+      const Vec3 q = (pts[static_cast<size_t>(i)] - lo) * scale;
+      key[static_cast<size_t>(i)] = {spread_bits(static_cast<uint64_t>(q.x)) |
+                                         spread_bits(static_cast<uint64_t>(q.y)) << 1 |
+                                         spread_bits(static_cast<uint64_t>(q.z)) << 2,
+                                     static_cast<int32_t>(i)};
+    }
+  });
+  tbb::parallel_sort(key.begin(), key.end());
+  std::vector<Vec3> p2(pts.size()), n2(pts.size());
+  for (size_t i = 0; i < key.size(); ++i) {
+    p2[i] = pts[static_cast<size_t>(key[i].second)];
+    n2[i] = nrm[static_cast<size_t>(key[i].second)];
+  }
+  pts.swap(p2);
+  nrm.swap(n2);
+}
+
+/// Sorts distinct keys (sorted vertex ids: key[0] is the smallest) lexicographically: a counting
+/// sort by the smallest vertex, then each bucket (a few tetrahedra) by the rest. The result is
+/// the unique sorted order whatever the input order and the threads; on 2.5 M tetrahedra about
+/// twice as fast as a parallel comparison sort.
+template <class Keyed>
+std::vector<Keyed> sort_by_smallest_vertex(const std::vector<Keyed>& in, size_t vertex_count) {
+  std::vector<int32_t> start(vertex_count + 1, 0);
+  parallel_for(static_cast<long>(in.size()), 1 << 16, [&](long b, long e) {
+    for (long t = b; t < e; ++t)
+      std::atomic_ref<int32_t>(start[static_cast<size_t>(in[static_cast<size_t>(t)].key[0]) + 1])
+          .fetch_add(1, std::memory_order_relaxed);
+  });
+  std::partial_sum(start.begin(), start.end(), start.begin());
+  std::vector<int32_t> cursor(start.begin(), start.end() - 1);
+  std::vector<Keyed> out(in.size());
+  parallel_for(static_cast<long>(in.size()), 1 << 16, [&](long b, long e) {
+    for (long t = b; t < e; ++t) {
+      const Keyed& k = in[static_cast<size_t>(t)];
+      out[static_cast<size_t>(
+          std::atomic_ref<int32_t>(cursor[static_cast<size_t>(k.key[0])]).fetch_add(1, std::memory_order_relaxed))] = k;
+    }
+  });
+  parallel_for(static_cast<long>(vertex_count), 1 << 12, [&](long b, long e) {
+    for (long v = b; v < e; ++v)
+      std::sort(out.begin() + start[static_cast<size_t>(v)], out.begin() + start[static_cast<size_t>(v) + 1]);
+  });
+  return out;
+}
+
 template <class Dt>
 void extract_tets(Dt& dt, FlowComplex& fc) {
+  const size_t nv = fc.points.size();
   std::vector<typename Dt::Cell_handle> cells;
   cells.reserve(dt.number_of_finite_cells());
   for (auto c = dt.finite_cells_begin(); c != dt.finite_cells_end(); ++c) cells.push_back(c);
@@ -97,7 +171,7 @@ void extract_tets(Dt& dt, FlowComplex& fc) {
       sorted[static_cast<size_t>(t)].cell = static_cast<int32_t>(t);
     }
   });
-  tbb::parallel_sort(sorted.begin(), sorted.end());
+  sorted = sort_by_smallest_vertex(sorted, nv);
   // Canonical index into every finite cell, -1 into the infinite ones (so a neighbour is one
   // load, no is_infinite test); then each cell, in CGAL's memory order, writes its row.
   std::vector<int32_t> rank(cells.size());
@@ -202,6 +276,7 @@ FlowComplex build_flow(const SurfaceMesh& surface, const FlowParams& params, Flo
   distinct_samples(surface, fc.points, fc.normals);
   if (fc.points.size() < 8)
     throw InvalidInput("surface too small: " + std::to_string(fc.points.size()) + " distinct samples (need at least 8)");
+  morton_order(fc.points, fc.normals);
   const auto t0 = std::chrono::steady_clock::now();
   std::vector<std::pair<Point, int32_t>> input(fc.points.size());
   for (size_t i = 0; i < input.size(); ++i) input[i] = {P(fc.points[i]), static_cast<int32_t>(i)};
@@ -274,36 +349,54 @@ FlowComplex build_flow(const SurfaceMesh& surface, const FlowParams& params, Flo
   std::sort(fc.maxima.begin(), fc.maxima.end(), [](const auto& a, const auto& b) { return a.h != b.h ? a.h > b.h : a.tet < b.tet; });
   const auto t2 = std::chrono::steady_clock::now();
 
-  // Stable manifolds: collect backwards along the flow, higher maxima first.
+  // Stable manifolds: collect backwards along the flow, higher maxima first (serial: the first
+  // maximum to reach a tetrahedron takes it). The walk only records each manifold's tetrahedra,
+  // contiguously in visiting order; their sums are then taken per manifold in parallel, in that
+  // same order (so the figures do not depend on the threads).
   fc.manifold.assign(nt, -1);
-  std::vector<int32_t> stack;
+  std::vector<int32_t> stack, order;
+  order.reserve(nt);
+  std::vector<size_t> first(fc.maxima.size() + 1, 0);
   for (size_t m = 0; m < fc.maxima.size(); ++m) {
-    auto& M = fc.maxima[m];
-    fc.manifold[static_cast<size_t>(M.tet)] = static_cast<int32_t>(m);
-    stack.assign(1, M.tet);
-    Vec3 wsum{};
+    first[m] = order.size();
+    const int32_t top = fc.maxima[m].tet;
+    fc.manifold[static_cast<size_t>(top)] = static_cast<int32_t>(m);
+    stack.assign(1, top);
     while (!stack.empty()) {
       const int32_t tau = stack.back();
       stack.pop_back();
-      const double vol = fc.volume[static_cast<size_t>(tau)];
-      M.volume += vol;
-      ++M.tet_count;
-      const auto& T = fc.tets[static_cast<size_t>(tau)];
-      const Vec3 tc = (fc.points[static_cast<size_t>(T[0])] + fc.points[static_cast<size_t>(T[1])] +
-                       fc.points[static_cast<size_t>(T[2])] + fc.points[static_cast<size_t>(T[3])]) * 0.25;
-      wsum += tc * vol;
-      for (int r = 0; r < 3; ++r)
-        for (int c = 0; c < 3; ++c) M.moment(r, c) += vol * tc[r] * tc[c];
+      order.push_back(tau);
+      const uint8_t in = incoming[static_cast<size_t>(tau)];
       for (int i = 0; i < 4; ++i) {
-        if (!(incoming[static_cast<size_t>(tau)] >> i & 1)) continue;
+        if (!(in >> i & 1)) continue;
         const int32_t s = fc.neighbors[static_cast<size_t>(tau)][static_cast<size_t>(i)];
         if (fc.manifold[static_cast<size_t>(s)] >= 0) continue;
         fc.manifold[static_cast<size_t>(s)] = static_cast<int32_t>(m);
         stack.push_back(s);
       }
     }
-    M.centroid = M.volume > 0 ? wsum / M.volume : M.center;
   }
+  first[fc.maxima.size()] = order.size();
+  parallel_for(static_cast<long>(fc.maxima.size()), 64, [&](long b, long e) {
+    for (long m = b; m < e; ++m) {
+      auto& M = fc.maxima[static_cast<size_t>(m)];
+      Vec3 wsum{};
+      for (size_t k = first[static_cast<size_t>(m)]; k < first[static_cast<size_t>(m) + 1]; ++k) {
+        const auto tau = static_cast<size_t>(order[k]);
+        const double vol = fc.volume[tau];
+        M.volume += vol;
+        ++M.tet_count;
+        const auto& T = fc.tets[tau];
+        const Vec3 tc = (fc.points[static_cast<size_t>(T[0])] + fc.points[static_cast<size_t>(T[1])] +
+                         fc.points[static_cast<size_t>(T[2])] + fc.points[static_cast<size_t>(T[3])]) *
+                        0.25;
+        wsum += tc * vol;
+        for (int r = 0; r < 3; ++r)
+          for (int c = 0; c < 3; ++c) M.moment(r, c) += vol * tc[r] * tc[c];
+      }
+      M.centroid = M.volume > 0 ? wsum / M.volume : M.center;
+    }
+  });
 
   // Saddle graph between in-manifolds: each chunk of tetrahedra lists its faces between two
   // in-manifolds, and the lists are joined in chunk order (the serial order).
