@@ -108,33 +108,34 @@ void morton_order(std::vector<Vec3>& pts, std::vector<Vec3>& nrm) {
   nrm.swap(n2);
 }
 
-/// Sorts distinct keys (sorted vertex ids: key[0] is the smallest) lexicographically: a counting
-/// sort by the smallest vertex, then each bucket (a few tetrahedra) by the rest. The result is
-/// the unique sorted order whatever the input order and the threads; on 2.5 M tetrahedra about
-/// twice as fast as a parallel comparison sort.
-template <class Keyed>
-std::vector<Keyed> sort_by_smallest_vertex(const std::vector<Keyed>& in, size_t vertex_count) {
+/// The rank of each key in the lexicographic order of distinct keys (sorted vertex ids: key[0] is
+/// the smallest): a counting sort by the smallest vertex, then each bucket (a few tetrahedra) by
+/// the rest. The unique sorted order whatever the input order and the threads; on 2.5 M
+/// tetrahedra about twice as fast as a parallel comparison sort of the keys.
+std::vector<int32_t> lexicographic_rank(const std::vector<std::array<int32_t, 4>>& key, size_t vertex_count) {
   std::vector<int32_t> start(vertex_count + 1, 0);
-  parallel_for(static_cast<long>(in.size()), 1 << 16, [&](long b, long e) {
+  parallel_for(static_cast<long>(key.size()), 1 << 16, [&](long b, long e) {
     for (long t = b; t < e; ++t)
-      std::atomic_ref<int32_t>(start[static_cast<size_t>(in[static_cast<size_t>(t)].key[0]) + 1])
+      std::atomic_ref<int32_t>(start[static_cast<size_t>(key[static_cast<size_t>(t)][0]) + 1])
           .fetch_add(1, std::memory_order_relaxed);
   });
   std::partial_sum(start.begin(), start.end(), start.begin());
-  std::vector<int32_t> cursor(start.begin(), start.end() - 1);
-  std::vector<Keyed> out(in.size());
-  parallel_for(static_cast<long>(in.size()), 1 << 16, [&](long b, long e) {
-    for (long t = b; t < e; ++t) {
-      const Keyed& k = in[static_cast<size_t>(t)];
-      out[static_cast<size_t>(
-          std::atomic_ref<int32_t>(cursor[static_cast<size_t>(k.key[0])]).fetch_add(1, std::memory_order_relaxed))] = k;
-    }
+  std::vector<int32_t> cursor(start.begin(), start.end() - 1), member(key.size()), rank(key.size());
+  parallel_for(static_cast<long>(key.size()), 1 << 16, [&](long b, long e) {
+    for (long t = b; t < e; ++t)
+      member[static_cast<size_t>(std::atomic_ref<int32_t>(cursor[static_cast<size_t>(key[static_cast<size_t>(t)][0])])
+                                     .fetch_add(1, std::memory_order_relaxed))] = static_cast<int32_t>(t);
   });
   parallel_for(static_cast<long>(vertex_count), 1 << 12, [&](long b, long e) {
-    for (long v = b; v < e; ++v)
-      std::sort(out.begin() + start[static_cast<size_t>(v)], out.begin() + start[static_cast<size_t>(v) + 1]);
+    for (long v = b; v < e; ++v) {
+      const auto lo = member.begin() + start[static_cast<size_t>(v)],
+                 hi = member.begin() + start[static_cast<size_t>(v) + 1];
+      std::sort(lo, hi,
+                [&](int32_t x, int32_t y) { return key[static_cast<size_t>(x)] < key[static_cast<size_t>(y)]; });
+      for (auto it = lo; it != hi; ++it) rank[static_cast<size_t>(*it)] = static_cast<int32_t>(it - member.begin());
+    }
   });
-  return out;
+  return rank;
 }
 
 template <class Dt>
@@ -143,54 +144,46 @@ void extract_tets(Dt& dt, FlowComplex& fc) {
   std::vector<typename Dt::Cell_handle> cells;
   cells.reserve(dt.number_of_finite_cells());
   for (auto c = dt.finite_cells_begin(); c != dt.finite_cells_end(); ++c) cells.push_back(c);
-  // Canonical vertex order in each tetrahedron: smallest id first, positive orientation. Kept
-  // beside the cell's index, so the sort below compares values in cache; keys are unique
-  // (distinct tetrahedra), so the parallel sort's result does not depend on threads.
-  struct Keyed {
-    std::array<int32_t, 4> key;
-    int32_t cell;
-    bool operator<(const Keyed& o) const { return key < o.key; }
-  };
-  std::vector<Keyed> sorted(cells.size());
+  // Canonical vertex order in each tetrahedron: smallest id first, positive orientation. Keys
+  // are unique (distinct tetrahedra), so their sorted order does not depend on threads.
+  std::vector<std::array<int32_t, 4>> key(cells.size());
   std::vector<std::array<int8_t, 4>> local(cells.size());  // canonical slot -> CGAL index
   parallel_for(static_cast<long>(cells.size()), 4096, [&](long b, long e) {
     for (long t = b; t < e; ++t) {
       std::array<std::pair<int32_t, int8_t>, 4> v;
-      for (int i = 0; i < 4; ++i) v[static_cast<size_t>(i)] = {cells[static_cast<size_t>(t)]->vertex(i)->info(), static_cast<int8_t>(i)};
+      for (int i = 0; i < 4; ++i)
+        v[static_cast<size_t>(i)] = {cells[static_cast<size_t>(t)]->vertex(i)->info(), static_cast<int8_t>(i)};
       std::sort(v.begin(), v.end());
       // Sorting permutes CGAL's positively oriented order; an odd permutation flips orientation:
       // then swap the last two to restore it.
       int inversions = 0;
       for (int i = 0; i < 4; ++i)
-        for (int j = i + 1; j < 4; ++j) inversions += v[static_cast<size_t>(i)].second > v[static_cast<size_t>(j)].second;
+        for (int j = i + 1; j < 4; ++j)
+          inversions += v[static_cast<size_t>(i)].second > v[static_cast<size_t>(j)].second;
       if (inversions & 1) std::swap(v[2], v[3]);
       for (int i = 0; i < 4; ++i) {
-        sorted[static_cast<size_t>(t)].key[static_cast<size_t>(i)] = v[static_cast<size_t>(i)].first;
+        key[static_cast<size_t>(t)][static_cast<size_t>(i)] = v[static_cast<size_t>(i)].first;
         local[static_cast<size_t>(t)][static_cast<size_t>(i)] = v[static_cast<size_t>(i)].second;
       }
-      sorted[static_cast<size_t>(t)].cell = static_cast<int32_t>(t);
     }
   });
-  sorted = sort_by_smallest_vertex(sorted, nv);
   // Canonical index into every finite cell, -1 into the infinite ones (so a neighbour is one
   // load, no is_infinite test); then each cell, in CGAL's memory order, writes its row.
-  std::vector<int32_t> rank(cells.size());
-  parallel_for(static_cast<long>(sorted.size()), 1 << 14, [&](long b, long e) {
-    for (long r = b; r < e; ++r) rank[static_cast<size_t>(sorted[static_cast<size_t>(r)].cell)] = static_cast<int32_t>(r);
-  });
+  const std::vector<int32_t> rank = lexicographic_rank(key, nv);
+  fc.tets.resize(cells.size());
   parallel_for(static_cast<long>(cells.size()), 1 << 14, [&](long b, long e) {
-    for (long c = b; c < e; ++c) cells[static_cast<size_t>(c)]->info() = rank[static_cast<size_t>(c)];
+    for (long c = b; c < e; ++c) {
+      cells[static_cast<size_t>(c)]->info() = rank[static_cast<size_t>(c)];
+      fc.tets[static_cast<size_t>(rank[static_cast<size_t>(c)])] = key[static_cast<size_t>(c)];
+    }
   });
+  std::vector<std::array<int32_t, 4>>().swap(key);
   {
     std::vector<typename Dt::Cell_handle> hull;
     dt.incident_cells(dt.infinite_vertex(), std::back_inserter(hull));
     for (auto h : hull) h->info() = -1;
   }
-  fc.tets.resize(cells.size());
   fc.neighbors.resize(cells.size());
-  parallel_for(static_cast<long>(sorted.size()), 1 << 14, [&](long b, long e) {
-    for (long r = b; r < e; ++r) fc.tets[static_cast<size_t>(r)] = sorted[static_cast<size_t>(r)].key;
-  });
   parallel_for(static_cast<long>(cells.size()), 4096, [&](long b, long e) {
     for (long c = b; c < e; ++c) {
       const auto& cell = cells[static_cast<size_t>(c)];
