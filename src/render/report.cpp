@@ -83,6 +83,9 @@ void widen_box(Vec3& lo, Vec3& hi, const SurfaceMesh* m) {
 /// Anterior view (patient facing the viewer): right = +x (patient left on the image right),
 /// up = +z, depth = +y.
 render::Camera anterior(const Vec3& lo, const Vec3& hi) { return {{1, 0, 0}, {0, 0, 1}, {0, 1, 0}, lo, hi}; }
+/// Posterior view (the patient's back to the viewer): right = -x (patient right on the image
+/// right), up = +z, depth = -y. The atria and the pulmonary veins lie at the back.
+render::Camera posterior(const Vec3& lo, const Vec3& hi) { return {{-1, 0, 0}, {0, 0, 1}, {0, -1, 0}, lo, hi}; }
 
 Picture surface_picture(const std::vector<const SurfaceMesh*>& meshes, const std::vector<std::function<std::array<uint8_t, 3>(int)>>& colour,
                       const render::Camera& cam) {
@@ -282,9 +285,10 @@ std::string svg_bars(const std::string& id, const std::string& title, const std:
 }  // namespace
 
 const std::vector<std::string>& report_pictures() {
-  static const std::vector<std::string> p = {"slice_axial", "slice_coronal", "slice_sagittal", "initial_surface", "curated_model",
-                                             "compartments", "muscle_wall", "mesh_cut_axial", "mesh_cut_coronal", "plot_rho",
-                                             "plot_dihedral", "plot_thickness", "plot_timing"};
+  static const std::vector<std::string> p = {
+      "slice_axial",  "slice_coronal",          "slice_sagittal", "initial_surface", "curated_model",
+      "compartments", "compartments_posterior", "muscle_wall",    "mesh_cut_axial",  "mesh_cut_coronal",
+      "plot_rho",     "plot_dihedral",          "plot_thickness", "plot_timing"};
   return p;
 }
 
@@ -336,6 +340,10 @@ void write_report(const ReportInputs& in, const fs::path& html) {
     const bool cut = in.cut_vessels && !in.cut_vessels->empty();
     body << img_tag("compartments", surface_picture({in.cut_vessels, in.compartments}, {dim, lab}, anterior(l2, h2)),
                     cut ? "six compartments, vessels cut off in grey" : "six compartments");
+    body << img_tag("compartments_posterior",
+                    surface_picture({in.cut_vessels, in.compartments}, {dim, lab}, posterior(l2, h2)),
+                    cut ? "the same from behind, where the atria and the pulmonary veins lie"
+                        : "the same from behind, where the atria lie");
   }
   if (in.outer) body << img_tag("muscle_wall", surface_picture({in.outer}, {lab}, anterior(lo, hi)), "muscle wall (outer wall by nearest compartment)");
   if (in.wall && !in.wall->tets.empty()) {
