@@ -200,7 +200,8 @@ TEST_F(EndToEnd, ReplayingTheRecipeGivesIdenticalFilesAndFromOffsetRerunsOnlyLat
   EXPECT_EQ(r2.output.find("segment "), std::string::npos) << r2.output;
   EXPECT_NE(r2.output.find("offset "), std::string::npos) << r2.output;
   EXPECT_EQ(std::filesystem::last_write_time(*dir_ / "again/labels.nii.gz"), labels_time);
-  EXPECT_NE(slurp(*dir_ / "again/wall.msh"), wall_before);
+  const std::string wall_after = slurp(*dir_ / "again/wall.msh");
+  EXPECT_NE(wall_after, wall_before);
   // Rerun the meshes without the combined mesh: its files from the earlier run are removed.
   ASSERT_TRUE(std::filesystem::exists(*dir_ / "again/heart.msh"));
   nlohmann::json recipe;
@@ -210,7 +211,9 @@ TEST_F(EndToEnd, ReplayingTheRecipeGivesIdenticalFilesAndFromOffsetRerunsOnlyLat
   const auto r3 = run_cli("-q run " + (*dir_ / "ct.nii.gz").string() + " -o " + (*dir_ / "again").string() + " --from mesh --recipe " +
                           (*dir_ / "no_combined.json").string());
   ASSERT_EQ(r3.exit_code, 0) << r3.output;
-  EXPECT_TRUE(std::filesystem::exists(*dir_ / "again/wall.msh"));
+  // Restarting from the mesh stage reads the distance volume back from its file and meshes
+  // exactly the field the previous run meshed.
+  EXPECT_EQ(slurp(*dir_ / "again/wall.msh"), wall_after) << "a restart at the mesh stage changed the wall mesh";
   for (const char* f : {"heart.vtu", "heart.msh", "heart.mesh", "heart.elem", "heart.pts"})
     EXPECT_FALSE(std::filesystem::exists(*dir_ / "again" / f)) << f << " survived from the earlier run";
   // From the report: the meshes are read back, not remade; the report is written again.

@@ -8,9 +8,10 @@
 
 #include <random>
 
-#include "helpers.h"
 #include "heartmesh/error.h"
 #include "heartmesh/offset.h"
+#include "heartmesh/volume.h"
+#include "helpers.h"
 
 using namespace heartmesh;
 using namespace heartmesh::test;
@@ -95,6 +96,32 @@ TEST(Offset, BallMatchesBruteForceExactDistance) {
   EXPECT_GE(checked, 300);
 }
 
+TEST(Offset, AFloatExactDistanceVolumeSurvivesItsNiftiFileExactly) {
+  // A restart at the mesh stage (--from mesh) reads distance.nii.gz back: its header holds the
+  // origin and spacing as float32, so the pipeline makes the grid float-exact first, or the
+  // restarted mesh warps differently (real CT: 138 wall vertices moved by up to 1.2 mm).
+  const Vec3 c{0.1234567, -3.3333333, 7.7777777};
+  SurfaceMesh s = implicit_surface(box_grid(c - Vec3{9, 9, 9}, c + Vec3{9, 9, 9}, 0.5),
+                                   [&](const Vec3& p) { return norm(p - c) - 6; });
+  s.labels.assign(s.triangles.size(), kLV);
+  OffsetParams p;
+  p.thickness_mm[kLV] = 3;
+  p.band_mm = 0;
+  p.spacing_mm = 0.35;  // not a float32 value
+  DistanceVolume d = generalized_distance(s, LabelMap{}, p);
+  float_exact_grid(d);
+  TempDir dir;
+  write_volume(d.g, dir / "distance.nii.gz");
+  const Volume back = read_volume(dir / "distance.nii.gz");
+  EXPECT_EQ(back.grid.size, d.g.grid.size);
+  for (int a = 0; a < 3; ++a) {
+    EXPECT_EQ(back.grid.origin[a], d.g.grid.origin[a]) << "origin " << a;
+    EXPECT_EQ(back.grid.spacing[a], d.g.grid.spacing[a]) << "spacing " << a;
+    for (int b = 0; b < 3; ++b) EXPECT_EQ(back.grid.direction(a, b), d.g.grid.direction(a, b));
+  }
+  EXPECT_TRUE(back.data == d.g.data);
+}
+
 TEST(Offset, TrisectedCylinderBruteForceAndThickness) {
   const SurfaceMesh s = trisected_cylinder();
   {
@@ -113,7 +140,7 @@ TEST(Offset, TrisectedCylinderBruteForceAndThickness) {
       if (std::abs(std::abs(x.z) - 8) < 4) continue;
       const double w = label == kRV ? 0.3 : 0.5;
       if (w * exact > 1.5) continue;  // exact where |g| <= 1.5 iso: the part that shapes the wall
-      ASSERT_NEAR(d.g.at(i, j, k), (in ? -1 : 1) * w * exact, 1e-3);
+      ASSERT_NEAR(d.g.at(i, j, k), (in ? -1 : 1) * w * exact, 1e-3) << "at " << x.x << " " << x.y << " " << x.z;
       ++checked;
     }
     EXPECT_GE(checked, 300);

@@ -62,6 +62,12 @@ struct DistanceVolume {
 /// compartment; ResourceError for a grid over the memory budget.
 DistanceVolume generalized_distance(const SurfaceMesh& inner_wall, const LabelMap& blood, const OffsetParams& p);
 
+/// Rounds the origin and spacing of d's grids to float32, what their NIfTI files hold (the
+/// values stay; their positions move by under 1 um). The pipeline meshes this field, so a run
+/// that restarts from distance.nii.gz (--from mesh) meshes exactly the same one; with the double
+/// grid, 138 of the real CT's 1.1 M wall vertices were warped differently on a restart.
+void float_exact_grid(DistanceVolume& d);
+
 /// The outer wall {g = iso}, labelled by nearest compartment.
 SurfaceMesh outer_wall(const DistanceVolume& d);
 

@@ -644,6 +644,19 @@ DistanceVolume generalized_distance(const SurfaceMesh& S, const LabelMap& blood,
   return out;
 }
 
+void float_exact_grid(DistanceVolume& d) {
+  // Stored through a volatile: GCC 12.2 at -O2 drops the rounding of two of three components
+  // when Vec3{float(x), float(y), float(z)} is vectorized (seen in its assembly).
+  const auto f32 = [](double v) {
+    volatile float f = static_cast<float>(v);
+    return static_cast<double>(f);
+  };
+  for (Grid* gr : {&d.g.grid, &d.nearest.grid}) {
+    gr->origin = {f32(gr->origin.x), f32(gr->origin.y), f32(gr->origin.z)};
+    gr->spacing = {f32(gr->spacing.x), f32(gr->spacing.y), f32(gr->spacing.z)};
+  }
+}
+
 std::array<double, 16> interval_volume_per_label(const DistanceVolume& d, double a, double b, int s) {
   const Grid& G = d.g.grid;
   const auto& n = G.size;

@@ -407,6 +407,7 @@ PipelineResult run_pipeline(const Volume& input, const Recipe& recipe_in, const 
     // The sign comes from the inner wall itself (ray parity), so that g is continuous: a sign
     // taken from a voxel mask would flip where the mask and the wall disagree by a voxel.
     dv = generalized_distance(inner, LabelMap{}, r.offset);
+    float_exact_grid(dv);  // what distance.nii.gz holds: a restart at the mesh stage meshes the same field
     // The compressed volume files (single-threaded deflate) are written beside the outer wall
     // and the thickness report.
     std::array<ThicknessStats, 7> th;
