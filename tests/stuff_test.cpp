@@ -237,6 +237,50 @@ TEST(Stuff, ThinShellOnAGridFieldAtACoarseLattice) {
   }
 }
 
+TEST(Stuff, PinchesWhereShapesTouchAreRemovedAndTheBoundaryIsKeptExact) {
+  // Balls touching at a point and boxes touching along an edge: the boundary the pinch removal
+  // keeps (computed once, then updated where it splits vertices or drops tetrahedra) must be the
+  // faces a pass over all faces finds, oriented the same way, and a closed 2-manifold. (None of
+  // these shapes needs tetrahedra dropped; the MM-WHS and real-CT meshes do, 8 and 22 + 47
+  // tetrahedra: OffsetMmwhs.* checks those meshes for non-manifold edges.)
+  StuffParams p;
+  p.spacing_mm = 1.0;
+  const auto box = [](const Vec3& x, const Vec3& lo, const Vec3& hi) {
+    double d = -1e300;
+    for (int a = 0; a < 3; ++a) d = std::max({d, lo[a] - x[a], x[a] - hi[a]});
+    return d;
+  };
+  std::vector<Field> fields;
+  for (const double gap : {-0.05, 0.0, 0.05, 0.2}) {
+    const double r = 4.3;
+    fields.push_back(
+        {[=](const Vec3& x) {
+           return std::min(norm(x - Vec3{-r - gap / 2, 0.1, 0.2}), norm(x - Vec3{r + gap / 2, 0.1, 0.2})) - r;
+         },
+         {-2 * r - gap, -r, -r},
+         {2 * r + gap, r, r}});
+  }
+  for (const double s : {0.0, 0.13, 0.37, 0.5}) {
+    const Vec3 c{s, 0.71 * s, 0};
+    fields.push_back({[=](const Vec3& x) {
+                        return std::min(box(x, c - Vec3{4, 4, 3}, c), box(x, c, c + Vec3{4, 4, 3}));
+                      },
+                      c - Vec3{4, 4, 3}, c + Vec3{4, 4, 3}});
+  }
+  for (size_t k = 0; k < fields.size(); ++k) {
+    const TetMesh m = stuff(fields[k], p);
+    const auto sorted_faces = [](std::vector<std::array<int32_t, 3>> f) {
+      for (auto& t : f) std::rotate(t.begin(), std::min_element(t.begin(), t.end()), t.end());  // keeps orientation
+      std::sort(f.begin(), f.end());
+      return f;
+    };
+    EXPECT_TRUE(sorted_faces(m.boundary) == sorted_faces(boundary_faces(m))) << "shape " << k;
+    const SurfaceCheck c = check_surface(boundary_surface(m));
+    EXPECT_TRUE(c.watertight()) << "shape " << k << ": " << c.boundary_edges << " open, " << c.nonmanifold_edges
+                                << " non-manifold edges";
+  }
+}
+
 TEST(Stuff, BoundaryFacesPointOutward) {
   StuffParams p;
   p.spacing_mm = 1.0;

@@ -11,6 +11,8 @@
 // polyhedron's centroid is the apex.
 #include "heartmesh/stuff.h"
 
+#include <tbb/parallel_sort.h>
+
 #include <algorithm>
 #include <atomic>
 
@@ -274,6 +276,43 @@ std::vector<FaceRef> select_faces(const TetMesh& m, Pick&& pick) {
   return out;
 }
 
+/// The faces of kept tetrahedra that a tetrahedron marked `gone` shares (they become boundary
+/// when the gone ones are removed), as faces of the kept ones. Only tetrahedra with three
+/// vertices of gone ones can share a face with them.
+std::vector<FaceRef> faces_exposed_by(const TetMesh& m, const std::vector<char>& gone) {
+  std::vector<char> near(m.vertices.size(), 0);
+  std::vector<std::array<int32_t, 3>> dropped;
+  for (size_t t = 0; t < m.tets.size(); ++t) {
+    if (!gone[t]) continue;
+    const auto& T = m.tets[t];
+    for (int32_t v : T) near[static_cast<size_t>(v)] = 1;
+    for (const auto& F : kTetFace) {
+      std::array<int32_t, 3> f{T[static_cast<size_t>(F[0])], T[static_cast<size_t>(F[1])],
+                               T[static_cast<size_t>(F[2])]};
+      std::sort(f.begin(), f.end());
+      dropped.push_back(f);
+    }
+  }
+  std::sort(dropped.begin(), dropped.end());
+  std::vector<FaceRef> out;
+  for (size_t t = 0; t < m.tets.size(); ++t) {
+    if (gone[t]) continue;
+    const auto& T = m.tets[t];
+    if (near[static_cast<size_t>(T[0])] + near[static_cast<size_t>(T[1])] + near[static_cast<size_t>(T[2])] +
+            near[static_cast<size_t>(T[3])] <
+        3)
+      continue;
+    for (int32_t i = 0; i < 4; ++i) {
+      const auto& F = kTetFace[static_cast<size_t>(i)];
+      std::array<int32_t, 3> f{T[static_cast<size_t>(F[0])], T[static_cast<size_t>(F[1])],
+                               T[static_cast<size_t>(F[2])]};
+      std::sort(f.begin(), f.end());
+      if (std::binary_search(dropped.begin(), dropped.end(), f)) out.push_back({static_cast<int32_t>(t), i});
+    }
+  }
+  return out;
+}
+
 /// Faces of exactly one tetrahedron.
 std::vector<FaceRef> boundary_refs(const TetMesh& m) {
   return select_faces(m, [](const BucketFace* b, const BucketFace* e) { return e - b == 1 ? b : nullptr; });
@@ -377,8 +416,8 @@ std::vector<int32_t> minor_fans_at_pinched_edges(const TetMesh& m, const std::ve
 /// the tetrahedra.
 void resolve_pinches(TetMesh& m) {
   bool removed = false;
+  std::vector<FaceRef> refs = boundary_refs(m);
   for (int round = 0; round < 8; ++round) {
-    const std::vector<FaceRef> refs = boundary_refs(m);
     m.boundary = faces_of(m, refs);
     // Splitting renames vertices but keeps every face where it is: rename the boundary too.
     if (split_pinched_vertices(m, m.boundary)) m.boundary = faces_of(m, refs);
@@ -387,14 +426,45 @@ void resolve_pinches(TetMesh& m) {
     removed = true;
     std::vector<char> gone(m.tets.size(), 0);
     for (int32_t t : drop) gone[static_cast<size_t>(t)] = 1;
+    std::vector<FaceRef> exposed = faces_exposed_by(m, gone);
+    std::vector<int32_t> new_index(m.tets.size(), -1);
     size_t w = 0;
     for (size_t t = 0; t < m.tets.size(); ++t)
       if (!gone[t]) {
+        new_index[t] = static_cast<int32_t>(w);
         m.tet_labels[w] = m.tet_labels[t];
         m.tets[w++] = m.tets[t];
       }
     m.tets.resize(w);
     m.tet_labels.resize(w);
+    // The boundary without the dropped tetrahedra, updated in place of a pass over all faces:
+    // the old boundary's faces of kept tetrahedra and the faces the dropped ones shared with
+    // kept ones, in boundary_refs' order (by sorted face; a boundary face has one tetrahedron).
+    std::vector<FaceRef> next;
+    next.reserve(refs.size() + exposed.size());
+    for (const FaceRef& r : refs)
+      if (!gone[static_cast<size_t>(r.tet)]) next.push_back({new_index[static_cast<size_t>(r.tet)], r.face});
+    for (const FaceRef& r : exposed) next.push_back({new_index[static_cast<size_t>(r.tet)], r.face});
+    struct Keyed {
+      std::array<int32_t, 3> face;  // sorted vertex ids
+      FaceRef ref;
+      bool operator<(const Keyed& o) const { return face != o.face ? face < o.face : ref.tet < o.ref.tet; }
+    };
+    std::vector<Keyed> keyed(next.size());
+    parallel_for(static_cast<long>(next.size()), 1 << 14, [&](long b, long e) {
+      for (long i = b; i < e; ++i) {
+        const FaceRef& r = next[static_cast<size_t>(i)];
+        const auto& T = m.tets[static_cast<size_t>(r.tet)];
+        const auto& F = kTetFace[static_cast<size_t>(r.face)];
+        Keyed& k = keyed[static_cast<size_t>(i)];
+        k.face = {T[static_cast<size_t>(F[0])], T[static_cast<size_t>(F[1])], T[static_cast<size_t>(F[2])]};
+        std::sort(k.face.begin(), k.face.end());
+        k.ref = r;
+      }
+    });
+    tbb::parallel_sort(keyed.begin(), keyed.end());  // unique keys: the order does not depend on threads
+    for (size_t i = 0; i < keyed.size(); ++i) next[i] = keyed[i].ref;
+    refs = std::move(next);
   }
   if (!removed) return;
   std::vector<int32_t> remap(m.vertices.size(), -1);
