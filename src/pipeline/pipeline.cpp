@@ -283,8 +283,8 @@ PipelineResult run_pipeline(const Volume& input, const Recipe& recipe_in, const 
     seg = segment(fc, cur, sp);
     const double naming_seconds = naming.seconds();
     r.assignments = seg.assignments;
-    // Per tetrahedron: the curation part of the heart's (in a compartment), 1 for the cut vessels
-    // (kept by curation's rule but in no compartment, with the veins' stubs).
+    // Per tetrahedron: `heart` holds its curation part when it lies in a compartment, `cut` is 1
+    // for the cut vessels (kept by curation's rule but in no compartment, veins' stubs included).
     tet_label = seg.label_of_tet(fc);
     std::vector<int16_t> heart(fc.tets.size(), 0), cut(fc.tets.size(), 0);
     for (size_t t = 0; t < fc.tets.size(); ++t) {
