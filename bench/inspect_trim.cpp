@@ -26,14 +26,6 @@
 
 using namespace heartmesh;
 
-namespace {
-Vec3 circumcenter(const Vec3& a, const Vec3& b, const Vec3& c, const Vec3& d) {
-  const Vec3 u = b - a, v = c - a, w = d - a;
-  const double det = 2 * dot(u, cross(v, w));
-  return a + (cross(v, w) * dot(u, u) + cross(w, u) * dot(v, v) + cross(u, v) * dot(w, w)) / det;
-}
-}  // namespace
-
 int main(int argc, char** argv) {
   const Volume in = read_volume(argv[1]);
   const LabelMap heart = read_label_map(argv[2]), aorta = read_label_map(argv[3]), pa = read_label_map(argv[4]);
@@ -53,7 +45,7 @@ int main(int argc, char** argv) {
     const auto& q = fc.tets[t];
     const Vec3 &a = fc.points[q[0]], &b = fc.points[q[1]], &c = fc.points[q[2]], &d = fc.points[q[3]];
     cen[t] = (a + b + c + d) / 4.0;
-    cc[t] = circumcenter(a, b, c, d);
+    cc[t] = circumcentre(a, b, c, d);
   }
   // reference union dilated by 3 mm on the CT grid
   const Grid& g = in.grid;

@@ -35,6 +35,12 @@ inline Vec3 normalized(const Vec3& a) {
   const double n = norm(a);
   return n > 0 ? a / n : Vec3{};
 }
+/// Centre of the sphere through a, b, c, d (in double; not for decisions that need exactness).
+constexpr Vec3 circumcentre(const Vec3& a, const Vec3& b, const Vec3& c, const Vec3& d) {
+  const Vec3 u = b - a, v = c - a, w = d - a;
+  const double den = 2.0 * dot(u, cross(v, w));
+  return a + (norm2(u) * cross(v, w) + norm2(v) * cross(w, u) + norm2(w) * cross(u, v)) / den;
+}
 
 /// Row-major 3x3 matrix. As an image direction, column c is the unit direction of voxel axis c.
 struct Mat3 {

@@ -193,12 +193,6 @@ void extract_tets(Dt& dt, FlowComplex& fc) {
   });
 }
 
-Vec3 circumcenter(const Vec3& a, const Vec3& b, const Vec3& c, const Vec3& d) {
-  const Vec3 u = b - a, v = c - a, w = d - a;
-  const double den = 2.0 * dot(u, cross(v, w));
-  return a + (norm2(u) * cross(v, w) + norm2(v) * cross(w, u) + norm2(w) * cross(u, v)) / den;
-}
-
 }  // namespace
 
 bool flows_across(const Vec3& a, const Vec3& b, const Vec3& c, const Vec3& v) {
@@ -319,7 +313,7 @@ FlowComplex build_flow(const SurfaceMesh& surface, const FlowParams& params, Flo
             break;
           }
       }
-      centers[static_cast<size_t>(t)] = circumcenter(*p[0], *p[1], *p[2], *p[3]);
+      centers[static_cast<size_t>(t)] = circumcentre(*p[0], *p[1], *p[2], *p[3]);
       fc.circumradius[static_cast<size_t>(t)] = norm(centers[static_cast<size_t>(t)] - *p[0]);
       fc.volume[static_cast<size_t>(t)] = dot(*p[1] - *p[0], cross(*p[2] - *p[0], *p[3] - *p[0])) / 6.0;
     }

@@ -766,17 +766,15 @@ Segmentation segment(const FlowComplex& fc, const Curation& cur, const SegmentPa
     if (kept[m]) seg.assignments.push_back({fc.maxima[m].center, seg.label_of_maximum[m]});
   // Step 6: the stubs of the cut veins inside the left atrium's atoms (derived from the names,
   // so replaying or editing a recipe recomputes them).
+  std::vector<int16_t> tl = seg.label_of_tet(fc);  // by atom: no stubs yet
   {
-    const std::vector<int16_t> by_atom = seg.label_of_tet(fc);
     std::vector<char> cut_tet(fc.tets.size(), 0);
-    for (size_t t = 0; t < fc.tets.size(); ++t) {
-      const int32_t m = fc.manifold[t];
-      cut_tet[t] = fc.tet_in(static_cast<int32_t>(t)) && kept[static_cast<size_t>(m)] && by_atom[t] == 0;
-    }
-    seg.vein_stub_tets = vein_stubs(fc, by_atom, cut_tet, kLA);
+    for (size_t t = 0; t < fc.tets.size(); ++t)
+      cut_tet[t] = fc.tet_in(static_cast<int32_t>(t)) && kept[static_cast<size_t>(fc.manifold[t])] && tl[t] == 0;
+    seg.vein_stub_tets = vein_stubs(fc, tl, cut_tet, kLA);
+    for (int32_t t : seg.vein_stub_tets) tl[static_cast<size_t>(t)] = 0;  // = seg.label_of_tet(fc)
   }
   // Summary.
-  const std::vector<int16_t> tl = seg.label_of_tet(fc);
   for (size_t m = 0; m < fc.maxima.size(); ++m) {
     const int16_t l = seg.label_of_maximum[m];
     if (l <= 0) continue;

@@ -17,11 +17,8 @@ Vec3 centroid(const FlowComplex& fc, size_t t) {
 
 Vec3 circumcentre(const FlowComplex& fc, size_t t) {
   const auto& q = fc.tets[t];
-  const Vec3& a = fc.points[static_cast<size_t>(q[0])];
-  const Vec3 u = fc.points[static_cast<size_t>(q[1])] - a, v = fc.points[static_cast<size_t>(q[2])] - a,
-             w = fc.points[static_cast<size_t>(q[3])] - a;
-  const double det = 2 * dot(u, cross(v, w));
-  return a + (cross(v, w) * dot(u, u) + cross(w, u) * dot(v, v) + cross(u, v) * dot(w, w)) / det;
+  return heartmesh::circumcentre(fc.points[static_cast<size_t>(q[0])], fc.points[static_cast<size_t>(q[1])],
+                                 fc.points[static_cast<size_t>(q[2])], fc.points[static_cast<size_t>(q[3])]);
 }
 
 }  // namespace

@@ -211,6 +211,14 @@ struct FaceRef {
 /// Faces grouped by their sorted vertices, bucketed by their smallest vertex (linear, parallel
 /// over buckets); pick(first, last) gets each group of equal faces and returns the face to keep
 /// or nullptr. The order is by smallest vertex, then by the sorted face (deterministic).
+/// Face f (kTetFace) of tetrahedron T, its vertex ids sorted: the key that identifies a face.
+std::array<int32_t, 3> sorted_face(const std::array<int32_t, 4>& T, int32_t f) {
+  const auto& F = kTetFace[static_cast<size_t>(f)];
+  std::array<int32_t, 3> k{T[static_cast<size_t>(F[0])], T[static_cast<size_t>(F[1])], T[static_cast<size_t>(F[2])]};
+  std::sort(k.begin(), k.end());
+  return k;
+}
+
 struct BucketFace {
   std::array<int32_t, 3> sorted;
   FaceRef ref;
@@ -233,10 +241,8 @@ std::vector<FaceRef> select_faces(const TetMesh& m, Pick&& pick) {
       for (long t = t0; t < t1; ++t)
         for (int32_t f = 0; f < 4; ++f) {
           const auto& T = m.tets[static_cast<size_t>(t)];
-          const auto& F = kTetFace[static_cast<size_t>(f)];
           Face F2;
-          F2.sorted = {T[static_cast<size_t>(F[0])], T[static_cast<size_t>(F[1])], T[static_cast<size_t>(F[2])]};
-          std::sort(F2.sorted.begin(), F2.sorted.end());
+          F2.sorted = sorted_face(T, f);
           F2.ref = {static_cast<int32_t>(t), f};
           const int64_t slot = std::atomic_ref<int64_t>(fill[static_cast<size_t>(F2.sorted[0])]).fetch_add(1, std::memory_order_relaxed);
           faces[static_cast<size_t>(slot)] = F2;
@@ -286,12 +292,7 @@ std::vector<FaceRef> faces_exposed_by(const TetMesh& m, const std::vector<char>&
     if (!gone[t]) continue;
     const auto& T = m.tets[t];
     for (int32_t v : T) near[static_cast<size_t>(v)] = 1;
-    for (const auto& F : kTetFace) {
-      std::array<int32_t, 3> f{T[static_cast<size_t>(F[0])], T[static_cast<size_t>(F[1])],
-                               T[static_cast<size_t>(F[2])]};
-      std::sort(f.begin(), f.end());
-      dropped.push_back(f);
-    }
+    for (int32_t f = 0; f < 4; ++f) dropped.push_back(sorted_face(T, f));
   }
   std::sort(dropped.begin(), dropped.end());
   std::vector<FaceRef> out;
@@ -302,13 +303,9 @@ std::vector<FaceRef> faces_exposed_by(const TetMesh& m, const std::vector<char>&
             near[static_cast<size_t>(T[3])] <
         3)
       continue;
-    for (int32_t i = 0; i < 4; ++i) {
-      const auto& F = kTetFace[static_cast<size_t>(i)];
-      std::array<int32_t, 3> f{T[static_cast<size_t>(F[0])], T[static_cast<size_t>(F[1])],
-                               T[static_cast<size_t>(F[2])]};
-      std::sort(f.begin(), f.end());
-      if (std::binary_search(dropped.begin(), dropped.end(), f)) out.push_back({static_cast<int32_t>(t), i});
-    }
+    for (int32_t f = 0; f < 4; ++f)
+      if (std::binary_search(dropped.begin(), dropped.end(), sorted_face(T, f)))
+        out.push_back({static_cast<int32_t>(t), f});
   }
   return out;
 }
@@ -454,12 +451,7 @@ void resolve_pinches(TetMesh& m) {
     parallel_for(static_cast<long>(next.size()), 1 << 14, [&](long b, long e) {
       for (long i = b; i < e; ++i) {
         const FaceRef& r = next[static_cast<size_t>(i)];
-        const auto& T = m.tets[static_cast<size_t>(r.tet)];
-        const auto& F = kTetFace[static_cast<size_t>(r.face)];
-        Keyed& k = keyed[static_cast<size_t>(i)];
-        k.face = {T[static_cast<size_t>(F[0])], T[static_cast<size_t>(F[1])], T[static_cast<size_t>(F[2])]};
-        std::sort(k.face.begin(), k.face.end());
-        k.ref = r;
+        keyed[static_cast<size_t>(i)] = {sorted_face(m.tets[static_cast<size_t>(r.tet)], r.face), r};
       }
     });
     tbb::parallel_sort(keyed.begin(), keyed.end());  // unique keys: the order does not depend on threads
