@@ -48,6 +48,7 @@ add_library(heartmesh STATIC
   src/curate/curate.cpp
   src/segment/segment.cpp
   src/segment/vein_stubs.cpp
+  src/segment/wall_probe.cpp
   src/offset/offset.cpp
   src/stuff/stuff.cpp
   src/stuff/graded_lattice.cpp

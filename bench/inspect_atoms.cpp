@@ -6,12 +6,16 @@
 // curation part, segmentation label and the share of its volume inside each reference mask
 // (sampled at its tetrahedra's centroids); then the saddles between those atoms; then the
 // Dice figures issue 4 asks for. Used to see why a rule fails on real anatomy.
+#include <algorithm>
+#include <array>
 #include <cmath>
 #include <cstdio>
 #include <functional>
 #include <map>
 #include <string>
 
+#include "../src/segment/wall_probe.h"
+#include "../tests/reference_metrics.h"
 #include "heartmesh/curate.h"
 #include "heartmesh/flow.h"
 #include "heartmesh/labels.h"
@@ -19,7 +23,6 @@
 #include "heartmesh/segment.h"
 #include "heartmesh/surface.h"
 #include "heartmesh/volume.h"
-#include "../tests/reference_metrics.h"
 
 using namespace heartmesh;
 
@@ -50,6 +53,10 @@ int main(int argc, char** argv) {
   const Curation cur = curate(fc, cp);
   SegmentParams sgp;
   sgp.whole_heart = std::getenv("WHOLE") != nullptr;
+  if (!std::getenv("NO_WALLS")) {
+    sgp.ct = &ct;
+    sgp.isovalue = iso;
+  }
   const Segmentation seg = segment(fc, cur, sgp);
   std::printf("isovalue %.1f rho_clean %.2f rho_split %.2f kept %.1f mL left %.1f right %.1f\n", iso, cur.rho_clean, cur.rho_split,
               cur.kept_ml, cur.left_ml, cur.right_ml);
@@ -66,6 +73,10 @@ int main(int argc, char** argv) {
     in_a[static_cast<size_t>(m)] += sample(aorta, c) ? vol : 0;
     in_p[static_cast<size_t>(m)] += sample(pa, c) ? vol : 0;
   }
+  std::vector<char> kept_atom(M, 0);
+  for (size_t m = 0; m < M; ++m) kept_atom[m] = cur.part[m] > 0;
+  const segment_detail::WallProbes wp = segment_detail::probe_walls(fc, kept_atom, ct, iso);
+  const auto fat_share = [&](size_t m) { return wp.outer[m] > 0 ? wp.fat[m] / wp.outer[m] : -1.0; };
   std::map<int32_t, int> shown;
   std::printf("%5s %6s %7s %22s %4s %3s %5s %5s %5s\n", "atom", "h", "mL", "centroid", "part", "lab", "heart", "aorta", "pa");
   for (size_t m = 0; m < M; ++m) {
@@ -112,15 +123,73 @@ int main(int argc, char** argv) {
         }
     }
     if (prev[static_cast<size_t>(dst)] == -2) std::printf("no path %d - %d\n", src, dst);
+    // SHELL=1: the CT around each atom of the path, in layers of voxels outside the kept pool
+    // (each outside voxel takes the atom of the pool voxel it was reached from, breadth first).
+    std::vector<std::array<std::vector<float>, 4>> shell(M);
+    if (std::getenv("SHELL_HU")) {
+      std::vector<int16_t> tv(fc.tets.size(), 0);
+      for (size_t t = 0; t < fc.tets.size(); ++t) {
+        const int32_t m = fc.manifold[t];
+        if (m >= 0 && cur.part[static_cast<size_t>(m)]) tv[t] = static_cast<int16_t>(m + 1);
+      }
+      const LabelMap am = rasterize_tets(fc, in.grid, tv);
+      const int64_t nx = am.grid.size[0], ny = am.grid.size[1], nz = am.grid.size[2];
+      std::vector<int32_t> owner(static_cast<size_t>(nx * ny * nz), 0);
+      std::vector<int64_t> front;
+      for (int64_t v = 0; v < nx * ny * nz; ++v)
+        if (am.data[static_cast<size_t>(v)])
+          owner[static_cast<size_t>(v)] = am.data[static_cast<size_t>(v)], front.push_back(v);
+      for (int layer = 0; layer < 4; ++layer) {
+        std::vector<int64_t> next;
+        for (int64_t v : front) {
+          const int64_t i = v % nx, j = (v / nx) % ny, k = v / (nx * ny);
+          const int64_t nb[6][3] = {{i - 1, j, k}, {i + 1, j, k}, {i, j - 1, k},
+                                    {i, j + 1, k}, {i, j, k - 1}, {i, j, k + 1}};
+          for (const auto& q : nb) {
+            if (q[0] < 0 || q[1] < 0 || q[2] < 0 || q[0] >= nx || q[1] >= ny || q[2] >= nz) continue;
+            const int64_t u = q[0] + nx * (q[1] + ny * q[2]);
+            if (owner[static_cast<size_t>(u)]) continue;
+            owner[static_cast<size_t>(u)] = owner[static_cast<size_t>(v)];
+            next.push_back(u);
+            shell[static_cast<size_t>(owner[static_cast<size_t>(v)] - 1)][static_cast<size_t>(layer)].push_back(
+                in.at(q[0], q[1], q[2]));
+          }
+        }
+        front = std::move(next);
+      }
+      for (auto& a : shell)
+        for (auto& l : a) std::sort(l.begin(), l.end());
+    }
+    auto shell_text = [&](int32_t x) {
+      std::string t;
+      char buf[64];
+      for (const auto& l : shell[static_cast<size_t>(x)]) {
+        if (l.empty()) continue;
+        const double fat =
+            double(std::count_if(l.begin(), l.end(), [](float v) { return v < -30; })) / double(l.size());
+        std::snprintf(buf, sizeof buf, " [%zu med %.0f fat %.2f]", l.size(), double(l[l.size() / 2]), fat);
+        t += buf;
+      }
+      return t;
+    };
     for (int32_t x = dst; x >= 0; x = prev[static_cast<size_t>(x)]) {
       const auto& mx = fc.maxima[static_cast<size_t>(x)];
       std::printf("  path %5d h %5.2f %6.2f mL (%6.1f %6.1f %6.1f) lab %d heart %.2f aorta %.2f pa %.2f  <- width %.2f\n", x, mx.h, mx.volume / 1000,
                   mx.centroid.x, mx.centroid.y, mx.centroid.z, seg.label_of_maximum[static_cast<size_t>(x)], in_h[static_cast<size_t>(x)] / mx.volume,
                   in_a[static_cast<size_t>(x)] / mx.volume, in_p[static_cast<size_t>(x)] / mx.volume, w[static_cast<size_t>(x)]);
+      std::printf("        wall fat %.2f of %.0f mm2\n", fat_share(static_cast<size_t>(x)),
+                  wp.outer[static_cast<size_t>(x)]);
+      if (!shell[static_cast<size_t>(x)][0].empty()) std::printf("        shell%s\n", shell_text(x).c_str());
     }
   }
   // Totals per label against the references.
-  double vol_l[8] = {}, in_heart_l[8] = {}, in_ao_l[8] = {}, in_pa_l[8] = {};
+  double vol_l[8] = {}, in_heart_l[8] = {}, in_ao_l[8] = {}, in_pa_l[8] = {}, fat_l[8] = {}, outer_l[8] = {};
+  for (size_t m = 0; m < M; ++m)
+    if (seg.label_of_maximum[m] > 0)
+      fat_l[seg.label_of_maximum[m]] += wp.fat[m], outer_l[seg.label_of_maximum[m]] += wp.outer[m];
+  for (int l = kLV; l <= kPA; ++l)
+    std::printf("%s wall fat %.3f of %.0f mm2\n", std::string(label_name(l)).c_str(),
+                fat_l[l] / std::max(outer_l[l], 1e-9), outer_l[l]);
   for (size_t m = 0; m < M; ++m) {
     const int l = seg.label_of_maximum[m];
     if (l <= 0) continue;

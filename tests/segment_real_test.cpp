@@ -37,15 +37,15 @@ TEST(SegmentRealCt, GreatVesselsMatchTheReferencesAndChambersLieInTheHeart) {
       "real CT: Dice AO %.3f PA %.3f (goal 0.80 each); chambers %.1f %% inside ref_heart (goal 95 %%); six "
       "compartments %.1f %% within 3 mm of the references\n",
       dice_ao, dice_pa, 100 * chambers_inside, 100 * pool_inside);
-  // The goals of issue 4 are not reached yet (see docs/DESIGN.md, "Segmentation", and the issue
-  // notes: the PA trunk goes with the RV outflow tract, the reference aorta holds the
-  // dissection's dark false lumen, pulmonary vein confluences stay attached). These guard what is
-  // reached (PA 0.79 since the SVC is recognised as a vein, AO 0.76 since the arch branches are
-  // cut off): do not lower them.
+  // Not every goal of issue 4 is reached (docs/DESIGN.md, "Segmentation"): the reference aorta
+  // holds the dissection's dark false lumen, which no labelling of the blood pool can reach (AO
+  // at most 0.780 here); the chambers' rim outside ref_heart. These guard what is reached (AO
+  // 0.76 since the arch branches are cut off, PA 0.91 since the trunk is found by its walls):
+  // do not lower them.
   EXPECT_GE(dice_ao, 0.75);
   EXPECT_GE(pool_inside, 0.98);  // 0.983 (0.975 with the pulmonary veins' stubs, 0.942 with the arch branches)
-  EXPECT_GE(dice_pa, 0.77);
-  EXPECT_GE(chambers_inside, 0.935);  // 0.943 since the veins' stubs in the LA are cut off (0.928 before)
+  EXPECT_GE(dice_pa, 0.88);      // 0.910 (0.791 with the trunk in the RV, step 3b)
+  EXPECT_GE(chambers_inside, 0.935);  // 0.944 (0.943 before step 3b, 0.928 before the veins' stubs in the LA were cut)
 
   // The same scan with i and j reversed (RAS-style voxel order) gives the same compartments.
   Volume flipped(ct.grid);

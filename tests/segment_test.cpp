@@ -8,9 +8,11 @@
 #include "heartmesh/flow.h"
 #include "heartmesh/phantom.h"
 #include "heartmesh/pipeline.h"
+#include "heartmesh/surface.h"
 #include "helpers.h"
 #include "segment/atom_graph.h"
 #include "segment/vein_stubs.h"
+#include "segment/wall_probe.h"
 
 using namespace heartmesh;
 using namespace heartmesh::test;
@@ -313,6 +315,88 @@ TEST(SegmentBranches, ABranchRunningAwayFromTheTrunkIsCutAndLumensBesideItAreNot
       EXPECT_EQ(role[a], want) << "atom " << a << ", branch of " << branch_atoms << " atoms";
     }
   }
+}
+
+// Step 3b on a hand-made graph: one tube of one width (passages all 11 mm) from the ventricle's
+// body (atom 0) through its outflow tract (1, 2) and two atoms walled like the artery (3, 4)
+// into the artery (5, 6); atom 7 lies inside the tube (no outer wall) with its widest passage to
+// atom 4; atom 8 is a thin-walled pouch of the body, away from the artery. The artery takes 3, 4
+// and 7 and stops at the outflow tract's muscle.
+TEST(SegmentWalls, TheArteryTakesTheVentricleAtomsWalledLikeItUpToTheMuscle) {
+  using namespace segment_detail;
+  AtomGraph g = atom_graph(
+      {14, 12, 11.5, 11.5, 11.5, 11, 10, 11, 6},
+      {{0, 1, 11}, {1, 2, 11}, {2, 3, 11}, {3, 4, 11}, {4, 5, 11}, {5, 6, 10}, {4, 7, 11}, {2, 7, 9}, {0, 8, 5}});
+  const std::vector<double> share{0.02, 0.10, 0.15, 0.50, 0.45, 0.50, 0.60, -1, 0.90};
+  for (double f : share) {
+    const double area = f < 0 ? 0.0 : 100.0;
+    g.wall_outer.push_back(area);
+    g.wall_fat.push_back(f < 0 ? 0.0 : f * area);
+  }
+  g.wall_outer[0] = 1000;  // the body's wall dominates the ventricle's share (0.15)
+  g.wall_fat[0] = 20;
+  std::vector<int8_t> start(9, kVentricleRole);
+  start[5] = start[6] = kVesselRole;
+  std::vector<int8_t> role = start;
+  EXPECT_DOUBLE_EQ(artery_beyond_muscle(g, role), g.volume[3] + g.volume[4] + g.volume[7]);
+  std::vector<int8_t> want = start;
+  want[3] = want[4] = want[7] = kVesselRole;
+  EXPECT_EQ(role, want);
+  // Without probes, or when the vessel is not walled more thinly than the ventricle, nothing moves.
+  AtomGraph none = g;
+  none.wall_outer.clear();
+  none.wall_fat.clear();
+  role = start;
+  EXPECT_EQ(artery_beyond_muscle(none, role), 0.0);
+  EXPECT_EQ(role, start);
+  AtomGraph thick = g;
+  thick.wall_fat[5] = thick.wall_fat[6] = 0;
+  role = start;
+  artery_beyond_muscle(thick, role);
+  EXPECT_EQ(role, start);
+}
+
+// The wall probes on an analytic CT: a blood tube (r = 6 mm, 400 HU) whose lower half is
+// sleeved in 5 mm of muscle (120 HU) and whose upper half has a 1.5 mm wall with fat (-100 HU)
+// beyond; a second tube runs beside the upper half, 1.5 mm of wall away (probes that land in it
+// are left out).
+// 3 mm beyond the wall the lower half reads muscle, the upper half fat.
+TEST(SegmentWalls, ProbesReadFatBeyondAThinWallAndMuscleBeyondAThickOne) {
+  const double r = 6;
+  const Grid g = box_grid({-20, -20, -32}, {20, 20, 32}, 0.5);
+  Volume ct(g);
+  for (int64_t k = 0; k < g.size[2]; ++k)
+    for (int64_t j = 0; j < g.size[1]; ++j)
+      for (int64_t i = 0; i < g.size[0]; ++i) {
+        const Vec3 p = g.to_physical({double(i), double(j), double(k)});
+        const double d = std::hypot(p.x, p.y), d2 = std::hypot(p.x - 13.5, p.y);
+        float v = -100;
+        if (std::abs(p.z) > 28)
+          v = -100;
+        else if (d < r || (p.z > 5 && d2 < r))
+          v = 400;
+        else if (d < r + (p.z < 0 ? 5.0 : 1.5))
+          v = 120;
+        ct.at(i, j, k) = v;
+      }
+  const double iso = 260;
+  const FlowComplex fc = build_flow(extract_surface(ct, iso));
+  std::vector<char> all(fc.maxima.size(), 1);
+  const segment_detail::WallProbes w = segment_detail::probe_walls(fc, all, ct, iso);
+  double outer[2] = {0, 0}, fat[2] = {0, 0};
+  for (size_t m = 0; m < fc.maxima.size(); ++m) {
+    const Vec3& c = fc.maxima[m].centroid;
+    if (!fc.maxima[m].in || std::hypot(c.x, c.y) > r || std::abs(c.z) < 8 || std::abs(c.z) > 20) continue;
+    const int half = c.z > 0;
+    outer[half] += w.outer[m];
+    fat[half] += w.fat[m];
+  }
+  ASSERT_GT(outer[0], 0);
+  ASSERT_GT(outer[1], 0);
+  EXPECT_LT(fat[0] / outer[0], 0.02) << "muscle beyond the thick wall";
+  // About 11 % of the upper half's probes land in the other tube; counted as not fat they would
+  // bring the share below 0.9.
+  EXPECT_GT(fat[1] / outer[1], 0.98) << "fat beyond the thin wall, probes into the other tube left out";
 }
 
 namespace {

@@ -11,6 +11,11 @@
 //  3. names by patient orientation (LPS from the direction cosines, so voxel order does not
 //     matter): the vessel is the most superior-anterior seed (max z - y), the ventricle the more
 //     inferior-anterior of the other two (min z + y);
+// 3b. where the ventricle's outflow tract and the artery's root form one tube of one width, the
+//     atoms of the ventricle next to the artery whose walls are walled like the artery's (fat or
+//     lung within 3 mm beyond the blood) rather than like the ventricle's (muscle) join the
+//     artery: the valve lies where the ventricle's muscle ends (run once step 4's veins are cut,
+//     before step 5);
 //  4. veins belong to no compartment: in the vessel's region, where it opens into both the
 //     atrium and the ventricle, the part that opens into the atrium (through an ostium at least
 //     half its own width, wider than into the ventricle); in the atrium's region, the lumens
@@ -52,6 +57,10 @@ struct SegmentParams {
   /// Replayed or edited assignments; when set, pieces are labelled from these (each piece by the
   /// entry whose key is nearest its own, within 1 mm) instead of automatically.
   std::optional<std::vector<PieceAssignment>> assignments;
+  /// The CT the surface was extracted from (not owned) and that surface's isovalue: step 3b reads
+  /// what lies beyond each atom's wall from it. Unset: step 3b is skipped.
+  const Volume* ct = nullptr;
+  double isovalue = 0;
 };
 
 struct CompartmentSummary {
@@ -70,6 +79,9 @@ struct Segmentation {
   /// Derived from the assignments, so a replayed or edited recipe recomputes them. Ascending.
   std::vector<int32_t> vein_stub_tets;
   double vein_stubs_ml = 0;  ///< their volume (part of cut_vessels_ml)
+  /// Step 3b: volume of the ventricles' atoms given to the aorta [0] and the pulmonary artery [1]
+  /// by their walls (0 when replayed from a recipe or without a CT).
+  std::array<double, 2> artery_by_walls_ml{0, 0};
   bool from_recipe = false;  ///< names replayed from assignments (confidence not computed, 0)
   std::vector<std::string> warnings;
   std::vector<int16_t> label_of_tet(const FlowComplex& fc) const;

@@ -279,6 +279,8 @@ PipelineResult run_pipeline(const Volume& input, const Recipe& recipe_in, const 
     SegmentParams sp;
     sp.assignments = r.assignments;
     sp.whole_heart = r.whole_heart;
+    sp.ct = &ct;
+    sp.isovalue = *r.isovalue;
     Stopwatch naming;
     seg = segment(fc, cur, sp);
     const double naming_seconds = naming.seconds();
@@ -384,6 +386,7 @@ PipelineResult run_pipeline(const Volume& input, const Recipe& recipe_in, const 
                          {"naming", seg.from_recipe ? "recipe" : "automatic"},
                          {"cut_vessels_ml", seg.cut_vessels_ml},
                          {"vein_stubs_ml", seg.vein_stubs_ml},
+                         {"artery_by_walls_ml", {{"AO", seg.artery_by_walls_ml[0]}, {"PA", seg.artery_by_walls_ml[1]}}},
                          {"warnings", seg.warnings}};
     done(Stage::Segment, naming_seconds);
     write_json(S, out / "summary_stages.json");  // what a later --from offset starts from

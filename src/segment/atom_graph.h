@@ -22,6 +22,9 @@ struct AtomGraph {
   std::vector<double> h;                                     // distance-function value at the maximum (mm)
   std::vector<std::vector<std::pair<int32_t, double>>> adj;  // (neighbour, weight = saddle h²)
   std::vector<std::vector<Vec3>> at;                         // saddle position per adjacency
+  /// Probes of each atom's outer wall (wall_probe.h): probed area and its part with fat or lung
+  /// beyond the wall (mm²). Empty when segmentation has no CT.
+  std::vector<double> wall_outer, wall_fat;
 };
 
 /// A vein inside the vessel's region (segment.h, step 4): where the atoms with role kVesselRole open
@@ -41,6 +44,17 @@ void split_atrial_vein(const AtomGraph& g, std::vector<int8_t>& role);
 /// kBranchLength times the part's widest lumen h gets role kCutRole. Writes the trunk's atoms
 /// (local ids, root first) to `trunk` when given.
 void split_artery_branches(const AtomGraph& g, std::vector<int8_t>& role, std::vector<int32_t>* trunk = nullptr);
+/// Where a great artery leaves its ventricle (docs/DESIGN.md, "Segmentation", step 3b): a
+/// ventricle's outflow tract and the artery's root can be one tube of one width (real CT: the
+/// right ventricle's outflow tract and the pulmonary trunk), so no passage marks the valve; their
+/// walls do. A ventricle is muscle a few mm thick, an artery's wall is thin with fat around it.
+/// The atoms with role kVentricleRole that connect to the kVesselRole atoms through atoms whose
+/// outer wall has more fat or lung beyond it (share of probed area) than halfway between the
+/// ventricle's share and the vessel's get role kVesselRole; then so does every unprobed
+/// ventricle atom (no outer wall: inside the lumen) whose widest passage leads to one of them.
+/// Nothing moves without wall probes, or when the vessel's share is not above the ventricle's.
+/// Returns the volume moved (mm³).
+double artery_beyond_muscle(const AtomGraph& g, std::vector<int8_t>& role);
 /// A part off the aorta's trunk is a branch when it reaches beyond the trunk's wall by more than
 /// this many times its widest lumen's h (one and a half of its own diameters): a bulge of the
 /// wall (aortic sinus) or a second lumen lying beside the trunk (a dissection's) reaches about

@@ -12,12 +12,13 @@
 #include "heartmesh/error.h"
 #include "segment/atom_graph.h"
 #include "segment/vein_stubs.h"
+#include "segment/wall_probe.h"
 
 namespace heartmesh {
 using namespace segment_detail;
 namespace {
 
-AtomGraph side_graph(const FlowComplex& fc, const std::vector<char>& in_side) {
+AtomGraph side_graph(const FlowComplex& fc, const std::vector<char>& in_side, const WallProbes* walls = nullptr) {
   AtomGraph g;
   std::vector<int32_t> local(fc.maxima.size(), -1);
   for (size_t m = 0; m < fc.maxima.size(); ++m)
@@ -28,6 +29,10 @@ AtomGraph side_graph(const FlowComplex& fc, const std::vector<char>& in_side) {
       g.centre.push_back(fc.maxima[m].centroid);
       g.moment.push_back(fc.maxima[m].moment);
       g.h.push_back(fc.maxima[m].h);
+      if (walls) {
+        g.wall_outer.push_back(walls->outer[m]);
+        g.wall_fat.push_back(walls->fat[m]);
+      }
     }
   g.adj.resize(g.atoms.size());
   g.at.resize(g.atoms.size());
@@ -379,6 +384,52 @@ void segment_detail::split_artery_branches(const AtomGraph& g, std::vector<int8_
   }
 }
 
+double segment_detail::artery_beyond_muscle(const AtomGraph& g, std::vector<int8_t>& role) {
+  const size_t n = g.atoms.size();
+  if (g.wall_outer.size() != n || n == 0) return 0;
+  double outer[3] = {0, 0, 0}, fat[3] = {0, 0, 0};
+  for (size_t a = 0; a < n; ++a)
+    if (role[a] == kVentricleRole || role[a] == kVesselRole) {
+      outer[role[a]] += g.wall_outer[a];
+      fat[role[a]] += g.wall_fat[a];
+    }
+  if (!(outer[kVentricleRole] > 0) || !(outer[kVesselRole] > 0)) return 0;
+  const double f_v = fat[kVentricleRole] / outer[kVentricleRole], f_g = fat[kVesselRole] / outer[kVesselRole];
+  if (!(f_g > f_v)) return 0;
+  const double cut = 0.5 * (f_v + f_g);
+  const auto artery_walled = [&](size_t a) { return g.wall_outer[a] > 0 && g.wall_fat[a] > cut * g.wall_outer[a]; };
+  // Breadth first from the vessel into the ventricle through artery-walled atoms.
+  const std::vector<int8_t> before = role;
+  std::vector<int32_t> queue;
+  for (size_t a = 0; a < n; ++a)
+    if (role[a] == kVesselRole) queue.push_back(static_cast<int32_t>(a));
+  for (size_t i = 0; i < queue.size(); ++i)
+    for (const auto& [b, w] : g.adj[static_cast<size_t>(queue[i])])
+      if (role[static_cast<size_t>(b)] == kVentricleRole && artery_walled(static_cast<size_t>(b))) {
+        role[static_cast<size_t>(b)] = kVesselRole;
+        queue.push_back(b);
+      }
+  // Unprobed ventricle atoms follow their widest passage when it leads into the vessel now.
+  for (bool changed = true; changed;) {
+    changed = false;
+    for (size_t a = 0; a < n; ++a) {
+      if (role[a] != kVentricleRole || g.wall_outer[a] > 0) continue;
+      double best = -1;
+      int32_t to = -1;
+      for (const auto& [b, w] : g.adj[a])
+        if (w > best || (w == best && b < to)) best = w, to = b;
+      if (to >= 0 && role[static_cast<size_t>(to)] == kVesselRole) {
+        role[a] = kVesselRole;
+        changed = true;
+      }
+    }
+  }
+  double moved = 0;
+  for (size_t a = 0; a < n; ++a)
+    if (role[a] != before[a]) moved += g.volume[a];
+  return moved;
+}
+
 namespace {
 
 /// Labels one side: three seeds by prominence, named by patient orientation, then seeded
@@ -387,8 +438,8 @@ namespace {
 /// seeds so far — the lumen most separated from those already found (a chamber behind a valve,
 /// however wide the valve: RA 18.6 mm behind a 15.5 mm tricuspid opening still has 1.2). Confidence: how narrow the
 /// separating passages are relative to the smaller seed's radius (1 = a thin neck, 0 = no neck).
-std::vector<int8_t> label_side(const AtomGraph& g, double& confidence, std::vector<std::string>& warnings,
-                               const char* side, bool aorta) {
+std::vector<int8_t> label_side(const AtomGraph& g, double& confidence, double& by_walls_ml,
+                               std::vector<std::string>& warnings, const char* side, bool aorta) {
   const size_t n = g.atoms.size();
   double total = 0;
   for (double v : g.volume) total += v;
@@ -461,6 +512,7 @@ std::vector<int8_t> label_side(const AtomGraph& g, double& confidence, std::vect
   }
   split_vein(g, out);
   split_atrial_vein(g, out);
+  by_walls_ml = artery_beyond_muscle(g, out) / 1000.0;
   if (aorta) split_artery_branches(g, out);
   // Confidence from the two valve passages.
   const auto h_of = [&](int32_t a) { return g.h[static_cast<size_t>(a)]; };
@@ -746,13 +798,16 @@ Segmentation segment(const FlowComplex& fc, const Curation& cur, const SegmentPa
       for (size_t a = 0; a < g.atoms.size(); ++a) seg.label_of_maximum[static_cast<size_t>(g.atoms[a])] = labels[a];
       for (int l = kLV; l <= kPA; ++l) seg.compartments[static_cast<size_t>(l)].confidence = conf;
     }
+    std::optional<WallProbes> walls;
+    if (params.ct) walls = probe_walls(fc, kept, *params.ct, params.isovalue);
     for (int s = 1; s <= 2 && !params.whole_heart; ++s) {
       std::vector<char> in_side(fc.maxima.size(), 0);
       for (size_t m = 0; m < fc.maxima.size(); ++m) in_side[m] = side[m] == s;
-      const AtomGraph g = side_graph(fc, in_side);
+      const AtomGraph g = side_graph(fc, in_side, walls ? &*walls : nullptr);
       if (g.atoms.empty()) continue;
-      double conf = 0;
-      const auto roles = label_side(g, conf, seg.warnings, s == 1 ? "left" : "right", s == 1);
+      double conf = 0, by_walls = 0;
+      const auto roles = label_side(g, conf, by_walls, seg.warnings, s == 1 ? "left" : "right", s == 1);
+      seg.artery_by_walls_ml[s == 1 ? 0 : 1] = by_walls;
       const int16_t names[3] = {static_cast<int16_t>(s == 1 ? kLV : kRV), static_cast<int16_t>(s == 1 ? kLA : kRA),
                                 static_cast<int16_t>(s == 1 ? kAO : kPA)};
       for (size_t a = 0; a < g.atoms.size(); ++a)
