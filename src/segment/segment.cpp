@@ -845,12 +845,19 @@ Segmentation segment(const FlowComplex& fc, const Curation& cur, const SegmentPa
     seg.vein_stubs_ml += ml;
   }
   seg.cut_vessels_ml += seg.vein_stubs_ml;
-  const SurfaceMesh walls = compartment_surfaces(fc, tl);
-  for (size_t t = 0; t < walls.triangles.size(); ++t) {
-    const auto& T = walls.triangles[t];
-    seg.compartments[static_cast<size_t>(walls.labels[t])].area_mm2 +=
-        0.5 * norm(cross(walls.vertices[static_cast<size_t>(T[1])] - walls.vertices[static_cast<size_t>(T[0])],
-                         walls.vertices[static_cast<size_t>(T[2])] - walls.vertices[static_cast<size_t>(T[0])]));
+  // Areas of the compartment surfaces (compartment_surfaces: faces against another value),
+  // face by face in the same order, without building the mesh.
+  for (size_t t = 0; t < fc.tets.size(); ++t) {
+    const int16_t l = tl[t];
+    if (l <= 0) continue;
+    for (int i = 0; i < 4; ++i) {
+      const int32_t nb = fc.neighbors[t][static_cast<size_t>(i)];
+      if (nb >= 0 && tl[static_cast<size_t>(nb)] == l) continue;
+      const auto p = [&](int k) {
+        return fc.points[static_cast<size_t>(fc.tets[t][static_cast<size_t>(kTetFace[i][k])])];
+      };
+      seg.compartments[static_cast<size_t>(l)].area_mm2 += 0.5 * norm(cross(p(1) - p(0), p(2) - p(0)));
+    }
   }
   for (size_t m = 0; m < fc.maxima.size(); ++m)
     if (kept[m] && seg.label_of_maximum[m] == 0) seg.cut_vessels_ml += fc.maxima[m].volume / 1000.0;
