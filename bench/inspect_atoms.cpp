@@ -14,11 +14,13 @@
 #include <map>
 #include <string>
 
+#include "../src/phantom/noise.h"
 #include "../src/segment/wall_probe.h"
 #include "../tests/reference_metrics.h"
 #include "heartmesh/curate.h"
 #include "heartmesh/flow.h"
 #include "heartmesh/labels.h"
+#include "heartmesh/pipeline.h"
 #include "heartmesh/preprocess.h"
 #include "heartmesh/segment.h"
 #include "heartmesh/surface.h"
@@ -41,8 +43,24 @@ int main(int argc, char** argv) {
     return 2;
   }
   const double min_ml = argc > 5 ? std::atof(argv[5]) : 1.0;
-  const Volume in = read_volume(argv[1]);
+  // RESAMPLE=mm: the scan resampled to that isotropic spacing first; NOISE=sigma: Gaussian
+  // noise (HU) added first (robustness of the naming to resolution and noise).
+  Volume in = read_volume(argv[1]);
+  if (const char* r = std::getenv("RESAMPLE")) in = resample(in, std::atof(r));
+  if (const char* n = std::getenv("NOISE")) phantom::blur_and_noise(in, 0.0, std::atof(n), 7);
   const LabelMap heart = read_label_map(argv[2]), aorta = read_label_map(argv[3]), pa = read_label_map(argv[4]);
+  // PIPELINE=DIR: run the pipeline itself to its segmentation on the (modified) scan and print
+  // the figures of its label map only.
+  if (const char* dir = std::getenv("PIPELINE")) {
+    run_pipeline(in, Recipe{}, dir, Stage::Segment);
+    const LabelMap lab = read_label_map(std::string(dir) + "/labels.nii.gz");
+    const std::vector<double> dh = test::distance_to_mask(heart);
+    std::printf("pipeline: Dice AO %.3f PA %.3f (within 60 mm of the heart); chambers inside ref_heart %.1f %%\n",
+                test::dice_on_reference_grid(lab, kAO, aorta, test::within_of(aorta.grid, heart, dh, 60.0)),
+                test::dice_on_reference_grid(lab, kPA, pa, test::within_of(pa.grid, heart, dh, 60.0)),
+                100.0 * test::share_inside(lab, kLV, kRA, heart));
+    return 0;
+  }
   const double smax = std::max({in.grid.spacing.x, in.grid.spacing.y, in.grid.spacing.z});
   const Volume ct = gaussian_smooth(in, 0.5 * smax);
   const double iso = auto_isovalue(ct).isovalue;

@@ -130,15 +130,23 @@ Curation curate(const FlowComplex& fc, const CurateParams& params) {
     if (kept[m]) kept_mm3 += fc.maxima[m].volume;
   const ManifoldHierarchy heart(fc, kept);
   cur.split_sweep = sweep(heart, kept_mm3);
-  // rho_split: the largest rho at which the kept heart is still two parts of at least 20 % of it
-  // each — the last split before left and right merge.
+  // rho_split: the most balanced two-part split, i.e. the rho <= rho_clean where the second
+  // largest cluster is largest (the larger rho among equals): the step before left and right
+  // merge, when each half has gathered its pieces. It must hold at least 20 % of the kept heart.
+  // Not "the largest rho with a second part of 20 %": after left and right merge, the LV alone
+  // can stay a part of about 20 % (real CT: 150.0 mL of 751.6 at rho 5.25), and resampling or
+  // noise tips it over the bound, which splits the LV from the rest of the heart.
   if (params.rho_split) {
     cur.rho_split = *params.rho_split;
   } else {
     cur.rho_split = 0;
+    double best = -1;
     for (const auto& s : cur.split_sweep)
-      if (s.second_ml * 1000.0 >= 0.2 * kept_mm3 && s.rho <= cur.rho_clean) cur.rho_split = s.rho;
-    if (cur.rho_split == 0)
+      if (s.rho <= cur.rho_clean && s.second_ml >= best) {
+        best = s.second_ml;
+        cur.rho_split = s.rho;
+      }
+    if (cur.rho_split == 0 || best * 1000.0 < 0.2 * kept_mm3)
       throw EmptyResult("cannot split the heart into left and right: no rho gives two parts of 20 % each");
   }
   const Clustering split = heart.cluster(cur.rho_split);
