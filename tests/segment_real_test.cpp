@@ -4,8 +4,10 @@
 // compartments when the scan is stored in RAS voxel order.
 #include <gtest/gtest.h>
 
-#include "helpers.h"
 #include "heartmesh/pipeline.h"
+#include "heartmesh/preprocess.h"
+#include "helpers.h"
+#include "phantom/noise.h"
 #include "reference_metrics.h"
 
 using namespace heartmesh;
@@ -67,4 +69,51 @@ TEST(SegmentRealCt, GreatVesselsMatchTheReferencesAndChambersLieInTheHeart) {
       }
   for (int l = kLV; l <= kPA; ++l)
     EXPECT_GE(double(both[size_t(l)]) / double(std::max<int64_t>(sum[size_t(l)], 1)), 0.99) << "LPS vs RAS " << label_name(l);
+}
+
+// The same scan with noise, or resampled, gives the same heart. Before session 8 the automatic
+// rho_split was the largest rho with a second part of 20 %, and on this scan the LV alone stays
+// a part of 19.96 % after left and right merge: 10-20 HU of noise or resampling to 1.0-1.25 mm
+// tipped it over, split the LV from the rest and named every compartment wrong (AO Dice 0.02,
+// chambers 62 % inside ref_heart). At 1.25 mm the right side's seeds also needed the left
+// heart's atrioventricular plane (segmentation step 1b; PA 0.00 without it).
+TEST(SegmentRealCt, NoiseOrAnotherVoxelSizeGivesTheSameCompartments) {
+  HEARTMESH_REQUIRE_DATA(ct_path, "cta-chest/ct.nii.gz");
+  HEARTMESH_REQUIRE_DATA(heart_path, "cta-chest/ref_heart.nii.gz");
+  HEARTMESH_REQUIRE_DATA(aorta_path, "cta-chest/ref_aorta.nii.gz");
+  HEARTMESH_REQUIRE_DATA(pa_path, "cta-chest/ref_pulmonary_artery.nii.gz");
+  const Volume ct = read_volume(ct_path);
+  const LabelMap heart = read_label_map(heart_path), aorta = read_label_map(aorta_path), pa = read_label_map(pa_path);
+  TempDir dir;
+  run_pipeline(ct, Recipe{}, dir / "clean", Stage::Segment);
+  const LabelMap clean = read_label_map(dir / "clean/labels.nii.gz");
+
+  // 20 HU of Gaussian noise (the scan's own is about 20-30 HU in the blood): every compartment
+  // agrees with the clean scan's (0.935-0.992 measured).
+  Volume noisy = ct;
+  phantom::blur_and_noise(noisy, 0.0, 20.0, 7);
+  run_pipeline(noisy, Recipe{}, dir / "noisy", Stage::Segment);
+  const LabelMap b = read_label_map(dir / "noisy/labels.nii.gz");
+  for (int l = kLV; l <= kPA; ++l) {
+    int64_t both = 0, sum = 0;
+    for (size_t v = 0; v < clean.data.size(); ++v) {
+      both += 2 * (clean.data[v] == l && b.data[v] == l);
+      sum += (clean.data[v] == l) + (b.data[v] == l);
+    }
+    EXPECT_GE(double(both) / double(std::max<int64_t>(sum, 1)), 0.9) << "noise: " << label_name(l);
+  }
+
+  // Resampled to 1.25 mm (finer than the scan): the figures of issue 4 stay where they are at the
+  // scan's own 1.5 mm (AO 0.766, PA 0.805, chambers 94.1 % measured).
+  run_pipeline(resample(ct, 1.25), Recipe{}, dir / "fine", Stage::Segment);
+  const LabelMap f = read_label_map(dir / "fine/labels.nii.gz");
+  const std::vector<double> to_heart = distance_to_mask(heart);
+  const double dice_ao = dice_on_reference_grid(f, kAO, aorta, within_of(aorta.grid, heart, to_heart, 60.0));
+  const double dice_pa = dice_on_reference_grid(f, kPA, pa, within_of(pa.grid, heart, to_heart, 60.0));
+  const double chambers_inside = share_inside(f, kLV, kRA, heart);
+  std::printf("real CT at 1.25 mm: Dice AO %.3f PA %.3f; chambers %.1f %% inside ref_heart\n", dice_ao, dice_pa,
+              100 * chambers_inside);
+  EXPECT_GE(dice_ao, 0.74);
+  EXPECT_GE(dice_pa, 0.78);
+  EXPECT_GE(chambers_inside, 0.93);
 }

@@ -6,6 +6,13 @@
 //  1. three seeds per side: the side's widest atom, then twice the atom (at least half as wide)
 //     with the largest prominence h / b, b = the narrowest passage on its widest path to the
 //     seeds so far, accepted when every seeded region holds at least 8 % of the side;
+// 1b. on the right side, the left heart's atrioventricular plane (through the passages between
+//     LA and LV, normal from the LA's centroid to the LV's) picks the seeds instead: the widest
+//     lumen core beyond the plane is the ventricle, the widest before it the atrium, and the
+//     vessel the most prominent lumen core before the plane that the two-seed clustering gives
+//     to the ventricle (the artery leaves the ventricle); falls back to step 1 when no such
+//     set has regions of 8 %. The tricuspid opening can be nearly as wide as both chambers, so
+//     prominence alone picks an RV sub-lumen or a vein instead of the RA at some resolutions;
 //  2. regions by seeded clustering with the merge rule (rho rising, clusters holding different
 //     seeds never merge): boundaries at the passes deepest relative to the lumens they separate;
 //  3. names by patient orientation (LPS from the direction cosines, so voxel order does not

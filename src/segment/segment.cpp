@@ -2,12 +2,13 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdio>
+#include <cstdlib>
+#include <functional>
 #include <limits>
 #include <map>
 #include <numeric>
 #include <set>
-#include <cstdio>
-#include <cstdlib>
 
 #include "heartmesh/error.h"
 #include "segment/atom_graph.h"
@@ -432,14 +433,46 @@ double segment_detail::artery_beyond_muscle(const AtomGraph& g, std::vector<int8
 
 namespace {
 
+/// The atrioventricular plane: through the valve between an atrium and its ventricle, normal
+/// from the atrium's volume centroid to the ventricle's (towards the apex).
+struct AvPlane {
+  Vec3 point, normal;
+};
+
+/// The plane of one labelled side: through the passages between its atrium's and ventricle's
+/// atoms (their saddles' positions, weighted by width squared), normal from the atrium's
+/// centroid to the ventricle's. None when they do not touch.
+std::optional<AvPlane> av_plane(const AtomGraph& g, const std::vector<int8_t>& role) {
+  Vec3 ca{}, cv{}, p{};
+  double va = 0, vv = 0, w = 0;
+  for (size_t a = 0; a < g.atoms.size(); ++a) {
+    if (role[a] == kAtriumRole) ca += g.centre[a] * g.volume[a], va += g.volume[a];
+    if (role[a] == kVentricleRole) cv += g.centre[a] * g.volume[a], vv += g.volume[a];
+    if (role[a] != kAtriumRole) continue;
+    for (size_t k = 0; k < g.adj[a].size(); ++k)
+      if (role[static_cast<size_t>(g.adj[a][k].first)] == kVentricleRole) {
+        p += g.at[a][k] * g.adj[a][k].second;
+        w += g.adj[a][k].second;
+      }
+  }
+  if (!(va > 0) || !(vv > 0) || !(w > 0)) return std::nullopt;
+  const Vec3 d = cv / vv - ca / va;
+  if (!(norm(d) > 0)) return std::nullopt;
+  return AvPlane{p / w, d / norm(d)};
+}
+
 /// Labels one side: three seeds by prominence, named by patient orientation, then seeded
 /// watershed. The first seed is the side's widest atom; each next one is the atom (at least half
 /// as wide) with the largest prominence h / b, b = the narrowest passage on its widest path to the
 /// seeds so far — the lumen most separated from those already found (a chamber behind a valve,
-/// however wide the valve: RA 18.6 mm behind a 15.5 mm tricuspid opening still has 1.2). Confidence: how narrow the
-/// separating passages are relative to the smaller seed's radius (1 = a thin neck, 0 = no neck).
+/// however wide the valve: RA 18.6 mm behind a 15.5 mm tricuspid opening still has 1.2). With the
+/// other side's atrioventricular plane (the right side, after the left), the ventricle and atrium
+/// seeds come from the plane instead and the vessel seed must leave the ventricle (step 1b).
+/// Confidence: how narrow the separating passages are relative to the smaller seed's radius
+/// (1 = a thin neck, 0 = no neck).
 std::vector<int8_t> label_side(const AtomGraph& g, double& confidence, double& by_walls_ml,
-                               std::vector<std::string>& warnings, const char* side, bool aorta) {
+                               std::vector<std::string>& warnings, const char* side, bool aorta,
+                               const std::optional<AvPlane>& plane) {
   const size_t n = g.atoms.size();
   double total = 0;
   for (double v : g.volume) total += v;
@@ -455,28 +488,54 @@ std::vector<int8_t> label_side(const AtomGraph& g, double& confidence, double& b
   constexpr double kMinRegion = 0.08;
   double side_volume = 0;
   for (double v : g.volume) side_volume += v;
-  const auto ranked = [&](const std::vector<int32_t>& so_far) {
+  const auto ranked = [&](const std::vector<int32_t>& so_far, const std::function<bool(int32_t)>& allowed = nullptr) {
     const std::vector<double> b = bottleneck_to(g, so_far);
     std::vector<std::pair<double, int32_t>> r;
     for (size_t a = 0; a < n; ++a)
-      if (g.h[a] >= 0.5 * g.h[static_cast<size_t>(widest)] && b[a] > 0 && std::isfinite(b[a]))
+      if (g.h[a] >= 0.5 * g.h[static_cast<size_t>(widest)] && b[a] > 0 && std::isfinite(b[a]) &&
+          (!allowed || allowed(static_cast<int32_t>(a))))
         r.push_back({-g.h[a] / b[a], static_cast<int32_t>(a)});
     std::sort(r.begin(), r.end());
     std::vector<int32_t> out;
     for (size_t i = 0; i < r.size() && i < 8; ++i) out.push_back(r[i].second);
     return out;
   };
+  const auto regions_large = [&](const std::vector<int32_t>& r) {
+    double vol[3] = {0, 0, 0};
+    for (size_t a = 0; a < n; ++a)
+      if (r[a] >= 0) vol[r[a]] += g.volume[a];
+    return std::min({vol[0], vol[1], vol[2]}) >= kMinRegion * side_volume;
+  };
+  // With the other side's atrioventricular plane (step 1b): the ventricle is the widest lumen
+  // core beyond it (towards the apex), the atrium the widest before it, the vessel the most
+  // prominent lumen core before it relative to those two; the names follow.
+  int32_t seed_v = -1, seed_a = -1, seed_g = -1;
+  if (plane) {
+    const auto beyond = [&](int32_t a) { return dot(c(a) - plane->point, plane->normal); };
+    for (size_t a = 0; a < n; ++a) {
+      if (g.h[a] < 0.5 * g.h[static_cast<size_t>(widest)]) continue;
+      int32_t& best = beyond(static_cast<int32_t>(a)) > 0 ? seed_v : seed_a;
+      if (best < 0 || g.h[a] > g.h[static_cast<size_t>(best)]) best = static_cast<int32_t>(a);
+    }
+    // The vessel leaves the ventricle: candidates lie in the ventricle's region of the
+    // two-seed clustering, before the plane.
+    if (seed_v >= 0 && seed_a >= 0) {
+      const std::vector<int32_t> two = watershed(g, {seed_v, seed_a});
+      const auto candidate = [&](int32_t a) { return two[static_cast<size_t>(a)] == 0 && beyond(a) < 0; };
+      for (int32_t s3 : ranked({seed_v, seed_a}, candidate))
+        if (regions_large(watershed(g, {seed_v, seed_a, s3}))) {
+          seed_g = s3;
+          break;
+        }
+    }
+    if (seed_g < 0) seed_v = seed_a = -1;
+  }
   std::vector<int32_t> seeds;
-  std::vector<int32_t> regions;
-  for (int32_t s2 : ranked({widest})) {
+  if (seed_g >= 0) seeds = {seed_v, seed_a, seed_g};
+  for (int32_t s2 : seed_g >= 0 ? std::vector<int32_t>{} : ranked({widest})) {
     for (int32_t s3 : ranked({widest, s2})) {
-      const std::vector<int32_t> r = watershed(g, {widest, s2, s3});
-      double vol[3] = {0, 0, 0};
-      for (size_t a = 0; a < n; ++a)
-        if (r[a] >= 0) vol[r[a]] += g.volume[a];
-      if (std::min({vol[0], vol[1], vol[2]}) >= kMinRegion * side_volume) {
+      if (regions_large(watershed(g, {widest, s2, s3}))) {
         seeds = {widest, s2, s3};
-        regions = r;
         break;
       }
     }
@@ -487,12 +546,16 @@ std::vector<int8_t> label_side(const AtomGraph& g, double& confidence, double& b
     confidence = 0;
     return out;
   }
-  // Names by patient orientation (LPS): the vessel is the most superior-anterior (max z - y),
-  // the ventricle the more inferior-anterior (min z + y) of the other two.
-  std::sort(seeds.begin(), seeds.end(), [&](int32_t x, int32_t y) { return c(x).z - c(x).y > c(y).z - c(y).y; });
-  const int32_t seed_g = seeds[0];
-  const bool first_is_v = c(seeds[1]).z + c(seeds[1]).y <= c(seeds[2]).z + c(seeds[2]).y;
-  const int32_t seed_v = first_is_v ? seeds[1] : seeds[2], seed_a = first_is_v ? seeds[2] : seeds[1];
+  // Without the plane, names by patient orientation (LPS): the vessel is the most
+  // superior-anterior (max z - y), the ventricle the more inferior-anterior (min z + y) of the
+  // other two.
+  if (seed_g < 0) {
+    std::sort(seeds.begin(), seeds.end(), [&](int32_t x, int32_t y) { return c(x).z - c(x).y > c(y).z - c(y).y; });
+    seed_g = seeds[0];
+    const bool first_is_v = c(seeds[1]).z + c(seeds[1]).y <= c(seeds[2]).z + c(seeds[2]).y;
+    seed_v = first_is_v ? seeds[1] : seeds[2];
+    seed_a = first_is_v ? seeds[2] : seeds[1];
+  }
   const std::vector<int32_t> three = watershed(g, {seed_v, seed_a, seed_g});
   // Unreached atoms (not connected to any seed) take their nearest seed's role.
   const int32_t named[3] = {seed_v, seed_a, seed_g};
@@ -800,13 +863,16 @@ Segmentation segment(const FlowComplex& fc, const Curation& cur, const SegmentPa
     }
     std::optional<WallProbes> walls;
     if (params.ct) walls = probe_walls(fc, kept, *params.ct, params.isovalue);
+    std::optional<AvPlane> left_plane;  // the left heart's atrioventricular plane (step 1b)
     for (int s = 1; s <= 2 && !params.whole_heart; ++s) {
       std::vector<char> in_side(fc.maxima.size(), 0);
       for (size_t m = 0; m < fc.maxima.size(); ++m) in_side[m] = side[m] == s;
       const AtomGraph g = side_graph(fc, in_side, walls ? &*walls : nullptr);
       if (g.atoms.empty()) continue;
       double conf = 0, by_walls = 0;
-      const auto roles = label_side(g, conf, by_walls, seg.warnings, s == 1 ? "left" : "right", s == 1);
+      const auto roles = label_side(g, conf, by_walls, seg.warnings, s == 1 ? "left" : "right", s == 1,
+                                    s == 2 ? left_plane : std::nullopt);
+      if (s == 1) left_plane = av_plane(g, roles);
       seg.artery_by_walls_ml[s == 1 ? 0 : 1] = by_walls;
       const int16_t names[3] = {static_cast<int16_t>(s == 1 ? kLV : kRV), static_cast<int16_t>(s == 1 ? kLA : kRA),
                                 static_cast<int16_t>(s == 1 ? kAO : kPA)};
