@@ -13,13 +13,24 @@
 using namespace heartmesh;
 using namespace heartmesh::test;
 
-TEST(SegmentRealCt, GreatVesselsMatchTheReferencesAndChambersLieInTheHeart) {
-  HEARTMESH_REQUIRE_DATA(ct_path, "cta-chest/ct.nii.gz");
-  HEARTMESH_REQUIRE_DATA(heart_path, "cta-chest/ref_heart.nii.gz");
-  HEARTMESH_REQUIRE_DATA(aorta_path, "cta-chest/ref_aorta.nii.gz");
-  HEARTMESH_REQUIRE_DATA(pa_path, "cta-chest/ref_pulmonary_artery.nii.gz");
-  const Volume ct = read_volume(ct_path);
-  const LabelMap heart = read_label_map(heart_path), aorta = read_label_map(aorta_path), pa = read_label_map(pa_path);
+/// The real CT and TotalSegmentator's reference masks; skips visibly when the data is absent.
+class SegmentRealCt : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    HEARTMESH_REQUIRE_DATA(ct_path, "cta-chest/ct.nii.gz");
+    HEARTMESH_REQUIRE_DATA(heart_path, "cta-chest/ref_heart.nii.gz");
+    HEARTMESH_REQUIRE_DATA(aorta_path, "cta-chest/ref_aorta.nii.gz");
+    HEARTMESH_REQUIRE_DATA(pa_path, "cta-chest/ref_pulmonary_artery.nii.gz");
+    ct = read_volume(ct_path);
+    heart = read_label_map(heart_path);
+    aorta = read_label_map(aorta_path);
+    pa = read_label_map(pa_path);
+  }
+  Volume ct;
+  LabelMap heart, aorta, pa;
+};
+
+TEST_F(SegmentRealCt, GreatVesselsMatchTheReferencesAndChambersLieInTheHeart) {
   TempDir dir;
   run_pipeline(ct, Recipe{}, dir / "lps", Stage::Segment);
   const LabelMap labels = read_label_map(dir / "lps/labels.nii.gz");
@@ -77,13 +88,7 @@ TEST(SegmentRealCt, GreatVesselsMatchTheReferencesAndChambersLieInTheHeart) {
 // tipped it over, split the LV from the rest and named every compartment wrong (AO Dice 0.02,
 // chambers 62 % inside ref_heart). At 1.25 mm the right side's seeds also needed the left
 // heart's atrioventricular plane (segmentation step 1b; PA 0.00 without it).
-TEST(SegmentRealCt, NoiseOrAnotherVoxelSizeGivesTheSameCompartments) {
-  HEARTMESH_REQUIRE_DATA(ct_path, "cta-chest/ct.nii.gz");
-  HEARTMESH_REQUIRE_DATA(heart_path, "cta-chest/ref_heart.nii.gz");
-  HEARTMESH_REQUIRE_DATA(aorta_path, "cta-chest/ref_aorta.nii.gz");
-  HEARTMESH_REQUIRE_DATA(pa_path, "cta-chest/ref_pulmonary_artery.nii.gz");
-  const Volume ct = read_volume(ct_path);
-  const LabelMap heart = read_label_map(heart_path), aorta = read_label_map(aorta_path), pa = read_label_map(pa_path);
+TEST_F(SegmentRealCt, NoiseOrAnotherVoxelSizeGivesTheSameCompartments) {
   TempDir dir;
   run_pipeline(ct, Recipe{}, dir / "clean", Stage::Segment);
   const LabelMap clean = read_label_map(dir / "clean/labels.nii.gz");
