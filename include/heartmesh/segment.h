@@ -13,6 +13,8 @@
 //     to the ventricle (the artery leaves the ventricle); falls back to step 1 when no such
 //     set has regions of 8 %. The tricuspid opening can be nearly as wide as both chambers, so
 //     prominence alone picks an RV sub-lumen or a vein instead of the RA at some resolutions;
+//     after step 2 the atrium also takes the ventricle's atoms before the plane that connect to
+//     it through such atoms;
 //  2. regions by seeded clustering with the merge rule (rho rising, clusters holding different
 //     seeds never merge): boundaries at the passes deepest relative to the lumens they separate;
 //  3. names by patient orientation (LPS from the direction cosines, so voxel order does not

@@ -573,6 +573,20 @@ std::vector<int8_t> label_side(const AtomGraph& g, double& confidence, double& b
     }
     out[a] = static_cast<int8_t>(r == 0 ? kVentricleRole : (r == 1 ? kAtriumRole : kVesselRole));
   }
+  // With the plane, the atrium also takes the ventricle's atoms that lie before it and connect
+  // to the atrium through such atoms (a tricuspid opening as wide as both chambers lets the
+  // clustering give the ventricle part of the atrium).
+  if (plane) {
+    std::vector<int32_t> queue;
+    for (size_t a = 0; a < n; ++a)
+      if (out[a] == kAtriumRole) queue.push_back(static_cast<int32_t>(a));
+    for (size_t i = 0; i < queue.size(); ++i)
+      for (const auto& [b, w] : g.adj[static_cast<size_t>(queue[i])])
+        if (out[static_cast<size_t>(b)] == kVentricleRole && dot(c(b) - plane->point, plane->normal) < 0) {
+          out[static_cast<size_t>(b)] = kAtriumRole;
+          queue.push_back(b);
+        }
+  }
   split_vein(g, out);
   split_atrial_vein(g, out);
   by_walls_ml = artery_beyond_muscle(g, out) / 1000.0;
