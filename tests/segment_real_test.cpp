@@ -140,4 +140,14 @@ TEST_F(SegmentRealCt, NoiseOrAnotherVoxelSizeGivesTheSameCompartments) {
   EXPECT_GE(dice_ao, 0.74);
   EXPECT_GE(dice_pa, 0.78);
   EXPECT_GE(chambers_inside, 0.93);
+  // 1.25 mm and 20 HU of noise: the right side's vessel seed must be the artery, not the
+  // superior vena cava (PA 0.23 before the seed had to lie left of the atrium's; 0.794 measured).
+  Volume fine_noisy = resample(ct, 1.25);
+  phantom::blur_and_noise(fine_noisy, 0.0, 20.0, 7);
+  run_pipeline(fine_noisy, Recipe{}, dir / "fine_noisy", Stage::Segment);
+  const LabelMap fn = read_label_map(dir / "fine_noisy/labels.nii.gz");
+  const double dice_pa_fn = dice_on_reference_grid(fn, kPA, pa, within_of(pa.grid, heart, to_heart, 60.0));
+  std::printf("real CT at 1.25 mm with 20 HU of noise: Dice PA %.3f\n", dice_pa_fn);
+  EXPECT_GE(dice_pa_fn, 0.75);
+  for (int16_t l : {kLV, kRV, kLA, kRA}) EXPECT_GE(agreement(fn, l), 0.85) << "1.25 mm, 20 HU: " << label_name(l);
 }

@@ -9,8 +9,8 @@
 // 1b. on the right side, the left heart's atrioventricular plane (through the passages between
 //     LA and LV, normal from the LA's centroid to the LV's) picks the seeds instead: the widest
 //     lumen core beyond the plane is the ventricle, the widest before it the atrium, and the
-//     vessel the most prominent lumen core before the plane that the two-seed clustering gives
-//     to the ventricle (the artery leaves the ventricle); falls back to step 1 when no such
+//     vessel the most prominent lumen core before the plane, left of the atrium seed, that the
+//     two-seed clustering gives to the ventricle (the artery leaves the ventricle); falls back to step 1 when no such
 //     set has regions of 8 %. The tricuspid opening can be nearly as wide as both chambers, so
 //     prominence alone picks an RV sub-lumen or a vein instead of the RA at some resolutions;
 //     after step 2 the atrium also takes the ventricle's atoms before the plane that connect to

@@ -521,7 +521,9 @@ std::vector<int8_t> label_side(const AtomGraph& g, double& confidence, double& b
     // two-seed clustering, before the plane.
     if (seed_v >= 0 && seed_a >= 0) {
       const std::vector<int32_t> two = watershed(g, {seed_v, seed_a});
-      const auto candidate = [&](int32_t a) { return two[static_cast<size_t>(a)] == 0 && beyond(a) < 0; };
+      const auto candidate = [&](int32_t a) {
+        return two[static_cast<size_t>(a)] == 0 && beyond(a) < 0 && c(a).x > c(seed_a).x;
+      };
       for (int32_t s3 : ranked({seed_v, seed_a}, candidate))
         if (regions_large(watershed(g, {seed_v, seed_a, s3}))) {
           seed_g = s3;
