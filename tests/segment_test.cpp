@@ -8,8 +8,10 @@
 #include "heartmesh/flow.h"
 #include "heartmesh/phantom.h"
 #include "heartmesh/pipeline.h"
+#include "heartmesh/preprocess.h"
 #include "heartmesh/surface.h"
 #include "helpers.h"
+#include "reference_metrics.h"
 #include "segment/atom_graph.h"
 #include "segment/vein_stubs.h"
 #include "segment/wall_probe.h"
@@ -66,6 +68,17 @@ TEST(SegmentMmwhs, RealAnatomyEveryCompartmentAbove090) {
   TempDir dir;
   run_pipeline(ct, Recipe{}, dir.path, Stage::Segment);
   expect_all_above(dice(truth, read_label_map(dir / "labels.nii.gz"), from_mmwhs), 0.90, "mmwhs-labels CT");
+  // The same anatomy resampled to the real CT's 1.5 mm, judged against the truth sampled at the
+  // new voxels (measured: LV 0.950 RV 0.956 LA 0.986 RA 0.977 AO 0.959 PA 0.952; at 1.0 mm LV
+  // 0.924, 0.75 mm 0.957, with 40 HU more noise 0.958).
+  run_pipeline(resample(ct, 1.5), Recipe{}, dir / "coarse", Stage::Segment);
+  const LabelMap coarse = read_label_map(dir / "coarse/labels.nii.gz");
+  LabelMap truth_coarse(coarse.grid);
+  for (int64_t k = 0; k < coarse.grid.size[2]; ++k)
+    for (int64_t j = 0; j < coarse.grid.size[1]; ++j)
+      for (int64_t i = 0; i < coarse.grid.size[0]; ++i)
+        truth_coarse.at(i, j, k) = sample_nearest(truth, coarse.grid.to_physical({double(i), double(j), double(k)}));
+  expect_all_above(dice(truth_coarse, coarse, from_mmwhs), 0.90, "mmwhs-labels CT at 1.5 mm");
 }
 
 namespace {
