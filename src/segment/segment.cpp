@@ -508,7 +508,9 @@ std::vector<int8_t> label_side(const AtomGraph& g, double& confidence, double& b
   };
   // With the other side's atrioventricular plane (step 1b): the ventricle is the widest lumen
   // core beyond it (towards the apex), the atrium the widest before it, the vessel the most
-  // prominent lumen core before it relative to those two; the names follow.
+  // prominent lumen core (relative to those two) before it, left of the atrium (the pulmonary
+  // trunk runs left, the venae cavae lie right) and given to the ventricle by the two-seed
+  // clustering (the artery leaves the ventricle); the names follow.
   int32_t seed_v = -1, seed_a = -1, seed_g = -1;
   if (plane) {
     const auto beyond = [&](int32_t a) { return dot(c(a) - plane->point, plane->normal); };
@@ -517,8 +519,6 @@ std::vector<int8_t> label_side(const AtomGraph& g, double& confidence, double& b
       int32_t& best = beyond(static_cast<int32_t>(a)) > 0 ? seed_v : seed_a;
       if (best < 0 || g.h[a] > g.h[static_cast<size_t>(best)]) best = static_cast<int32_t>(a);
     }
-    // The vessel leaves the ventricle: candidates lie in the ventricle's region of the
-    // two-seed clustering, before the plane.
     if (seed_v >= 0 && seed_a >= 0) {
       const std::vector<int32_t> two = watershed(g, {seed_v, seed_a});
       const auto candidate = [&](int32_t a) {
