@@ -330,6 +330,43 @@ TEST(SegmentBranches, ABranchRunningAwayFromTheTrunkIsCutAndLumensBesideItAreNot
   }
 }
 
+// The same aorta in a scan (or at a voxel size) where its descending part ends above the root,
+// with a short stub (a coronary artery's start) just below the root: the stub is not the far end
+// of the trunk (real CT at 2.0 mm: the trunk was the root and its neighbour, and 84 mL of the
+// aorta were cut as a branch); the arch branch is still cut.
+TEST(SegmentBranches, ADescendingAortaEndingAboveTheRootIsStillTheTrunk) {
+  using namespace segment_detail;
+  std::vector<double> h{20};
+  std::vector<Vec3> c{{0, 0, -25}};
+  std::vector<std::tuple<int, int, double>> p{{0, 1, 9}};
+  for (int k = 0; k < 15; ++k) {  // trunk: atoms 1-15, up 60 mm, across 40, down to z = 30
+    h.push_back(10);
+    c.push_back(k < 7 ? Vec3{0, 0, 10.0 * k}
+                      : (k < 12 ? Vec3{0, 10.0 * (k - 6), 60} : Vec3{0, 50, 60 - 10.0 * (k - 11)}));
+    if (k > 0) p.push_back({k, k + 1, 8});
+  }
+  h.push_back(3);  // stub: atom 16 just below the root
+  c.push_back({6, 0, -4});
+  p.push_back({1, 16, 2.5});
+  for (int k = 0; k < 5; ++k) {  // branch: atoms 17-21 from trunk atom 9 at (0, 20, 60), upwards
+    h.push_back(4);
+    c.push_back({0, 20, 75.0 + 10 * k});
+    p.push_back({k == 0 ? 9 : 16 + k, 17 + k, 3.5});
+  }
+  const AtomGraph g = atom_graph(h, p, c);
+  std::vector<int8_t> role(h.size(), kVesselRole);
+  role[0] = kVentricleRole;
+  std::vector<int32_t> trunk;
+  split_artery_branches(g, role, &trunk);
+  std::vector<int32_t> expected_trunk(15);
+  std::iota(expected_trunk.begin(), expected_trunk.end(), 1);
+  EXPECT_EQ(trunk, expected_trunk);
+  for (size_t a = 0; a < h.size(); ++a) {
+    const int8_t want = a == 0 ? kVentricleRole : (a >= 17 ? kCutRole : kVesselRole);
+    EXPECT_EQ(role[a], want) << "atom " << a;
+  }
+}
+
 // Step 3b on a hand-made graph: one tube of one width (passages all 11 mm) from the ventricle's
 // body (atom 0) through its outflow tract (1, 2) and two atoms walled like the artery (3, 4)
 // into the artery (5, 6); atom 7 lies inside the tube (no outer wall) with its widest passage to

@@ -343,16 +343,19 @@ void segment_detail::split_artery_branches(const AtomGraph& g, std::vector<int8_
     }
   }
   // The far end: the descending aorta runs down beside the spine past the heart, so the farthest
-  // atom below the root (LPS z is superior) when there is one; arch vessels that the scan shows
-  // for longer than the descending aorta then cannot become the trunk. Else the farthest atom.
-  int32_t far = -1;
-  for (int pass = 0; pass < 2 && far < 0; ++pass)
-    for (size_t x = 0; x < n; ++x) {
-      if (!vessel[x] || !std::isfinite(dist[x]) ||
-          (pass == 0 && g.centre[x].z >= g.centre[static_cast<size_t>(root)].z))
-        continue;
-      if (far < 0 || dist[x] > dist[static_cast<size_t>(far)]) far = static_cast<int32_t>(x);
-    }
+  // atom below the root (LPS z is superior) when it is at least half as far as the farthest atom
+  // of all; arch vessels that the scan shows for longer than the descending aorta then cannot
+  // become the trunk. Else (a scan, or a lumen, that ends above the root: only the root's own
+  // neighbours lie below it) the farthest atom.
+  int32_t far = -1, far_below = -1;
+  for (size_t x = 0; x < n; ++x) {
+    if (!vessel[x] || !std::isfinite(dist[x])) continue;
+    if (far < 0 || dist[x] > dist[static_cast<size_t>(far)]) far = static_cast<int32_t>(x);
+    if (g.centre[x].z < g.centre[static_cast<size_t>(root)].z &&
+        (far_below < 0 || dist[x] > dist[static_cast<size_t>(far_below)]))
+      far_below = static_cast<int32_t>(x);
+  }
+  if (far_below >= 0 && dist[static_cast<size_t>(far_below)] >= 0.5 * dist[static_cast<size_t>(far)]) far = far_below;
   std::vector<char> on_trunk(n, 0);
   std::vector<int32_t> trunk;
   for (int32_t x = far; x >= 0; x = from[static_cast<size_t>(x)]) {
