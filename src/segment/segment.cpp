@@ -1,6 +1,7 @@
 #include "heartmesh/segment.h"
 
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
@@ -8,6 +9,7 @@
 #include <limits>
 #include <map>
 #include <numeric>
+#include <optional>
 #include <set>
 
 #include "heartmesh/error.h"
@@ -464,22 +466,15 @@ std::optional<AvPlane> av_plane(const AtomGraph& g, const std::vector<int8_t>& r
   return AvPlane{p / w, d / norm(d)};
 }
 
-/// Labels one side: three seeds by prominence, named by patient orientation, then seeded
-/// watershed. The first seed is the side's widest atom; each next one is the atom (at least half
-/// as wide) with the largest prominence h / b, b = the narrowest passage on its widest path to the
-/// seeds so far — the lumen most separated from those already found (a chamber behind a valve,
-/// however wide the valve: RA 18.6 mm behind a 15.5 mm tricuspid opening still has 1.2). With the
-/// other side's atrioventricular plane (the right side, after the left), the ventricle and atrium
-/// seeds come from the plane instead and the vessel seed must leave the ventricle (step 1b).
-/// Confidence: how narrow the separating passages are relative to the smaller seed's radius
-/// (1 = a thin neck, 0 = no neck).
-std::vector<int8_t> label_side(const AtomGraph& g, double& confidence, double& by_walls_ml,
-                               std::vector<std::string>& warnings, const char* side, bool aorta,
-                               const std::optional<AvPlane>& plane) {
+/// The three seeds of one side (segmentation steps 1, 1b and 3): ventricle, atrium and vessel, as
+/// atoms of `g`. Step 1: the side's widest atom, then twice the atom (at least half as wide) with
+/// the largest prominence h / b, b = the narrowest passage on its widest path to the seeds so far
+/// — the lumen most separated from those already found (a chamber behind a valve, however wide
+/// the valve: RA 18.6 mm behind a 15.5 mm tricuspid opening still has 1.2) — named by patient
+/// orientation. With the other side's atrioventricular plane (the right side, after the left),
+/// step 1b picks and names them from the plane instead. None when no seed set has regions of 8 %.
+std::optional<std::array<int32_t, 3>> side_seeds(const AtomGraph& g, const std::optional<AvPlane>& plane) {
   const size_t n = g.atoms.size();
-  double total = 0;
-  for (double v : g.volume) total += v;
-  std::vector<int8_t> out(n, kVentricleRole);
   const auto c = [&](int32_t a) { return g.centre[static_cast<size_t>(a)]; };
   // Candidates: lumen cores, i.e. atoms at least half as wide as the side's widest.
   int32_t widest = 0;
@@ -546,11 +541,7 @@ std::vector<int8_t> label_side(const AtomGraph& g, double& confidence, double& b
     }
     if (!seeds.empty()) break;
   }
-  if (seeds.size() < 3) {
-    warnings.push_back(std::string("the ") + side + " heart does not show three separated lumens (ventricle, atrium, vessel)");
-    confidence = 0;
-    return out;
-  }
+  if (seeds.size() < 3) return std::nullopt;
   // Without the plane, names by patient orientation (LPS): the vessel is the most
   // superior-anterior (max z - y), the ventricle the more inferior-anterior (min z + y) of the
   // other two.
@@ -561,6 +552,27 @@ std::vector<int8_t> label_side(const AtomGraph& g, double& confidence, double& b
     seed_v = first_is_v ? seeds[1] : seeds[2];
     seed_a = first_is_v ? seeds[2] : seeds[1];
   }
+  return std::array<int32_t, 3>{seed_v, seed_a, seed_g};
+}
+
+/// Labels one side: its three seeds (side_seeds), seeded clustering with the merge rule, then
+/// the veins, the artery's root by the walls and the aorta's branches (steps 2-5). Confidence: how
+/// narrow the separating passages are relative to the smaller seed's radius (1 = a thin neck,
+/// 0 = no neck).
+std::vector<int8_t> label_side(const AtomGraph& g, double& confidence, double& by_walls_ml,
+                               std::vector<std::string>& warnings, const char* side, bool aorta,
+                               const std::optional<AvPlane>& plane) {
+  const size_t n = g.atoms.size();
+  std::vector<int8_t> out(n, kVentricleRole);
+  const auto c = [&](int32_t a) { return g.centre[static_cast<size_t>(a)]; };
+  const auto seeds = side_seeds(g, plane);
+  if (!seeds) {
+    warnings.push_back(std::string("the ") + side +
+                       " heart does not show three separated lumens (ventricle, atrium, vessel)");
+    confidence = 0;
+    return out;
+  }
+  const auto [seed_v, seed_a, seed_g] = *seeds;
   const std::vector<int32_t> three = watershed(g, {seed_v, seed_a, seed_g});
   // Unreached atoms (not connected to any seed) take their nearest seed's role.
   const int32_t named[3] = {seed_v, seed_a, seed_g};
