@@ -94,6 +94,9 @@ int main(int argc, char** argv) {
     }
   }
   const double vein_frac = std::getenv("TRIM_VEIN_FRAC") ? std::atof(std::getenv("TRIM_VEIN_FRAC")) : 1e9;
+  // TRIM_VEIN_MIN=f: passes only tetrahedra whose local radius is at least f vein h (a stub is as
+  // wide as its vein; the crevices between an atrium's pectinate muscles are narrow).
+  const double vein_min = std::getenv("TRIM_VEIN_MIN") ? std::atof(std::getenv("TRIM_VEIN_MIN")) : 0.0;
   for (int a = 5; a < argc; ++a) {
     const double r = std::atof(argv[a]);
     std::vector<double> margin(T, -1e30);
@@ -154,6 +157,7 @@ int main(int argc, char** argv) {
           if (n >= 0 && !cutv[size_t(n)] && atrium(lab0[size_t(n)]) && ball[size_t(n)] < 0 &&
               adj_atom[size_t(fc.manifold[size_t(n)])] &&
               rho[size_t(n)] <= vein_frac * limit[size_t(t)] / std::max(reach, 1e-9) &&
+              rho[size_t(n)] >= vein_min * limit[size_t(t)] / std::max(reach, 1e-9) &&
               (cutv[size_t(t)] || lab0[size_t(n)] == lab0[size_t(t)])) {
             const double nd = d + norm(cen[size_t(n)] - cen[size_t(t)]);
             if (nd < dist[size_t(n)] && nd <= limit[size_t(t)]) {
