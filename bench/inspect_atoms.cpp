@@ -64,18 +64,8 @@ int main(int argc, char** argv) {
     if (const char* base = std::getenv("BASELINE")) {
       const LabelMap b = read_label_map(base);
       std::printf("agreement with %s:", base);
-      for (int l = kLV; l <= kPA; ++l) {
-        int64_t both = 0, sum = 0;
-        for (int64_t k = 0; k < lab.grid.size[2]; ++k)
-          for (int64_t j = 0; j < lab.grid.size[1]; ++j)
-            for (int64_t i = 0; i < lab.grid.size[0]; ++i) {
-              const bool x = lab.at(i, j, k) == l;
-              const bool y = test::sample_nearest(b, lab.grid.to_physical({double(i), double(j), double(k)})) == l;
-              both += 2 * (x && y);
-              sum += x + y;
-            }
-        std::printf(" %s %.3f", std::string(label_name(l)).c_str(), double(both) / double(std::max<int64_t>(sum, 1)));
-      }
+      for (int16_t l = kLV; l <= kPA; ++l)
+        std::printf(" %s %.3f", std::string(label_name(l)).c_str(), test::agreement(lab, b, l));
       std::printf("\n");
     }
     return 0;

@@ -20,6 +20,22 @@ inline int16_t sample_nearest(const LabelMap& m, const Vec3& p) {
   return m.at(i, j, k);
 }
 
+/// Dice of label l between `ours` and `other` (any grid), voxel by voxel on `ours`'s grid with
+/// `other` sampled at the nearest voxel: how well two runs (another voxel size, noise) agree.
+inline double agreement(const LabelMap& ours, const LabelMap& other, int16_t l) {
+  int64_t both = 0, sum = 0;
+  const Grid& g = ours.grid;
+  for (int64_t k = 0; k < g.size[2]; ++k)
+    for (int64_t j = 0; j < g.size[1]; ++j)
+      for (int64_t i = 0; i < g.size[0]; ++i) {
+        const bool x = ours.at(i, j, k) == l;
+        const bool y = sample_nearest(other, g.to_physical({double(i), double(j), double(k)})) == l;
+        both += 2 * (x && y);
+        sum += x + y;
+      }
+  return double(both) / double(std::max<int64_t>(sum, 1));
+}
+
 /// The union of reference masks (any grids) on `g`: 1 where a voxel centre falls on a nonzero
 /// voxel of any of them (nearest voxel).
 inline LabelMap union_on_grid(const Grid& g, const std::vector<const LabelMap*>& masks) {

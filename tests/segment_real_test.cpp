@@ -99,38 +99,19 @@ TEST_F(SegmentRealCt, NoiseOrAnotherVoxelSizeGivesTheSameCompartments) {
   phantom::blur_and_noise(noisy, 0.0, 20.0, 7);
   run_pipeline(noisy, Recipe{}, dir / "noisy", Stage::Segment);
   const LabelMap b = read_label_map(dir / "noisy/labels.nii.gz");
-  for (int l = kLV; l <= kPA; ++l) {
-    int64_t both = 0, sum = 0;
-    for (size_t v = 0; v < clean.data.size(); ++v) {
-      both += 2 * (clean.data[v] == l && b.data[v] == l);
-      sum += (clean.data[v] == l) + (b.data[v] == l);
-    }
-    EXPECT_GE(double(both) / double(std::max<int64_t>(sum, 1)), 0.9) << "noise: " << label_name(l);
-  }
+  for (int16_t l = kLV; l <= kPA; ++l) EXPECT_GE(agreement(b, clean, l), 0.9) << "noise: " << label_name(l);
 
   // Resampled: the chambers agree with the scan's own 1.5 mm result, voxel by voxel on the new
   // grid (RV / RA measured 0.902 / 0.946 at 1.25 mm, 0.905 / 0.885 at 1.75 mm; at 1.75 mm the
   // RA was 0.43 before the atrium took the ventricle's atoms before the plane).
-  const auto agreement = [&](const LabelMap& m, int16_t l) {
-    int64_t both = 0, sum = 0;
-    for (int64_t k = 0; k < m.grid.size[2]; ++k)
-      for (int64_t j = 0; j < m.grid.size[1]; ++j)
-        for (int64_t i = 0; i < m.grid.size[0]; ++i) {
-          const bool x = m.at(i, j, k) == l,
-                     y = sample_nearest(clean, m.grid.to_physical({double(i), double(j), double(k)})) == l;
-          both += 2 * (x && y);
-          sum += x + y;
-        }
-    return double(both) / double(std::max<int64_t>(sum, 1));
-  };
   run_pipeline(resample(ct, 1.75), Recipe{}, dir / "coarse", Stage::Segment);
   const LabelMap coarse = read_label_map(dir / "coarse/labels.nii.gz");
-  for (int16_t l : {kLV, kRV, kLA, kRA}) EXPECT_GE(agreement(coarse, l), 0.85) << "1.75 mm: " << label_name(l);
+  for (int16_t l : {kLV, kRV, kLA, kRA}) EXPECT_GE(agreement(coarse, clean, l), 0.85) << "1.75 mm: " << label_name(l);
   // At 1.25 mm the figures of issue 4 also stay where they are at 1.5 mm (AO 0.766, PA 0.805,
   // chambers 94.1 % measured).
   run_pipeline(resample(ct, 1.25), Recipe{}, dir / "fine", Stage::Segment);
   const LabelMap f = read_label_map(dir / "fine/labels.nii.gz");
-  for (int16_t l : {kLV, kRV, kLA, kRA}) EXPECT_GE(agreement(f, l), 0.85) << "1.25 mm: " << label_name(l);
+  for (int16_t l : {kLV, kRV, kLA, kRA}) EXPECT_GE(agreement(f, clean, l), 0.85) << "1.25 mm: " << label_name(l);
   const std::vector<double> to_heart = distance_to_mask(heart);
   const double dice_ao = dice_on_reference_grid(f, kAO, aorta, within_of(aorta.grid, heart, to_heart, 60.0));
   const double dice_pa = dice_on_reference_grid(f, kPA, pa, within_of(pa.grid, heart, to_heart, 60.0));
@@ -149,5 +130,6 @@ TEST_F(SegmentRealCt, NoiseOrAnotherVoxelSizeGivesTheSameCompartments) {
   const double dice_pa_fn = dice_on_reference_grid(fn, kPA, pa, within_of(pa.grid, heart, to_heart, 60.0));
   std::printf("real CT at 1.25 mm with 20 HU of noise: Dice PA %.3f\n", dice_pa_fn);
   EXPECT_GE(dice_pa_fn, 0.75);
-  for (int16_t l : {kLV, kRV, kLA, kRA}) EXPECT_GE(agreement(fn, l), 0.85) << "1.25 mm, 20 HU: " << label_name(l);
+  for (int16_t l : {kLV, kRV, kLA, kRA})
+    EXPECT_GE(agreement(fn, clean, l), 0.85) << "1.25 mm, 20 HU: " << label_name(l);
 }

@@ -283,6 +283,50 @@ TEST(SegmentVein, TubesHangingOffTheAtriumThroughNarrowPassagesAreVeins) {
   EXPECT_EQ(other, std::vector<int8_t>(h.size(), kVentricleRole));
 }
 
+namespace {
+/// A hand-made vessel graph (LPS, z superior) for step 5: atom 0 is the ventricle at (0, 0, -25);
+/// add() appends an atom joined to `from` through a passage of width w and returns its id.
+struct VesselGraph {
+  std::vector<double> h{20};
+  std::vector<Vec3> c{{0, 0, -25}};
+  std::vector<std::tuple<int, int, double>> p;
+  int add(double hh, const Vec3& cc, int from, double w) {
+    h.push_back(hh);
+    c.push_back(cc);
+    p.push_back({from, int(h.size()) - 1, w});
+    return int(h.size()) - 1;
+  }
+  /// The trunk: `n` atoms (h 10, 10 mm apart) rising 60 mm from the root above the ventricle,
+  /// across 40 mm, then down; ids 1..n.
+  void trunk(int n) {
+    for (int k = 0; k < n; ++k)
+      add(10, k < 7 ? Vec3{0, 0, 10.0 * k} : (k < 12 ? Vec3{0, 10.0 * (k - 6), 60} : Vec3{0, 50, 60 - 10.0 * (k - 11)}),
+          k == 0 ? 0 : k, k == 0 ? 9 : 8);
+  }
+  /// A branch of `n` atoms (h 4) leaving trunk atom 9 at (0, 20, 60) upwards at right angles.
+  void branch(int n) {
+    for (int k = 0, from = 9; k < n; ++k) from = add(4, {0, 20, 75.0 + 10 * k}, from, 3.5);
+  }
+  /// Runs split_artery_branches: the trunk must be atoms 1..trunk_atoms and exactly the atoms
+  /// from first_cut on must be cut.
+  void expect(int trunk_atoms, size_t first_cut, const std::string& what) const {
+    using namespace segment_detail;
+    const AtomGraph g = atom_graph(h, p, c);
+    std::vector<int8_t> role(h.size(), kVesselRole);
+    role[0] = kVentricleRole;
+    std::vector<int32_t> trunk;
+    split_artery_branches(g, role, &trunk);
+    std::vector<int32_t> expected_trunk(static_cast<size_t>(trunk_atoms));
+    std::iota(expected_trunk.begin(), expected_trunk.end(), 1);
+    EXPECT_EQ(trunk, expected_trunk) << what;
+    for (size_t a = 0; a < h.size(); ++a) {
+      const int8_t want = a == 0 ? kVentricleRole : (a >= first_cut ? kCutRole : kVesselRole);
+      EXPECT_EQ(role[a], want) << "atom " << a << ", " << what;
+    }
+  }
+};
+}  // namespace
+
 // Branches of the aorta on a hand-made graph (LPS, z superior): a 20-atom trunk (h 10 mm, 10 mm
 // apart) rising from the root above the ventricle, then turning down past it (the arch and the
 // descending aorta); beside it a second lumen (h 8, running alongside for 50 mm, as a
@@ -291,42 +335,14 @@ TEST(SegmentVein, TubesHangingOffTheAtriumThroughNarrowPassagesAreVeins) {
 // here). With a longer branch (the scan showing more of it than of the descending aorta) the
 // trunk still ends below the root.
 TEST(SegmentBranches, ABranchRunningAwayFromTheTrunkIsCutAndLumensBesideItAreNot) {
-  using namespace segment_detail;
   for (const int branch_atoms : {5, 15}) {
-    std::vector<double> h{20};
-    std::vector<Vec3> c{{0, 0, -25}};
-    std::vector<std::tuple<int, int, double>> p{{0, 1, 9}};
-    for (int k = 0; k < 20; ++k) {  // trunk: atoms 1-20, up 60 mm, across 40, down 60 (to z = -10)
-      h.push_back(10);
-      c.push_back(k < 7 ? Vec3{0, 0, 10.0 * k}
-                        : (k < 12 ? Vec3{0, 10.0 * (k - 6), 60} : Vec3{0, 50, 60 - 10.0 * (k - 11)}));
-      if (k > 0) p.push_back({k, k + 1, 8});
-    }
-    for (int k = 0; k < 6; ++k) {  // second lumen: atoms 21-26, touching trunk atom 3
-      h.push_back(8);
-      c.push_back({18, 0, 20.0 + 10 * k});
-      p.push_back({k == 0 ? 3 : 20 + k, 21 + k, k == 0 ? 5 : 7});
-    }
-    h.push_back(6);  // bulge: atom 27 on trunk atom 2
-    c.push_back({0, 14, 10});
-    p.push_back({2, 27, 5});
-    for (int k = 0; k < branch_atoms; ++k) {  // branch: atoms 28- from trunk atom 9 at (0, 20, 60), upwards
-      h.push_back(4);
-      c.push_back({0, 20, 75.0 + 10 * k});
-      p.push_back({k == 0 ? 9 : 27 + k, 28 + k, 3.5});
-    }
-    const AtomGraph g = atom_graph(h, p, c);
-    std::vector<int8_t> role(h.size(), kVesselRole);
-    role[0] = kVentricleRole;
-    std::vector<int32_t> trunk;
-    split_artery_branches(g, role, &trunk);
-    std::vector<int32_t> expected_trunk(20);
-    std::iota(expected_trunk.begin(), expected_trunk.end(), 1);
-    EXPECT_EQ(trunk, expected_trunk);
-    for (size_t a = 0; a < h.size(); ++a) {
-      const int8_t want = a == 0 ? kVentricleRole : (a >= 28 ? kCutRole : kVesselRole);
-      EXPECT_EQ(role[a], want) << "atom " << a << ", branch of " << branch_atoms << " atoms";
-    }
+    VesselGraph v;
+    v.trunk(20);                                                      // atoms 1-20, down to z = -10
+    for (int k = 0, from = 3; k < 6; ++k)                             // second lumen: atoms 21-26,
+      from = v.add(8, {18, 0, 20.0 + 10 * k}, from, k == 0 ? 5 : 7);  // touching trunk atom 3
+    v.add(6, {0, 14, 10}, 2, 5);                                      // bulge: atom 27 on trunk atom 2
+    v.branch(branch_atoms);                                           // atoms 28-
+    v.expect(20, 28, "branch of " + std::to_string(branch_atoms) + " atoms");
   }
 }
 
@@ -335,36 +351,11 @@ TEST(SegmentBranches, ABranchRunningAwayFromTheTrunkIsCutAndLumensBesideItAreNot
 // of the trunk (real CT at 2.0 mm: the trunk was the root and its neighbour, and 84 mL of the
 // aorta were cut as a branch); the arch branch is still cut.
 TEST(SegmentBranches, ADescendingAortaEndingAboveTheRootIsStillTheTrunk) {
-  using namespace segment_detail;
-  std::vector<double> h{20};
-  std::vector<Vec3> c{{0, 0, -25}};
-  std::vector<std::tuple<int, int, double>> p{{0, 1, 9}};
-  for (int k = 0; k < 15; ++k) {  // trunk: atoms 1-15, up 60 mm, across 40, down to z = 30
-    h.push_back(10);
-    c.push_back(k < 7 ? Vec3{0, 0, 10.0 * k}
-                      : (k < 12 ? Vec3{0, 10.0 * (k - 6), 60} : Vec3{0, 50, 60 - 10.0 * (k - 11)}));
-    if (k > 0) p.push_back({k, k + 1, 8});
-  }
-  h.push_back(3);  // stub: atom 16 just below the root
-  c.push_back({6, 0, -4});
-  p.push_back({1, 16, 2.5});
-  for (int k = 0; k < 5; ++k) {  // branch: atoms 17-21 from trunk atom 9 at (0, 20, 60), upwards
-    h.push_back(4);
-    c.push_back({0, 20, 75.0 + 10 * k});
-    p.push_back({k == 0 ? 9 : 16 + k, 17 + k, 3.5});
-  }
-  const AtomGraph g = atom_graph(h, p, c);
-  std::vector<int8_t> role(h.size(), kVesselRole);
-  role[0] = kVentricleRole;
-  std::vector<int32_t> trunk;
-  split_artery_branches(g, role, &trunk);
-  std::vector<int32_t> expected_trunk(15);
-  std::iota(expected_trunk.begin(), expected_trunk.end(), 1);
-  EXPECT_EQ(trunk, expected_trunk);
-  for (size_t a = 0; a < h.size(); ++a) {
-    const int8_t want = a == 0 ? kVentricleRole : (a >= 17 ? kCutRole : kVesselRole);
-    EXPECT_EQ(role[a], want) << "atom " << a;
-  }
+  VesselGraph v;
+  v.trunk(15);                   // atoms 1-15, down to z = 30
+  v.add(3, {6, 0, -4}, 1, 2.5);  // stub: atom 16 just below the root
+  v.branch(5);                   // atoms 17-21
+  v.expect(15, 17, "descending aorta ending above the root");
 }
 
 // Step 3b on a hand-made graph: one tube of one width (passages all 11 mm) from the ventricle's

@@ -405,7 +405,7 @@ double segment_detail::artery_beyond_muscle(const AtomGraph& g, std::vector<int8
   const double cut = 0.5 * (f_v + f_g);
   const auto artery_walled = [&](size_t a) { return g.wall_outer[a] > 0 && g.wall_fat[a] > cut * g.wall_outer[a]; };
   // Breadth first from the vessel into the ventricle through artery-walled atoms.
-  const std::vector<int8_t> before = role;
+  double moved = 0;
   std::vector<int32_t> queue;
   for (size_t a = 0; a < n; ++a)
     if (role[a] == kVesselRole) queue.push_back(static_cast<int32_t>(a));
@@ -413,6 +413,7 @@ double segment_detail::artery_beyond_muscle(const AtomGraph& g, std::vector<int8
     for (const auto& [b, w] : g.adj[static_cast<size_t>(queue[i])])
       if (role[static_cast<size_t>(b)] == kVentricleRole && artery_walled(static_cast<size_t>(b))) {
         role[static_cast<size_t>(b)] = kVesselRole;
+        moved += g.volume[static_cast<size_t>(b)];
         queue.push_back(b);
       }
   // Unprobed ventricle atoms follow their widest passage when it leads into the vessel now.
@@ -426,13 +427,11 @@ double segment_detail::artery_beyond_muscle(const AtomGraph& g, std::vector<int8
         if (w > best || (w == best && b < to)) best = w, to = b;
       if (to >= 0 && role[static_cast<size_t>(to)] == kVesselRole) {
         role[a] = kVesselRole;
+        moved += g.volume[a];
         changed = true;
       }
     }
   }
-  double moved = 0;
-  for (size_t a = 0; a < n; ++a)
-    if (role[a] != before[a]) moved += g.volume[a];
   return moved;
 }
 
@@ -442,6 +441,8 @@ namespace {
 /// from the atrium's volume centroid to the ventricle's (towards the apex).
 struct AvPlane {
   Vec3 point, normal;
+  /// Signed distance of p beyond the plane (> 0: the ventricles' side).
+  double beyond(const Vec3& p) const { return dot(p - point, normal); }
 };
 
 /// The plane of one labelled side: through the passages between its atrium's and ventricle's
@@ -511,7 +512,7 @@ std::optional<std::array<int32_t, 3>> side_seeds(const AtomGraph& g, const std::
   // clustering (the artery leaves the ventricle); the names follow.
   int32_t seed_v = -1, seed_a = -1, seed_g = -1;
   if (plane) {
-    const auto beyond = [&](int32_t a) { return dot(c(a) - plane->point, plane->normal); };
+    const auto beyond = [&](int32_t a) { return plane->beyond(c(a)); };
     for (size_t a = 0; a < n; ++a) {
       if (g.h[a] < 0.5 * g.h[static_cast<size_t>(widest)]) continue;
       int32_t& best = beyond(static_cast<int32_t>(a)) > 0 ? seed_v : seed_a;
@@ -599,7 +600,7 @@ std::vector<int8_t> label_side(const AtomGraph& g, double& confidence, double& b
       if (out[a] == kAtriumRole) queue.push_back(static_cast<int32_t>(a));
     for (size_t i = 0; i < queue.size(); ++i)
       for (const auto& [b, w] : g.adj[static_cast<size_t>(queue[i])])
-        if (out[static_cast<size_t>(b)] == kVentricleRole && dot(c(b) - plane->point, plane->normal) < 0) {
+        if (out[static_cast<size_t>(b)] == kVentricleRole && plane->beyond(c(b)) < 0) {
           out[static_cast<size_t>(b)] = kAtriumRole;
           queue.push_back(b);
         }

@@ -2,32 +2,20 @@
 
 #include <cmath>
 
+#include "heartmesh/stuff.h"
+
 namespace heartmesh::segment_detail {
-
-namespace {
-
-/// Trilinear CT value at a physical point; NaN outside the grid.
-double sample(const Volume& ct, const Vec3& p) {
-  const Vec3 q = ct.grid.to_index(p);
-  const double fx = std::floor(q.x), fy = std::floor(q.y), fz = std::floor(q.z);
-  const int64_t i = static_cast<int64_t>(fx), j = static_cast<int64_t>(fy), k = static_cast<int64_t>(fz);
-  const auto& n = ct.grid.size;
-  if (i < 0 || j < 0 || k < 0 || i + 1 >= n[0] || j + 1 >= n[1] || k + 1 >= n[2]) return std::nan("");
-  const double tx = q.x - fx, ty = q.y - fy, tz = q.z - fz;
-  double v = 0;
-  for (int c = 0; c < 8; ++c) {
-    const int dx = c & 1, dy = (c >> 1) & 1, dz = c >> 2;
-    const double w = (dx ? tx : 1 - tx) * (dy ? ty : 1 - ty) * (dz ? tz : 1 - tz);
-    if (w != 0) v += w * ct.at(i + dx, j + dy, k + dz);
-  }
-  return v;
-}
-
-}  // namespace
 
 WallProbes probe_walls(const FlowComplex& fc, const std::vector<char>& atom, const Volume& ct, double isovalue,
                        double depth) {
   WallProbes out;
+  const Field hu_at = grid_field(ct);  // trilinear; probes outside the voxel centres' box are left out
+  const auto inside = [&](const Vec3& p) {
+    const Vec3 q = ct.grid.to_index(p);
+    for (int a = 0; a < 3; ++a)
+      if (!(q[a] >= 0 && q[a] < static_cast<double>(ct.grid.size[static_cast<size_t>(a)] - 1))) return false;
+    return true;
+  };
   out.outer.assign(fc.maxima.size(), 0.0);
   out.fat.assign(fc.maxima.size(), 0.0);
   for (size_t t = 0; t < fc.tets.size(); ++t) {
@@ -47,8 +35,10 @@ WallProbes probe_walls(const FlowComplex& fc, const std::vector<char>& atom, con
       }
       const double len = norm(n);
       if (!(len > 0)) continue;
-      const double hu = sample(ct, c / 3.0 + n * (depth / len));
-      if (std::isnan(hu) || hu >= isovalue) continue;
+      const Vec3 probe = c / 3.0 + n * (depth / len);
+      if (!inside(probe)) continue;
+      const double hu = hu_at.f(probe);
+      if (hu >= isovalue) continue;
       const double area = 0.5 * norm(cross(p[1] - p[0], p[2] - p[0]));
       out.outer[static_cast<size_t>(m)] += area;
       if (hu < kFatHu) out.fat[static_cast<size_t>(m)] += area;
