@@ -446,32 +446,52 @@ double capsule_sdf(const Vec3& p, const Vec3& a, const Vec3& b, double r) {
   const double s = std::clamp(dot(p - a, u) / norm2(u), 0.0, 1.0);
   return norm(p - (a + u * s)) - r;
 }
+
+// An atrium (ball of radius R at the origin) with a vein (tube of radius r_vein along +x to
+// vein_end) and an appendage (tube of radius r_app along -y to -app_end), as a flow complex: the
+// vein's atoms beyond x = x_cut are cut off (`cut`), every other inside tetrahedron is `atrium`.
+struct AtriumWithVein {
+  FlowComplex fc;
+  std::vector<int16_t> label;
+  std::vector<char> cut, none;
+  std::vector<Vec3> cen;  // tetrahedron centroids
+};
+AtriumWithVein atrium_with_vein(double R, double r_vein, double vein_end, double r_app, double app_end, double x_cut,
+                                int16_t atrium, const Grid& g) {
+  AtriumWithVein a;
+  a.fc = build_flow(implicit_surface(g, [&](const Vec3& p) {
+    return std::min({norm(p) - R, capsule_sdf(p, {0, 0, 0}, {vein_end, 0, 0}, r_vein),
+                     capsule_sdf(p, {0, 0, 0}, {0, -app_end, 0}, r_app)});
+  }));
+  const FlowComplex& fc = a.fc;
+  a.label.assign(fc.tets.size(), 0);
+  a.cut.assign(fc.tets.size(), 0);
+  a.none.assign(fc.tets.size(), 0);
+  a.cen.resize(fc.tets.size());
+  for (size_t t = 0; t < fc.tets.size(); ++t) {
+    const auto& q = fc.tets[t];
+    a.cen[t] =
+        (fc.points[size_t(q[0])] + fc.points[size_t(q[1])] + fc.points[size_t(q[2])] + fc.points[size_t(q[3])]) / 4.0;
+    if (!fc.tet_in(int32_t(t))) continue;
+    if (fc.maxima[size_t(fc.manifold[t])].center.x > x_cut)
+      a.cut[t] = 1;
+    else
+      a.label[t] = atrium;
+  }
+  return a;
+}
 }  // namespace
 
 TEST(SegmentVeinStubs, AVeinsStubInsideTheAtriumsManifoldsIsCutAtTheBodyAndAnAppendageIsNot) {
   // An atrium (ball R = 10) with a vein (tube r = 2.5 along +x) and an appendage (tube r = 2.5
   // along -y). The vein's atoms beyond x = R + 8 are cut off; everything else is the atrium.
   const double R = 10, r = 2.5;
-  const Grid g = box_grid({-13, -34, -13}, {34, 13, 13}, 0.4);
-  const SurfaceMesh s = implicit_surface(g, [&](const Vec3& p) {
-    return std::min({norm(p) - R, capsule_sdf(p, {0, 0, 0}, {30, 0, 0}, r), capsule_sdf(p, {0, 0, 0}, {0, -30, 0}, r)});
-  });
-  const FlowComplex fc = build_flow(s);
-  std::vector<int16_t> label(fc.tets.size(), 0);
-  std::vector<char> cut(fc.tets.size(), 0), none(fc.tets.size(), 0);
-  std::vector<Vec3> cen(fc.tets.size());
-  for (size_t t = 0; t < fc.tets.size(); ++t) {
-    const auto& q = fc.tets[t];
-    cen[t] =
-        (fc.points[size_t(q[0])] + fc.points[size_t(q[1])] + fc.points[size_t(q[2])] + fc.points[size_t(q[3])]) / 4.0;
-    if (!fc.tet_in(int32_t(t))) continue;
-    if (fc.maxima[size_t(fc.manifold[t])].center.x > R + 8)
-      cut[t] = 1;
-    else
-      label[t] = kLA;
-  }
-  EXPECT_TRUE(segment_detail::vein_stubs(fc, label, none, kLA).empty()) << "no cut vessel, no stub";
-  const std::vector<int32_t> stubs = segment_detail::vein_stubs(fc, label, cut, kLA);
+  const AtriumWithVein a = atrium_with_vein(R, r, 30, r, 30, R + 8, kLA, box_grid({-13, -34, -13}, {34, 13, 13}, 0.4));
+  const FlowComplex& fc = a.fc;
+  const std::vector<int16_t>& label = a.label;
+  const std::vector<Vec3>& cen = a.cen;
+  EXPECT_TRUE(segment_detail::vein_stubs(fc, label, a.none, kLA).empty()) << "no cut vessel, no stub";
+  const std::vector<int32_t> stubs = segment_detail::vein_stubs(fc, label, a.cut, kLA);
   ASSERT_FALSE(stubs.empty());
   EXPECT_TRUE(std::is_sorted(stubs.begin(), stubs.end()));
   std::vector<char> is_stub(fc.tets.size(), 0);
@@ -502,4 +522,53 @@ TEST(SegmentVeinStubs, AVeinsStubInsideTheAtriumsManifoldsIsCutAtTheBodyAndAnApp
   EXPECT_GT(stub_tube_cut, 0.95 * stub_tube);
   EXPECT_LT(body_cut, 0.002 * body);
   EXPECT_EQ(appendage_cut, 0.0);
+}
+
+TEST(SegmentVeinTubes, AWideVeinIsCutWhereItOpensIntoTheAtriumAndNeitherTheBodyNorAnAppendageIs) {
+  // An atrium (ball R = 12) with a wide vein (tube r = 8 along +x, as wide as the body's balls,
+  // so step 6 cannot see its stub) and an appendage (tube r = 4 along -y). The vein's atoms
+  // beyond x = R + 8 are cut off; everything else is the atrium. The vein meets the ball at
+  // x = sqrt(R^2 - r^2) = 8.9, where the lumen's section starts to grow.
+  const double R = 12, r = 8, x_ostium = std::sqrt(R * R - r * r);
+  const AtriumWithVein a = atrium_with_vein(R, r, 40, 4, 25, R + 8, kRA, box_grid({-15, -28, -15}, {42, 15, 15}, 0.4));
+  const FlowComplex& fc = a.fc;
+  const std::vector<int16_t>& label = a.label;
+  const std::vector<Vec3>& cen = a.cen;
+  EXPECT_TRUE(segment_detail::vein_tubes(fc, label, a.none, kRA).empty()) << "no cut vessel, no tube";
+  EXPECT_TRUE(segment_detail::vein_tubes(fc, label, a.cut, kLA).empty()) << "only the atrium asked for";
+  const std::vector<int32_t> tubes = segment_detail::vein_tubes(fc, label, a.cut, kRA);
+  ASSERT_FALSE(tubes.empty());
+  EXPECT_TRUE(std::is_sorted(tubes.begin(), tubes.end()));
+  std::vector<char> is_tube(fc.tets.size(), 0);
+  for (int32_t t : tubes) is_tube[size_t(t)] = 1;
+  double body = 0, body_cut = 0, stub = 0, stub_cut = 0, appendage = 0, appendage_cut = 0, deepest = 1e9;
+  for (size_t t = 0; t < fc.tets.size(); ++t) {
+    if (label[t] != kRA) {
+      EXPECT_FALSE(is_tube[t]) << "only the atrium's tetrahedra";
+      continue;
+    }
+    const double v = fc.volume[t];
+    const Vec3& c = cen[t];
+    if (is_tube[t]) deepest = std::min(deepest, c.x);
+    if (norm(c) < R - 1 && c.x < x_ostium - 2) {
+      body += v;
+      body_cut += is_tube[t] * v;
+    } else if (c.x > R + 0.5) {
+      stub += v;
+      stub_cut += is_tube[t] * v;
+    } else if (c.y < -R - 1) {
+      appendage += v;
+      appendage_cut += is_tube[t] * v;
+    }
+  }
+  std::printf(
+      "atrium body %.0f mm3 (%.2f %% cut), vein stub %.0f mm3 (%.1f %% cut), appendage %.0f mm3 (%.2f %% cut), "
+      "cut from x = %.2f (ostium at %.2f)\n",
+      body, 100 * body_cut / body, stub, 100 * stub_cut / stub, appendage, 100 * appendage_cut / appendage, deepest,
+      x_ostium);
+  ASSERT_GT(stub, 0.5 * M_PI * r * r * 5) << "the atrium's atoms reach into the vein (the test's premise)";
+  EXPECT_GT(stub_cut, 0.95 * stub);
+  EXPECT_EQ(body_cut, 0.0);
+  EXPECT_EQ(appendage_cut, 0.0);
+  EXPECT_GT(deepest, x_ostium - 2) << "the cut stops at the ostium";
 }

@@ -84,7 +84,8 @@ struct Segmentation {
   std::vector<PieceAssignment> assignments;
   std::array<CompartmentSummary, 7> compartments{};  ///< index = label
   double cut_vessels_ml = 0;  ///< kept by curation but in no compartment: veins cut off at the atria, branches of the aorta
-  /// Tetrahedra of left-atrium atoms that are a cut vein's stub (step 6): in no compartment.
+  /// Tetrahedra of atrium atoms that are a cut vein's stub (step 6, the left atrium) or its tube
+  /// (step 6b, either atrium): in no compartment.
   /// Derived from the assignments, so a replayed or edited recipe recomputes them. Ascending.
   std::vector<int32_t> vein_stub_tets;
   double vein_stubs_ml = 0;  ///< their volume (part of cut_vessels_ml)

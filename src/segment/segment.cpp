@@ -925,7 +925,15 @@ Segmentation segment(const FlowComplex& fc, const Curation& cur, const SegmentPa
     for (size_t t = 0; t < fc.tets.size(); ++t)
       cut_tet[t] = fc.tet_in(static_cast<int32_t>(t)) && kept[static_cast<size_t>(fc.manifold[t])] && tl[t] == 0;
     seg.vein_stub_tets = vein_stubs(fc, tl, cut_tet, kLA);
-    for (int32_t t : seg.vein_stub_tets) tl[static_cast<size_t>(t)] = 0;  // = seg.label_of_tet(fc)
+    for (int32_t t : seg.vein_stub_tets) tl[static_cast<size_t>(t)] = 0, cut_tet[static_cast<size_t>(t)] = 1;
+    // Step 6b: the veins' ends as tubes inside either atrium (the superior vena cava is as wide as
+    // the RA's body balls, so step 6 cannot see its stub), cut at the ostium.
+    for (int16_t atrium : {kLA, kRA}) {
+      const auto tubes = vein_tubes(fc, tl, cut_tet, atrium);
+      for (int32_t t : tubes) tl[static_cast<size_t>(t)] = 0, cut_tet[static_cast<size_t>(t)] = 1;
+      seg.vein_stub_tets.insert(seg.vein_stub_tets.end(), tubes.begin(), tubes.end());
+    }
+    std::sort(seg.vein_stub_tets.begin(), seg.vein_stub_tets.end());  // tl = seg.label_of_tet(fc)
   }
   // Summary.
   for (size_t m = 0; m < fc.maxima.size(); ++m) {

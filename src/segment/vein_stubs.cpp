@@ -1,6 +1,10 @@
 #include "segment/vein_stubs.h"
 
 #include <algorithm>
+#include <array>
+#include <cmath>
+#include <numbers>
+#include <optional>
 #include <queue>
 #include <utility>
 
@@ -19,6 +23,45 @@ Vec3 circumcentre(const FlowComplex& fc, size_t t) {
   const auto& q = fc.tets[t];
   return heartmesh::circumcentre(fc.points[static_cast<size_t>(q[0])], fc.points[static_cast<size_t>(q[1])],
                                  fc.points[static_cast<size_t>(q[2])], fc.points[static_cast<size_t>(q[3])]);
+}
+
+// The section of tetrahedron t by the plane {x : dot(x - o, d) = s}: its area (0 when the plane
+// misses t) and the mean of its corners.
+struct Section {
+  double area = 0;
+  Vec3 centre{};
+};
+
+Section section(const FlowComplex& fc, size_t t, const Vec3& o, const Vec3& d, double s) {
+  const auto& q = fc.tets[t];
+  std::array<double, 4> f{};
+  std::array<Vec3, 4> p{};
+  for (int i = 0; i < 4; ++i) {
+    p[static_cast<size_t>(i)] = fc.points[static_cast<size_t>(q[static_cast<size_t>(i)])];
+    f[static_cast<size_t>(i)] = dot(p[static_cast<size_t>(i)] - o, d) - s;
+  }
+  const auto on_edge = [&](int i, int j) {
+    const double fi = f[static_cast<size_t>(i)], fj = f[static_cast<size_t>(j)];
+    return p[static_cast<size_t>(i)] + (fi / (fi - fj)) * (p[static_cast<size_t>(j)] - p[static_cast<size_t>(i)]);
+  };
+  std::array<int, 4> below{}, above{};
+  int nb = 0, na = 0;
+  for (int i = 0; i < 4; ++i)
+    (f[static_cast<size_t>(i)] < 0 ? below[static_cast<size_t>(nb++)] : above[static_cast<size_t>(na++)]) = i;
+  if (nb == 0 || na == 0) return {};
+  const auto tri = [](const Vec3& a, const Vec3& b, const Vec3& c) { return 0.5 * norm(cross(b - a, c - a)); };
+  if (nb == 1 || na == 1) {  // one vertex apart: a triangle
+    const int v = nb == 1 ? below[0] : above[0];
+    std::array<Vec3, 3> x{};
+    int n = 0;
+    for (int i = 0; i < 4; ++i)
+      if (i != v) x[static_cast<size_t>(n++)] = on_edge(v, i);
+    return {tri(x[0], x[1], x[2]), (x[0] + x[1] + x[2]) / 3.0};
+  }
+  // Two and two: a quadrilateral through the edges b0-a0, b0-a1, b1-a1, b1-a0, in this order.
+  const Vec3 x0 = on_edge(below[0], above[0]), x1 = on_edge(below[0], above[1]), x2 = on_edge(below[1], above[1]),
+             x3 = on_edge(below[1], above[0]);
+  return {tri(x0, x1, x2) + tri(x0, x2, x3), (x0 + x1 + x2 + x3) / 4.0};
 }
 
 }  // namespace
@@ -87,6 +130,163 @@ std::vector<int32_t> vein_stubs(const FlowComplex& fc, const std::vector<int16_t
   std::vector<int32_t> out;
   for (size_t t = 0; t < T; ++t)
     if (stub[t]) out.push_back(static_cast<int32_t>(t));
+  return out;
+}
+
+std::vector<int32_t> vein_tubes(const FlowComplex& fc, const std::vector<int16_t>& tet_label,
+                                const std::vector<char>& cut_tet, int16_t atrium) {
+  constexpr int kSteps = 8;  // sections per vein radius
+  constexpr double kHuge = 1e300;
+  const size_t T = fc.tets.size();
+  // The cut vessels' connected parts (face-adjacent cut tetrahedra), in order of their lowest tet.
+  std::vector<int32_t> part(T, -1);
+  std::vector<std::vector<int32_t>> part_tets;
+  for (size_t t0 = 0; t0 < T; ++t0) {
+    if (!cut_tet[t0] || part[t0] >= 0) continue;
+    const auto id = static_cast<int32_t>(part_tets.size());
+    std::vector<int32_t>& own = part_tets.emplace_back(1, static_cast<int32_t>(t0));
+    part[t0] = id;
+    for (size_t i = 0; i < own.size(); ++i)
+      for (int32_t n : fc.neighbors[static_cast<size_t>(own[i])])
+        if (n >= 0 && cut_tet[static_cast<size_t>(n)] && part[static_cast<size_t>(n)] < 0) {
+          part[static_cast<size_t>(n)] = id;
+          own.push_back(n);
+        }
+    std::sort(own.begin(), own.end());
+  }
+  std::vector<int32_t> atrium_tets;
+  for (size_t t = 0; t < T; ++t)
+    if (tet_label[t] == atrium) atrium_tets.push_back(static_cast<int32_t>(t));
+  std::vector<char> tube(T, 0), seen(T, 0);
+  std::vector<Section> sec(T);
+  for (const std::vector<int32_t>& own : part_tets) {
+    // The junction: faces between the part and the atrium; its centroid and mean normal (part to
+    // atrium), area-weighted.
+    double area = 0;
+    Vec3 c0{}, nsum{};
+    for (int32_t tt : own) {
+      const auto t = static_cast<size_t>(tt);
+      for (int i = 0; i < 4; ++i) {
+        const int32_t n = fc.neighbors[t][static_cast<size_t>(i)];
+        if (n < 0 || tet_label[static_cast<size_t>(n)] != atrium) continue;
+        const auto p = [&](int k) {
+          return fc.points[static_cast<size_t>(fc.tets[t][static_cast<size_t>(kTetFace[i][k])])];
+        };
+        Vec3 nrm = 0.5 * cross(p(1) - p(0), p(2) - p(0));
+        if (dot(nrm, centroid(fc, static_cast<size_t>(n)) - centroid(fc, t)) < 0) nrm = -1.0 * nrm;
+        const double a = norm(nrm);
+        area += a;
+        c0 = c0 + a * (p(0) + p(1) + p(2)) / 3.0;
+        nsum = nsum + nrm;
+      }
+    }
+    if (area <= 0 || norm(nsum) <= 0) continue;
+    c0 = c0 / area;
+    // The lumen's cross-section at s along the axis: the connected piece (through faces the plane
+    // crosses) of the part's and the atrium's tetrahedra that comes nearest the axis point.
+    std::vector<int32_t> members = atrium_tets;
+    members.insert(members.end(), own.begin(), own.end());
+    const auto cross_section = [&](const std::vector<int32_t>& members, const Vec3& d, double s, double reach) {
+      const Vec3 axis = c0 + s * d;
+      int32_t start = -1;
+      double best = reach;
+      for (int32_t t : members) {
+        sec[static_cast<size_t>(t)] = section(fc, static_cast<size_t>(t), c0, d, s);
+        if (sec[static_cast<size_t>(t)].area <= 0) continue;
+        const double r = norm(sec[static_cast<size_t>(t)].centre - axis);
+        if (r < best) best = r, start = t;
+      }
+      double a = 0;
+      if (start >= 0) {
+        std::vector<int32_t> stack{start};
+        seen[static_cast<size_t>(start)] = 1;
+        while (!stack.empty()) {
+          const auto t = static_cast<size_t>(stack.back());
+          stack.pop_back();
+          a += sec[t].area;
+          for (int i = 0; i < 4; ++i) {
+            const int32_t n = fc.neighbors[t][static_cast<size_t>(i)];
+            if (n < 0 || seen[static_cast<size_t>(n)] || sec[static_cast<size_t>(n)].area <= 0) continue;
+            int below = 0;  // the shared face must be crossed too, or the two sections do not touch
+            for (int k = 0; k < 3; ++k)
+              below += dot(fc.points[static_cast<size_t>(fc.tets[t][static_cast<size_t>(kTetFace[i][k])])] - c0, d) < s;
+            if (below == 0 || below == 3) continue;
+            seen[static_cast<size_t>(n)] = 1;
+            stack.push_back(n);
+          }
+        }
+      }
+      for (int32_t t : members) sec[static_cast<size_t>(t)] = {}, seen[static_cast<size_t>(t)] = 0;
+      return a;
+    };
+    // The scale: the radius of a disc of the junction's area (at least the vein's: the junction
+    // can be oblique, an atom ending where its flow does). The axis: first the junction's normal,
+    // then from the centroid of the part's tetrahedra within two such radii of the junction.
+    const double r_j = std::sqrt(area / std::numbers::pi), step = r_j / kSteps;
+    Vec3 d = normalized(nsum);
+    Vec3 cv{};
+    double vol = 0;
+    for (int32_t t : own) {
+      const Vec3 c = centroid(fc, static_cast<size_t>(t));
+      if (norm(c - c0) > 2 * r_j) continue;
+      cv = cv + fc.volume[static_cast<size_t>(t)] * c;
+      vol += fc.volume[static_cast<size_t>(t)];
+    }
+    if (vol > 0 && norm(c0 - cv / vol) > 0) d = normalized(c0 - cv / vol);
+    // The vein's own section: back from the junction, the first plane whose section holds none of
+    // the atrium (vein and atrium together are the vein alone); then over one vein radius behind
+    // it, the median and the largest.
+    std::optional<double> s_vein;
+    for (int k = 0; k <= kTubeReach * kSteps && !s_vein; ++k) {
+      const double own_a = cross_section(own, d, -k * step, kHuge);
+      if (own_a > 0 && cross_section(members, d, -k * step, kHuge) <= own_a * (1 + 1e-9)) s_vein = -k * step;
+    }
+    if (!s_vein) continue;
+    const double r_first = std::sqrt(cross_section(own, d, *s_vein, kHuge) / std::numbers::pi);
+    std::vector<double> own_sections;
+    for (int k = 0; k <= kSteps; ++k)
+      own_sections.push_back(cross_section(own, d, *s_vein - k * r_first / kSteps, kHuge));
+    std::sort(own_sections.begin(), own_sections.end());
+    const double a_vein = own_sections[kSteps / 2], a_vein_max = own_sections.back();
+    if (a_vein <= 0) continue;
+    const double r_vein = std::sqrt(a_vein / std::numbers::pi);
+    // The opening: the first section of vein and atrium together, from the vein's own section to
+    // kTubeReach vein radii beyond the junction, more than kOstiumAreaRatio times the vein's.
+    // None (the lumen stays a tube, or the axis leaves it first): this is no vein opening into a
+    // chamber, and nothing is cut. The ostium: the last section before the opening that is no
+    // wider than the vein was over its radius behind (where the lumen leaves the vein's own
+    // range for good).
+    std::optional<double> s_ostium;
+    double last_in_range = *s_vein;
+    for (double s = *s_vein; s <= kTubeReach * r_vein && !s_ostium; s += r_vein / kSteps) {
+      const double a = cross_section(members, d, s, r_vein);
+      if (a <= 0) break;
+      if (a <= a_vein_max) last_in_range = s;
+      if (a > kOstiumAreaRatio * a_vein) s_ostium = last_in_range;
+    }
+    if (!s_ostium) continue;
+    // The tube: atrium tetrahedra before the ostium, within two vein radii of the axis, connected
+    // to the part through such tetrahedra.
+    const auto in_tube = [&](size_t t) {
+      const Vec3 c = centroid(fc, t) - c0;
+      const double s = dot(c, d);
+      return tet_label[t] == atrium && s < *s_ostium && norm(c - s * d) <= 2 * r_vein;
+    };
+    std::vector<int32_t> stack = own;
+    while (!stack.empty()) {
+      const auto t = static_cast<size_t>(stack.back());
+      stack.pop_back();
+      for (int32_t n : fc.neighbors[t]) {
+        const auto k = static_cast<size_t>(n);
+        if (n < 0 || tube[k] || !in_tube(k)) continue;
+        tube[k] = 1;
+        stack.push_back(n);
+      }
+    }
+  }
+  std::vector<int32_t> out;
+  for (size_t t = 0; t < T; ++t)
+    if (tube[t]) out.push_back(static_cast<int32_t>(t));
   return out;
 }
 
