@@ -58,7 +58,7 @@ TEST_F(SegmentRealCt, GreatVesselsMatchTheReferencesAndChambersLieInTheHeart) {
   EXPECT_GE(dice_ao, 0.75);
   EXPECT_GE(pool_inside, 0.98);  // 0.983 (0.975 with the pulmonary veins' stubs, 0.942 with the arch branches)
   EXPECT_GE(dice_pa, 0.88);      // 0.910 (0.791 with the trunk in the RV, step 3b)
-  EXPECT_GE(chambers_inside, 0.935);  // 0.944 (0.943 before step 3b, 0.928 before the veins' stubs in the LA were cut)
+  EXPECT_GE(chambers_inside, 0.945);  // 0.9495 (0.944 before step 6b, 0.943 before step 3b, 0.928 before the LA's vein stubs)
 
   // The same scan with i and j reversed (RAS-style voxel order) gives the same compartments.
   Volume flipped(ct.grid);
@@ -102,13 +102,14 @@ TEST_F(SegmentRealCt, NoiseOrAnotherVoxelSizeGivesTheSameCompartments) {
   for (int16_t l = kLV; l <= kPA; ++l) EXPECT_GE(agreement(b, clean, l), 0.9) << "noise: " << label_name(l);
 
   // Resampled: the chambers agree with the scan's own 1.5 mm result, voxel by voxel on the new
-  // grid (RV / RA measured 0.902 / 0.946 at 1.25 mm, 0.905 / 0.885 at 1.75 mm; at 1.75 mm the
-  // RA was 0.43 before the atrium took the ventricle's atoms before the plane).
+  // grid (RV / RA measured 0.900 / 0.939 at 1.25 mm, 0.906 / 0.870 at 1.75 mm, where the SVC is
+  // not a cut vein and stays in the RA; at 1.75 mm the RA was 0.43 before the atrium took the
+  // ventricle's atoms before the plane).
   run_pipeline(resample(ct, 1.75), Recipe{}, dir / "coarse", Stage::Segment);
   const LabelMap coarse = read_label_map(dir / "coarse/labels.nii.gz");
   for (int16_t l : {kLV, kRV, kLA, kRA}) EXPECT_GE(agreement(coarse, clean, l), 0.85) << "1.75 mm: " << label_name(l);
   // At 1.25 mm the figures of issue 4 also stay where they are at 1.5 mm (AO 0.766, PA 0.805,
-  // chambers 94.1 % measured).
+  // chambers 94.6 % measured).
   run_pipeline(resample(ct, 1.25), Recipe{}, dir / "fine", Stage::Segment);
   const LabelMap f = read_label_map(dir / "fine/labels.nii.gz");
   for (int16_t l : {kLV, kRV, kLA, kRA}) EXPECT_GE(agreement(f, clean, l), 0.85) << "1.25 mm: " << label_name(l);
