@@ -25,6 +25,21 @@ Vec3 circumcentre(const FlowComplex& fc, size_t t) {
                                  fc.points[static_cast<size_t>(q[2])], fc.points[static_cast<size_t>(q[3])]);
 }
 
+// Marks every tetrahedron reached from `stack` through face neighbours that `accept` takes and
+// that are not marked yet.
+template <class Accept>
+void flood(const FlowComplex& fc, std::vector<int32_t> stack, std::vector<char>& mark, const Accept& accept) {
+  while (!stack.empty()) {
+    const auto t = static_cast<size_t>(stack.back());
+    stack.pop_back();
+    for (int32_t n : fc.neighbors[t]) {
+      if (n < 0 || mark[static_cast<size_t>(n)] || !accept(static_cast<size_t>(n))) continue;
+      mark[static_cast<size_t>(n)] = 1;
+      stack.push_back(n);
+    }
+  }
+}
+
 // The section of tetrahedron t by the plane {x : dot(x - o, d) = s}: its area (0 when the plane
 // misses t) and the mean of its corners.
 struct Section {
@@ -114,19 +129,10 @@ std::vector<int32_t> vein_stubs(const FlowComplex& fc, const std::vector<int16_t
   }
   // The stubs: uncovered atrium tetrahedra reached from a cut vessel through uncovered ones.
   std::vector<char> stub(T, 0);
-  std::vector<int32_t> stack;
+  std::vector<int32_t> cut;
   for (size_t t = 0; t < T; ++t)
-    if (cut_tet[t]) stack.push_back(static_cast<int32_t>(t));
-  while (!stack.empty()) {
-    const auto t = static_cast<size_t>(stack.back());
-    stack.pop_back();
-    for (int32_t n : fc.neighbors[t]) {
-      const auto k = static_cast<size_t>(n);
-      if (n < 0 || stub[k] || tet_label[k] != atrium || ball[k] >= 0) continue;
-      stub[k] = 1;
-      stack.push_back(n);
-    }
-  }
+    if (cut_tet[t]) cut.push_back(static_cast<int32_t>(t));
+  flood(fc, std::move(cut), stub, [&](size_t k) { return tet_label[k] == atrium && ball[k] < 0; });
   std::vector<int32_t> out;
   for (size_t t = 0; t < T; ++t)
     if (stub[t]) out.push_back(static_cast<int32_t>(t));
@@ -139,17 +145,16 @@ std::vector<int32_t> vein_tubes(const FlowComplex& fc, const std::vector<int16_t
   constexpr double kHuge = 1e300;
   const size_t T = fc.tets.size();
   // The cut vessels' connected parts (face-adjacent cut tetrahedra), in order of their lowest tet.
-  std::vector<int32_t> part(T, -1);
+  std::vector<char> in_part(T, 0);
   std::vector<std::vector<int32_t>> part_tets;
   for (size_t t0 = 0; t0 < T; ++t0) {
-    if (!cut_tet[t0] || part[t0] >= 0) continue;
-    const auto id = static_cast<int32_t>(part_tets.size());
+    if (!cut_tet[t0] || in_part[t0]) continue;
+    in_part[t0] = 1;
     std::vector<int32_t>& own = part_tets.emplace_back(1, static_cast<int32_t>(t0));
-    part[t0] = id;
     for (size_t i = 0; i < own.size(); ++i)
       for (int32_t n : fc.neighbors[static_cast<size_t>(own[i])])
-        if (n >= 0 && cut_tet[static_cast<size_t>(n)] && part[static_cast<size_t>(n)] < 0) {
-          part[static_cast<size_t>(n)] = id;
+        if (n >= 0 && cut_tet[static_cast<size_t>(n)] && !in_part[static_cast<size_t>(n)]) {
+          in_part[static_cast<size_t>(n)] = 1;
           own.push_back(n);
         }
     std::sort(own.begin(), own.end());
@@ -272,17 +277,7 @@ std::vector<int32_t> vein_tubes(const FlowComplex& fc, const std::vector<int16_t
       const double s = dot(c, d);
       return tet_label[t] == atrium && s < *s_ostium && norm(c - s * d) <= 2 * r_vein;
     };
-    std::vector<int32_t> stack = own;
-    while (!stack.empty()) {
-      const auto t = static_cast<size_t>(stack.back());
-      stack.pop_back();
-      for (int32_t n : fc.neighbors[t]) {
-        const auto k = static_cast<size_t>(n);
-        if (n < 0 || tube[k] || !in_tube(k)) continue;
-        tube[k] = 1;
-        stack.push_back(n);
-      }
-    }
+    flood(fc, own, tube, in_tube);
   }
   std::vector<int32_t> out;
   for (size_t t = 0; t < T; ++t)
