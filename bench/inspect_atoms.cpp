@@ -6,6 +6,10 @@
 // curation part, segmentation label and the share of its volume inside each reference mask
 // (sampled at its tetrahedra's centroids); then the saddles between those atoms; then the
 // Dice figures issue 4 asks for. Used to see why a rule fails on real anatomy.
+// Environment: RESAMPLE=mm, NOISE=sigma (variants); PIPELINE=DIR, BASELINE=labels (robustness.sh);
+// INSPECT_PATH="a b" (the widest path between two atoms), SHELL_HU=1 (the CT around its atoms);
+// TUBES=1 (the atria's pieces narrower than half their widest lumen: volume, share in ref_heart,
+// junction to the cores and reach), TUBES_OUT=labels.nii.gz (1 = cores, 2.. = the pieces).
 #include <algorithm>
 #include <array>
 #include <cmath>
@@ -207,6 +211,80 @@ int main(int argc, char** argv) {
       std::printf("        wall fat %.2f of %.0f mm2\n", fat_share(static_cast<size_t>(x)),
                   wp.outer[static_cast<size_t>(x)]);
       if (!shell[static_cast<size_t>(x)][0].empty()) std::printf("        shell%s\n", shell_text(x).c_str());
+    }
+  }
+  // TUBES=1: the atria's non-core atoms (h < half the atrium's widest) grouped into connected
+  // pieces through saddles, with each piece's junction to the cores and its reach beyond it.
+  if (std::getenv("TUBES")) {
+    double wide[8] = {};
+    for (size_t m = 0; m < M; ++m)
+      wide[seg.label_of_maximum[m]] = std::max(wide[seg.label_of_maximum[m]], fc.maxima[m].h);
+    std::vector<int32_t> par(M);
+    for (size_t m = 0; m < M; ++m) par[m] = static_cast<int32_t>(m);
+    std::function<int32_t(int32_t)> fnd = [&](int32_t x) {
+      return par[static_cast<size_t>(x)] == x ? x : par[static_cast<size_t>(x)] = fnd(par[static_cast<size_t>(x)]);
+    };
+    auto core = [&](int32_t m) {
+      return fc.maxima[static_cast<size_t>(m)].h >= 0.5 * wide[seg.label_of_maximum[static_cast<size_t>(m)]];
+    };
+    for (const auto& sd : fc.saddles) {
+      const int la = seg.label_of_maximum[static_cast<size_t>(sd.a)],
+                lb = seg.label_of_maximum[static_cast<size_t>(sd.b)];
+      if (la != lb || (la != kLA && la != kRA) || core(sd.a) || core(sd.b)) continue;
+      par[static_cast<size_t>(fnd(sd.a))] = fnd(sd.b);
+    }
+    struct P {
+      double vol = 0, inh = 0, hmax = 0, w = 0;
+      Vec3 at{}, c{};
+      int n = 0, lab = 0;
+      std::vector<int32_t> atoms;
+    };
+    std::map<int32_t, P> pieces;
+    for (size_t m = 0; m < M; ++m) {
+      const int l = seg.label_of_maximum[m];
+      if ((l != kLA && l != kRA) || core(static_cast<int32_t>(m))) continue;
+      P& p = pieces[fnd(static_cast<int32_t>(m))];
+      p.vol += fc.maxima[m].volume, p.inh += in_h[m], p.hmax = std::max(p.hmax, fc.maxima[m].h), ++p.n, p.lab = l;
+      p.c += fc.maxima[m].centroid * fc.maxima[m].volume;
+      p.atoms.push_back(static_cast<int32_t>(m));
+    }
+    for (const auto& sd : fc.saddles) {
+      const int la = seg.label_of_maximum[static_cast<size_t>(sd.a)],
+                lb = seg.label_of_maximum[static_cast<size_t>(sd.b)];
+      if (la != lb || (la != kLA && la != kRA) || core(sd.a) == core(sd.b)) continue;
+      const int32_t nc = core(sd.a) ? sd.b : sd.a;
+      P& p = pieces[fnd(nc)];
+      if (sd.h > p.w) p.w = sd.h, p.at = sd.at;
+    }
+    std::map<int32_t, int16_t> rank;
+    for (auto& [r, p] : pieces)
+      if (p.vol >= 300) rank[r] = static_cast<int16_t>(rank.size() + 2);
+    if (const char* out = std::getenv("TUBES_OUT")) {  // 1 = the atria's cores, 2.. = the pieces in the order printed
+      std::vector<int16_t> tv(fc.tets.size(), 0);
+      for (size_t t = 0; t < fc.tets.size(); ++t) {
+        const int32_t m = fc.manifold[t];
+        if (m < 0 || !cur.part[static_cast<size_t>(m)]) continue;
+        const int l = seg.label_of_maximum[static_cast<size_t>(m)];
+        if (l != kLA && l != kRA) continue;
+        if (core(m))
+          tv[t] = 1;
+        else if (rank.count(fnd(m)))
+          tv[t] = rank[fnd(m)];
+      }
+      write_label_map(rasterize_tets(fc, in.grid, tv), out);
+    }
+    for (auto& [r, p] : pieces) {
+      if (p.vol < 300) continue;
+      double reach = 0;
+      for (int32_t m : p.atoms)
+        reach = std::max(reach,
+                         norm(fc.maxima[static_cast<size_t>(m)].centroid - p.at) + fc.maxima[static_cast<size_t>(m)].h);
+      const Vec3 c = p.c / p.vol;
+      std::printf(
+          "piece %s root %d atoms %d %.2f mL heart %.2f hmax %.2f junction %.2f at (%.1f %.1f %.1f) reach %.1f (%.1f "
+          "h) centroid (%.1f %.1f %.1f)\n",
+          std::string(label_name(p.lab)).c_str(), r, p.n, p.vol / 1000, p.inh / p.vol, p.hmax, p.w, p.at.x, p.at.y,
+          p.at.z, reach, reach / p.hmax, c.x, c.y, c.z);
     }
   }
   // Totals per label against the references.

@@ -58,7 +58,8 @@ TEST_F(SegmentRealCt, GreatVesselsMatchTheReferencesAndChambersLieInTheHeart) {
   EXPECT_GE(dice_ao, 0.75);
   EXPECT_GE(pool_inside, 0.98);  // 0.983 (0.975 with the pulmonary veins' stubs, 0.942 with the arch branches)
   EXPECT_GE(dice_pa, 0.88);      // 0.910 (0.791 with the trunk in the RV, step 3b)
-  EXPECT_GE(chambers_inside, 0.945);  // 0.9495 (0.944 before step 6b, 0.943 before step 3b, 0.928 before the LA's vein stubs)
+  EXPECT_GE(chambers_inside, 0.945);  // 0.9493 (0.9495 before the side rule of steps 6 / 6b, 0.944 before step 6b,
+                                      // 0.943 before step 3b, 0.928 before the LA's vein stubs)
 
   // The same scan with i and j reversed (RAS-style voxel order) gives the same compartments.
   Volume flipped(ct.grid);
@@ -133,4 +134,18 @@ TEST_F(SegmentRealCt, NoiseOrAnotherVoxelSizeGivesTheSameCompartments) {
   EXPECT_GE(dice_pa_fn, 0.75);
   for (int16_t l : {kLV, kRV, kLA, kRA})
     EXPECT_GE(agreement(fn, clean, l), 0.85) << "1.25 mm, 20 HU: " << label_name(l);
+  // 1.0 mm: a pass lies between the superior vena cava's mouth and its body, which joined the PA
+  // (PA Dice 0.710) until the split of step 4 followed the cut mouth into the wider body (0.875
+  // measured). The cut vena cava touches the left atrium's roof; taken as one of the LA's veins,
+  // step 6b cut 6.4 mL of the LA (agreement 0.951; 0.976 measured now).
+  run_pipeline(resample(ct, 1.0), Recipe{}, dir / "finest", Stage::Segment);
+  const LabelMap f1 = read_label_map(dir / "finest/labels.nii.gz");
+  const double dice_pa_1 = dice_on_reference_grid(f1, kPA, pa, within_of(pa.grid, heart, to_heart, 60.0));
+  const double chambers_1 = share_inside(f1, kLV, kRA, heart);
+  std::printf("real CT at 1.0 mm: Dice PA %.3f; chambers %.1f %% inside ref_heart; LA agreement %.3f\n", dice_pa_1,
+              100 * chambers_1, agreement(f1, clean, kLA));
+  EXPECT_GE(dice_pa_1, 0.85);
+  EXPECT_GE(chambers_1, 0.94);
+  EXPECT_GE(agreement(f1, clean, kLA), 0.965);
+  for (int16_t l : {kLV, kRV, kRA}) EXPECT_GE(agreement(f1, clean, l), 0.9) << "1.0 mm: " << label_name(l);
 }

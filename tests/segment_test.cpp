@@ -264,6 +264,30 @@ TEST(SegmentVein, AVeinInTheVesselsRegionIsSplitOffAndAnArteryTouchingTheAtriumI
   }
 }
 
+// The real CT at 1.0 mm: a pass lies between the vena cava's mouth (h 8.7, opening into the RA
+// through 8 mm) and its body (h 11.3), which touches the right pulmonary artery more widely (8.0
+// mm) than its own mouth (7.6 mm). The first split cuts the mouth alone; the body, wider than the
+// mouth, is the next seed and is cut too. The right pulmonary artery (h 9, narrower than the
+// body it touches) stays in the vessel.
+TEST(SegmentVein, AVeinCutAtItsMouthIsFollowedIntoItsWiderBodyButNotIntoTheArteryBesideIt) {
+  using namespace segment_detail;
+  // RV RA trunk bifurcation rPA svc svc2 mouth
+  const AtomGraph g =
+      atom_graph({14.4, 18.6, 11.7, 10.6, 9.0, 11.3, 10.8, 8.7}, {{0, 1, 15.5},   // tricuspid
+                                                                  {0, 2, 8.4},    // RV outflow
+                                                                  {2, 3, 9.5},    // trunk - bifurcation
+                                                                  {3, 4, 9.0},    // bifurcation - right PA
+                                                                  {4, 5, 8.0},    // right PA touches the SVC
+                                                                  {5, 6, 10.0},   // along the SVC
+                                                                  {5, 7, 7.6},    // SVC body - mouth
+                                                                  {7, 1, 8.0}});  // mouth into the RA
+  std::vector<int8_t> role{kVentricleRole, kAtriumRole, kVesselRole, kVesselRole,
+                           kVesselRole,    kVesselRole, kVesselRole, kVesselRole};
+  split_vein(g, role);
+  EXPECT_EQ(role, (std::vector<int8_t>{kVentricleRole, kAtriumRole, kVesselRole, kVesselRole, kVesselRole, kCutRole,
+                                       kCutRole, kCutRole}));
+}
+
 // Veins hanging off the atrium: a pulmonary vein (7 mm lumen) joined to a 20 mm atrial body
 // through a 5 mm passage (narrower than a third of 20 mm) leaves the atrium; an appendage-like
 // pouch joined through 9 mm, and the atrium's own sub-lumens joined widely, stay.

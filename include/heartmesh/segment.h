@@ -27,13 +27,16 @@
 //     before step 5);
 //  4. veins belong to no compartment: in the vessel's region, where it opens into both the
 //     atrium and the ventricle, the part that opens into the atrium (through an ostium at least
-//     half its own width, wider than into the ventricle); in the atrium's region, the lumens
-//     joined to its body only through passages narrower than a third of its widest lumen (the
-//     merge rule at rho = 3);
+//     half its own width, wider than into the ventricle), followed beyond a cut mouth into the
+//     vein's wider body; in the atrium's region, the lumens joined to its body only through
+//     passages narrower than a third of its widest lumen (the merge rule at rho = 3);
 //  5. the aorta's branches are cut off like veins (parts off its trunk that run away from it);
 //  6. a cut vein's stub inside the left atrium's stable manifolds (the tetrahedra beyond the
 //     atrium's body, the union of its balls at least half as wide as its widest lumen, that
-//     connect to the vein) is cut off with the vein.
+//     connect to the vein) is cut off with the vein;
+// 6b. a cut vein's end inside either atrium, as a tube, up to its ostium (the last section within
+//     the vein's own range before the lumen opens). Steps 6 and 6b take as an atrium's veins only
+//     the cut vessels of its own side of the curation's split (or of neither side).
 // docs/DESIGN.md ("Segmentation") has the measurements and the known failure on the real CT.
 // Every atom's compartment is written to the recipe's assignment list and can be edited.
 #pragma once

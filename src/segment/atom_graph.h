@@ -31,7 +31,10 @@ struct AtomGraph {
 /// into both the atrium and the ventricle, the part grown (seeded clustering with the merge
 /// rule) from the vessel atom with the widest passage into the atrium, against the one with the
 /// widest passage into the ventricle, gets role kCutRole when it opens into the atrium through an
-/// ostium at least half its own widest lumen and more widely than into the ventricle.
+/// ostium at least half its own widest lumen and more widely than into the ventricle. Then again
+/// with the part just cut in the atrium's place, seeded from the vessel atom with the widest
+/// passage into it if that atom is at least as wide as the cut part (the vein's body beyond its
+/// mouth), until nothing more is cut.
 void split_vein(const AtomGraph& g, std::vector<int8_t>& role);
 /// Veins hanging off the atrium (segment.h, step 4): within the atoms with role kAtriumRole, the
 /// clusters of the merge rule at rho = 3 that do not hold the widest lumen get role kCutRole.

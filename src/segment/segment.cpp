@@ -220,42 +220,64 @@ AtomGraph subgraph(const AtomGraph& g, const std::vector<char>& keep, std::vecto
 /// into the atrium and its atom with the widest passage into the ventricle. The atrium's part is
 /// a vein (role kCutRole: no compartment) when it opens into the atrium through a real ostium (at
 /// least half its own widest lumen) and more widely than into the ventricle.
+/// What is cut may be only the vein's mouth: a pass of the distance function can lie between the
+/// ostium and the vein's body, and the body then joins the artery it touches (real CT at 1.0 mm:
+/// the cut part is h 8.7, the superior vena cava beyond it h 11.3). So the split repeats with the
+/// cut vein in the atrium's place, seeded from the vessel atom with the widest passage into what
+/// was just cut, as long as that atom is at least as wide as it: a vein's body is no narrower than
+/// its mouth, while an artery brushing past a vein's side is narrower than the vein (1.5 mm: the
+/// right pulmonary artery, h 8.7, against the vena cava's 11.2).
 void segment_detail::split_vein(const AtomGraph& g, std::vector<int8_t>& role) {
   const size_t n = g.atoms.size();
-  int32_t to_a = -1, to_v = -1;
-  double wa = 0, wv = 0;
+  int32_t to_v = -1;
+  double wv = 0;
   for (size_t x = 0; x < n; ++x) {
     if (role[x] != kVesselRole) continue;
-    for (const auto& [y, w2] : g.adj[x]) {
-      const double w = std::sqrt(w2);
-      if (role[static_cast<size_t>(y)] == kAtriumRole && w > wa) wa = w, to_a = static_cast<int32_t>(x);
-      if (role[static_cast<size_t>(y)] == kVentricleRole && w > wv) wv = w, to_v = static_cast<int32_t>(x);
+    for (const auto& [y, w2] : g.adj[x])
+      if (role[static_cast<size_t>(y)] == kVentricleRole && std::sqrt(w2) > wv)
+        wv = std::sqrt(w2), to_v = static_cast<int32_t>(x);
+  }
+  if (to_v < 0) return;
+  // opens_into[y]: y is what the vein opens into (the atrium first, then the part just cut).
+  std::vector<char> opens_into(n);
+  for (size_t x = 0; x < n; ++x) opens_into[x] = role[x] == kAtriumRole;
+  double min_h = 0;  // the seed must be at least this wide (the part just cut's widest)
+  for (;;) {
+    int32_t to_a = -1;
+    double wa = 0;
+    for (size_t x = 0; x < n; ++x) {
+      if (role[x] != kVesselRole || g.h[x] < min_h) continue;
+      for (const auto& [y, w2] : g.adj[x])
+        if (opens_into[static_cast<size_t>(y)] && std::sqrt(w2) > wa)
+          wa = std::sqrt(w2), to_a = static_cast<int32_t>(x);
     }
-  }
-  if (to_a < 0 || to_v < 0 || to_a == to_v) return;
-  std::vector<char> in_vessel(n);
-  for (size_t x = 0; x < n; ++x) in_vessel[x] = role[x] == kVesselRole;
-  std::vector<int32_t> back;
-  const AtomGraph vg = subgraph(g, in_vessel, back);
-  int32_t sa = -1, sv = -1;
-  for (size_t i = 0; i < back.size(); ++i) {
-    if (back[i] == to_a) sa = static_cast<int32_t>(i);
-    if (back[i] == to_v) sv = static_cast<int32_t>(i);
-  }
-  const std::vector<int32_t> part = watershed(vg, {sv, sa});
-  double hmax = 0, into_a = 0, into_v = 0;
-  for (size_t i = 0; i < back.size(); ++i) {
-    if (part[i] != 1) continue;
-    const auto x = static_cast<size_t>(back[i]);
-    hmax = std::max(hmax, g.h[x]);
-    for (const auto& [y, w2] : g.adj[x]) {
-      if (role[static_cast<size_t>(y)] == kAtriumRole) into_a = std::max(into_a, std::sqrt(w2));
-      if (role[static_cast<size_t>(y)] == kVentricleRole) into_v = std::max(into_v, std::sqrt(w2));
+    if (to_a < 0 || to_a == to_v) return;
+    std::vector<char> in_vessel(n);
+    for (size_t x = 0; x < n; ++x) in_vessel[x] = role[x] == kVesselRole;
+    std::vector<int32_t> back;
+    const AtomGraph vg = subgraph(g, in_vessel, back);
+    int32_t sa = -1, sv = -1;
+    for (size_t i = 0; i < back.size(); ++i) {
+      if (back[i] == to_a) sa = static_cast<int32_t>(i);
+      if (back[i] == to_v) sv = static_cast<int32_t>(i);
     }
+    const std::vector<int32_t> part = watershed(vg, {sv, sa});
+    double hmax = 0, into_a = 0, into_v = 0;
+    for (size_t i = 0; i < back.size(); ++i) {
+      if (part[i] != 1) continue;
+      const auto x = static_cast<size_t>(back[i]);
+      hmax = std::max(hmax, g.h[x]);
+      for (const auto& [y, w2] : g.adj[x]) {
+        if (opens_into[static_cast<size_t>(y)]) into_a = std::max(into_a, std::sqrt(w2));
+        if (role[static_cast<size_t>(y)] == kVentricleRole) into_v = std::max(into_v, std::sqrt(w2));
+      }
+    }
+    if (into_a < 0.5 * hmax || into_a <= into_v) return;
+    std::fill(opens_into.begin(), opens_into.end(), 0);
+    for (size_t i = 0; i < back.size(); ++i)
+      if (part[i] == 1) role[static_cast<size_t>(back[i])] = kCutRole, opens_into[static_cast<size_t>(back[i])] = 1;
+    min_h = hmax;
   }
-  if (into_a < 0.5 * hmax || into_a <= into_v) return;
-  for (size_t i = 0; i < back.size(); ++i)
-    if (part[i] == 1) role[static_cast<size_t>(back[i])] = kCutRole;
 }
 
 /// Veins hanging off the atrium (pulmonary veins, venae cavae): within the atrium's region, the
@@ -924,12 +946,30 @@ Segmentation segment(const FlowComplex& fc, const Curation& cur, const SegmentPa
     std::vector<char> cut_tet(fc.tets.size(), 0);
     for (size_t t = 0; t < fc.tets.size(); ++t)
       cut_tet[t] = fc.tet_in(static_cast<int32_t>(t)) && kept[static_cast<size_t>(fc.manifold[t])] && tl[t] == 0;
-    seg.vein_stub_tets = vein_stubs(fc, tl, cut_tet, kLA);
+    // A vein opens into the atrium of its own side: only the cut vessels of the curation's part
+    // (left or right) that holds the atrium's widest atom, or of neither part (part 3: the real
+    // CT's pulmonary veins are partly there), are the atrium's veins. A vessel of the other side
+    // only touches the atrium's wall, and joined to the atrium's own veins it makes one "vein" of
+    // them all (real CT at 1.0 mm: the superior vena cava and right pulmonary veins against the
+    // left atrium's roof, whose tube, r 18 mm, cut 4.9 mL of the atrium inside ref_heart).
+    const auto veins_of = [&](int16_t atrium) {
+      int8_t side = 0;
+      double hmax = 0;
+      for (size_t m = 0; m < fc.maxima.size(); ++m)
+        if (seg.label_of_maximum[m] == atrium && fc.maxima[m].h > hmax) hmax = fc.maxima[m].h, side = cur.part[m];
+      std::vector<char> own = cut_tet;
+      for (size_t t = 0; t < fc.tets.size(); ++t) {
+        const int8_t p = own[t] ? cur.part[static_cast<size_t>(fc.manifold[t])] : side;
+        if (p != side && p != 3) own[t] = 0;
+      }
+      return own;
+    };
+    seg.vein_stub_tets = vein_stubs(fc, tl, veins_of(kLA), kLA);
     for (int32_t t : seg.vein_stub_tets) tl[static_cast<size_t>(t)] = 0, cut_tet[static_cast<size_t>(t)] = 1;
     // Step 6b: the veins' ends as tubes inside either atrium (the superior vena cava is as wide as
     // the RA's body balls, so step 6 cannot see its stub), cut at the ostium.
     for (int16_t atrium : {kLA, kRA}) {
-      const auto tubes = vein_tubes(fc, tl, cut_tet, atrium);
+      const auto tubes = vein_tubes(fc, tl, veins_of(atrium), atrium);
       for (int32_t t : tubes) tl[static_cast<size_t>(t)] = 0, cut_tet[static_cast<size_t>(t)] = 1;
       seg.vein_stub_tets.insert(seg.vein_stub_tets.end(), tubes.begin(), tubes.end());
     }
