@@ -46,7 +46,9 @@ add_library(heartmesh STATIC
   src/surface/surface_ops.cpp
   src/flow/flow.cpp
   src/curate/curate.cpp
+  src/segment/atom_graph.cpp
   src/segment/segment.cpp
+  src/segment/vessels.cpp
   src/segment/vein_stubs.cpp
   src/segment/wall_probe.cpp
   src/offset/offset.cpp

@@ -27,6 +27,34 @@ struct AtomGraph {
   std::vector<double> wall_outer, wall_fat;
 };
 
+/// A passage between two atoms: the saddle's width (mm) and the atoms (a < b).
+struct Passage {
+  double h;
+  int32_t a, b;
+};
+/// Every passage of `g` once, widest first (ties by atoms): the order all merging walks use.
+std::vector<Passage> passages_widest_first(const AtomGraph& g);
+/// Seeded clustering on the saddle graph with the merge rule: rho rises from 1 in 2 % steps and
+/// at each rho clusters merge by decreasing saddle value when should_merge() allows it, except
+/// two clusters holding different seeds (each group of atoms starts as one cluster). Each atom
+/// ends with the group its cluster reached first; so boundaries fall at the passes that are
+/// deepest relative to the lumens they separate (a cut of the merge hierarchy). Returns the group
+/// index per atom (-1 unreached).
+std::vector<int32_t> watershed_groups(const AtomGraph& g, const std::vector<std::vector<int32_t>>& groups);
+/// watershed_groups with one atom per group: the seed index per atom.
+std::vector<int32_t> watershed(const AtomGraph& g, const std::vector<int32_t>& seeds);
+/// Per atom, the width of the narrowest passage on its widest path to any seed (Kruskal by
+/// decreasing width; an atom's value is the width at which its component first reaches a seed).
+/// Seeds get +infinity; atoms never connected get 0.
+std::vector<double> bottleneck_to(const AtomGraph& g, const std::vector<int32_t>& seeds);
+/// The widest passage between the regions of seeds i and j (0 when they do not touch).
+double boundary_width(const AtomGraph& g, const std::vector<int32_t>& region, int32_t i, int32_t j);
+/// The connected parts of the atoms where in[a] holds (through passages between such atoms);
+/// each part's atoms in increasing order, parts by their smallest atom.
+std::vector<std::vector<int32_t>> connected_parts(const AtomGraph& g, const std::vector<char>& in);
+/// The atoms of `g` where keep[a] holds, as a graph of their own; `back` maps its ids to g's.
+AtomGraph subgraph(const AtomGraph& g, const std::vector<char>& keep, std::vector<int32_t>& back);
+
 /// A vein inside the vessel's region (segment.h, step 4): where the atoms with role kVesselRole open
 /// into both the atrium and the ventricle, the part grown (seeded clustering with the merge
 /// rule) from the vessel atom with the widest passage into the atrium, against the one with the
