@@ -53,10 +53,11 @@ TEST_F(SegmentRealCt, GreatVesselsMatchTheReferencesAndChambersLieInTheHeart) {
   // Not every goal of issue 4 is reached (docs/DESIGN.md, "Segmentation"): the reference aorta
   // holds the dissection's dark false lumen, which no labelling of the blood pool can reach (AO
   // at most 0.780 here); the chambers' rim outside ref_heart. These guard what is reached (AO
-  // 0.76 since the arch branches are cut off, PA 0.91 since the trunk is found by its walls):
-  // do not lower them.
-  EXPECT_GE(dice_ao, 0.75);
-  EXPECT_GE(pool_inside, 0.98);  // 0.983 (0.975 with the pulmonary veins' stubs, 0.942 with the arch branches)
+  // 0.768 since the arch branches and the lumens off the trunk's part are cut off, PA 0.91 since
+  // the trunk is found by its walls): do not lower them.
+  EXPECT_GE(dice_ao, 0.76);      // 0.768 (0.760 with the coronary arteries, 0.736 with the arch branches)
+  EXPECT_GE(pool_inside, 0.98);  // 0.986 (0.983 with the coronary arteries, 0.975 with the pulmonary veins' stubs,
+                                 // 0.942 with the arch branches)
   EXPECT_GE(dice_pa, 0.88);      // 0.910 (0.791 with the trunk in the RV, step 3b)
   EXPECT_GE(chambers_inside, 0.945);  // 0.9493 (0.9495 before the side rule of steps 6 / 6b, 0.944 before step 6b,
                                       // 0.943 before step 3b, 0.928 before the LA's vein stubs)
@@ -103,8 +104,8 @@ TEST_F(SegmentRealCt, NoiseOrAnotherVoxelSizeGivesTheSameCompartments) {
   for (int16_t l = kLV; l <= kPA; ++l) EXPECT_GE(agreement(b, clean, l), 0.9) << "noise: " << label_name(l);
 
   // Resampled: the chambers agree with the scan's own 1.5 mm result, voxel by voxel on the new
-  // grid (RV / RA measured 0.900 / 0.939 at 1.25 mm, 0.906 / 0.870 at 1.75 mm, where the SVC is
-  // not a cut vein and stays in the RA; at 1.75 mm the RA was 0.43 before the atrium took the
+  // grid (RV / RA measured 0.900 / 0.939 at 1.25 mm, 0.906 / 0.871 at 1.75 mm, where the SVC is
+  // not a cut vein and its mouth stays in the RA; at 1.75 mm the RA was 0.43 before the atrium took the
   // ventricle's atoms before the plane).
   run_pipeline(resample(ct, 1.75), Recipe{}, dir / "coarse", Stage::Segment);
   const LabelMap coarse = read_label_map(dir / "coarse/labels.nii.gz");

@@ -596,3 +596,13 @@ TEST(SegmentVeinTubes, AWideVeinIsCutWhereItOpensIntoTheAtriumAndNeitherTheBodyN
   EXPECT_EQ(appendage_cut, 0.0);
   EXPECT_GT(deepest, x_ostium - 2) << "the cut stops at the ostium";
 }
+
+TEST(SegmentBranches, VesselLumensNotConnectedToTheTrunkAreCut) {
+  // A coronary artery's piece (h 4, 2 atoms) named vessel but joined only to the ventricle (atom
+  // 0), not to the trunk through vessel atoms: it is no part of the aorta's tube, however short.
+  VesselGraph v;
+  v.trunk(20);                                 // atoms 1-20
+  const int a = v.add(4, {15, 0, -20}, 0, 3);  // atom 21, beside the ventricle
+  v.add(4, {15, 0, -12}, a, 3.5);              // atom 22
+  v.expect(20, 21, "a vessel piece off the trunk's part");
+}

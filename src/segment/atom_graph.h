@@ -72,7 +72,8 @@ void split_atrial_vein(const AtomGraph& g, std::vector<int8_t>& role);
 /// atoms' centroids and saddles from the atom with the widest passage into the ventricle to the
 /// atom farthest from it; every connected part off the trunk whose atoms reach beyond the trunk's
 /// wall (centroid distance to the nearest trunk atom's centroid, less its h) by more than
-/// kBranchLength times the part's widest lumen h gets role kCutRole. Writes the trunk's atoms
+/// kBranchLength times the part's widest lumen h gets role kCutRole, and so does every vessel
+/// atom not connected to the trunk through vessel atoms (no part of the tube). Writes the trunk's atoms
 /// (local ids, root first) to `trunk` when given.
 void split_artery_branches(const AtomGraph& g, std::vector<int8_t>& role, std::vector<int32_t>* trunk = nullptr);
 /// Where a great artery leaves its ventricle (docs/DESIGN.md, "Segmentation", step 3b): a

@@ -207,8 +207,12 @@ void segment_detail::split_artery_branches(const AtomGraph& g, std::vector<int8_
       widest = std::max(widest, g.h[x]);
       for (const auto& [y, w2] : g.adj[x]) touches_trunk = touches_trunk || on_trunk[static_cast<size_t>(y)];
     }
-    if (!touches_trunk) continue;
-    if (longest > kBranchLength * widest)
+    // A part that does not touch the trunk lies in another connected part of the vessel's region:
+    // joined to the aorta only through other compartments' atoms, it is no part of the tube
+    // (real CT: 18 small lumens, h <= 4.7 mm, 3.9 mL, labelled AO until session 10: the right
+    // coronary artery in its groove in front of the RA, the left one at the root, small vessels
+    // beside the arch).
+    if (!touches_trunk || longest > kBranchLength * widest)
       for (int32_t x : members) role[static_cast<size_t>(x)] = kCutRole;
   }
 }
