@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <array>
 #include <cmath>
+#include <limits>
 #include <numbers>
 #include <optional>
 #include <queue>
@@ -78,6 +79,48 @@ Section section(const FlowComplex& fc, size_t t, const Vec3& o, const Vec3& d, d
              x3 = on_edge(below[1], above[0]);
   return {tri(x0, x1, x2) + tri(x0, x2, x3), (x0 + x1 + x2 + x3) / 4.0};
 }
+
+// The tetrahedra of a list that a plane {x : dot(x - o, d) = s} can cut, found by s: each
+// tetrahedron is filed in the 1 mm slabs its projection onto d spans. candidates(s) gives, in the
+// list's order, the positions of those whose projection holds s (a superset of those section()
+// cuts), so a section costs the tetrahedra near its plane rather than the whole list.
+class Slabs {
+ public:
+  Slabs(const FlowComplex& fc, const std::vector<int32_t>& tets, const Vec3& o, const Vec3& d) {
+    lo_.resize(tets.size());
+    hi_.resize(tets.size());
+    double all_lo = std::numeric_limits<double>::infinity(), all_hi = -all_lo;
+    for (size_t i = 0; i < tets.size(); ++i) {
+      double a = std::numeric_limits<double>::infinity(), b = -a;
+      for (int32_t v : fc.tets[static_cast<size_t>(tets[i])]) {
+        const double f = dot(fc.points[static_cast<size_t>(v)] - o, d);
+        a = std::min(a, f);
+        b = std::max(b, f);
+      }
+      lo_[i] = a - kSlack, hi_[i] = b + kSlack;
+      all_lo = std::min(all_lo, lo_[i]), all_hi = std::max(all_hi, hi_[i]);
+    }
+    if (tets.empty()) return;
+    origin_ = all_lo;
+    slabs_.resize(static_cast<size_t>((all_hi - all_lo) / kWidth) + 1);
+    for (size_t i = 0; i < tets.size(); ++i)
+      for (size_t k = slab(lo_[i]); k <= slab(hi_[i]); ++k) slabs_[k].push_back(static_cast<int32_t>(i));
+  }
+  void candidates(double s, std::vector<int32_t>& out) const {
+    out.clear();
+    if (slabs_.empty() || s < origin_ || slab(s) >= slabs_.size()) return;
+    for (int32_t i : slabs_[slab(s)])
+      if (lo_[static_cast<size_t>(i)] <= s && s <= hi_[static_cast<size_t>(i)]) out.push_back(i);
+  }
+
+ private:
+  static constexpr double kWidth = 1.0;   // mm
+  static constexpr double kSlack = 1e-9;  // mm: rounding of the projections
+  size_t slab(double s) const { return static_cast<size_t>(std::max(0.0, (s - origin_) / kWidth)); }
+  std::vector<double> lo_, hi_;
+  std::vector<std::vector<int32_t>> slabs_;
+  double origin_ = 0;
+};
 
 }  // namespace
 
@@ -191,11 +234,15 @@ std::vector<int32_t> vein_tubes(const FlowComplex& fc, const std::vector<int16_t
     // crosses) of the part's and the atrium's tetrahedra that comes nearest the axis point.
     std::vector<int32_t> members = atrium_tets;
     members.insert(members.end(), own.begin(), own.end());
-    const auto cross_section = [&](const std::vector<int32_t>& members, const Vec3& d, double s, double reach) {
+    std::vector<int32_t> near;  // the candidates of one plane
+    const auto cross_section = [&](const std::vector<int32_t>& members, const Slabs& slabs, const Vec3& d, double s,
+                                   double reach) {
       const Vec3 axis = c0 + s * d;
       int32_t start = -1;
       double best = reach;
-      for (int32_t t : members) {
+      slabs.candidates(s, near);
+      for (int32_t i : near) {
+        const int32_t t = members[static_cast<size_t>(i)];
         sec[static_cast<size_t>(t)] = section(fc, static_cast<size_t>(t), c0, d, s);
         if (sec[static_cast<size_t>(t)].area <= 0) continue;
         const double r = norm(sec[static_cast<size_t>(t)].centre - axis);
@@ -221,7 +268,10 @@ std::vector<int32_t> vein_tubes(const FlowComplex& fc, const std::vector<int16_t
           }
         }
       }
-      for (int32_t t : members) sec[static_cast<size_t>(t)] = {}, seen[static_cast<size_t>(t)] = 0;
+      for (int32_t i : near) {
+        const auto t = static_cast<size_t>(members[static_cast<size_t>(i)]);
+        sec[t] = {}, seen[t] = 0;
+      }
       return a;
     };
     // The scale: the radius of a disc of the junction's area (at least the vein's: the junction
@@ -238,19 +288,21 @@ std::vector<int32_t> vein_tubes(const FlowComplex& fc, const std::vector<int16_t
       vol += fc.volume[static_cast<size_t>(t)];
     }
     if (vol > 0 && norm(c0 - cv / vol) > 0) d = normalized(c0 - cv / vol);
+    const Slabs own_slabs(fc, own, c0, d), member_slabs(fc, members, c0, d);
     // The vein's own section: back from the junction, the first plane whose section holds none of
     // the atrium (vein and atrium together are the vein alone); then over one vein radius behind
     // it, the median and the largest.
     std::optional<double> s_vein;
     for (int k = 0; k <= kTubeReach * kSteps && !s_vein; ++k) {
-      const double own_a = cross_section(own, d, -k * step, kHuge);
-      if (own_a > 0 && cross_section(members, d, -k * step, kHuge) <= own_a * (1 + 1e-9)) s_vein = -k * step;
+      const double own_a = cross_section(own, own_slabs, d, -k * step, kHuge);
+      if (own_a > 0 && cross_section(members, member_slabs, d, -k * step, kHuge) <= own_a * (1 + 1e-9))
+        s_vein = -k * step;
     }
     if (!s_vein) continue;
-    const double r_first = std::sqrt(cross_section(own, d, *s_vein, kHuge) / std::numbers::pi);
+    const double r_first = std::sqrt(cross_section(own, own_slabs, d, *s_vein, kHuge) / std::numbers::pi);
     std::vector<double> own_sections;
     for (int k = 0; k <= kSteps; ++k)
-      own_sections.push_back(cross_section(own, d, *s_vein - k * r_first / kSteps, kHuge));
+      own_sections.push_back(cross_section(own, own_slabs, d, *s_vein - k * r_first / kSteps, kHuge));
     std::sort(own_sections.begin(), own_sections.end());
     const double a_vein = own_sections[kSteps / 2], a_vein_max = own_sections.back();
     if (a_vein <= 0) continue;
@@ -264,7 +316,7 @@ std::vector<int32_t> vein_tubes(const FlowComplex& fc, const std::vector<int16_t
     std::optional<double> s_ostium;
     double last_in_range = *s_vein;
     for (double s = *s_vein; s <= kTubeReach * r_vein && !s_ostium; s += r_vein / kSteps) {
-      const double a = cross_section(members, d, s, r_vein);
+      const double a = cross_section(members, member_slabs, d, s, r_vein);
       if (a <= 0) break;
       if (a <= a_vein_max) last_in_range = s;
       if (a > kOstiumAreaRatio * a_vein) s_ostium = last_in_range;
