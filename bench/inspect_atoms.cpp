@@ -281,10 +281,10 @@ int main(int argc, char** argv) {
                          norm(fc.maxima[static_cast<size_t>(m)].centroid - p.at) + fc.maxima[static_cast<size_t>(m)].h);
       const Vec3 c = p.c / p.vol;
       std::printf(
-          "piece %s root %d atoms %d %.2f mL heart %.2f hmax %.2f junction %.2f at (%.1f %.1f %.1f) reach %.1f (%.1f "
-          "h) centroid (%.1f %.1f %.1f)\n",
-          std::string(label_name(p.lab)).c_str(), r, p.n, p.vol / 1000, p.inh / p.vol, p.hmax, p.w, p.at.x, p.at.y,
-          p.at.z, reach, reach / p.hmax, c.x, c.y, c.z);
+          "piece %s root %d atoms %d %.2f mL heart %.2f hmax %.2f junction %.2f (neck %.2f of hmax) at (%.1f %.1f "
+          "%.1f) reach %.1f (%.1f h) centroid (%.1f %.1f %.1f)\n",
+          std::string(label_name(p.lab)).c_str(), r, p.n, p.vol / 1000, p.inh / p.vol, p.hmax, p.w, p.w / p.hmax,
+          p.at.x, p.at.y, p.at.z, reach, reach / p.hmax, c.x, c.y, c.z);
     }
   }
   // Totals per label against the references.
