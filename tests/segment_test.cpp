@@ -1,5 +1,6 @@
 #include <gtest/gtest.h>
 
+#include <array>
 #include <fstream>
 #include <numeric>
 #include <tuple>
@@ -504,6 +505,37 @@ AtriumWithVein atrium_with_vein(double R, double r_vein, double vein_end, double
   }
   return a;
 }
+
+/// Volumes of an atrium's regions and of their cut part. `region` maps a tetrahedron's centroid
+/// to 0 body, 1 the vein's stub, 2 the appendage, or -1 none of them. Checks that only the
+/// atrium's tetrahedra are cut; `deepest` is the smallest x of a cut tetrahedron's centroid.
+struct RegionCut {
+  std::array<double, 3> all{}, cut{};
+  double deepest = 1e9;
+  void print() const {
+    std::printf(
+        "atrium body %.0f mm3 (%.2f %% cut), vein stub %.0f mm3 (%.1f %% cut), appendage %.0f mm3 (%.2f %% cut)",
+        all[0], 100 * cut[0] / all[0], all[1], 100 * cut[1] / all[1], all[2], 100 * cut[2] / all[2]);
+  }
+};
+template <class Region>
+RegionCut region_cut(const AtriumWithVein& a, int16_t atrium, const std::vector<int32_t>& cut, const Region& region) {
+  std::vector<char> is_cut(a.fc.tets.size(), 0);
+  for (int32_t t : cut) is_cut[size_t(t)] = 1;
+  RegionCut rc;
+  for (size_t t = 0; t < a.fc.tets.size(); ++t) {
+    if (a.label[t] != atrium) {
+      EXPECT_FALSE(is_cut[t]) << "only the atrium's tetrahedra";
+      continue;
+    }
+    if (is_cut[t]) rc.deepest = std::min(rc.deepest, a.cen[t].x);
+    const int k = region(a.cen[t]);
+    if (k < 0) continue;
+    rc.all[size_t(k)] += a.fc.volume[t];
+    rc.cut[size_t(k)] += is_cut[t] * a.fc.volume[t];
+  }
+  return rc;
+}
 }  // namespace
 
 TEST(SegmentVeinStubs, AVeinsStubInsideTheAtriumsManifoldsIsCutAtTheBodyAndAnAppendageIsNot) {
@@ -511,41 +543,19 @@ TEST(SegmentVeinStubs, AVeinsStubInsideTheAtriumsManifoldsIsCutAtTheBodyAndAnApp
   // along -y). The vein's atoms beyond x = R + 8 are cut off; everything else is the atrium.
   const double R = 10, r = 2.5;
   const AtriumWithVein a = atrium_with_vein(R, r, 30, r, 30, R + 8, kLA, box_grid({-13, -34, -13}, {34, 13, 13}, 0.4));
-  const FlowComplex& fc = a.fc;
-  const std::vector<int16_t>& label = a.label;
-  const std::vector<Vec3>& cen = a.cen;
-  EXPECT_TRUE(segment_detail::vein_stubs(fc, label, a.none, kLA).empty()) << "no cut vessel, no stub";
-  const std::vector<int32_t> stubs = segment_detail::vein_stubs(fc, label, a.cut, kLA);
+  EXPECT_TRUE(segment_detail::vein_stubs(a.fc, a.label, a.none, kLA).empty()) << "no cut vessel, no stub";
+  const std::vector<int32_t> stubs = segment_detail::vein_stubs(a.fc, a.label, a.cut, kLA);
   ASSERT_FALSE(stubs.empty());
   EXPECT_TRUE(std::is_sorted(stubs.begin(), stubs.end()));
-  std::vector<char> is_stub(fc.tets.size(), 0);
-  for (int32_t t : stubs) is_stub[size_t(t)] = 1;
-  double body = 0, body_cut = 0, stub_tube = 0, stub_tube_cut = 0, appendage = 0, appendage_cut = 0;
-  for (size_t t = 0; t < fc.tets.size(); ++t) {
-    if (label[t] != kLA) {
-      EXPECT_FALSE(is_stub[t]) << "only the atrium's tetrahedra";
-      continue;
-    }
-    const double v = fc.volume[t];
-    const Vec3& c = cen[t];
-    if (norm(c) < R - 1) {
-      body += v;
-      body_cut += is_stub[t] * v;
-    } else if (c.x > R + 1) {
-      stub_tube += v;
-      stub_tube_cut += is_stub[t] * v;
-    } else if (c.y < -R - 1) {
-      appendage += v;
-      appendage_cut += is_stub[t] * v;
-    }
-  }
-  std::printf(
-      "atrium body %.0f mm3 (%.2f %% cut), vein stub %.0f mm3 (%.1f %% cut), appendage %.0f mm3 (%.2f %% cut)\n", body,
-      100 * body_cut / body, stub_tube, 100 * stub_tube_cut / stub_tube, appendage, 100 * appendage_cut / appendage);
-  ASSERT_GT(stub_tube, 0.5 * M_PI * r * r * 7) << "the atrium's atoms reach into the vein (the test's premise)";
-  EXPECT_GT(stub_tube_cut, 0.95 * stub_tube);
-  EXPECT_LT(body_cut, 0.002 * body);
-  EXPECT_EQ(appendage_cut, 0.0);
+  const RegionCut rc = region_cut(a, kLA, stubs, [&](const Vec3& c) {
+    return norm(c) < R - 1 ? 0 : c.x > R + 1 ? 1 : c.y < -R - 1 ? 2 : -1;
+  });
+  rc.print();
+  std::printf("\n");
+  ASSERT_GT(rc.all[1], 0.5 * M_PI * r * r * 7) << "the atrium's atoms reach into the vein (the test's premise)";
+  EXPECT_GT(rc.cut[1], 0.95 * rc.all[1]);
+  EXPECT_LT(rc.cut[0], 0.002 * rc.all[0]);
+  EXPECT_EQ(rc.cut[2], 0.0);
 }
 
 TEST(SegmentVeinTubes, AWideVeinIsCutWhereItOpensIntoTheAtriumAndNeitherTheBodyNorAnAppendageIs) {
@@ -555,46 +565,21 @@ TEST(SegmentVeinTubes, AWideVeinIsCutWhereItOpensIntoTheAtriumAndNeitherTheBodyN
   // x = sqrt(R^2 - r^2) = 8.9, where the lumen's section starts to grow.
   const double R = 12, r = 8, x_ostium = std::sqrt(R * R - r * r);
   const AtriumWithVein a = atrium_with_vein(R, r, 40, 4, 25, R + 8, kRA, box_grid({-15, -28, -15}, {42, 15, 15}, 0.4));
-  const FlowComplex& fc = a.fc;
-  const std::vector<int16_t>& label = a.label;
-  const std::vector<Vec3>& cen = a.cen;
-  EXPECT_TRUE(segment_detail::vein_tubes(fc, label, a.none, kRA).empty()) << "no cut vessel, no tube";
-  EXPECT_TRUE(segment_detail::vein_tubes(fc, label, a.cut, kLA).empty()) << "only the atrium asked for";
-  const std::vector<int32_t> tubes = segment_detail::vein_tubes(fc, label, a.cut, kRA);
+  EXPECT_TRUE(segment_detail::vein_tubes(a.fc, a.label, a.none, kRA).empty()) << "no cut vessel, no tube";
+  EXPECT_TRUE(segment_detail::vein_tubes(a.fc, a.label, a.cut, kLA).empty()) << "only the atrium asked for";
+  const std::vector<int32_t> tubes = segment_detail::vein_tubes(a.fc, a.label, a.cut, kRA);
   ASSERT_FALSE(tubes.empty());
   EXPECT_TRUE(std::is_sorted(tubes.begin(), tubes.end()));
-  std::vector<char> is_tube(fc.tets.size(), 0);
-  for (int32_t t : tubes) is_tube[size_t(t)] = 1;
-  double body = 0, body_cut = 0, stub = 0, stub_cut = 0, appendage = 0, appendage_cut = 0, deepest = 1e9;
-  for (size_t t = 0; t < fc.tets.size(); ++t) {
-    if (label[t] != kRA) {
-      EXPECT_FALSE(is_tube[t]) << "only the atrium's tetrahedra";
-      continue;
-    }
-    const double v = fc.volume[t];
-    const Vec3& c = cen[t];
-    if (is_tube[t]) deepest = std::min(deepest, c.x);
-    if (norm(c) < R - 1 && c.x < x_ostium - 2) {
-      body += v;
-      body_cut += is_tube[t] * v;
-    } else if (c.x > R + 0.5) {
-      stub += v;
-      stub_cut += is_tube[t] * v;
-    } else if (c.y < -R - 1) {
-      appendage += v;
-      appendage_cut += is_tube[t] * v;
-    }
-  }
-  std::printf(
-      "atrium body %.0f mm3 (%.2f %% cut), vein stub %.0f mm3 (%.1f %% cut), appendage %.0f mm3 (%.2f %% cut), "
-      "cut from x = %.2f (ostium at %.2f)\n",
-      body, 100 * body_cut / body, stub, 100 * stub_cut / stub, appendage, 100 * appendage_cut / appendage, deepest,
-      x_ostium);
-  ASSERT_GT(stub, 0.5 * M_PI * r * r * 5) << "the atrium's atoms reach into the vein (the test's premise)";
-  EXPECT_GT(stub_cut, 0.95 * stub);
-  EXPECT_EQ(body_cut, 0.0);
-  EXPECT_EQ(appendage_cut, 0.0);
-  EXPECT_GT(deepest, x_ostium - 2) << "the cut stops at the ostium";
+  const RegionCut rc = region_cut(a, kRA, tubes, [&](const Vec3& c) {
+    return norm(c) < R - 1 && c.x < x_ostium - 2 ? 0 : c.x > R + 0.5 ? 1 : c.y < -R - 1 ? 2 : -1;
+  });
+  rc.print();
+  std::printf(", cut from x = %.2f (ostium at %.2f)\n", rc.deepest, x_ostium);
+  ASSERT_GT(rc.all[1], 0.5 * M_PI * r * r * 5) << "the atrium's atoms reach into the vein (the test's premise)";
+  EXPECT_GT(rc.cut[1], 0.95 * rc.all[1]);
+  EXPECT_EQ(rc.cut[0], 0.0);
+  EXPECT_EQ(rc.cut[2], 0.0);
+  EXPECT_GT(rc.deepest, x_ostium - 2) << "the cut stops at the ostium";
 }
 
 TEST(SegmentBranches, VesselLumensNotConnectedToTheTrunkAreCut) {

@@ -22,6 +22,9 @@ std::vector<Passage> passages_widest_first(const AtomGraph& g) {
   return edges;
 }
 
+namespace {
+
+// watershed() with each group of atoms starting as one cluster, holding the group's index.
 std::vector<int32_t> watershed_groups(const AtomGraph& g, const std::vector<std::vector<int32_t>>& groups) {
   const size_t n = g.atoms.size();
   std::vector<int32_t> parent(n), label(n, -1);
@@ -62,6 +65,8 @@ std::vector<int32_t> watershed_groups(const AtomGraph& g, const std::vector<std:
   for (size_t a = 0; a < n; ++a) out[a] = label[static_cast<size_t>(find(static_cast<int32_t>(a)))];
   return out;
 }
+
+}  // namespace
 
 std::vector<int32_t> watershed(const AtomGraph& g, const std::vector<int32_t>& seeds) {
   std::vector<std::vector<int32_t>> groups;

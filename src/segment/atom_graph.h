@@ -36,12 +36,9 @@ struct Passage {
 std::vector<Passage> passages_widest_first(const AtomGraph& g);
 /// Seeded clustering on the saddle graph with the merge rule: rho rises from 1 in 2 % steps and
 /// at each rho clusters merge by decreasing saddle value when should_merge() allows it, except
-/// two clusters holding different seeds (each group of atoms starts as one cluster). Each atom
-/// ends with the group its cluster reached first; so boundaries fall at the passes that are
-/// deepest relative to the lumens they separate (a cut of the merge hierarchy). Returns the group
-/// index per atom (-1 unreached).
-std::vector<int32_t> watershed_groups(const AtomGraph& g, const std::vector<std::vector<int32_t>>& groups);
-/// watershed_groups with one atom per group: the seed index per atom.
+/// two clusters holding different seeds. Each atom ends with the seed its cluster reached first;
+/// so boundaries fall at the passes that are deepest relative to the lumens they separate (a cut
+/// of the merge hierarchy). Returns the seed index per atom (-1 unreached).
 std::vector<int32_t> watershed(const AtomGraph& g, const std::vector<int32_t>& seeds);
 /// Per atom, the width of the narrowest passage on its widest path to any seed (Kruskal by
 /// decreasing width; an atom's value is the width at which its component first reaches a seed).

@@ -544,10 +544,10 @@ Segmentation segment(const FlowComplex& fc, const Curation& cur, const SegmentPa
       for (size_t m = 0; m < fc.maxima.size(); ++m)
         if (seg.label_of_maximum[m] == atrium && fc.maxima[m].h > hmax) hmax = fc.maxima[m].h, side = cur.part[m];
       std::vector<char> own = cut_tet;
-      for (size_t t = 0; t < fc.tets.size(); ++t) {
-        const int8_t p = own[t] ? cur.part[static_cast<size_t>(fc.manifold[t])] : side;
-        if (p != side && p != 3) own[t] = 0;
-      }
+      for (size_t t = 0; t < fc.tets.size(); ++t)
+        if (own[t] && cur.part[static_cast<size_t>(fc.manifold[t])] != side &&
+            cur.part[static_cast<size_t>(fc.manifold[t])] != 3)
+          own[t] = 0;
       return own;
     };
     seg.vein_stub_tets = vein_stubs(fc, tl, veins_of(kLA), kLA);
