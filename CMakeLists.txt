@@ -44,18 +44,29 @@ add_library(heartmesh STATIC
   src/surface/marching_cubes.cpp
   src/surface/isovalue.cpp
   src/surface/surface_ops.cpp
+  src/surface/surface_params.cpp
   src/flow/flow.cpp
   src/curate/curate.cpp
+  src/curate/curate_params.cpp
   src/segment/atom_graph.cpp
   src/segment/segment.cpp
   src/segment/vessels.cpp
   src/segment/vein_stubs.cpp
   src/segment/wall_probe.cpp
   src/offset/offset.cpp
+  src/offset/offset_params.cpp
   src/stuff/stuff.cpp
   src/stuff/graded_lattice.cpp
   src/pipeline/recipe.cpp
-  src/pipeline/pipeline.cpp
+  src/pipeline/run_stages.cpp
+  src/pipeline/stages.cpp
+  src/pipeline/stages/surface.cpp
+  src/pipeline/stages/flow.cpp
+  src/pipeline/stages/curate.cpp
+  src/pipeline/stages/segment.cpp
+  src/pipeline/stages/offset.cpp
+  src/pipeline/stages/mesh.cpp
+  src/pipeline/stages/report.cpp
   src/render/raster.cpp
   src/render/report.cpp
 )

@@ -35,7 +35,7 @@ int main(int argc, char** argv) {
     PhantomParams p;
     p.size = phantom_size("small");
     const auto dir = std::filesystem::temp_directory_path() / "heartmesh-bench-mesh";
-    run_pipeline(make_phantom(p).ct, Recipe{}, dir, Stage::Offset);
+    run_pipeline(make_phantom(p).ct, Recipe{}, dir, "offset");
     dist = dir / "distance.nii.gz";
   }
   const Volume g = read_volume(dist);

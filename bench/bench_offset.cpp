@@ -74,7 +74,7 @@ int main() {
   const auto dir = std::filesystem::temp_directory_path() / "heartmesh-bench-offset";
   if (!(std::getenv("HEARTMESH_BENCH_REUSE") && std::filesystem::exists(dir / "inner_wall.ply"))) {
     std::printf("segmenting the %lld x %lld x %lld phantom...\n", (long long)pp.size[0], (long long)pp.size[1], (long long)pp.size[2]);
-    run_pipeline(make_phantom(pp).ct, Recipe{}, dir, Stage::Segment);
+    run_pipeline(make_phantom(pp).ct, Recipe{}, dir, "segment");
   }
   const SurfaceMesh wall = read_surface(dir / "inner_wall.ply");
   const int nsample = std::getenv("HEARTMESH_BENCH_SAMPLES") ? std::atoi(std::getenv("HEARTMESH_BENCH_SAMPLES")) : 500;

@@ -56,7 +56,7 @@ int main(int argc, char** argv) {
   // PIPELINE=DIR: run the pipeline itself to its segmentation on the (modified) scan and print
   // the figures of its label map only.
   if (const char* dir = std::getenv("PIPELINE")) {
-    run_pipeline(in, Recipe{}, dir, Stage::Segment);
+    run_pipeline(in, Recipe{}, dir, "segment");
     const LabelMap lab = read_label_map(std::string(dir) + "/labels.nii.gz");
     const std::vector<double> dh = test::distance_to_mask(heart);
     std::printf("pipeline: Dice AO %.3f PA %.3f (within 60 mm of the heart); chambers inside ref_heart %.1f %%\n",

@@ -16,7 +16,7 @@ TEST(CurateRealCt, DiscardsClutterAndKeepsTheHeartBloodPool) {
   HEARTMESH_REQUIRE_DATA(pa_path, "cta-chest/ref_pulmonary_artery.nii.gz");
   const Volume ct = read_volume(ct_path);
   TempDir dir;
-  run_pipeline(ct, Recipe{}, dir.path, Stage::Curate);
+  run_pipeline(ct, Recipe{}, dir.path, "segment");
   const LabelMap kept = read_label_map(dir / "curated_labels.nii.gz");
   const LabelMap heart = read_label_map(heart_path), aorta = read_label_map(aorta_path), pa = read_label_map(pa_path);
   const Grid& g = ct.grid;

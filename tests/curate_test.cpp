@@ -15,12 +15,12 @@ using namespace heartmesh;
 using namespace heartmesh::test;
 
 namespace {
-/// The small phantom, run through curation into `dir`.
+/// The small phantom, run through curation and the naming that cuts vessels off into `dir`.
 Phantom curated_small_phantom(const TempDir& dir) {
   PhantomParams p;
   p.size = phantom_size("small");
   Phantom ph = make_phantom(p);
-  run_pipeline(ph.ct, Recipe{}, dir.path, Stage::Curate);
+  run_pipeline(ph.ct, Recipe{}, dir.path, "segment");
   return ph;
 }
 }  // namespace
@@ -53,9 +53,9 @@ TEST(CuratePhantom, KeepsTheHeartDropsBoneAndSplitsLeftFromRight) {
   EXPECT_GE(2.0 * double(r_both) / double(r_t + r_c), 0.95);
   // The recipe records the chosen rho values, and replaying it gives the same label map.
   const Recipe r = Recipe::load(dir / "recipe.json");
-  ASSERT_TRUE(r.rho_clean && r.rho_split && r.isovalue);
+  ASSERT_TRUE(r.curate.rho_clean && r.curate.rho_split && r.surface.isovalue);
   TempDir again;
-  run_pipeline(ph.ct, r, again.path, Stage::Curate);
+  run_pipeline(ph.ct, r, again.path, "segment");
   EXPECT_EQ(read_label_map(again / "curated_labels.nii.gz").data, c.data);
 }
 
@@ -69,10 +69,10 @@ TEST(Recipe, UnknownKeysAndWrongTypesAreErrors) {
   EXPECT_THROW(Recipe::from_json(J{{"mesh", {{"blood_mesh", 1}}}}), InvalidInput);
   EXPECT_THROW(Recipe::from_json(J{{"mesh", {{"grading_levels", 2.5}}}}), InvalidInput);
   EXPECT_THROW(Recipe::from_json(J{{"mesh", {{"graded", "yes"}}}}), InvalidInput);
-  EXPECT_EQ(Recipe::from_json(J{{"mesh", {{"graded", false}, {"grading_levels", 3}}}}).grading_levels, 3);
+  EXPECT_EQ(Recipe::from_json(J{{"mesh", {{"graded", false}, {"grading_levels", 3}}}}).mesh.grading_levels, 3);
   const Recipe r = Recipe::from_json(J{{"curate", {{"rho_clean", 3.5}}}, {"surface", {{"isovalue", nullptr}}}});
-  EXPECT_EQ(*r.rho_clean, 3.5);
-  EXPECT_FALSE(r.isovalue);
+  EXPECT_EQ(*r.curate.rho_clean, 3.5);
+  EXPECT_FALSE(r.surface.isovalue);
 }
 
 // Scan conversion against brute-force point location, on integer coordinates where every

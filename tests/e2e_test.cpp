@@ -231,7 +231,7 @@ TEST_F(EndToEnd, ReplayingTheRecipeGivesIdenticalFilesAndFromOffsetRerunsOnlyLat
   std::filesystem::remove(*dir_ / "again/wall.vtu");
   const auto r5 = run_cli("-q run " + (*dir_ / "ct.nii.gz").string() + " -o " + (*dir_ / "again").string() + " --from report");
   EXPECT_NE(r5.exit_code, 0);
-  EXPECT_NE(r5.output.find("holds no meshes"), std::string::npos) << r5.output;
+  EXPECT_NE(r5.output.find("holds no wall.vtu"), std::string::npos) << r5.output;
 }
 
 TEST(EndToEndFailure, UnreadableInputLeavesNothingThatClaimsCompleteness) {
@@ -258,7 +258,9 @@ TEST(EndToEndFailure, ScanWithoutAHeart) {
 }
 
 // House rule: the same input and recipe give the same output whatever the thread count. The
-// whole pipeline (every stage, every written model file) with 1 and with 3 threads.
+// whole pipeline (every stage, every file) with 1 and with 3 threads, compared by
+// scripts/compare_runs.py: summary*.json and report.html without timings and peak memory, every
+// other file byte for byte.
 TEST(EndToEndDeterminism, EveryOutputFileIsTheSameWhateverTheThreadCount) {
   TempDir dir;
   PhantomParams p;
@@ -269,11 +271,6 @@ TEST(EndToEndDeterminism, EveryOutputFileIsTheSameWhateverTheThreadCount) {
     ASSERT_EQ(r.exit_code, 0) << r.output;
   }
   int compared = 0;
-  for (const auto& e : std::filesystem::directory_iterator(dir / "1")) {
-    const std::string f = e.path().filename().string();
-    if (f == "summary.json" || f == "summary_stages.json" || f == "report.html") continue;  // timings
-    EXPECT_EQ(slurp(e.path()), slurp(dir / "3" / f)) << f << " differs between 1 and 3 threads";
-    ++compared;
-  }
-  EXPECT_GE(compared, 25);
+  EXPECT_EQ(compare_runs(dir / "1", dir / "3", &compared), "");
+  EXPECT_GE(compared, 40);
 }

@@ -47,6 +47,25 @@ inline CliResult run_cli(const std::string& args) {
   return {WIFEXITED(status) ? WEXITSTATUS(status) : -1, out};
 }
 
+/// scripts/compare_runs.py on two output directories: "" when they hold the same model (every file
+/// byte for byte; summary*.json and report.html without timings and peak memory), else its list
+/// of differences. `compared` receives the number of files compared.
+inline std::string compare_runs(const std::filesystem::path& a, const std::filesystem::path& b, int* compared = nullptr) {
+  const std::string cmd = "/usr/bin/python3 " + std::string(HEARTMESH_SOURCE_DIR) + "/scripts/compare_runs.py " +
+                          a.string() + " " + b.string() + " 2>&1";
+  FILE* f = ::popen(cmd.c_str(), "r");
+  std::string out;
+  char buf[4096];
+  while (size_t n = std::fread(buf, 1, sizeof buf, f)) out.append(buf, n);
+  const int status = ::pclose(f);
+  const size_t line = out.rfind(" files compared");
+  if (compared && line != std::string::npos) {
+    const size_t start = out.rfind('\n', line);
+    *compared = std::stoi(out.substr(start == std::string::npos ? 0 : start + 1));
+  }
+  return WIFEXITED(status) && WEXITSTATUS(status) == 0 ? "" : out;
+}
+
 /// Path of a file in ../shared/data, or empty when the data folder is absent.
 /// HEARTMESH_DATA in the environment overrides the default location.
 inline std::filesystem::path shared_data(const std::string& rel) {

@@ -283,7 +283,7 @@ namespace {
 /// request) and that every compartment voxel lies inside the outer wall.
 void check_wall(const Volume& ct, const std::string& what, bool meshes = false) {
   TempDir dir;
-  const auto res = run_pipeline(ct, Recipe{}, dir.path, meshes ? Stage::Mesh : Stage::Offset);
+  const auto res = run_pipeline(ct, Recipe{}, dir.path, meshes ? "mesh" : "offset");
   if (meshes)  // issue 6: the wall and blood meshes of real anatomy pass the analytic shapes' checks
     for (const char* mesh : {"wall", "blood"}) {
       const auto& q = res.summary["mesh"][mesh];

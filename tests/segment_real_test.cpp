@@ -32,7 +32,7 @@ class SegmentRealCt : public ::testing::Test {
 
 TEST_F(SegmentRealCt, GreatVesselsMatchTheReferencesAndChambersLieInTheHeart) {
   TempDir dir;
-  run_pipeline(ct, Recipe{}, dir / "lps", Stage::Segment);
+  run_pipeline(ct, Recipe{}, dir / "lps", "segment");
   const LabelMap labels = read_label_map(dir / "lps/labels.nii.gz");
   int present = 0;
   for (int l = kLV; l <= kPA; ++l) present += std::count(labels.data.begin(), labels.data.end(), l) > 0;
@@ -69,7 +69,7 @@ TEST_F(SegmentRealCt, GreatVesselsMatchTheReferencesAndChambersLieInTheHeart) {
   for (int64_t k = 0; k < g.size[2]; ++k)
     for (int64_t j = 0; j < g.size[1]; ++j)
       for (int64_t i = 0; i < g.size[0]; ++i) flipped.at(g.size[0] - 1 - i, g.size[1] - 1 - j, k) = ct.at(i, j, k);
-  run_pipeline(flipped, Recipe{}, dir / "ras", Stage::Segment);
+  run_pipeline(flipped, Recipe{}, dir / "ras", "segment");
   const LabelMap b = read_label_map(dir / "ras/labels.nii.gz");
   std::array<int64_t, 7> both{}, sum{};
   for (int64_t k = 0; k < g.size[2]; ++k)
@@ -92,14 +92,14 @@ TEST_F(SegmentRealCt, GreatVesselsMatchTheReferencesAndChambersLieInTheHeart) {
 // heart's atrioventricular plane (segmentation step 1b; PA 0.00 without it).
 TEST_F(SegmentRealCt, NoiseOrAnotherVoxelSizeGivesTheSameCompartments) {
   TempDir dir;
-  run_pipeline(ct, Recipe{}, dir / "clean", Stage::Segment);
+  run_pipeline(ct, Recipe{}, dir / "clean", "segment");
   const LabelMap clean = read_label_map(dir / "clean/labels.nii.gz");
 
   // 20 HU of Gaussian noise (the scan's own is about 20-30 HU in the blood): every compartment
   // agrees with the clean scan's (0.935-0.992 measured).
   Volume noisy = ct;
   phantom::blur_and_noise(noisy, 0.0, 20.0, 7);
-  run_pipeline(noisy, Recipe{}, dir / "noisy", Stage::Segment);
+  run_pipeline(noisy, Recipe{}, dir / "noisy", "segment");
   const LabelMap b = read_label_map(dir / "noisy/labels.nii.gz");
   for (int16_t l = kLV; l <= kPA; ++l) EXPECT_GE(agreement(b, clean, l), 0.9) << "noise: " << label_name(l);
 
@@ -107,12 +107,12 @@ TEST_F(SegmentRealCt, NoiseOrAnotherVoxelSizeGivesTheSameCompartments) {
   // grid (RV / RA measured 0.900 / 0.939 at 1.25 mm, 0.906 / 0.871 at 1.75 mm, where the SVC is
   // not a cut vein and its mouth stays in the RA; at 1.75 mm the RA was 0.43 before the atrium took the
   // ventricle's atoms before the plane).
-  run_pipeline(resample(ct, 1.75), Recipe{}, dir / "coarse", Stage::Segment);
+  run_pipeline(resample(ct, 1.75), Recipe{}, dir / "coarse", "segment");
   const LabelMap coarse = read_label_map(dir / "coarse/labels.nii.gz");
   for (int16_t l : {kLV, kRV, kLA, kRA}) EXPECT_GE(agreement(coarse, clean, l), 0.85) << "1.75 mm: " << label_name(l);
   // At 1.25 mm the figures of issue 4 also stay where they are at 1.5 mm (AO 0.766, PA 0.805,
   // chambers 94.6 % measured).
-  run_pipeline(resample(ct, 1.25), Recipe{}, dir / "fine", Stage::Segment);
+  run_pipeline(resample(ct, 1.25), Recipe{}, dir / "fine", "segment");
   const LabelMap f = read_label_map(dir / "fine/labels.nii.gz");
   for (int16_t l : {kLV, kRV, kLA, kRA}) EXPECT_GE(agreement(f, clean, l), 0.85) << "1.25 mm: " << label_name(l);
   const std::vector<double> to_heart = distance_to_mask(heart);
@@ -128,7 +128,7 @@ TEST_F(SegmentRealCt, NoiseOrAnotherVoxelSizeGivesTheSameCompartments) {
   // superior vena cava (PA 0.23 before the seed had to lie left of the atrium's; 0.794 measured).
   Volume fine_noisy = resample(ct, 1.25);
   phantom::blur_and_noise(fine_noisy, 0.0, 20.0, 7);
-  run_pipeline(fine_noisy, Recipe{}, dir / "fine_noisy", Stage::Segment);
+  run_pipeline(fine_noisy, Recipe{}, dir / "fine_noisy", "segment");
   const LabelMap fn = read_label_map(dir / "fine_noisy/labels.nii.gz");
   const double dice_pa_fn = dice_on_reference_grid(fn, kPA, pa, within_of(pa.grid, heart, to_heart, 60.0));
   std::printf("real CT at 1.25 mm with 20 HU of noise: Dice PA %.3f\n", dice_pa_fn);
@@ -139,7 +139,7 @@ TEST_F(SegmentRealCt, NoiseOrAnotherVoxelSizeGivesTheSameCompartments) {
   // (PA Dice 0.710) until the split of step 4 followed the cut mouth into the wider body (0.875
   // measured). The cut vena cava touches the left atrium's roof; taken as one of the LA's veins,
   // step 6b cut 6.4 mL of the LA (agreement 0.951; 0.976 measured now).
-  run_pipeline(resample(ct, 1.0), Recipe{}, dir / "finest", Stage::Segment);
+  run_pipeline(resample(ct, 1.0), Recipe{}, dir / "finest", "segment");
   const LabelMap f1 = read_label_map(dir / "finest/labels.nii.gz");
   const double dice_pa_1 = dice_on_reference_grid(f1, kPA, pa, within_of(pa.grid, heart, to_heart, 60.0));
   const double chambers_1 = share_inside(f1, kLV, kRA, heart);

@@ -55,7 +55,7 @@ TEST_P(SegmentPhantom, EveryCompartmentHasDiceAbove095) {
   p.noise_hu = 20;
   const Phantom ph = make_phantom(p);
   TempDir dir;
-  run_pipeline(ph.ct, Recipe{}, dir.path, Stage::Segment);
+  run_pipeline(ph.ct, Recipe{}, dir.path, "segment");
   expect_all_above(dice(ph.labels, read_label_map(dir / "labels.nii.gz"), same), 0.95,
                    "phantom " + std::to_string(ph.ct.grid.spacing.x).substr(0, 4) + " mm");
 }
@@ -67,12 +67,12 @@ TEST(SegmentMmwhs, RealAnatomyEveryCompartmentAbove090) {
   const LabelMap truth = read_label_map(path);
   const Volume ct = ct_from_labels(truth, mmwhs_ct_params());
   TempDir dir;
-  run_pipeline(ct, Recipe{}, dir.path, Stage::Segment);
+  run_pipeline(ct, Recipe{}, dir.path, "segment");
   expect_all_above(dice(truth, read_label_map(dir / "labels.nii.gz"), from_mmwhs), 0.90, "mmwhs-labels CT");
   // The same anatomy resampled to the real CT's 1.5 mm, judged against the truth sampled at the
   // new voxels (measured: LV 0.950 RV 0.956 LA 0.986 RA 0.977 AO 0.959 PA 0.952; at 1.0 mm LV
   // 0.924, 0.75 mm 0.957, with 40 HU more noise 0.958).
-  run_pipeline(resample(ct, 1.5), Recipe{}, dir / "coarse", Stage::Segment);
+  run_pipeline(resample(ct, 1.5), Recipe{}, dir / "coarse", "segment");
   const LabelMap coarse = read_label_map(dir / "coarse/labels.nii.gz");
   LabelMap truth_coarse(coarse.grid);
   for (int64_t k = 0; k < coarse.grid.size[2]; ++k)
@@ -87,7 +87,7 @@ namespace {
 /// its recipe, replays that into dir/b, and checks that exactly voxels of `from_label` became
 /// `to_label` (and some did). Returns the edited recipe.
 nlohmann::json move_one_atom(const TempDir& dir, const Volume& ct, const char* from, const char* to, int16_t from_label, int16_t to_label) {
-  run_pipeline(ct, Recipe{}, dir / "a", Stage::Segment);
+  run_pipeline(ct, Recipe{}, dir / "a", "segment");
   nlohmann::json recipe;
   std::ifstream(dir / "a/recipe.json") >> recipe;
   auto& list = recipe["segment"]["assignments"][from];
@@ -96,7 +96,7 @@ nlohmann::json move_one_atom(const TempDir& dir, const Volume& ct, const char* f
   recipe["segment"]["assignments"][to].push_back(list[0]);
   list.erase(list.begin());
   std::ofstream(dir / "edited.json") << recipe.dump(1);
-  run_pipeline(ct, Recipe::load(dir / "edited.json"), dir / "b", Stage::Segment);
+  run_pipeline(ct, Recipe::load(dir / "edited.json"), dir / "b", "segment");
   const LabelMap a = read_label_map(dir / "a/labels.nii.gz"), b = read_label_map(dir / "b/labels.nii.gz");
   int64_t changed = 0;
   for (size_t i = 0; i < a.data.size(); ++i) {
@@ -118,7 +118,7 @@ TEST(SegmentRecipe, EditingOneAssignmentChangesExactlyThatCompartment) {
   TempDir dir;
   move_one_atom(dir, ph.ct, "LA", "LV", kLA, kLV);
   // Replaying the unedited recipe gives identical files.
-  run_pipeline(ph.ct, Recipe::load(dir / "a/recipe.json"), dir / "c", Stage::Segment);
+  run_pipeline(ph.ct, Recipe::load(dir / "a/recipe.json"), dir / "c", "segment");
   EXPECT_EQ(read_label_map(dir / "c/labels.nii.gz").data, read_label_map(dir / "a/labels.nii.gz").data);
 }
 
@@ -130,9 +130,9 @@ TEST(SegmentRecipe, ImpossibleAssignmentsAreErrors) {
   p.size = phantom_size("tiny");
   const Phantom ph = make_phantom(p);
   Recipe r;
-  r.assignments = std::vector<PieceAssignment>{{{1000, 1000, 1000}, kLV}};
+  r.segment.assignments = std::vector<PieceAssignment>{{{1000, 1000, 1000}, kLV}};
   TempDir dir;
-  EXPECT_THROW(run_pipeline(ph.ct, r, dir.path, Stage::Segment), InvalidInput);
+  EXPECT_THROW(run_pipeline(ph.ct, r, dir.path, "segment"), InvalidInput);
   EXPECT_FALSE(std::filesystem::exists(dir / "summary.json"));
 }
 
@@ -149,8 +149,8 @@ TEST(SegmentOrientation, RasVoxelOrderGivesTheSameCompartments) {
     for (int64_t j = 0; j < g.size[1]; ++j)
       for (int64_t i = 0; i < g.size[0]; ++i) flipped.at(g.size[0] - 1 - i, g.size[1] - 1 - j, k) = ph.ct.at(i, j, k);
   TempDir dir;
-  run_pipeline(ph.ct, Recipe{}, dir / "lps", Stage::Segment);
-  run_pipeline(flipped, Recipe{}, dir / "ras", Stage::Segment);
+  run_pipeline(ph.ct, Recipe{}, dir / "lps", "segment");
+  run_pipeline(flipped, Recipe{}, dir / "ras", "segment");
   const LabelMap a = read_label_map(dir / "lps/labels.nii.gz"), b = read_label_map(dir / "ras/labels.nii.gz");
   LabelMap back(a.grid);
   for (int64_t k = 0; k < g.size[2]; ++k)
@@ -164,9 +164,9 @@ TEST(SegmentWholeHeart, ExperimentalWholeHeartLabellingOnThePhantom) {
   p.size = phantom_size("small");
   const Phantom ph = make_phantom(p);
   Recipe r;
-  r.whole_heart = true;
+  r.segment.whole_heart = true;
   TempDir dir;
-  run_pipeline(ph.ct, r, dir.path, Stage::Segment);
+  run_pipeline(ph.ct, r, dir.path, "segment");
   expect_all_above(dice(ph.labels, read_label_map(dir / "labels.nii.gz"), same), 0.95, "whole-heart labelling, phantom");
 }
 

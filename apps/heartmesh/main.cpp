@@ -145,7 +145,7 @@ void parse_thickness(const std::string& text, OffsetParams& p) {
   }
 }
 
-void cmd_run(CLI::App& app, const char* name, Stage until, const char* what) {
+void cmd_run(CLI::App& app, const char* name, const std::string& until, const char* what) {
   auto* sub = app.add_subcommand(name, what);
   static std::vector<std::unique_ptr<RunOpts>> all;
   all.push_back(std::make_unique<RunOpts>());
@@ -169,30 +169,30 @@ void cmd_run(CLI::App& app, const char* name, Stage until, const char* what) {
     RunOptions ro;
     ro.until = until;
     ro.log = progress();
-    if (!o.from.empty()) ro.from = stage_from_name(o.from);
+    if (!o.from.empty()) ro.from = o.from;
     Recipe r;
     if (!o.recipe.empty()) r = Recipe::load(o.recipe);
-    else if (ro.from >= Stage::Offset && fs::exists(fs::path(o.out) / "recipe.json")) r = Recipe::load(fs::path(o.out) / "recipe.json");
-    if (!std::isnan(o.iso)) r.isovalue = o.iso;
-    if (!std::isnan(o.rho_clean)) r.rho_clean = o.rho_clean;
-    if (!std::isnan(o.rho_split)) r.rho_split = o.rho_split;
+    else if (ro.from != "surface" && fs::exists(fs::path(o.out) / "recipe.json")) r = Recipe::load(fs::path(o.out) / "recipe.json");
+    if (!std::isnan(o.iso)) r.surface.isovalue = o.iso;
+    if (!std::isnan(o.rho_clean)) r.curate.rho_clean = o.rho_clean;
+    if (!std::isnan(o.rho_split)) r.curate.rho_split = o.rho_split;
     if (!o.preset.empty()) r.offset = offset_preset(o.preset);
     if (!o.thickness.empty()) parse_thickness(o.thickness, r.offset);
     if (!std::isnan(o.band)) r.offset.band_mm = o.band;
     if (o.grid > 0) r.offset.grid_size = o.grid;
-    if (!std::isnan(o.lattice)) r.lattice_mm = o.lattice;
-    if (o.grading == 0) r.graded = false;
+    if (!std::isnan(o.lattice)) r.mesh.lattice_mm = o.lattice;
+    if (o.grading == 0) r.mesh.graded = false;
     if (o.grading > 0) {
-      r.graded = true;
-      r.grading_levels = o.grading;
+      r.mesh.graded = true;
+      r.mesh.grading_levels = o.grading;
     }
-    if (o.totalseg) r.totalsegmentator_labels = true;
-    if (o.combined) r.combined_mesh = true;
+    if (o.totalseg) r.segment.totalsegmentator_labels = true;
+    if (o.combined) r.mesh.combined_mesh = true;
     const auto t0 = std::chrono::steady_clock::now();
     const Volume ct = read_volume(o.in);
     ro.log("read", 1.0, std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count());
     run_pipeline(ct, r, o.out, ro);
-    if (g_verbosity >= 0) std::printf("wrote %s%s\n", o.out.c_str(), until == Stage::Report ? " (report.html, summary.json, recipe.json)" : "");
+    if (g_verbosity >= 0) std::printf("wrote %s%s\n", o.out.c_str(), until == "report" ? " (report.html, summary.json, recipe.json)" : "");
   });
 }
 
@@ -229,12 +229,12 @@ int main(int argc, char** argv) {
   app.add_flag("-v,--verbose", verbose, "print a line per stage even when not on a terminal");
   cmd_phantom(app);
   cmd_extract(app);
-  cmd_run(app, "run", Stage::Report, "CT to heart model: every stage, every output, report.html");
-  cmd_run(app, "curate", Stage::Curate,
-          "CT to curated heart: surface, flow, clusters, left/right parts, vessels cut off");
-  cmd_run(app, "segment", Stage::Segment, "CT to six compartments (LV RV LA RA AO PA): surfaces, label map, recipe");
-  cmd_run(app, "offset", Stage::Offset, "CT to the muscle wall: generalized distance volume, outer wall, thickness");
-  cmd_run(app, "mesh", Stage::Mesh, "CT to labelled tetrahedral meshes of the wall and the blood (.vtu .msh .mesh .elem)");
+  cmd_run(app, "run", "report", "CT to heart model: every stage, every output, report.html");
+  cmd_run(app, "curate", "curate", "CT to curated heart: surface, flow, clusters, left/right parts, clutter discarded");
+  cmd_run(app, "segment", "segment",
+          "CT to six compartments (LV RV LA RA AO PA), vessels cut off: surfaces, label maps, recipe");
+  cmd_run(app, "offset", "offset", "CT to the muscle wall: generalized distance volume, outer wall, thickness");
+  cmd_run(app, "mesh", "mesh", "CT to labelled tetrahedral meshes of the wall and the blood (.vtu .msh .mesh .elem)");
   cmd_demo(app);
   try {
     app.parse(argc, argv);

@@ -6,6 +6,8 @@
 #include <optional>
 #include <vector>
 
+#include <nlohmann/json.hpp>
+
 #include "heartmesh/flow.h"
 #include "heartmesh/surface.h"
 #include "heartmesh/volume.h"
@@ -74,6 +76,10 @@ struct CurateParams {
   std::optional<double> rho_clean;  ///< unset: chosen automatically
   std::optional<double> rho_split;  ///< unset: chosen automatically
   int keep_clusters = 1;            ///< keep this many of the most voluminous clusters
+
+  /// The recipe's "curate" section. from_json throws InvalidInput on unknown keys or bad values.
+  nlohmann::json to_json() const;
+  static CurateParams from_json(const nlohmann::json& j);
 };
 
 /// One row of the rho sweep behind the automatic choice (for the recipe and the report plot).

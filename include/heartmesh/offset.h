@@ -30,6 +30,11 @@ struct OffsetParams {
   int grid_size = 257;
   double spacing_mm = 0;
   double max_bytes = 8e9;    ///< memory budget, checked before allocating
+
+  /// The recipe's "offset" section (max_bytes is not part of it). from_json throws InvalidInput
+  /// on unknown keys or values of the wrong type.
+  nlohmann::json to_json() const;
+  static OffsetParams from_json(const nlohmann::json& j);
 };
 
 /// The seed's parameter set by name: "seed" (atria, AO, PA weight 1; RV 0.75; LV 0.5; iso 0.74),

@@ -8,35 +8,33 @@
 #include <functional>
 #include <optional>
 #include <string>
+#include <vector>
 
 #include <nlohmann/json.hpp>
 
+#include "heartmesh/curate.h"
 #include "heartmesh/offset.h"
 #include "heartmesh/segment.h"
 #include "heartmesh/stuff.h"
+#include "heartmesh/surface.h"
 #include "heartmesh/volume.h"
 
 namespace heartmesh {
 
-/// Every parameter of every stage. Unset optionals are chosen automatically and the chosen value
-/// is written back into the recipe of the run. JSON: one object per stage (see to_json()).
-struct Recipe {
-  // surface
-  double smooth_mm = -1;           ///< Gaussian denoising sigma (mm); < 0: half the largest spacing
-  std::optional<double> isovalue;  ///< HU; unset: auto_isovalue()
-  // curate
-  std::optional<double> rho_clean;  ///< unset: final-plateau rule (curate.h)
-  std::optional<double> rho_split;  ///< unset: last two-part split
-  int keep_clusters = 1;
-  // segment
+/// The recipe's "segment" section: the segmentation's parameters and the label maps written.
+struct SegmentStageParams {
   /// Every kept atom's compartment, keyed by its maximum's centre (mm). Unset: automatic
   /// (segment.h). Editing moves atoms between compartments.
   std::optional<std::vector<PieceAssignment>> assignments;
-  bool totalsegmentator_labels = false;  ///< also write the label map in TotalSegmentator numbering
   bool whole_heart = false;              ///< segment.h SegmentParams::whole_heart
-  // offset
-  OffsetParams offset;
-  // mesh
+  bool totalsegmentator_labels = false;  ///< also write the label map in TotalSegmentator numbering
+
+  nlohmann::json to_json() const;
+  static SegmentStageParams from_json(const nlohmann::json& j);
+};
+
+/// The recipe's "mesh" section: the tetrahedral meshes (stuff.h) and which are written.
+struct MeshStageParams {
   double lattice_mm = 1.0;  ///< BCC lattice spacing of the tetrahedral meshes
   double alpha_long = 0.24999, alpha_short = 0.41189;  ///< isosurface stuffing warping thresholds
   bool blood_mesh = true;   ///< also mesh the blood volume {g <= 0}
@@ -48,17 +46,29 @@ struct Recipe {
   /// Also mesh blood and wall in one conforming mesh (heart.*; stuff.h stuff_regions).
   bool combined_mesh = false;
 
+  StuffParams stuff() const;
   nlohmann::json to_json() const;
-  /// Throws InvalidInput on unknown keys or values of the wrong type.
+  static MeshStageParams from_json(const nlohmann::json& j);
+};
+
+/// Every parameter of every stage, one section per stage that has parameters. Unset optionals
+/// are chosen automatically and the chosen value is written back into the recipe of the run.
+struct Recipe {
+  SurfaceParams surface;
+  CurateParams curate;
+  SegmentStageParams segment;
+  OffsetParams offset;
+  MeshStageParams mesh;
+
+  /// {"surface": ..., "curate": ..., "segment": ..., "offset": ..., "mesh": ...}
+  nlohmann::json to_json() const;
+  /// Throws InvalidInput on unknown keys or values of the wrong type (each section checks its own).
   static Recipe from_json(const nlohmann::json& j);
   static Recipe load(const std::filesystem::path& p);
 };
 
-/// Stages in order.
-enum class Stage { Surface, Flow, Curate, Segment, Offset, Mesh, Report };
-/// "surface", "flow", ... ; throws InvalidParameter for an unknown name.
-Stage stage_from_name(const std::string& name);
-std::string stage_name(Stage s);
+/// The stages in order: surface, flow, curate, segment, offset, mesh, report.
+std::vector<std::string> stage_names();
 
 struct PipelineResult {
   Recipe recipe;  ///< with every automatic choice filled in
@@ -69,18 +79,22 @@ struct PipelineResult {
 using StageLog = std::function<void(const std::string& stage, double fraction, double seconds)>;
 
 struct RunOptions {
-  Stage from = Stage::Surface;  ///< Offset or later: reuse the earlier stages' files in out_dir
-  Stage until = Stage::Report;
+  /// The first stage run. A later stage than "surface" reads the earlier stages' results back from
+  /// the files of an earlier run in the output directory: possible for "offset", "mesh" and
+  /// "report" (docs/pipeline.md); the others are refused (InvalidInput).
+  std::string from = "surface";
+  std::string until = "report";  ///< the last stage run
   StageLog log;
 };
 
 /// Runs the stages on a CT and writes their outputs into out_dir. Outputs are written under
 /// temporary names and renamed; summary.json and report.html are removed at the start and
-/// written last, so a directory without them is not a finished run.
+/// written last, so a directory without them is not a finished run. Throws InvalidParameter for
+/// an unknown stage name.
 PipelineResult run_pipeline(const Volume& ct, const Recipe& recipe, const std::filesystem::path& out_dir,
                             const RunOptions& options);
-/// Backwards-compatible form: all stages from the start up to `until`.
+/// All stages from the start up to `until`.
 PipelineResult run_pipeline(const Volume& ct, const Recipe& recipe, const std::filesystem::path& out_dir,
-                            Stage until = Stage::Report, const StageLog& log = {});
+                            const std::string& until = "report", const StageLog& log = {});
 
 }  // namespace heartmesh

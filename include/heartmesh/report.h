@@ -27,6 +27,11 @@ struct ReportInputs {
   nlohmann::json summary;                    ///< the run's summary (timings, sweeps, quality)
 };
 
+/// The summary's rho sweeps (curation section), rows [rho, clusters, largest_ml, second_ml],
+/// which the report plots.
+inline constexpr const char* kCleanSweepKey = "clean_sweep [rho, clusters, largest_ml, second_ml]";
+inline constexpr const char* kSplitSweepKey = "split_sweep [rho, clusters, largest_ml, second_ml]";
+
 /// The picture names the report promises (each appears as an <img> with this id).
 const std::vector<std::string>& report_pictures();
 

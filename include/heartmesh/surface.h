@@ -6,7 +6,10 @@
 #include <cstdint>
 #include <filesystem>
 #include <string>
+#include <optional>
 #include <vector>
+
+#include <nlohmann/json.hpp>
 
 #include "heartmesh/geometry.h"
 #include "heartmesh/volume.h"
@@ -25,6 +28,16 @@ struct SurfaceMesh {
   std::vector<int32_t> labels;
 
   bool empty() const { return triangles.empty(); }
+};
+
+/// The recipe's "surface" section: how the initial surface is extracted from the CT.
+struct SurfaceParams {
+  double smooth_mm = -1;           ///< Gaussian denoising sigma (mm); < 0: half the largest spacing
+  std::optional<double> isovalue;  ///< HU; unset: auto_isovalue()
+
+  nlohmann::json to_json() const;
+  /// Throws InvalidInput on unknown keys or values of the wrong type.
+  static SurfaceParams from_json(const nlohmann::json& j);
 };
 
 /// How the automatic isovalue was chosen, for the recipe and report.

@@ -4,7 +4,9 @@
 // in millimetres, patient LPS, exactly as ITK defines it. Values are stored with i fastest.
 #pragma once
 
+#include <algorithm>
 #include <array>
+#include <cmath>
 #include <cstdint>
 #include <filesystem>
 #include <string>
@@ -33,6 +35,21 @@ struct Grid {
   /// Volume of one voxel in mm³.
   double voxel_volume() const { return spacing.x * spacing.y * spacing.z; }
   bool same_geometry(const Grid& o, double tol = 1e-6) const;
+
+  /// The voxel whose centre is nearest to p (halves round away from zero); may lie outside.
+  std::array<int64_t, 3> nearest_voxel(const Vec3& p) const {
+    const Vec3 q = to_index(p);
+    return {std::lround(q.x), std::lround(q.y), std::lround(q.z)};
+  }
+  bool contains(const std::array<int64_t, 3>& v) const {
+    return v[0] >= 0 && v[1] >= 0 && v[2] >= 0 && v[0] < size[0] && v[1] < size[1] && v[2] < size[2];
+  }
+  /// nearest_voxel moved into the grid along each axis (the border voxel beyond the grid).
+  std::array<int64_t, 3> nearest_voxel_clamped(const Vec3& p) const {
+    std::array<int64_t, 3> v = nearest_voxel(p);
+    for (int a = 0; a < 3; ++a) v[static_cast<size_t>(a)] = std::clamp<int64_t>(v[static_cast<size_t>(a)], 0, size[static_cast<size_t>(a)] - 1);
+    return v;
+  }
 };
 
 /// A scalar image on a Grid. CT volumes hold Hounsfield units as float.
@@ -46,6 +63,14 @@ struct Image {
   T& at(int64_t i, int64_t j, int64_t k) { return data[static_cast<size_t>(grid.index(i, j, k))]; }
   const T& at(int64_t i, int64_t j, int64_t k) const {
     return data[static_cast<size_t>(grid.index(i, j, k))];
+  }
+  const T& at(const std::array<int64_t, 3>& v) const { return at(v[0], v[1], v[2]); }
+  /// The value of the voxel nearest to p (mm); beyond the grid, of the border voxel.
+  T at_point(const Vec3& p) const { return at(grid.nearest_voxel_clamped(p)); }
+  /// The value of the voxel nearest to p (mm), or `outside` when that voxel is not in the grid.
+  T at_point_or(const Vec3& p, T outside) const {
+    const std::array<int64_t, 3> v = grid.nearest_voxel(p);
+    return grid.contains(v) ? at(v) : outside;
   }
 };
 

@@ -519,10 +519,9 @@ DistanceVolume generalized_distance(const SurfaceMesh& S, const LabelMap& blood,
       for (int64_t k = k0; k < k1; ++k)
         for (int64_t j = 0; j < g.size[1]; ++j)
           for (int64_t i = 0; i < g.size[0]; ++i) {
-            const Vec3 q = blood.grid.to_index(g.origin + pos(i, j, k));
-            const int64_t a = std::lround(q.x), b = std::lround(q.y), c = std::lround(q.z);
-            if (a < 0 || b < 0 || c < 0 || a >= blood.grid.size[0] || b >= blood.grid.size[1] || c >= blood.grid.size[2]) continue;
-            inside[static_cast<size_t>(g.index(i, j, k))] = blood.at(a, b, c) > 0;
+            const auto v = blood.grid.nearest_voxel(g.origin + pos(i, j, k));
+            if (!blood.grid.contains(v)) continue;
+            inside[static_cast<size_t>(g.index(i, j, k))] = blood.at(v) > 0;
           }
     });
   } else {
@@ -711,11 +710,7 @@ SurfaceMesh outer_wall(const DistanceVolume& d) {
   for (size_t t = 0; t < s.triangles.size(); ++t) {
     const auto& T = s.triangles[t];
     const Vec3 c = (s.vertices[static_cast<size_t>(T[0])] + s.vertices[static_cast<size_t>(T[1])] + s.vertices[static_cast<size_t>(T[2])]) / 3.0;
-    const Vec3 q = d.nearest.grid.to_index(c);
-    const auto& g = d.nearest.grid;
-    const int64_t i = std::clamp<int64_t>(std::lround(q.x), 0, g.size[0] - 1), j = std::clamp<int64_t>(std::lround(q.y), 0, g.size[1] - 1),
-                  k = std::clamp<int64_t>(std::lround(q.z), 0, g.size[2] - 1);
-    s.labels[t] = d.nearest.at(i, j, k);
+    s.labels[t] = d.nearest.at_point(c);
   }
   return s;
 }
@@ -741,10 +736,7 @@ std::array<ThicknessStats, 7> wall_thickness(const SurfaceMesh& S, const Distanc
         const double frac = (d.iso - prev_g) / (gv - prev_g);
         // Count it only where the outer wall still belongs to this compartment.
         const Vec3 at = S.vertices[v] + normals[v] * (prev_s + frac * (s - prev_s));
-        const Vec3 q = d.nearest.grid.to_index(at);
-        const auto& ng = d.nearest.grid;
-        const int64_t i = std::lround(q.x), j = std::lround(q.y), k = std::lround(q.z);
-        if (i >= 0 && j >= 0 && k >= 0 && i < ng.size[0] && j < ng.size[1] && k < ng.size[2] && d.nearest.at(i, j, k) == l)
+        if (d.nearest.at_point_or(at, 0) == l)
           samples[static_cast<size_t>(l)].push_back(prev_s + frac * (s - prev_s));
         break;
       }

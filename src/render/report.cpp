@@ -133,10 +133,9 @@ Picture slice_picture(const Volume& ct, const LabelMap* labels, const DistanceVo
   const int W = static_cast<int>((hi[a] - lo[a]) / px) + 1, H = static_cast<int>((hi[b] - lo[b]) / px) + 1;
   Picture img(W, H, 0);
   const auto at = [&](const auto& vol, const Vec3& p, bool& ok) {
-    const Vec3 q = vol.grid.to_index(p);
-    const int64_t i = std::lround(q.x), j = std::lround(q.y), k = std::lround(q.z);
-    ok = i >= 0 && j >= 0 && k >= 0 && i < vol.grid.size[0] && j < vol.grid.size[1] && k < vol.grid.size[2];
-    return ok ? vol.at(i, j, k) : decltype(vol.at(0, 0, 0))(0);
+    const auto v = vol.grid.nearest_voxel(p);
+    ok = vol.grid.contains(v);
+    return ok ? vol.at(v) : decltype(vol.at(0, 0, 0))(0);
   };
   std::vector<float> gval(static_cast<size_t>(W * H), 1e9f);
   for (int y = 0; y < H; ++y)
@@ -361,7 +360,7 @@ void write_report(const ReportInputs& in, const fs::path& html) {
   if (S.contains("curation")) {
     const json& c = S["curation"];
     std::vector<std::pair<double, double>> n, v;
-    for (const auto& r : c["clean_sweep [rho, clusters, largest_ml, second_ml]"]) {
+    for (const auto& r : c[kCleanSweepKey]) {
       n.push_back({r[0].get<double>(), r[1].get<double>()});
       v.push_back({r[0].get<double>(), r[2].get<double>()});
     }

@@ -1,0 +1,60 @@
+// Every file a run writes into its output directory, by the stage that writes it. docs/outputs.md
+// says what each holds; the report, the tests and the CLI name files through these constants.
+#pragma once
+
+#include <array>
+
+namespace heartmesh::files {
+
+// Run level (the stage loop).
+inline constexpr const char* kRecipe = "recipe.json";
+inline constexpr const char* kSummary = "summary.json";
+/// The summary so far, written after each stage that a later run may start after.
+inline constexpr const char* kStagesSummary = "summary_stages.json";
+
+// surface
+inline constexpr const char* kInitialSurface = "initial_surface.ply";
+
+// curate
+inline constexpr const char* kDiscarded = "discarded.ply";
+
+// segment
+inline constexpr const char* kClusters = "clusters.json";
+inline constexpr const char* kCuratedLabels = "curated_labels.nii.gz";
+inline constexpr const char* kCutVessels = "cut_vessels.ply";
+inline constexpr const char* kCuratedVtp = "curated.vtp";
+inline constexpr const char* kCuratedPly = "curated.ply";
+inline constexpr const char* kLabels = "labels.nii.gz";
+inline constexpr const char* kLabelTable = "labels.json";
+inline constexpr const char* kLabelsTotalSegmentator = "labels_totalsegmentator.nii.gz";
+inline constexpr const char* kLabelTableTotalSegmentator = "labels_totalsegmentator.json";
+inline constexpr const char* kCompartmentsVtp = "compartments.vtp";
+inline constexpr const char* kCompartmentsPly = "compartments.ply";
+inline constexpr const char* kInnerWall = "inner_wall.ply";
+/// One compartment's inner wall: prefix + LV|RV|LA|RA|AO|PA + suffix.
+inline constexpr const char* kInnerWallOfPrefix = "inner_wall_";
+inline constexpr const char* kInnerWallOfSuffix = ".ply";
+
+// offset
+inline constexpr const char* kDistanceNifti = "distance.nii.gz";
+inline constexpr const char* kDistanceNrrd = "distance.nrrd";
+inline constexpr const char* kDistanceRawiv = "distance.rawiv";
+inline constexpr const char* kNearestCompartment = "nearest_compartment.nii.gz";
+inline constexpr const char* kOuterWallPly = "outer_wall.ply";
+inline constexpr const char* kOuterWallVtp = "outer_wall.vtp";
+
+// mesh: each tetrahedral mesh is written as stem + every extension of kTetMeshExtensions
+// (.pts is written with .elem: openCARP's pair).
+inline constexpr const char* kWallStem = "wall";
+inline constexpr const char* kBloodStem = "blood";
+inline constexpr const char* kHeartStem = "heart";  ///< blood and wall in one conforming mesh
+inline constexpr std::array<const char*, 4> kTetMeshExtensions = {".msh", ".mesh", ".elem", ".vtu"};
+inline constexpr std::array<const char*, 5> kTetMeshFiles = {".vtu", ".msh", ".mesh", ".elem", ".pts"};
+inline constexpr const char* kWallVtu = "wall.vtu";
+inline constexpr const char* kWallBoundaryVtp = "wall_boundary.vtp";
+inline constexpr const char* kWallBoundaryStl = "wall_boundary.stl";
+
+// report
+inline constexpr const char* kReport = "report.html";
+
+}  // namespace heartmesh::files

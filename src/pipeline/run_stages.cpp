@@ -1,0 +1,120 @@
+// The stage loop (stage.h) and the public entry points (pipeline.h).
+#include <chrono>
+#include <fstream>
+
+#include "core/atomic_file.h"
+#include "heartmesh/error.h"
+#include "heartmesh/parallel.h"
+#include "pipeline/files.h"
+#include "pipeline/stage.h"
+
+namespace heartmesh {
+namespace fs = std::filesystem;
+using nlohmann::json;
+
+namespace pipeline {
+namespace {
+
+struct Stopwatch {
+  std::chrono::steady_clock::time_point t0 = std::chrono::steady_clock::now();
+  double seconds() const { return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count(); }
+};
+
+size_t stage_index(const std::vector<StageDef>& stages, const std::string& name) {
+  for (size_t i = 0; i < stages.size(); ++i)
+    if (stages[i].name == name) return i;
+  std::string known;
+  for (const auto& s : stages) known += (known.empty() ? "" : ", ") + s.name;
+  throw InvalidParameter("unknown stage '" + name + "' (" + known + ")");
+}
+
+/// The summary an earlier run left for the stages before `from`, without what the stages from
+/// `from` on wrote into it (they run again, or, when they do not, their results no longer
+/// belong to the earlier stages' files). Refuses when a stage before `from` did not finish.
+json earlier_summary(const std::vector<StageDef>& stages, size_t from, const fs::path& out) {
+  const std::string start = "cannot start at '" + stages[from].name + "': ";
+  if (!fs::exists(out / files::kStagesSummary)) throw InvalidInput(start + out.string() + " holds no earlier run");
+  json s = json::parse(std::ifstream(out / files::kStagesSummary));
+  for (size_t j = 0; j < from; ++j) {
+    if (!s.contains("timings") || !s["timings"].contains(stages[j].name))
+      throw InvalidInput(start + out.string() + " holds no results of stage '" + stages[j].name + "' of an earlier run");
+    for (const auto& f : stages[j].kept)
+      if (!fs::exists(out / f)) throw InvalidInput(start + out.string() + " holds no " + f);
+  }
+  for (size_t j = from; j < stages.size(); ++j) {
+    for (const auto& key : stages[j].sections) s.erase(key);
+    if (s.contains("timings")) s["timings"].erase(stages[j].name);
+  }
+  return s;
+}
+
+}  // namespace
+
+void write_json(const json& j, const fs::path& p) {
+  write_atomically(p, [&](const fs::path& tmp) {
+    std::ofstream os(tmp);
+    os << j.dump(2) << "\n";
+    if (!os) throw IoError("cannot write " + p.string());
+  });
+}
+
+PipelineResult run_stages(const std::vector<StageDef>& stages, const Volume& input, const Recipe& recipe,
+                          const fs::path& out, const RunOptions& opt) {
+  const size_t from = stage_index(stages, opt.from), until = stage_index(stages, opt.until);
+  if (until < from) throw InvalidParameter("stage '" + opt.until + "' comes before '" + opt.from + "'");
+  if (!stages[from].not_resumable.empty())
+    throw InvalidInput("cannot start at '" + stages[from].name + "': " + stages[from].not_resumable);
+  PipelineResult res;
+  res.recipe = recipe;
+  json& summary = res.summary;
+  fs::create_directories(out);
+  std::error_code ec;
+  // A stale summary or report must not vouch for a new run that may fail.
+  fs::remove(out / files::kSummary, ec);
+  fs::remove(out / files::kReport, ec);
+  if (from > 0) summary = earlier_summary(stages, from, out);
+  Model model;
+  model.input = &input;
+  StageContext ctx{input, res.recipe, summary, out};
+  for (size_t j = 0; j < from; ++j)
+    if (stages[j].load) stages[j].load(model, ctx);
+  const Stopwatch total;
+  for (size_t j = from; j <= until; ++j) {
+    const StageDef& s = stages[j];
+    if (opt.log) opt.log(s.name, 0.0, 0.0);
+    const Stopwatch w;
+    s.run(model, ctx);
+    summary["timings"][s.name] = w.seconds();
+    summary["peak_memory_mb"] = peak_memory_mb();
+    if (opt.log) opt.log(s.name, 1.0, w.seconds());
+    // What a later run that starts at the next stage reads back.
+    if (j + 1 < stages.size() && stages[j + 1].not_resumable.empty()) write_json(summary, out / files::kStagesSummary);
+  }
+  summary["timings"]["total"] = total.seconds();
+  summary["peak_memory_mb"] = peak_memory_mb();
+  write_json(res.recipe.to_json(), out / files::kRecipe);
+  write_json(summary, out / files::kSummary);
+  return res;
+}
+
+}  // namespace pipeline
+
+std::vector<std::string> stage_names() {
+  std::vector<std::string> names;
+  for (const auto& s : pipeline::builtin_stages()) names.push_back(s.name);
+  return names;
+}
+
+PipelineResult run_pipeline(const Volume& ct, const Recipe& recipe, const fs::path& out, const RunOptions& options) {
+  return pipeline::run_stages(pipeline::builtin_stages(), ct, recipe, out, options);
+}
+
+PipelineResult run_pipeline(const Volume& ct, const Recipe& recipe, const fs::path& out, const std::string& until,
+                            const StageLog& log) {
+  RunOptions o;
+  o.until = until;
+  o.log = log;
+  return run_pipeline(ct, recipe, out, o);
+}
+
+}  // namespace heartmesh

@@ -1,0 +1,205 @@
+// Stage "mesh": isosurface stuffing (stuff.h) of the wall {0 <= g <= iso} and of the blood
+// {g <= 0}, optionally both in one conforming mesh; labels from the nearest compartment.
+#include <algorithm>
+#include <limits>
+#include <map>
+
+#include "heartmesh/error.h"
+#include "heartmesh/labels.h"
+#include "heartmesh/mesh_io.h"
+#include "heartmesh/parallel.h"
+#include "heartmesh/stuff.h"
+#include "pipeline/files.h"
+#include "pipeline/stage.h"
+
+namespace heartmesh::pipeline {
+
+namespace {
+
+/// Volume of the tetrahedra of each label, mm³.
+std::map<int, double> tet_volume_per_label(const TetMesh& m) {
+  std::map<int, double> per;
+  for (size_t t = 0; t < m.tets.size(); ++t) {
+    const auto& T = m.tets[t];
+    const Vec3& a = m.vertices[static_cast<size_t>(T[0])];
+    const Vec3& b = m.vertices[static_cast<size_t>(T[1])];
+    const Vec3& c = m.vertices[static_cast<size_t>(T[2])];
+    const Vec3& d = m.vertices[static_cast<size_t>(T[3])];
+    per[m.tet_labels[t]] += dot(b - a, cross(c - a, d - a)) / 6.0;
+  }
+  return per;
+}
+
+/// The quality figures every mesh reports (tet_quality).
+nlohmann::json tet_quality_json(const TetMesh& m) {
+  const TetQuality q = tet_quality(m);
+  return {{"tetrahedra", m.tets.size()},
+          {"vertices", m.vertices.size()},
+          {"min_dihedral_deg", q.min_dihedral_deg},
+          {"max_dihedral_deg", q.max_dihedral_deg},
+          {"min_radius_ratio", q.min_radius_ratio},
+          {"inverted", q.inverted},
+          {"degenerate", q.degenerate},
+          {"dihedral_histogram_10deg", q.dihedral_histogram},
+          {"volume_ml", q.volume_mm3 / 1000.0}};
+}
+
+/// Mesh quality, and the per-label volumes against `field_mm3` (the same region integrated on
+/// the distance field, interval_volume_per_label): the largest relative deviation over labels
+/// holding at least 1 % of the field's volume.
+nlohmann::json quality_json(const TetMesh& m, const std::array<double, 16>& field_mm3) {
+  const SurfaceCheck c = check_surface(boundary_surface(m));
+  nlohmann::json vol = nlohmann::json::object();
+  std::array<double, 16> per{};
+  for (const auto& [l, v] : tet_volume_per_label(m)) per[static_cast<size_t>(std::clamp(l, 0, 15))] += v;
+  for (int l = 0; l < 16; ++l)
+    if (per[static_cast<size_t>(l)] > 0) vol[std::string(label_name(l))] = per[static_cast<size_t>(l)] / 1000.0;
+  nlohmann::json fvol = nlohmann::json::object();
+  double ftotal = 0, worst = 0;
+  for (double v : field_mm3) ftotal += v;
+  for (int l = 0; l < 16; ++l) {
+    const double f = field_mm3[static_cast<size_t>(l)];
+    if (f > 0) fvol[std::string(label_name(l))] = f / 1000.0;
+    if (f >= 0.01 * ftotal && f > 0) worst = std::max(worst, std::abs(per[static_cast<size_t>(l)] - f) / f);
+  }
+  nlohmann::json j = tet_quality_json(m);
+  j["field_volume_ml_per_label"] = fvol;
+  j["max_label_volume_deviation"] = worst;
+  j["volume_ml_per_label"] = vol;
+  j["boundary_closed_manifold"] = c.watertight() && c.oriented();
+  j["boundary_open_edges"] = c.boundary_edges;
+  j["boundary_nonmanifold_edges"] = c.nonmanifold_edges;
+  return j;
+}
+
+/// The compartment a point of the mesh belongs to: the nearest compartment's label, or the
+/// myocardium's where the nearest voxel holds none.
+int16_t compartment_or_muscle(const LabelMap& nearest, const Vec3& p) {
+  const int16_t l = nearest.at_point(p);
+  return is_compartment(l) ? l : static_cast<int16_t>(kMyocardium);
+}
+
+/// Tetrahedron labels from the nearest compartment; boundary tags by which isosurface a face
+/// lies on (g = 0: endocardium of its compartment; g = iso: epicardium).
+void label_mesh(TetMesh& m, const DistanceVolume& d, bool wall) {
+  const Field g = grid_field(d.g);
+  parallel_for(static_cast<long>(m.tets.size()), 1 << 14, [&](long b, long e) {
+    for (long t = b; t < e; ++t) {
+      Vec3 c{};
+      for (int32_t v : m.tets[static_cast<size_t>(t)]) c += m.vertices[static_cast<size_t>(v)];
+      m.tet_labels[static_cast<size_t>(t)] = compartment_or_muscle(d.nearest, c / 4.0);
+    }
+  });
+  parallel_for(static_cast<long>(m.boundary.size()), 1 << 14, [&](long b, long e) {
+    for (long f = b; f < e; ++f) {
+      Vec3 c{};
+      for (int32_t v : m.boundary[static_cast<size_t>(f)]) c += m.vertices[static_cast<size_t>(v)];
+      c = c / 3.0;
+      const int16_t l = d.nearest.at_point(c);
+      const bool outer = wall && g.f(c) > 0.5 * d.iso;
+      m.boundary_tags[static_cast<size_t>(f)] =
+          outer ? kEpicardiumTag : static_cast<int16_t>(kEndocardiumTag + (is_compartment(l) ? l : 0));
+    }
+  });
+}
+
+/// A tetrahedral mesh in every export format (.vtu, .msh, .mesh, .elem + .pts), the formats
+/// written concurrently (independent files, each written whole then renamed).
+void write_tet_mesh_formats(const TetMesh& m, const std::filesystem::path& stem) {
+  parallel_for(static_cast<long>(files::kTetMeshExtensions.size()), 1, [&](long b, long e) {
+    for (long i = b; i < e; ++i) write_tet_mesh(m, stem.string() + files::kTetMeshExtensions[static_cast<size_t>(i)]);
+  });
+}
+
+/// Labels of the combined mesh (mesh_io.h): muscle tetrahedra as in the wall mesh, blood ones
+/// kBloodLabelOffset + compartment; outer faces tagged as in the wall mesh, and the interface
+/// (endocardium) appended to the boundary, tagged by compartment. Returns its quality summary.
+nlohmann::json label_combined(TetMesh& m, const DistanceVolume& d) {
+  nlohmann::json j = tet_quality_json(m);
+  const SurfaceCheck c = check_surface(boundary_surface(m));  // the outer boundary alone
+  std::vector<char> blood(m.tets.size());
+  for (size_t t = 0; t < m.tets.size(); ++t) blood[t] = m.tet_labels[t] == 0;
+  label_mesh(m, d, true);
+  for (size_t t = 0; t < m.tets.size(); ++t)
+    if (blood[t])
+      m.tet_labels[t] = static_cast<int16_t>(kBloodLabelOffset + (is_compartment(m.tet_labels[t]) ? m.tet_labels[t] : 0));
+  nlohmann::json vol = nlohmann::json::object();
+  for (const auto& [l, v] : tet_volume_per_label(m)) vol[std::to_string(l)] = v / 1000.0;
+  for (const auto& f : m.interface) {
+    const Vec3 ctr = (m.vertices[static_cast<size_t>(f[0])] + m.vertices[static_cast<size_t>(f[1])] +
+                      m.vertices[static_cast<size_t>(f[2])]) /
+                     3.0;
+    const int16_t l = d.nearest.at_point(ctr);
+    m.boundary.push_back(f);
+    m.boundary_tags.push_back(static_cast<int16_t>(kEndocardiumTag + (is_compartment(l) ? l : 0)));
+  }
+  j["volume_ml_per_label"] = vol;
+  j["interface_faces"] = m.interface.size();
+  j["outer_boundary_closed_manifold"] = c.watertight() && c.oriented();
+  j["outer_boundary_open_edges"] = c.boundary_edges;
+  j["outer_boundary_nonmanifold_edges"] = c.nonmanifold_edges;
+  return j;
+}
+
+/// Meshes this run does not make must not survive from an earlier run into the same folder.
+void remove_unmade_meshes(const MeshStageParams& p, const std::filesystem::path& out) {
+  std::error_code ec;
+  for (const auto& [made, stem] : {std::pair{p.blood_mesh, files::kBloodStem}, std::pair{p.combined_mesh, files::kHeartStem}})
+    if (!made)
+      for (const char* ext : files::kTetMeshFiles) std::filesystem::remove(out / (std::string(stem) + ext), ec);
+}
+
+void run_mesh(Model& m, StageContext& c) {
+  const MeshStageParams& p = c.recipe.mesh;
+  const StuffParams sp = p.stuff();
+  const DistanceVolume& dv = m.distance;
+  m.wall = stuff(interval_field(grid_field(dv.g), 0.0, dv.iso), sp);
+  label_mesh(m.wall, dv, true);
+  // The wall's files and quality are written while the blood is stuffed (largely serial
+  // formatting and I/O beside a parallel stage; independent files, each written whole).
+  TetMesh blood;
+  nlohmann::json wall_quality;
+  parallel_invoke(
+      [&] {
+        write_tet_mesh_formats(m.wall, c.file(files::kWallStem));
+        const SurfaceMesh wall_boundary = boundary_surface(m.wall);
+        write_surface(wall_boundary, c.file(files::kWallBoundaryVtp));
+        write_surface(wall_boundary, c.file(files::kWallBoundaryStl));
+        wall_quality = quality_json(m.wall, interval_volume_per_label(dv, 0.0, dv.iso));
+      },
+      [&] {
+        if (!p.blood_mesh) return;
+        blood = stuff(grid_field(dv.g), sp);
+        label_mesh(blood, dv, false);
+      });
+  c.summary["mesh"]["wall"] = wall_quality;
+  if (p.blood_mesh) {
+    nlohmann::json blood_quality;
+    parallel_invoke([&] { write_tet_mesh_formats(blood, c.file(files::kBloodStem)); },
+                    [&] {
+                      blood_quality =
+                          quality_json(blood, interval_volume_per_label(dv, -std::numeric_limits<double>::infinity(), 0.0));
+                    });
+    c.summary["mesh"]["blood"] = blood_quality;
+  }
+  remove_unmade_meshes(p, c.out);
+  if (p.combined_mesh) {
+    TetMesh heart = stuff_regions(grid_field(dv.g), 0.0, dv.iso, sp);
+    c.summary["mesh"]["combined"] = label_combined(heart, dv);
+    write_tet_mesh_formats(heart, c.file(files::kHeartStem));
+  }
+}
+
+}  // namespace
+
+StageDef mesh_stage() {
+  StageDef s;
+  s.name = "mesh";
+  s.sections = {"mesh"};
+  s.run = run_mesh;
+  s.load = [](Model& m, StageContext& c) { m.wall = read_vtu(c.file(files::kWallVtu)); };
+  s.kept = {files::kWallVtu};
+  return s;
+}
+
+}  // namespace heartmesh::pipeline

@@ -1,0 +1,46 @@
+// Stage "surface": the CT smoothed by half a voxel, the blood-pool isovalue, marching cubes.
+#include <algorithm>
+
+#include "heartmesh/preprocess.h"
+#include "heartmesh/surface.h"
+#include "pipeline/files.h"
+#include "pipeline/stage.h"
+
+namespace heartmesh::pipeline {
+
+namespace {
+
+void run_surface(Model& m, StageContext& c) {
+  SurfaceParams& p = c.recipe.surface;
+  const Grid& grid = c.input.grid;
+  const double max_spacing = std::max({grid.spacing.x, grid.spacing.y, grid.spacing.z});
+  if (p.smooth_mm < 0) p.smooth_mm = 0.5 * max_spacing;  // half a voxel: noise down, anatomy kept
+  m.ct = p.smooth_mm > 0 ? gaussian_smooth(c.input, p.smooth_mm) : c.input;
+  if (!p.isovalue) {
+    const IsovalueChoice choice = auto_isovalue(m.ct);
+    p.isovalue = choice.isovalue;
+    c.summary["isovalue"] = {
+        {"value", choice.isovalue}, {"tissue_peak", choice.tissue_mode}, {"blood_peak", choice.blood_mode}};
+  } else {
+    c.summary["isovalue"] = {{"value", *p.isovalue}};
+  }
+  m.initial = extract_surface(m.ct, *p.isovalue);
+  write_surface(m.initial, c.file(files::kInitialSurface));
+  c.summary["surface"] = {{"vertices", m.initial.vertices.size()}, {"triangles", m.initial.triangles.size()}};
+}
+
+}  // namespace
+
+StageDef surface_stage() {
+  StageDef s;
+  s.name = "surface";
+  s.sections = {"isovalue", "surface"};
+  s.run = run_surface;
+  // The report shows the initial surface; the flow needs the smoothed CT's exact surface, so a run
+  // that starts later reads this file for the picture only.
+  s.load = [](Model& m, StageContext& c) { m.initial = read_surface(c.file(files::kInitialSurface)); };
+  s.kept = {files::kInitialSurface};
+  return s;
+}
+
+}  // namespace heartmesh::pipeline
