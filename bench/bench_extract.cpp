@@ -2,8 +2,8 @@
 // cubes against VTK's vtkFlyingEdges3D on the same volume and isovalue, in the same run.
 // Run: scripts/bench.sh extract   (prints Google Benchmark's table, then the ratio)
 #include <benchmark/benchmark.h>
-#include <vtkFlyingEdges3D.h>
 #include <vtkFloatArray.h>
+#include <vtkFlyingEdges3D.h>
 #include <vtkImageData.h>
 #include <vtkPointData.h>
 #include <vtkPolyData.h>
@@ -100,16 +100,20 @@ int main(int argc, char** argv) {
   };
   size_t ours_tris = 0, vtk_tris = 0;
   const double ours = best_of([] { return extract_surface(fixture().ct, fixture().iso).triangles.size(); }, ours_tris);
-  const double theirs = best_of([] {
-    auto fe = vtkSmartPointer<vtkFlyingEdges3D>::New();
-    fe->SetInputData(fixture().image);
-    fe->SetValue(0, fixture().iso);
-    fe->ComputeNormalsOn();
-    fe->Update();
-    return static_cast<size_t>(fe->GetOutput()->GetNumberOfPolys());
-  }, vtk_tris);
-  std::printf("\nextract: heartmesh %.3f s, %zu triangles | VTK flying edges %.3f s, %zu triangles | time ratio ours/VTK %.2f\n",
-              ours, ours_tris, theirs, vtk_tris, ours / theirs);
+  const double theirs = best_of(
+      [] {
+        auto fe = vtkSmartPointer<vtkFlyingEdges3D>::New();
+        fe->SetInputData(fixture().image);
+        fe->SetValue(0, fixture().iso);
+        fe->ComputeNormalsOn();
+        fe->Update();
+        return static_cast<size_t>(fe->GetOutput()->GetNumberOfPolys());
+      },
+      vtk_tris);
+  std::printf(
+      "\nextract: heartmesh %.3f s, %zu triangles | VTK flying edges %.3f s, %zu triangles | time ratio ours/VTK "
+      "%.2f\n",
+      ours, ours_tris, theirs, vtk_tris, ours / theirs);
   benchmark::Shutdown();
   return 0;
 }

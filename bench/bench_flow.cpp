@@ -1,7 +1,6 @@
 // Flow complex and curation timings: the seed-sized phantom (512 x 512 x 368) surface (whole, and
-// the components the pipeline triangulates), and a 351K-sample surface (the seed's size). Reports seconds for Delaunay, for flow + stable
-// manifolds, for one re-clustering, and the process's peak memory.
-// Run: scripts/bench.sh flow
+// the components the pipeline triangulates), and a 351K-sample surface (the seed's size). Reports seconds for Delaunay,
+// for flow + stable manifolds, for one re-clustering, and the process's peak memory. Run: scripts/bench.sh flow
 #include <algorithm>
 #include <chrono>
 #include <cstdio>
@@ -17,7 +16,6 @@
 using namespace heartmesh;
 
 namespace {
-
 
 /// Builds the flow complex `repeats` times (the median run's figures are printed: timings on a
 /// shared virtual machine vary by 10-20 % from run to run), then times re-clustering.
@@ -48,8 +46,10 @@ void run(const char* name, const SurfaceMesh& s, int repeats = 1) {
 }  // namespace
 
 int main() {
-  std::printf("threads %d (seed, 2008, 4 x 2.4 GHz: Delaunay 80 s, tagging + manifolds 15 s, merge < 2 s)\n", thread_count());
-  if (const char* f = std::getenv("HEARTMESH_BENCH_SURFACE")) {  // a surface with normals (e.g. OUT/initial_surface.ply)
+  std::printf("threads %d (seed, 2008, 4 x 2.4 GHz: Delaunay 80 s, tagging + manifolds 15 s, merge < 2 s)\n",
+              thread_count());
+  if (const char* f =
+          std::getenv("HEARTMESH_BENCH_SURFACE")) {  // a surface with normals (e.g. OUT/initial_surface.ply)
     SurfaceMesh s = read_surface(f);
     if (s.normals.size() != s.vertices.size()) s.normals = vertex_normals(s);
     run(f, s);

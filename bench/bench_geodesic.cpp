@@ -20,9 +20,12 @@ using K = CGAL::Exact_predicates_inexact_constructions_kernel;
 using Mesh = CGAL::Surface_mesh<K::Point_3>;
 
 int main(int argc, char** argv) {
-  const std::filesystem::path path = argc > 1 ? argv[1] : std::filesystem::temp_directory_path() / "heartmesh-bench-offset" / "inner_wall.ply";
+  const std::filesystem::path path =
+      argc > 1 ? argv[1] : std::filesystem::temp_directory_path() / "heartmesh-bench-offset" / "inner_wall.ply";
   const SurfaceMesh s = read_surface(path);
-  const auto secs = [](auto t0) { return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count(); };
+  const auto secs = [](auto t0) {
+    return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  };
   auto t0 = std::chrono::steady_clock::now();
   const std::vector<double> band = interface_geodesic_distance(s, 7.5);  // 1.5 x the default 5 mm band
   const double t_band = secs(t0);
@@ -51,14 +54,17 @@ int main(int argc, char** argv) {
   double sum = 0;
   long n = 0;
   for (const auto v : m.vertices())
-    if (v.idx() < band.size() && band[v.idx()] <= 5.0) {  // vertices the bands blend (orient may append split copies: skipped)
+    if (v.idx() < band.size() &&
+        band[v.idx()] <= 5.0) {  // vertices the bands blend (orient may append split copies: skipped)
       sum += std::abs(band[v.idx()] - get(heat, v));
       ++n;
     }
-  std::printf("geodesic: wall %zu vertices, %zu triangles (%zu vertices after orienting for CGAL)\n", s.vertices.size(), s.triangles.size(),
-              m.number_of_vertices());
+  std::printf("geodesic: wall %zu vertices, %zu triangles (%zu vertices after orienting for CGAL)\n", s.vertices.size(),
+              s.triangles.size(), m.number_of_vertices());
   std::printf("geodesic: fast marching to 7.5 mm %.3f s, to the whole wall %.3f s\n", t_band, t_all);
-  std::printf("geodesic: CGAL heat method: convert %.2f s, precompute %.2f s, estimate %.2f s\n", t_convert, t_pre, t_est);
-  std::printf("geodesic: mean |fast marching - heat method| over %ld vertices within 5 mm of an interface: %.3f mm\n", n, sum / std::max(1L, n));
+  std::printf("geodesic: CGAL heat method: convert %.2f s, precompute %.2f s, estimate %.2f s\n", t_convert, t_pre,
+              t_est);
+  std::printf("geodesic: mean |fast marching - heat method| over %ld vertices within 5 mm of an interface: %.3f mm\n",
+              n, sum / std::max(1L, n));
   return 0;
 }

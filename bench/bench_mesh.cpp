@@ -2,8 +2,8 @@
 // same domain (the interval volume 0 <= g <= iso of a distance volume), in the same run:
 // seconds, tetrahedra, tetrahedra per second, worst dihedral angles; and uniform against graded
 // lattices on the wall and on the blood volume.
-// Run: [NO_MESH3=1] [ONLY_BOTH=1 | ONLY_WALL=1] build/bench/bench_mesh [distance.nii.gz] [lattice_mm]   (default: the small phantom's
-// wall, computed first; bench/pipeline.sh leaves seed-sized volumes in /tmp/heartmesh-bench)
+// Run: [NO_MESH3=1] [ONLY_BOTH=1 | ONLY_WALL=1] build/bench/bench_mesh [distance.nii.gz] [lattice_mm]   (default: the
+// small phantom's wall, computed first; bench/pipeline.sh leaves seed-sized volumes in /tmp/heartmesh-bench)
 #include <CGAL/Exact_predicates_inexact_constructions_kernel.h>
 #include <CGAL/Labeled_mesh_domain_3.h>
 #include <CGAL/Mesh_complex_3_in_triangulation_3.h>
@@ -41,7 +41,9 @@ int main(int argc, char** argv) {
   const Volume g = read_volume(dist);
   const double iso = 1.0;
   const Field wall = interval_field(grid_field(g), 0.0, iso);
-  const auto seconds_since = [](auto t0) { return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count(); };
+  const auto seconds_since = [](auto t0) {
+    return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  };
 
   // Uniform and graded lattices, on the wall and on the blood volume {g <= 0}.
   double t_ours = 0;
@@ -57,9 +59,10 @@ int main(int argc, char** argv) {
       const double secs = seconds_since(t);
       if (!blood && !graded) t_ours = secs;
       const TetQuality q = tet_quality(m);
-      std::printf("stuffing %-5s %-7s %8.2f s  %9zu tets  %9.0f tets/s  dihedral [%6.2f, %6.2f]  volume %.1f mL\n", blood ? "blood" : "wall",
-                  graded ? "graded" : "uniform", secs, m.tets.size(), static_cast<double>(m.tets.size()) / secs, q.min_dihedral_deg,
-                  q.max_dihedral_deg, q.volume_mm3 / 1000);
+      std::printf("stuffing %-5s %-7s %8.2f s  %9zu tets  %9.0f tets/s  dihedral [%6.2f, %6.2f]  volume %.1f mL\n",
+                  blood ? "blood" : "wall", graded ? "graded" : "uniform", secs, m.tets.size(),
+                  static_cast<double>(m.tets.size()) / secs, q.min_dihedral_deg, q.max_dihedral_deg,
+                  q.volume_mm3 / 1000);
     }
 
   // Both in one conforming mesh: each part's angles and the time against the two meshes above.
@@ -75,20 +78,25 @@ int main(int argc, char** argv) {
     for (size_t i = 0; i < m.tets.size(); ++i) part[m.tet_labels[i]].tets.push_back(m.tets[i]);
     for (int r = 0; r < 2; ++r) part[r].vertices = m.vertices;
     const TetQuality qb = tet_quality(part[0]), qw = tet_quality(part[1]);
-    std::printf("stuffing both  %-7s %8.2f s  %9zu tets  blood [%6.2f, %6.2f] %.1f mL  wall [%6.2f, %6.2f] %.1f mL  %zu interface faces\n",
-                graded ? "graded" : "uniform", secs, m.tets.size(), qb.min_dihedral_deg, qb.max_dihedral_deg, qb.volume_mm3 / 1000,
-                qw.min_dihedral_deg, qw.max_dihedral_deg, qw.volume_mm3 / 1000, m.interface.size());
+    std::printf(
+        "stuffing both  %-7s %8.2f s  %9zu tets  blood [%6.2f, %6.2f] %.1f mL  wall [%6.2f, %6.2f] %.1f mL  %zu "
+        "interface faces\n",
+        graded ? "graded" : "uniform", secs, m.tets.size(), qb.min_dihedral_deg, qb.max_dihedral_deg,
+        qb.volume_mm3 / 1000, qw.min_dihedral_deg, qw.max_dihedral_deg, qw.volume_mm3 / 1000, m.interface.size());
   }
   if (std::getenv("NO_MESH3")) return 0;  // NO_MESH3=1: the stuffing rows only
   auto t0 = std::chrono::steady_clock::now();
   const Vec3 c = (wall.lo + wall.hi) * 0.5;
   const double r = 0.5 * norm(wall.hi - wall.lo) + 2 * h;
   const auto f = wall.f;
-  Domain domain = Domain::create_implicit_mesh_domain([f](const K::Point_3& p) { return f({p.x(), p.y(), p.z()}); },
-                                                      K::Sphere_3(K::Point_3(c.x, c.y, c.z), r * r),
-                                                      CGAL::parameters::relative_error_bound = 1e-6);
+  Domain domain = Domain::create_implicit_mesh_domain(
+      [f](const K::Point_3& p) {
+        return f({p.x(), p.y(), p.z()});
+      },
+      K::Sphere_3(K::Point_3(c.x, c.y, c.z), r * r), CGAL::parameters::relative_error_bound = 1e-6);
   namespace P = CGAL::parameters;
-  Criteria criteria(P::facet_angle = 25, P::facet_size = h, P::facet_distance = 0.2 * h, P::cell_radius_edge_ratio = 3, P::cell_size = h);
+  Criteria criteria(P::facet_angle = 25, P::facet_size = h, P::facet_distance = 0.2 * h, P::cell_radius_edge_ratio = 3,
+                    P::cell_size = h);
   const C3t3 c3t3 = CGAL::make_mesh_3<C3t3>(domain, criteria, P::no_perturb(), P::no_exude());
   const double t_cgal = seconds_since(t0);
   double lo = 180, hi = 0;

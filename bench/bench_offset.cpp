@@ -21,7 +21,8 @@ namespace {
 double point_triangle(const Vec3& p, const Vec3& a, const Vec3& b, const Vec3& c) {
   const Vec3 n = normalized(cross(b - a, c - a));
   const Vec3 q = p - n * dot(p - a, n);
-  if (dot(cross(b - a, q - a), n) >= 0 && dot(cross(c - b, q - b), n) >= 0 && dot(cross(a - c, q - c), n) >= 0) return std::abs(dot(p - a, n));
+  if (dot(cross(b - a, q - a), n) >= 0 && dot(cross(c - b, q - b), n) >= 0 && dot(cross(a - c, q - c), n) >= 0)
+    return std::abs(dot(p - a, n));
   const auto seg = [&](const Vec3& u, const Vec3& v) {
     const double t = std::clamp(dot(p - u, v - u) / norm2(v - u), 0.0, 1.0);
     return norm(p - (u + (v - u) * t));
@@ -56,15 +57,21 @@ void run(const SurfaceMesh& wall, const char* preset, int nsample) {
     const Vec3 x = g.to_physical({double(i), double(j), double(k)});
     double best = 1e300;
     for (const auto& t : wall.triangles)
-      best = std::min(best, point_triangle(x, wall.vertices[size_t(t[0])], wall.vertices[size_t(t[1])], wall.vertices[size_t(t[2])]));
+      best = std::min(best, point_triangle(x, wall.vertices[size_t(t[0])], wall.vertices[size_t(t[1])],
+                                           wall.vertices[size_t(t[2])]));
     err.push_back(std::abs(best - ours));
   }
   std::sort(err.begin(), err.end());
   const auto over = std::count_if(err.begin(), err.end(), [](double x) { return x > 1e-3; });
-  std::printf("offset %-10s grid %lld x %lld x %lld (%.3f mm), band limit %.1f mm: median of 5 %.2f s (min %.2f), peak memory %.0f MB\n", preset,
-              (long long)g.size[0], (long long)g.size[1], (long long)g.size[2], g.spacing.x, d.band_limit, secs[2], secs[0], peak_memory_mb());
-  std::printf("offset %-10s |error| vs brute force on %zu voxels with |g| <= 1.5 iso: median %.1e, 99th pct %.1e, worst %.1e mm; %ld over 1e-3 mm\n",
-              preset, err.size(), err[err.size() / 2], err[err.size() * 99 / 100], err.back(), static_cast<long>(over));
+  std::printf(
+      "offset %-10s grid %lld x %lld x %lld (%.3f mm), band limit %.1f mm: median of 5 %.2f s (min %.2f), peak memory "
+      "%.0f MB\n",
+      preset, (long long)g.size[0], (long long)g.size[1], (long long)g.size[2], g.spacing.x, d.band_limit, secs[2],
+      secs[0], peak_memory_mb());
+  std::printf(
+      "offset %-10s |error| vs brute force on %zu voxels with |g| <= 1.5 iso: median %.1e, 99th pct %.1e, worst %.1e "
+      "mm; %ld over 1e-3 mm\n",
+      preset, err.size(), err[err.size() / 2], err[err.size() * 99 / 100], err.back(), static_cast<long>(over));
 }
 }  // namespace
 
@@ -73,12 +80,14 @@ int main() {
   pp.size = phantom_size(std::getenv("HEARTMESH_BENCH_SIZE") ? std::getenv("HEARTMESH_BENCH_SIZE") : "seed");
   const auto dir = std::filesystem::temp_directory_path() / "heartmesh-bench-offset";
   if (!(std::getenv("HEARTMESH_BENCH_REUSE") && std::filesystem::exists(dir / "inner_wall.ply"))) {
-    std::printf("segmenting the %lld x %lld x %lld phantom...\n", (long long)pp.size[0], (long long)pp.size[1], (long long)pp.size[2]);
+    std::printf("segmenting the %lld x %lld x %lld phantom...\n", (long long)pp.size[0], (long long)pp.size[1],
+                (long long)pp.size[2]);
     run_pipeline(make_phantom(pp).ct, Recipe{}, dir, "segment");
   }
   const SurfaceMesh wall = read_surface(dir / "inner_wall.ply");
   const int nsample = std::getenv("HEARTMESH_BENCH_SAMPLES") ? std::atoi(std::getenv("HEARTMESH_BENCH_SAMPLES")) : 500;
-  std::printf("offset: %zu wall triangles, threads %d (seed: ~120 s for 257^3 with its parameters)\n", wall.triangles.size(), thread_count());
+  std::printf("offset: %zu wall triangles, threads %d (seed: ~120 s for 257^3 with its parameters)\n",
+              wall.triangles.size(), thread_count());
   run(wall, "seed", nsample);
   run(wall, "anatomical", nsample);
   return 0;

@@ -89,8 +89,8 @@ int main(int argc, char** argv) {
     sgp.isovalue = iso;
   }
   const Segmentation seg = segment(fc, cur, sgp);
-  std::printf("isovalue %.1f rho_clean %.2f rho_split %.2f kept %.1f mL left %.1f right %.1f\n", iso, cur.rho_clean, cur.rho_split,
-              cur.kept_ml, cur.left_ml, cur.right_ml);
+  std::printf("isovalue %.1f rho_clean %.2f rho_split %.2f kept %.1f mL left %.1f right %.1f\n", iso, cur.rho_clean,
+              cur.rho_split, cur.kept_ml, cur.left_ml, cur.right_ml);
   const size_t M = fc.maxima.size();
   std::vector<double> in_h(M), in_a(M), in_p(M);
   for (size_t t = 0; t < fc.tets.size(); ++t) {
@@ -109,14 +109,16 @@ int main(int argc, char** argv) {
   const segment_detail::WallProbes wp = segment_detail::probe_walls(fc, kept_atom, ct, iso);
   const auto fat_share = [&](size_t m) { return wp.outer[m] > 0 ? wp.fat[m] / wp.outer[m] : -1.0; };
   std::map<int32_t, int> shown;
-  std::printf("%5s %6s %7s %22s %4s %3s %5s %5s %5s\n", "atom", "h", "mL", "centroid", "part", "lab", "heart", "aorta", "pa");
+  std::printf("%5s %6s %7s %22s %4s %3s %5s %5s %5s\n", "atom", "h", "mL", "centroid", "part", "lab", "heart", "aorta",
+              "pa");
   for (size_t m = 0; m < M; ++m) {
     const auto& x = fc.maxima[m];
     if (!cur.part[m] || x.volume < min_ml * 1000) continue;
     shown[static_cast<int32_t>(m)] = 1;
-    std::printf("%5zu %6.2f %7.2f (%6.1f %6.1f %6.1f) %4d %3s %5.2f %5.2f %5.2f\n", m, x.h, x.volume / 1000, x.centroid.x, x.centroid.y,
-                x.centroid.z, cur.part[m], seg.label_of_maximum[m] ? std::string(label_name(seg.label_of_maximum[m])).c_str() : "-", in_h[m] / x.volume,
-                in_a[m] / x.volume, in_p[m] / x.volume);
+    std::printf("%5zu %6.2f %7.2f (%6.1f %6.1f %6.1f) %4d %3s %5.2f %5.2f %5.2f\n", m, x.h, x.volume / 1000,
+                x.centroid.x, x.centroid.y, x.centroid.z, cur.part[m],
+                seg.label_of_maximum[m] ? std::string(label_name(seg.label_of_maximum[m])).c_str() : "-",
+                in_h[m] / x.volume, in_a[m] / x.volume, in_p[m] / x.volume);
   }
   std::printf("saddles between shown atoms (h >= 3 mm):\n");
   for (const auto& sd : fc.saddles)
@@ -129,7 +131,11 @@ int main(int argc, char** argv) {
     std::sscanf(ip, "%d %d", &src, &dst);
     std::vector<int32_t> parent(M);
     for (size_t m = 0; m < M; ++m) parent[m] = static_cast<int32_t>(m);
-    std::function<int32_t(int32_t)> find = [&](int32_t x) { return parent[static_cast<size_t>(x)] == x ? x : parent[static_cast<size_t>(x)] = find(parent[static_cast<size_t>(x)]); };
+    std::function<int32_t(int32_t)> find = [&](int32_t x) {
+      return parent[static_cast<size_t>(x)] == x
+                 ? x
+                 : parent[static_cast<size_t>(x)] = find(parent[static_cast<size_t>(x)]);
+    };
     std::vector<std::vector<std::pair<int32_t, double>>> tree(M);
     for (const auto& sd : fc.saddles) {  // sorted by h descending: Kruskal
       if (!cur.part[static_cast<size_t>(sd.a)] || !cur.part[static_cast<size_t>(sd.b)]) continue;
@@ -205,9 +211,12 @@ int main(int argc, char** argv) {
     };
     for (int32_t x = dst; x >= 0; x = prev[static_cast<size_t>(x)]) {
       const auto& mx = fc.maxima[static_cast<size_t>(x)];
-      std::printf("  path %5d h %5.2f %6.2f mL (%6.1f %6.1f %6.1f) lab %d heart %.2f aorta %.2f pa %.2f  <- width %.2f\n", x, mx.h, mx.volume / 1000,
-                  mx.centroid.x, mx.centroid.y, mx.centroid.z, seg.label_of_maximum[static_cast<size_t>(x)], in_h[static_cast<size_t>(x)] / mx.volume,
-                  in_a[static_cast<size_t>(x)] / mx.volume, in_p[static_cast<size_t>(x)] / mx.volume, w[static_cast<size_t>(x)]);
+      std::printf(
+          "  path %5d h %5.2f %6.2f mL (%6.1f %6.1f %6.1f) lab %d heart %.2f aorta %.2f pa %.2f  <- width %.2f\n", x,
+          mx.h, mx.volume / 1000, mx.centroid.x, mx.centroid.y, mx.centroid.z,
+          seg.label_of_maximum[static_cast<size_t>(x)], in_h[static_cast<size_t>(x)] / mx.volume,
+          in_a[static_cast<size_t>(x)] / mx.volume, in_p[static_cast<size_t>(x)] / mx.volume,
+          w[static_cast<size_t>(x)]);
       std::printf("        wall fat %.2f of %.0f mm2\n", fat_share(static_cast<size_t>(x)),
                   wp.outer[static_cast<size_t>(x)]);
       if (!shell[static_cast<size_t>(x)][0].empty()) std::printf("        shell%s\n", shell_text(x).c_str());
@@ -304,14 +313,16 @@ int main(int argc, char** argv) {
     in_pa_l[l] += in_p[m];
   }
   for (int l = kLV; l <= kPA; ++l)
-    std::printf("%s %.1f mL: heart %.2f aorta %.2f pa %.2f\n", std::string(label_name(l)).c_str(), vol_l[l] / 1000, in_heart_l[l] / std::max(vol_l[l], 1e-9),
-                in_ao_l[l] / std::max(vol_l[l], 1e-9), in_pa_l[l] / std::max(vol_l[l], 1e-9));
+    std::printf("%s %.1f mL: heart %.2f aorta %.2f pa %.2f\n", std::string(label_name(l)).c_str(), vol_l[l] / 1000,
+                in_heart_l[l] / std::max(vol_l[l], 1e-9), in_ao_l[l] / std::max(vol_l[l], 1e-9),
+                in_pa_l[l] / std::max(vol_l[l], 1e-9));
   {
     const LabelMap lab = rasterize_tets(fc, in.grid, seg.label_of_tet(fc));
     const std::vector<double> dh = test::distance_to_mask(heart);
     const double dao = test::dice_on_reference_grid(lab, kAO, aorta, test::within_of(aorta.grid, heart, dh, 60.0));
     const double dpa = test::dice_on_reference_grid(lab, kPA, pa, test::within_of(pa.grid, heart, dh, 60.0));
-    std::printf("Dice AO %.3f PA %.3f (within 60 mm of the heart); chambers inside ref_heart %.1f %%\n", dao, dpa, 100.0 * test::share_inside(lab, kLV, kRA, heart));
+    std::printf("Dice AO %.3f PA %.3f (within 60 mm of the heart); chambers inside ref_heart %.1f %%\n", dao, dpa,
+                100.0 * test::share_inside(lab, kLV, kRA, heart));
   }
   for (const std::string& w : seg.warnings) std::printf("warning: %s\n", w.c_str());
   return 0;

@@ -6,9 +6,9 @@
 #include <cstdio>
 #include <string>
 
+#include "../tests/reference_metrics.h"
 #include "heartmesh/labels.h"
 #include "heartmesh/volume.h"
-#include "../tests/reference_metrics.h"
 
 using namespace heartmesh;
 
@@ -24,13 +24,16 @@ int main(int argc, char** argv) {
   const auto hu_at = [&](const Vec3& p) {
     const Vec3 q = ct.grid.to_index(p);
     const int64_t i = std::lround(q.x), j = std::lround(q.y), k = std::lround(q.z);
-    if (i < 0 || j < 0 || k < 0 || i >= ct.grid.size[0] || j >= ct.grid.size[1] || k >= ct.grid.size[2]) return -1000.0f;
+    if (i < 0 || j < 0 || k < 0 || i >= ct.grid.size[0] || j >= ct.grid.size[1] || k >= ct.grid.size[2])
+      return -1000.0f;
     return ct.at(i, j, k);
   };
-  for (const auto& [name, ref, want] : {std::tuple{"aorta", &aorta, int16_t(kAO)}, std::tuple{"pulmonary artery", &pa, int16_t(kPA)}}) {
+  for (const auto& [name, ref, want] :
+       {std::tuple{"aorta", &aorta, int16_t(kAO)}, std::tuple{"pulmonary artery", &pa, int16_t(kPA)}}) {
     const Grid& g = ref->grid;
     const std::vector<char> near = test::within_of(g, heart, dh, 60.0);
-    int64_t by_label[8] = {}, by_label_dark[8] = {}, ours = 0, ours_in = 0, ours_heart = 0, ours_other = 0, ours_none = 0;
+    int64_t by_label[8] = {}, by_label_dark[8] = {}, ours = 0, ours_in = 0, ours_heart = 0, ours_other = 0,
+            ours_none = 0;
     for (int64_t k = 0; k < g.size[2]; ++k)
       for (int64_t j = 0; j < g.size[1]; ++j)
         for (int64_t i = 0; i < g.size[0]; ++i) {
@@ -45,19 +48,28 @@ int main(int argc, char** argv) {
           }
           if (l == want) {
             ++ours;
-            if (ref->data[idx]) ++ours_in;
-            else if (test::sample_nearest(heart, p)) ++ours_heart;
-            else if (test::sample_nearest(ref == &aorta ? pa : aorta, p)) ++ours_other;
-            else ++ours_none;
+            if (ref->data[idx])
+              ++ours_in;
+            else if (test::sample_nearest(heart, p))
+              ++ours_heart;
+            else if (test::sample_nearest(ref == &aorta ? pa : aorta, p))
+              ++ours_other;
+            else
+              ++ours_none;
           }
         }
     std::printf("%s reference (within 60 mm of the heart), by our label (of which < 250 HU):\n ", name);
-    for (int l = 0; l <= kPA; ++l) std::printf(" %s %lld (%lld)", l ? std::string(label_name(l)).c_str() : "none", (long long)by_label[l], (long long)by_label_dark[l]);
-    std::printf("\n  our %s: %lld voxels: in the reference %lld, in ref_heart %lld, in the other vessel %lld, in none %lld\n",
-                std::string(label_name(want)).c_str(), (long long)ours, (long long)ours_in, (long long)ours_heart, (long long)ours_other, (long long)ours_none);
+    for (int l = 0; l <= kPA; ++l)
+      std::printf(" %s %lld (%lld)", l ? std::string(label_name(l)).c_str() : "none", (long long)by_label[l],
+                  (long long)by_label_dark[l]);
+    std::printf(
+        "\n  our %s: %lld voxels: in the reference %lld, in ref_heart %lld, in the other vessel %lld, in none %lld\n",
+        std::string(label_name(want)).c_str(), (long long)ours, (long long)ours_in, (long long)ours_heart,
+        (long long)ours_other, (long long)ours_none);
   }
   const Grid& g = lab.grid;
-  if (const char* out = std::getenv("CONFUSION_OUT")) {  // on the CT grid: 1 our PA in ref PA, 2 our PA outside, 3 ref PA not ours; 4-6 the same for AO
+  if (const char* out = std::getenv("CONFUSION_OUT")) {  // on the CT grid: 1 our PA in ref PA, 2 our PA outside, 3 ref
+                                                         // PA not ours; 4-6 the same for AO
     LabelMap d(g);
     for (int64_t k = 0; k < g.size[2]; ++k)
       for (int64_t j = 0; j < g.size[1]; ++j)
@@ -66,10 +78,14 @@ int main(int argc, char** argv) {
           const int16_t l = lab.at(i, j, k);
           const bool rp = test::sample_nearest(pa, p) != 0, ra = test::sample_nearest(aorta, p) != 0;
           int16_t v = 0;
-          if (l == kPA) v = rp ? 1 : 2;
-          else if (rp) v = 3;
-          if (l == kAO) v = ra ? 4 : 5;
-          else if (ra && v == 0) v = 6;
+          if (l == kPA)
+            v = rp ? 1 : 2;
+          else if (rp)
+            v = 3;
+          if (l == kAO)
+            v = ra ? 4 : 5;
+          else if (ra && v == 0)
+            v = 6;
           d.at(i, j, k) = v;
         }
     write_label_map(d, out);
@@ -87,6 +103,7 @@ int main(int argc, char** argv) {
           out_ao += test::sample_nearest(aorta, p) != 0;
           out_pa += test::sample_nearest(pa, p) != 0;
         }
-    std::printf("%s: %lld voxels, %lld outside ref_heart (in aorta %lld, in pa %lld)\n", std::string(label_name(l)).c_str(), (long long)n, (long long)out, (long long)out_ao, (long long)out_pa);
+    std::printf("%s: %lld voxels, %lld outside ref_heart (in aorta %lld, in pa %lld)\n",
+                std::string(label_name(l)).c_str(), (long long)n, (long long)out, (long long)out_ao, (long long)out_pa);
   }
 }

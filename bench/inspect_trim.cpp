@@ -15,6 +15,7 @@
 #include <queue>
 #include <string>
 
+#include "../tests/reference_metrics.h"
 #include "heartmesh/curate.h"
 #include "heartmesh/flow.h"
 #include "heartmesh/labels.h"
@@ -22,7 +23,6 @@
 #include "heartmesh/segment.h"
 #include "heartmesh/surface.h"
 #include "heartmesh/volume.h"
-#include "../tests/reference_metrics.h"
 
 using namespace heartmesh;
 
@@ -181,10 +181,14 @@ int main(int argc, char** argv) {
       inside += L.data[i] > 0 && to_ref[i] <= 3.0 + 1e-9;
     }
     const double coverage = test::bright_coverage(in, L, heart, 200);
-    std::printf("r %.1f: removed %.1f mL, kept %.1f mL, inside %.1f %%, coverage %.1f %%, AO %.3f PA %.3f chambers-in-heart %.1f %%\n", r, removed / 1000,
-                double(n) * g.voxel_volume() / 1000, 100.0 * double(inside) / double(n), 100.0 * coverage,
-                test::dice_on_reference_grid(L, kAO, aorta, w_ao), test::dice_on_reference_grid(L, kPA, pa, w_pa), 100.0 * test::share_inside(L, kLV, kRA, heart));
-    for (int l = kLV; l <= kPA; ++l) std::printf("   %s in heart %.3f", std::string(label_name(l)).c_str(), test::share_inside(L, l, l, heart));
+    std::printf(
+        "r %.1f: removed %.1f mL, kept %.1f mL, inside %.1f %%, coverage %.1f %%, AO %.3f PA %.3f chambers-in-heart "
+        "%.1f %%\n",
+        r, removed / 1000, double(n) * g.voxel_volume() / 1000, 100.0 * double(inside) / double(n), 100.0 * coverage,
+        test::dice_on_reference_grid(L, kAO, aorta, w_ao), test::dice_on_reference_grid(L, kPA, pa, w_pa),
+        100.0 * test::share_inside(L, kLV, kRA, heart));
+    for (int l = kLV; l <= kPA; ++l)
+      std::printf("   %s in heart %.3f", std::string(label_name(l)).c_str(), test::share_inside(L, l, l, heart));
     std::printf("\n");
     if (const char* dir = std::getenv("TRIM_OUT")) {
       write_label_map(L, std::string(dir) + "/trim_" + argv[a] + ".nii.gz");

@@ -13,6 +13,7 @@ packages=(
   libgtest-dev libgmock-dev libbenchmark-dev # tests and benchmarks
   libvtk9-dev                                # bench only: VTK flying edges for comparison
   gmsh python3-gmsh python3-vtk9 python3-numpy  # real readers that check our exports in tests
+  clang-format clang-tidy                    # the house style, checked by scripts/lint.sh
 )
 
 missing=()

@@ -3,8 +3,8 @@
 
 #include <fstream>
 
-#include "helpers.h"
 #include "heartmesh/volume.h"
+#include "helpers.h"
 
 using namespace heartmesh;
 using namespace heartmesh::test;
@@ -85,7 +85,8 @@ TEST_F(ExtractBadInput, IsovalueBelowTheDataRange) {
 
 TEST(Cli, PhantomThenExtractWritesEveryFormat) {
   TempDir dir;
-  auto r = run_cli("phantom --size tiny -o " + (dir / "ct.nii.gz").string() + " --labels " + (dir / "truth.nii.gz").string());
+  auto r = run_cli("phantom --size tiny -o " + (dir / "ct.nii.gz").string() + " --labels " +
+                   (dir / "truth.nii.gz").string());
   ASSERT_EQ(r.exit_code, 0) << r.output;
   for (const char* ext : {".ply", ".off", ".stl", ".obj", ".vtp"}) {
     r = run_cli("extract " + (dir / "ct.nii.gz").string() + " -o " + (dir / (std::string("s") + ext)).string());

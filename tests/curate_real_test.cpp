@@ -1,13 +1,12 @@
 // Curation on the real CT angiogram, judged against TotalSegmentator's reference masks.
 #include <gtest/gtest.h>
 
-#include "helpers.h"
 #include "heartmesh/pipeline.h"
+#include "helpers.h"
 #include "reference_metrics.h"
 
 using namespace heartmesh;
 using namespace heartmesh::test;
-
 
 TEST(CurateRealCt, DiscardsClutterAndKeepsTheHeartBloodPool) {
   HEARTMESH_REQUIRE_DATA(ct_path, "cta-chest/ct.nii.gz");

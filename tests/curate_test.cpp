@@ -4,12 +4,12 @@
 
 #include <nlohmann/json.hpp>
 
-#include "helpers.h"
 #include "heartmesh/curate.h"
+#include "heartmesh/error.h"
 #include "heartmesh/phantom.h"
 #include "heartmesh/pipeline.h"
-#include "heartmesh/error.h"
 #include "heartmesh/preprocess.h"
+#include "helpers.h"
 
 using namespace heartmesh;
 using namespace heartmesh::test;
@@ -92,7 +92,9 @@ TEST(RasterizeTets, MatchesBruteForcePointLocationIncludingCentresOnFaces) {
   g.size = {11, 11, 11};
   g.origin = {-1, -1, -1};
   const LabelMap got = rasterize_tets(fc, g, value);
-  auto orient = [](const Vec3& a, const Vec3& b, const Vec3& c, const Vec3& d) { return dot(b - a, cross(c - a, d - a)); };
+  auto orient = [](const Vec3& a, const Vec3& b, const Vec3& c, const Vec3& d) {
+    return dot(b - a, cross(c - a, d - a));
+  };
   int64_t on_faces = 0, labelled = 0;
   for (int64_t k = 0; k < 11; ++k)
     for (int64_t j = 0; j < 11; ++j)
@@ -103,7 +105,8 @@ TEST(RasterizeTets, MatchesBruteForcePointLocationIncludingCentresOnFaces) {
         for (size_t t = 0; t < fc.tets.size(); ++t) {
           const auto& q = fc.tets[t];
           const Vec3 &a = fc.points[q[0]], &b = fc.points[q[1]], &c = fc.points[q[2]], &d = fc.points[q[3]];
-          if (orient(p, b, c, d) >= 0 && orient(a, p, c, d) >= 0 && orient(a, b, p, d) >= 0 && orient(a, b, c, p) >= 0) {
+          if (orient(p, b, c, d) >= 0 && orient(a, p, c, d) >= 0 && orient(a, b, p, d) >= 0 &&
+              orient(a, b, c, p) >= 0) {
             ++containing;
             if (value[t]) want = std::max(want, value[t]);
           }
@@ -140,10 +143,14 @@ TEST(SurfaceComponents, VolumesCavitiesAndBorderCutsAndTheChoiceOfWhatToTriangul
     int shell = -1, cavity = -1, small = -1, cut = -1;
     for (size_t k = 0; k < c.size(); ++k) {
       const double cx = 0.5 * (c[k].lo.x + c[k].hi.x), w = c[k].hi.x - c[k].lo.x;
-      if (std::abs(cx - 15) < 1 && w > 15) shell = int(k);
-      else if (std::abs(cx - 15) < 1) cavity = int(k);
-      else if (std::abs(cx - 40) < 1) small = int(k);
-      else cut = int(k);
+      if (std::abs(cx - 15) < 1 && w > 15)
+        shell = int(k);
+      else if (std::abs(cx - 15) < 1)
+        cavity = int(k);
+      else if (std::abs(cx - 40) < 1)
+        small = int(k);
+      else
+        cut = int(k);
     }
     ASSERT_TRUE(shell >= 0 && cavity >= 0 && small >= 0 && cut >= 0);
     EXPECT_NEAR(c[size_t(shell)].volume_mm3, 4.0 / 3 * kPi * 1000, 0.02 * 4.0 / 3 * kPi * 1000);
@@ -155,7 +162,7 @@ TEST(SurfaceComponents, VolumesCavitiesAndBorderCutsAndTheChoiceOfWhatToTriangul
     EXPECT_TRUE(chosen[size_t(shell)] && chosen[size_t(cavity)]);  // the cavity belongs to the shell's flow
     EXPECT_FALSE(chosen[size_t(small)] || chosen[size_t(cut)]);
     EXPECT_FALSE(widen_components(c, 4000, chosen));  // nothing else could hold a 4 mL cluster
-    EXPECT_TRUE(widen_components(c, 540, chosen));     // 524 mm³ * 1.05 >= 540: the small ball could
+    EXPECT_TRUE(widen_components(c, 540, chosen));    // 524 mm³ * 1.05 >= 540: the small ball could
     EXPECT_TRUE(chosen[size_t(small)] && chosen[size_t(cut)]);
   }
 }

@@ -6,13 +6,13 @@
 #include <unistd.h>
 
 #include <fstream>
-#include <sstream>
 #include <map>
+#include <sstream>
 
-#include "helpers.h"
 #include "heartmesh/mesh_io.h"
 #include "heartmesh/phantom.h"
 #include "heartmesh/report.h"
+#include "helpers.h"
 
 #include <nlohmann/json.hpp>
 
@@ -20,7 +20,6 @@ using namespace heartmesh;
 using namespace heartmesh::test;
 
 namespace {
-
 
 std::string slurp(const std::filesystem::path& p) {
   std::ifstream is(p);
@@ -66,7 +65,8 @@ class EndToEnd : public ::testing::Test {
       PhantomParams p;
       p.size = phantom_size("small");
       write_volume(make_phantom(p).ct, *dir_ / "ct.nii.gz");
-      result_ = new CliResult(run_cli("run " + (*dir_ / "ct.nii.gz").string() + " -o " + (*dir_ / "out").string() + " --lattice 2 --combined"));
+      result_ = new CliResult(run_cli("run " + (*dir_ / "ct.nii.gz").string() + " -o " + (*dir_ / "out").string() +
+                                      " --lattice 2 --combined"));
       std::ofstream(*dir_ / "result") << result_->exit_code << "\n" << result_->output;
       if (result_->exit_code == 0) std::ofstream(*dir_ / "key") << key;
     } else {
@@ -129,8 +129,8 @@ TEST_F(EndToEnd, WallAndBloodMeshesKeepTheAngleBoundsAndEveryTetIsLabelled) {
   std::ifstream(out("summary.json")) >> s;
   for (const char* mesh : {"wall", "blood"}) {
     const auto& q = s["mesh"][mesh];
-    std::printf("%s: %lld tets, dihedral [%.2f, %.2f]\n", mesh, (long long)q["tetrahedra"].get<int64_t>(), q["min_dihedral_deg"].get<double>(),
-                q["max_dihedral_deg"].get<double>());
+    std::printf("%s: %lld tets, dihedral [%.2f, %.2f]\n", mesh, (long long)q["tetrahedra"].get<int64_t>(),
+                q["min_dihedral_deg"].get<double>(), q["max_dihedral_deg"].get<double>());
     EXPECT_GE(q["min_dihedral_deg"].get<double>(), 10.7) << mesh;
     EXPECT_LE(q["max_dihedral_deg"].get<double>(), 164.8) << mesh;
     EXPECT_EQ(q["inverted"].get<int64_t>(), 0) << mesh;
@@ -140,7 +140,8 @@ TEST_F(EndToEnd, WallAndBloodMeshesKeepTheAngleBoundsAndEveryTetIsLabelled) {
     EXPECT_TRUE(q["boundary_closed_manifold"].get<bool>()) << mesh;
     // Per-label volumes: checked against the field (2 %) at the default 1 mm lattice in
     // OffsetPhantom/OffsetMmwhs; this 2 mm lattice is coarser than the 2 mm atrial walls.
-    std::printf("%s: largest per-label volume deviation from the field %.2f %%\n", mesh, 100 * q["max_label_volume_deviation"].get<double>());
+    std::printf("%s: largest per-label volume deviation from the field %.2f %%\n", mesh,
+                100 * q["max_label_volume_deviation"].get<double>());
     EXPECT_FALSE(q["volume_ml_per_label"].contains("background")) << mesh;
   }
 }
@@ -150,8 +151,9 @@ TEST_F(EndToEnd, CombinedMeshIsConformingLabelledAndReadByGmshAndVtk) {
   nlohmann::json s;
   std::ifstream(out("summary.json")) >> s;
   const auto& q = s["mesh"]["combined"];
-  std::printf("combined: %lld tets, dihedral [%.2f, %.2f], %lld interface faces\n", (long long)q["tetrahedra"].get<int64_t>(),
-              q["min_dihedral_deg"].get<double>(), q["max_dihedral_deg"].get<double>(), (long long)q["interface_faces"].get<int64_t>());
+  std::printf("combined: %lld tets, dihedral [%.2f, %.2f], %lld interface faces\n",
+              (long long)q["tetrahedra"].get<int64_t>(), q["min_dihedral_deg"].get<double>(),
+              q["max_dihedral_deg"].get<double>(), (long long)q["interface_faces"].get<int64_t>());
   EXPECT_GE(q["min_dihedral_deg"].get<double>(), 10.7);
   EXPECT_LE(q["max_dihedral_deg"].get<double>(), 164.8);
   EXPECT_EQ(q["inverted"].get<int64_t>() + q["degenerate"].get<int64_t>(), 0);
@@ -159,7 +161,8 @@ TEST_F(EndToEnd, CombinedMeshIsConformingLabelledAndReadByGmshAndVtk) {
   EXPECT_GT(q["interface_faces"].get<int64_t>(), 1000);
   // Its blood and wall volumes are those of the separate meshes (same lattice and surfaces).
   double blood = 0, wall = 0;
-  for (const auto& [l, v] : q["volume_ml_per_label"].items()) (std::stoi(l) >= kBloodLabelOffset ? blood : wall) += v.get<double>();
+  for (const auto& [l, v] : q["volume_ml_per_label"].items())
+    (std::stoi(l) >= kBloodLabelOffset ? blood : wall) += v.get<double>();
   EXPECT_NEAR(blood, s["mesh"]["blood"]["volume_ml"].get<double>(), 0.01 * blood);
   EXPECT_NEAR(wall, s["mesh"]["wall"]["volume_ml"].get<double>(), 0.02 * wall);
   auto msh = read_back("msh", out("heart.msh"));
@@ -175,13 +178,15 @@ TEST_F(EndToEnd, ReportReferencesEveryPicture) {
   ASSERT_EQ(result_->exit_code, 0) << result_->output;
   const std::string html = slurp(out("report.html"));
   for (const auto& id : report_pictures()) EXPECT_NE(html.find("id=\"" + id + "\""), std::string::npos) << id;
-  EXPECT_EQ(html.find("http://"), html.find("http://www.w3.org/2000/svg"));  // no network references but the SVG namespace
+  EXPECT_EQ(html.find("http://"),
+            html.find("http://www.w3.org/2000/svg"));  // no network references but the SVG namespace
   EXPECT_EQ(html.find("<script"), std::string::npos);
 }
 
 TEST_F(EndToEnd, ReplayingTheRecipeGivesIdenticalFilesAndFromOffsetRerunsOnlyLaterStages) {
   ASSERT_EQ(result_->exit_code, 0) << result_->output;
-  const auto r = run_cli("run " + (*dir_ / "ct.nii.gz").string() + " -o " + (*dir_ / "again").string() + " --recipe " + out("recipe.json").string());
+  const auto r = run_cli("run " + (*dir_ / "ct.nii.gz").string() + " -o " + (*dir_ / "again").string() + " --recipe " +
+                         out("recipe.json").string());
   ASSERT_EQ(r.exit_code, 0) << r.output;
   for (const char* f : {"labels.nii.gz", "distance.nii.gz", "wall.msh", "compartments.ply"})
     EXPECT_EQ(slurp(out(f)), slurp(*dir_ / ("again/" + std::string(f)))) << f;
@@ -195,7 +200,8 @@ TEST_F(EndToEnd, ReplayingTheRecipeGivesIdenticalFilesAndFromOffsetRerunsOnlyLat
   // A changed weight from the offset stage on: segmentation files untouched, the wall changes.
   const auto labels_time = std::filesystem::last_write_time(*dir_ / "again/labels.nii.gz");
   const std::string wall_before = slurp(*dir_ / "again/wall.msh");
-  const auto r2 = run_cli("-v run " + (*dir_ / "ct.nii.gz").string() + " -o " + (*dir_ / "again").string() + " --from offset --thickness LV=6");
+  const auto r2 = run_cli("-v run " + (*dir_ / "ct.nii.gz").string() + " -o " + (*dir_ / "again").string() +
+                          " --from offset --thickness LV=6");
   ASSERT_EQ(r2.exit_code, 0) << r2.output;
   EXPECT_EQ(r2.output.find("segment "), std::string::npos) << r2.output;
   EXPECT_NE(r2.output.find("offset "), std::string::npos) << r2.output;
@@ -208,8 +214,8 @@ TEST_F(EndToEnd, ReplayingTheRecipeGivesIdenticalFilesAndFromOffsetRerunsOnlyLat
   std::ifstream(*dir_ / "again/recipe.json") >> recipe;
   recipe["mesh"]["combined_mesh"] = false;
   std::ofstream(*dir_ / "no_combined.json") << recipe.dump();
-  const auto r3 = run_cli("-q run " + (*dir_ / "ct.nii.gz").string() + " -o " + (*dir_ / "again").string() + " --from mesh --recipe " +
-                          (*dir_ / "no_combined.json").string());
+  const auto r3 = run_cli("-q run " + (*dir_ / "ct.nii.gz").string() + " -o " + (*dir_ / "again").string() +
+                          " --from mesh --recipe " + (*dir_ / "no_combined.json").string());
   ASSERT_EQ(r3.exit_code, 0) << r3.output;
   // Restarting from the mesh stage reads the distance volume back from its file and meshes
   // exactly the field the previous run meshed.
@@ -219,7 +225,8 @@ TEST_F(EndToEnd, ReplayingTheRecipeGivesIdenticalFilesAndFromOffsetRerunsOnlyLat
   // From the report: the meshes are read back, not remade; the report is written again.
   const auto mesh_time = std::filesystem::last_write_time(*dir_ / "again/wall.vtu");
   std::filesystem::remove(*dir_ / "again/report.html");
-  const auto r4 = run_cli("-v run " + (*dir_ / "ct.nii.gz").string() + " -o " + (*dir_ / "again").string() + " --from report");
+  const auto r4 =
+      run_cli("-v run " + (*dir_ / "ct.nii.gz").string() + " -o " + (*dir_ / "again").string() + " --from report");
   ASSERT_EQ(r4.exit_code, 0) << r4.output;
   EXPECT_EQ(r4.output.find("mesh "), std::string::npos) << r4.output;
   EXPECT_NE(r4.output.find("report "), std::string::npos) << r4.output;
@@ -229,7 +236,8 @@ TEST_F(EndToEnd, ReplayingTheRecipeGivesIdenticalFilesAndFromOffsetRerunsOnlyLat
   EXPECT_NE(html.find("id=\"mesh_cut_coronal\""), std::string::npos);
   // Without meshes there is nothing to start the report from.
   std::filesystem::remove(*dir_ / "again/wall.vtu");
-  const auto r5 = run_cli("-q run " + (*dir_ / "ct.nii.gz").string() + " -o " + (*dir_ / "again").string() + " --from report");
+  const auto r5 =
+      run_cli("-q run " + (*dir_ / "ct.nii.gz").string() + " -o " + (*dir_ / "again").string() + " --from report");
   EXPECT_NE(r5.exit_code, 0);
   EXPECT_NE(r5.output.find("holds no wall.vtu"), std::string::npos) << r5.output;
 }
@@ -267,7 +275,8 @@ TEST(EndToEndDeterminism, EveryOutputFileIsTheSameWhateverTheThreadCount) {
   p.size = phantom_size("small");
   write_volume(make_phantom(p).ct, dir / "ct.nii.gz");
   for (const char* t : {"1", "3"}) {
-    const auto r = run_cli(std::string("--threads ") + t + " -q run " + (dir / "ct.nii.gz").string() + " -o " + (dir / t).string() + " --lattice 2");
+    const auto r = run_cli(std::string("--threads ") + t + " -q run " + (dir / "ct.nii.gz").string() + " -o " +
+                           (dir / t).string() + " --lattice 2");
     ASSERT_EQ(r.exit_code, 0) << r.output;
   }
   int compared = 0;

@@ -4,12 +4,12 @@
 #include <functional>
 #include <random>
 
-#include "helpers.h"
 #include "heartmesh/curate.h"
 #include "heartmesh/error.h"
 #include "heartmesh/flow.h"
 #include "heartmesh/parallel.h"
 #include "heartmesh/surface.h"
+#include "helpers.h"
 
 using namespace heartmesh;
 using namespace heartmesh::test;
@@ -21,7 +21,6 @@ double capsule(const Vec3& p, const Vec3& a, const Vec3& b, double r) {
   const double s = std::clamp(dot(p - a, u) / norm2(u), 0.0, 1.0);
   return norm(p - (a + u * s)) - r;
 }
-
 
 /// Volume (mL) of the cluster holding the maximum nearest to point p.
 int32_t cluster_near(const FlowComplex& fc, const Clustering& c, const Vec3& p) {
@@ -42,7 +41,8 @@ TEST(FlowPredicate, AgreesWithHighPrecisionCircumcentres) {
   std::uniform_real_distribution<double> U(-1, 1);
   int checked = 0;
   for (int it = 0; it < 20000; ++it) {
-    const Vec3 a{U(rng), U(rng), U(rng)}, b{U(rng), U(rng), U(rng)}, c{U(rng), U(rng), U(rng)}, v{U(rng), U(rng), U(rng)};
+    const Vec3 a{U(rng), U(rng), U(rng)}, b{U(rng), U(rng), U(rng)}, c{U(rng), U(rng), U(rng)},
+        v{U(rng), U(rng), U(rng)};
     // Circumcentre in long double; which side of plane abc is it, relative to v?
     using L = long double;
     const L ux = b.x - a.x, uy = b.y - a.y, uz = b.z - a.z, vx = c.x - a.x, vy = c.y - a.y, vz = c.z - a.z,
@@ -80,8 +80,8 @@ TEST(FlowPredicate, FilteredTestAgreesWithCgalsExactPredicateOnDegenerateInput) 
   using Kx = CGAL::Exact_predicates_inexact_constructions_kernel;
   const auto side = Kx().side_of_bounded_sphere_3_object();
   const auto exact = [&](const Vec3& a, const Vec3& b, const Vec3& c, const Vec3& v) {
-    return side(Kx::Point_3(a.x, a.y, a.z), Kx::Point_3(b.x, b.y, b.z), Kx::Point_3(c.x, c.y, c.z), Kx::Point_3(v.x, v.y, v.z)) ==
-           CGAL::ON_BOUNDED_SIDE;
+    return side(Kx::Point_3(a.x, a.y, a.z), Kx::Point_3(b.x, b.y, b.z), Kx::Point_3(c.x, c.y, c.z),
+                Kx::Point_3(v.x, v.y, v.z)) == CGAL::ON_BOUNDED_SIDE;
   };
   std::mt19937_64 rng(11);
   std::uniform_int_distribution<int> G(0, 3);
@@ -90,9 +90,12 @@ TEST(FlowPredicate, FilteredTestAgreesWithCgalsExactPredicateOnDegenerateInput) 
   for (int it = 0; it < 60000; ++it) {
     Vec3 x[4];
     for (auto& y : x) {
-      if (it % 3 == 0) y = {0.5 * G(rng), 0.5 * G(rng), 0.5 * G(rng)};
-      else if (it % 3 == 1) y = normalized(Vec3{U(rng), U(rng), U(rng)}) * 7.3 + Vec3{100, -40, 12};
-      else y = {U(rng), U(rng), U(rng)};
+      if (it % 3 == 0)
+        y = {0.5 * G(rng), 0.5 * G(rng), 0.5 * G(rng)};
+      else if (it % 3 == 1)
+        y = normalized(Vec3{U(rng), U(rng), U(rng)}) * 7.3 + Vec3{100, -40, 12};
+      else
+        y = {U(rng), U(rng), U(rng)};
     }
     if (norm2(cross(x[1] - x[0], x[2] - x[0])) == 0) continue;  // collinear: not a face
     const bool f = flows_across(x[0], x[1], x[2], x[3]);
@@ -151,7 +154,9 @@ TEST(Flow, TwoBallsJoinedByACylinderSeparateBelowRoverRAndMergeAbove) {
 TEST(Flow, BallLosesAThinTubeBelowRoverR) {
   const double R = 10, r = 1.5;
   const Grid g = box_grid({-13, -13, -13}, {40, 13, 13}, 0.4);
-  const SurfaceMesh s = implicit_surface(g, [&](const Vec3& p) { return std::min(norm(p) - R, capsule(p, {0, 0, 0}, {36, 0, 0}, r)); });
+  const SurfaceMesh s = implicit_surface(g, [&](const Vec3& p) {
+    return std::min(norm(p) - R, capsule(p, {0, 0, 0}, {36, 0, 0}, r));
+  });
   const FlowComplex fc = build_flow(s);
   const Clustering c = ManifoldHierarchy(fc).cluster(0.5 * R / r);
   const int32_t ball = cluster_near(fc, c, {0, 0, 0});
@@ -208,7 +213,9 @@ TEST(Flow, OpenSurfaceStillGetsCorrectInOutMarks) {
 
 TEST(Flow, SameComplexWhateverTheThreadCount) {
   const Grid g = box_grid({-12, -12, -12}, {12, 12, 12}, 0.6);
-  const SurfaceMesh s = implicit_surface(g, [&](const Vec3& p) { return std::min(norm(p - Vec3{-4, 0, 0}) - 7, norm(p - Vec3{5, 1, 0}) - 5); });
+  const SurfaceMesh s = implicit_surface(g, [&](const Vec3& p) {
+    return std::min(norm(p - Vec3{-4, 0, 0}) - 7, norm(p - Vec3{5, 1, 0}) - 5);
+  });
   set_thread_count(1);
   const FlowComplex a = build_flow(s);
   set_thread_count(0);
@@ -273,5 +280,6 @@ TEST(Flow, ManifoldsAreTheCollectionBackwardsAlongTheFlowHigherMaximaFirst) {
     }
   }
   EXPECT_EQ(fc.manifold, manifold);
-  for (size_t m = 0; m < fc.maxima.size(); ++m) EXPECT_NEAR(fc.maxima[m].volume, volume[m], 1e-9 * std::max(1.0, volume[m]));
+  for (size_t m = 0; m < fc.maxima.size(); ++m)
+    EXPECT_NEAR(fc.maxima[m].volume, volume[m], 1e-9 * std::max(1.0, volume[m]));
 }

@@ -50,7 +50,8 @@ inline CliResult run_cli(const std::string& args) {
 /// scripts/compare_runs.py on two output directories: "" when they hold the same model (every file
 /// byte for byte; summary*.json and report.html without timings and peak memory), else its list
 /// of differences. `compared` receives the number of files compared.
-inline std::string compare_runs(const std::filesystem::path& a, const std::filesystem::path& b, int* compared = nullptr) {
+inline std::string compare_runs(const std::filesystem::path& a, const std::filesystem::path& b,
+                                int* compared = nullptr) {
   const std::string cmd = "/usr/bin/python3 " + std::string(HEARTMESH_SOURCE_DIR) + "/scripts/compare_runs.py " +
                           a.string() + " " + b.string() + " 2>&1";
   FILE* f = ::popen(cmd.c_str(), "r");
@@ -74,8 +75,8 @@ inline std::filesystem::path shared_data(const std::string& rel) {
   return std::filesystem::exists(p) ? p : std::filesystem::path();
 }
 
-#define HEARTMESH_REQUIRE_DATA(var, rel)                                                        \
-  const std::filesystem::path var = ::heartmesh::test::shared_data(rel);                        \
+#define HEARTMESH_REQUIRE_DATA(var, rel)                                 \
+  const std::filesystem::path var = ::heartmesh::test::shared_data(rel); \
   if (var.empty()) GTEST_SKIP() << "shared data " << (rel) << " absent (expected in ../shared/data): skipped"
 
 /// A volume with value `inside` in a ball of radius r (mm) around c, `outside` elsewhere,
@@ -107,13 +108,15 @@ inline SurfaceMesh implicit_surface(const Grid& g, const std::function<double(co
   Volume v(g);
   for (int64_t k = 0; k < g.size[2]; ++k)
     for (int64_t j = 0; j < g.size[1]; ++j)
-      for (int64_t i = 0; i < g.size[0]; ++i) v.at(i, j, k) = static_cast<float>(-sdf(g.to_physical({double(i), double(j), double(k)})));
+      for (int64_t i = 0; i < g.size[0]; ++i)
+        v.at(i, j, k) = static_cast<float>(-sdf(g.to_physical({double(i), double(j), double(k)})));
   return extract_surface(v, 0.0);
 }
 
 /// Runs tests/read_back.py (Debian's python3 with VTK / Gmsh) on a file: its key=value lines.
 inline std::map<std::string, std::string> read_back(const std::string& kind, const std::filesystem::path& p) {
-  const std::string cmd = "/usr/bin/python3 " + std::string(HEARTMESH_SOURCE_DIR) + "/tests/read_back.py " + kind + " " + p.string() + " 2>&1";
+  const std::string cmd = "/usr/bin/python3 " + std::string(HEARTMESH_SOURCE_DIR) + "/tests/read_back.py " + kind +
+                          " " + p.string() + " 2>&1";
   FILE* f = ::popen(cmd.c_str(), "r");
   std::map<std::string, std::string> out;
   char line[65536];
@@ -121,8 +124,10 @@ inline std::map<std::string, std::string> read_back(const std::string& kind, con
     std::string s(line);
     while (!s.empty() && (s.back() == '\n' || s.back() == '\r')) s.pop_back();
     const auto eq = s.find('=');
-    if (eq != std::string::npos) out[s.substr(0, eq)] = s.substr(eq + 1);
-    else out["output"] += s + "\n";
+    if (eq != std::string::npos)
+      out[s.substr(0, eq)] = s.substr(eq + 1);
+    else
+      out["output"] += s + "\n";
   }
   ::pclose(f);
   return out;

@@ -4,16 +4,15 @@
 #include <fstream>
 #include <map>
 
-#include "helpers.h"
 #include "heartmesh/error.h"
 #include "heartmesh/labels.h"
 #include "heartmesh/mesh_io.h"
+#include "helpers.h"
 
 using namespace heartmesh;
 using namespace heartmesh::test;
 
 namespace {
-
 
 /// Two labelled halves of a ball, boundary tagged by half.
 TetMesh labelled_ball() {
@@ -21,7 +20,8 @@ TetMesh labelled_ball() {
   p.spacing_mm = 1.5;
   TetMesh m = stuff({[](const Vec3& x) { return norm(x) - 6; }, {-6, -6, -6}, {6, 6, 6}}, p);
   for (size_t i = 0; i < m.tets.size(); ++i) m.tet_labels[i] = m.vertices[size_t(m.tets[i][0])].x < 0 ? kLV : kRV;
-  for (size_t i = 0; i < m.boundary.size(); ++i) m.boundary_tags[i] = m.vertices[size_t(m.boundary[i][0])].x < 0 ? kEndocardiumTag + kLV : kEpicardiumTag;
+  for (size_t i = 0; i < m.boundary.size(); ++i)
+    m.boundary_tags[i] = m.vertices[size_t(m.boundary[i][0])].x < 0 ? kEndocardiumTag + kLV : kEpicardiumTag;
   return m;
 }
 

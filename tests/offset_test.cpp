@@ -23,7 +23,8 @@ double brute_distance(const SurfaceMesh& s, const Vec3& p, int32_t* label) {
   for (size_t t = 0; t < s.triangles.size(); ++t) {
     // Closest point by dense sampling would be inexact: use the same exact formula through a
     // one-triangle mesh query (distance to a triangle = min over its plane/edges/vertices).
-    const Vec3 &a = s.vertices[size_t(s.triangles[t][0])], &b = s.vertices[size_t(s.triangles[t][1])], &c = s.vertices[size_t(s.triangles[t][2])];
+    const Vec3 &a = s.vertices[size_t(s.triangles[t][0])], &b = s.vertices[size_t(s.triangles[t][1])],
+               &c = s.vertices[size_t(s.triangles[t][2])];
     const Vec3 n = normalized(cross(b - a, c - a));
     const Vec3 q = p - n * dot(p - a, n);
     const auto inside = [&](const Vec3& x) {
@@ -55,7 +56,9 @@ SurfaceMesh trisected_cylinder() {
   });
   s.labels.resize(s.triangles.size());
   for (size_t t = 0; t < s.triangles.size(); ++t) {
-    const double z = (s.vertices[size_t(s.triangles[t][0])].z + s.vertices[size_t(s.triangles[t][1])].z + s.vertices[size_t(s.triangles[t][2])].z) / 3;
+    const double z = (s.vertices[size_t(s.triangles[t][0])].z + s.vertices[size_t(s.triangles[t][1])].z +
+                      s.vertices[size_t(s.triangles[t][2])].z) /
+                     3;
     s.labels[t] = std::abs(z) < 8 ? kRV : kLV;
   }
   s.normals = vertex_normals(s);
@@ -189,7 +192,8 @@ TEST(Offset, BandGeodesicsMatchTheCylinderAndCgalsHeatMethod) {
   for (size_t v = 0; v < s.vertices.size(); ++v) {
     const Vec3& x = s.vertices[v];
     const double r = std::sqrt(x.x * x.x + x.y * x.y), z = std::abs(x.z);
-    if (std::abs(r - 8) > 0.3 || z > 20 || std::abs(z - 8) < 1) continue;  // the side, off the caps and the interface rows
+    if (std::abs(r - 8) > 0.3 || z > 20 || std::abs(z - 8) < 1)
+      continue;  // the side, off the caps and the interface rows
     const double exact = std::abs(z - 8);
     worst_exact = std::max(worst_exact, std::abs(d[v] - exact));
     worst_heat = std::max(worst_heat, std::abs(d[v] - get(heat, Mesh::Vertex_index(static_cast<uint32_t>(v)))));
@@ -200,8 +204,11 @@ TEST(Offset, BandGeodesicsMatchTheCylinderAndCgalsHeatMethod) {
     ++n;
   }
   ASSERT_GT(n, 1000);
-  std::printf("band geodesics on %d side vertices: vs exact mean |e| %.3f (mean e %.3f) worst %.3f mm; vs CGAL heat method mean %.3f worst %.3f mm; "
-              "heat method vs exact mean %.3f mm\n", n, sum_exact / n, signed_exact / n, worst_exact, sum_heat / n, worst_heat, heat_exact / n);
+  std::printf(
+      "band geodesics on %d side vertices: vs exact mean |e| %.3f (mean e %.3f) worst %.3f mm; vs CGAL heat method "
+      "mean %.3f worst %.3f mm; "
+      "heat method vs exact mean %.3f mm\n",
+      n, sum_exact / n, signed_exact / n, worst_exact, sum_heat / n, worst_heat, heat_exact / n);
   // A plane front on a developable surface: the fast-marching update is exact; the heat method
   // (a smoothed distance) is within a few tenths of a millimetre.
   EXPECT_LT(worst_exact, 0.01);
@@ -287,10 +294,12 @@ void check_wall(const Volume& ct, const std::string& what, bool meshes = false) 
   if (meshes)  // issue 6: the wall and blood meshes of real anatomy pass the analytic shapes' checks
     for (const char* mesh : {"wall", "blood"}) {
       const auto& q = res.summary["mesh"][mesh];
-      std::printf("%s %s mesh: %lld tets, dihedral [%.2f, %.2f], per-label volume within %.2f %% of the field, %lld non-manifold edges\n",
-                  what.c_str(), mesh, (long long)q["tetrahedra"].get<int64_t>(), q["min_dihedral_deg"].get<double>(),
-                  q["max_dihedral_deg"].get<double>(), 100 * q["max_label_volume_deviation"].get<double>(),
-                  (long long)q["boundary_nonmanifold_edges"].get<int64_t>());
+      std::printf(
+          "%s %s mesh: %lld tets, dihedral [%.2f, %.2f], per-label volume within %.2f %% of the field, %lld "
+          "non-manifold edges\n",
+          what.c_str(), mesh, (long long)q["tetrahedra"].get<int64_t>(), q["min_dihedral_deg"].get<double>(),
+          q["max_dihedral_deg"].get<double>(), 100 * q["max_label_volume_deviation"].get<double>(),
+          (long long)q["boundary_nonmanifold_edges"].get<int64_t>());
       EXPECT_GE(q["min_dihedral_deg"].get<double>(), 10.7) << mesh;
       EXPECT_LE(q["max_dihedral_deg"].get<double>(), 164.8) << mesh;
       EXPECT_EQ(q["inverted"].get<int64_t>(), 0) << mesh;
@@ -303,10 +312,12 @@ void check_wall(const Volume& ct, const std::string& what, bool meshes = false) 
   std::printf("%s\n", what.c_str());
   const auto& th = res.summary["offset"]["thickness"];
   for (const auto& [name, t] : th.items()) {
-    std::printf("%s: requested %.2f mm, measured %.2f mm (5-95 %%: %.2f-%.2f, %lld samples)\n", name.c_str(), t["requested_mm"].get<double>(),
-                t["mean_mm"].get<double>(), t["p5_mm"].get<double>(), t["p95_mm"].get<double>(), (long long)t["samples"].get<int64_t>());
+    std::printf("%s: requested %.2f mm, measured %.2f mm (5-95 %%: %.2f-%.2f, %lld samples)\n", name.c_str(),
+                t["requested_mm"].get<double>(), t["mean_mm"].get<double>(), t["p5_mm"].get<double>(),
+                t["p95_mm"].get<double>(), (long long)t["samples"].get<int64_t>());
     EXPECT_GT(t["samples"].get<int64_t>(), 500) << name;
-    EXPECT_NEAR(t["mean_mm"].get<double>(), t["requested_mm"].get<double>(), 0.1 * t["requested_mm"].get<double>()) << name;
+    EXPECT_NEAR(t["mean_mm"].get<double>(), t["requested_mm"].get<double>(), 0.1 * t["requested_mm"].get<double>())
+        << name;
   }
   // Every compartment voxel lies inside the outer wall: g < iso there.
   const LabelMap labels = read_label_map(dir / "labels.nii.gz");
@@ -319,7 +330,9 @@ void check_wall(const Volume& ct, const std::string& what, bool meshes = false) 
         ++blood;
         const Vec3 q = g.grid.to_index(labels.grid.to_physical({double(i), double(j), double(k)}));
         const int64_t a = std::lround(q.x), b = std::lround(q.y), c = std::lround(q.z);
-        if (a < 0 || b < 0 || c < 0 || a >= g.grid.size[0] || b >= g.grid.size[1] || c >= g.grid.size[2] || g.at(a, b, c) >= 1.0) ++outside;
+        if (a < 0 || b < 0 || c < 0 || a >= g.grid.size[0] || b >= g.grid.size[1] || c >= g.grid.size[2] ||
+            g.at(a, b, c) >= 1.0)
+          ++outside;
       }
   EXPECT_GT(blood, 10000);
   EXPECT_EQ(outside, 0);

@@ -2,10 +2,10 @@
 
 #include <map>
 
-#include "helpers.h"
 #include "heartmesh/error.h"
 #include "heartmesh/parallel.h"
 #include "heartmesh/phantom.h"
+#include "helpers.h"
 
 using namespace heartmesh;
 

@@ -77,7 +77,8 @@ TEST_F(PipelineStages, StoppingAfterEachStageWritesThatStagesFilesAsTheFullRunDo
     // Each stage adds files; none of a later stage's appears.
     for (const auto& f : previous) EXPECT_TRUE(names.count(f)) << f << " missing after " << stage;
     for (const auto& f : names) {
-      ASSERT_TRUE(fs::exists(full() / f)) << f << " written by a run stopping at " << stage << " but not by the full run";
+      ASSERT_TRUE(fs::exists(full() / f))
+          << f << " written by a run stopping at " << stage << " but not by the full run";
       if (run_level.count(f) || f == files::kReport) continue;
       EXPECT_EQ(slurp(d / f), slurp(full() / f)) << f << " differs when the run stops at " << stage;
     }

@@ -1,8 +1,8 @@
 #include <gtest/gtest.h>
 
-#include "helpers.h"
 #include "heartmesh/error.h"
 #include "heartmesh/preprocess.h"
+#include "helpers.h"
 
 using namespace heartmesh;
 using namespace heartmesh::test;

@@ -77,7 +77,9 @@ inline std::vector<double> distance_to_mask(const LabelMap& mask) {
         if (!std::isfinite(f[static_cast<size_t>(q)])) continue;
         while (k >= 0) {
           const int64_t p = v[static_cast<size_t>(k)];
-          const double s = ((f[static_cast<size_t>(q)] + s2 * double(q * q)) - (f[static_cast<size_t>(p)] + s2 * double(p * p))) / (2 * s2 * double(q - p));
+          const double s =
+              ((f[static_cast<size_t>(q)] + s2 * double(q * q)) - (f[static_cast<size_t>(p)] + s2 * double(p * p))) /
+              (2 * s2 * double(q - p));
           if (s <= z[static_cast<size_t>(k)]) {
             --k;
             continue;
@@ -86,8 +88,12 @@ inline std::vector<double> distance_to_mask(const LabelMap& mask) {
         }
         ++k;
         v[static_cast<size_t>(k)] = q;
-        z[static_cast<size_t>(k)] = k == 0 ? -inf : ((f[static_cast<size_t>(q)] + s2 * double(q * q)) - (f[static_cast<size_t>(v[static_cast<size_t>(k - 1)])] + s2 * double(v[static_cast<size_t>(k - 1)] * v[static_cast<size_t>(k - 1)]))) /
-                                                          (2 * s2 * double(q - v[static_cast<size_t>(k - 1)]));
+        z[static_cast<size_t>(k)] =
+            k == 0 ? -inf
+                   : ((f[static_cast<size_t>(q)] + s2 * double(q * q)) -
+                      (f[static_cast<size_t>(v[static_cast<size_t>(k - 1)])] +
+                       s2 * double(v[static_cast<size_t>(k - 1)] * v[static_cast<size_t>(k - 1)]))) /
+                         (2 * s2 * double(q - v[static_cast<size_t>(k - 1)]));
         z[static_cast<size_t>(k + 1)] = inf;
       }
       if (k < 0) continue;  // no finite value on this line
@@ -106,7 +112,8 @@ inline std::vector<double> distance_to_mask(const LabelMap& mask) {
 
 /// Dice of (labels == label) against the nonzero voxels of `ref`, evaluated on ref's own grid
 /// (labels sampled at ref's voxel centres), over the voxels where `where` (on ref's grid) holds.
-inline double dice_on_reference_grid(const LabelMap& labels, int16_t label, const LabelMap& ref, const std::vector<char>& where) {
+inline double dice_on_reference_grid(const LabelMap& labels, int16_t label, const LabelMap& ref,
+                                     const std::vector<char>& where) {
   int64_t a = 0, b = 0, ab = 0;
   const Grid& g = ref.grid;
   for (int64_t k = 0; k < g.size[2]; ++k)
@@ -125,15 +132,18 @@ inline double dice_on_reference_grid(const LabelMap& labels, int16_t label, cons
 
 /// The voxels of `grid` whose centres lie within `mm` of the nonzero voxels of `mask`
 /// (distance taken on mask's grid, sampled at the nearest voxel; outside it: false).
-inline std::vector<char> within_of(const Grid& grid, const LabelMap& mask, const std::vector<double>& mask_distance, double mm) {
+inline std::vector<char> within_of(const Grid& grid, const LabelMap& mask, const std::vector<double>& mask_distance,
+                                   double mm) {
   std::vector<char> out(static_cast<size_t>(grid.voxel_count()), 0);
   for (int64_t k = 0; k < grid.size[2]; ++k)
     for (int64_t j = 0; j < grid.size[1]; ++j)
       for (int64_t i = 0; i < grid.size[0]; ++i) {
         const Vec3 q = mask.grid.to_index(grid.to_physical({double(i), double(j), double(k)}));
         const int64_t a = std::lround(q.x), b = std::lround(q.y), c = std::lround(q.z);
-        if (a < 0 || b < 0 || c < 0 || a >= mask.grid.size[0] || b >= mask.grid.size[1] || c >= mask.grid.size[2]) continue;
-        out[static_cast<size_t>(grid.index(i, j, k))] = mask_distance[static_cast<size_t>(mask.grid.index(a, b, c))] <= mm;
+        if (a < 0 || b < 0 || c < 0 || a >= mask.grid.size[0] || b >= mask.grid.size[1] || c >= mask.grid.size[2])
+          continue;
+        out[static_cast<size_t>(grid.index(i, j, k))] =
+            mask_distance[static_cast<size_t>(mask.grid.index(a, b, c))] <= mm;
       }
   return out;
 }

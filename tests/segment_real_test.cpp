@@ -55,10 +55,10 @@ TEST_F(SegmentRealCt, GreatVesselsMatchTheReferencesAndChambersLieInTheHeart) {
   // at most 0.780 here); the chambers' rim outside ref_heart. These guard what is reached (AO
   // 0.768 since the arch branches and the lumens off the trunk's part are cut off, PA 0.91 since
   // the trunk is found by its walls): do not lower them.
-  EXPECT_GE(dice_ao, 0.76);      // 0.768 (0.760 with the coronary arteries, 0.736 with the arch branches)
-  EXPECT_GE(pool_inside, 0.98);  // 0.986 (0.983 with the coronary arteries, 0.975 with the pulmonary veins' stubs,
-                                 // 0.942 with the arch branches)
-  EXPECT_GE(dice_pa, 0.88);      // 0.910 (0.791 with the trunk in the RV, step 3b)
+  EXPECT_GE(dice_ao, 0.76);           // 0.768 (0.760 with the coronary arteries, 0.736 with the arch branches)
+  EXPECT_GE(pool_inside, 0.98);       // 0.986 (0.983 with the coronary arteries, 0.975 with the pulmonary veins' stubs,
+                                      // 0.942 with the arch branches)
+  EXPECT_GE(dice_pa, 0.88);           // 0.910 (0.791 with the trunk in the RV, step 3b)
   EXPECT_GE(chambers_inside, 0.945);  // 0.9493 (0.9495 before the side rule of steps 6 / 6b, 0.944 before step 6b,
                                       // 0.943 before step 3b, 0.928 before the LA's vein stubs)
 
@@ -81,7 +81,8 @@ TEST_F(SegmentRealCt, GreatVesselsMatchTheReferencesAndChambersLieInTheHeart) {
         if (is_compartment(x) && x == y) both[size_t(x)] += 2;
       }
   for (int l = kLV; l <= kPA; ++l)
-    EXPECT_GE(double(both[size_t(l)]) / double(std::max<int64_t>(sum[size_t(l)], 1)), 0.99) << "LPS vs RAS " << label_name(l);
+    EXPECT_GE(double(both[size_t(l)]) / double(std::max<int64_t>(sum[size_t(l)], 1)), 0.99)
+        << "LPS vs RAS " << label_name(l);
 }
 
 // The same scan with noise, or resampled, gives the same heart. Before session 8 the automatic

@@ -40,7 +40,8 @@ int16_t from_mmwhs(int l) { return from_totalsegmentator(l); }
 
 void expect_all_above(const std::array<double, 7>& d, double bar, const std::string& what) {
   std::string line = what + ":";
-  for (int l = kLV; l <= kPA; ++l) line += " " + std::string(label_name(l)) + " " + std::to_string(d[size_t(l)]).substr(0, 5);
+  for (int l = kLV; l <= kPA; ++l)
+    line += " " + std::string(label_name(l)) + " " + std::to_string(d[size_t(l)]).substr(0, 5);
   std::printf("%s\n", line.c_str());
   for (int l = kLV; l <= kPA; ++l) EXPECT_GE(d[size_t(l)], bar) << what << " " << label_name(l);
 }
@@ -86,7 +87,8 @@ namespace {
 /// Segments the small phantom into dir/a, moves the first atom listed under `from` to `to` in
 /// its recipe, replays that into dir/b, and checks that exactly voxels of `from_label` became
 /// `to_label` (and some did). Returns the edited recipe.
-nlohmann::json move_one_atom(const TempDir& dir, const Volume& ct, const char* from, const char* to, int16_t from_label, int16_t to_label) {
+nlohmann::json move_one_atom(const TempDir& dir, const Volume& ct, const char* from, const char* to, int16_t from_label,
+                             int16_t to_label) {
   run_pipeline(ct, Recipe{}, dir / "a", "segment");
   nlohmann::json recipe;
   std::ifstream(dir / "a/recipe.json") >> recipe;
@@ -167,7 +169,8 @@ TEST(SegmentWholeHeart, ExperimentalWholeHeartLabellingOnThePhantom) {
   r.segment.whole_heart = true;
   TempDir dir;
   run_pipeline(ph.ct, r, dir.path, "segment");
-  expect_all_above(dice(ph.labels, read_label_map(dir / "labels.nii.gz"), same), 0.95, "whole-heart labelling, phantom");
+  expect_all_above(dice(ph.labels, read_label_map(dir / "labels.nii.gz"), same), 0.95,
+                   "whole-heart labelling, phantom");
 }
 
 // "none" in the recipe takes an atom out of every compartment (how a vein is recorded), and only
@@ -243,7 +246,8 @@ TEST(SegmentVein, AVeinInTheVesselsRegionIsSplitOffAndAnArteryTouchingTheAtriumI
     if (svc_ostium > 0) p.push_back({1, 5, svc_ostium});        // SVC into the RA
     return atom_graph({14.4, 18.6, 11.7, 10.6, 9.0, 11.2, 10.8}, p);
   };
-  const std::vector<int8_t> start{kVentricleRole, kAtriumRole, kVesselRole, kVesselRole, kVesselRole, kVesselRole, kVesselRole};
+  const std::vector<int8_t> start{kVentricleRole, kAtriumRole, kVesselRole, kVesselRole,
+                                  kVesselRole,    kVesselRole, kVesselRole};
   {
     std::vector<int8_t> role = start;
     split_vein(make(7.1), role);
@@ -295,10 +299,10 @@ TEST(SegmentVein, AVeinCutAtItsMouthIsFollowedIntoItsWiderBodyButNotIntoTheArter
 TEST(SegmentVein, TubesHangingOffTheAtriumThroughNarrowPassagesAreVeins) {
   using namespace segment_detail;
   const std::vector<double> h{20, 18, 7, 6.5, 9};  // body, body, vein, vein further out, pouch
-  const AtomGraph g = atom_graph(h, {{0, 1, 16},    // within the body
-                                     {1, 2, 5},     // vein ostium
-                                     {2, 3, 6},     // along the vein
-                                     {0, 4, 9}});   // the pouch's neck
+  const AtomGraph g = atom_graph(h, {{0, 1, 16},   // within the body
+                                     {1, 2, 5},    // vein ostium
+                                     {2, 3, 6},    // along the vein
+                                     {0, 4, 9}});  // the pouch's neck
   std::vector<int8_t> role(h.size(), kAtriumRole);
   split_atrial_vein(g, role);
   EXPECT_EQ(role, (std::vector<int8_t>{kAtriumRole, kAtriumRole, kCutRole, kCutRole, kAtriumRole}));

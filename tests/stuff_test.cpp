@@ -1,9 +1,9 @@
 #include <gtest/gtest.h>
 
-#include "helpers.h"
 #include "heartmesh/error.h"
 #include "heartmesh/parallel.h"
 #include "heartmesh/stuff.h"
+#include "helpers.h"
 
 using namespace heartmesh;
 
@@ -17,7 +17,8 @@ Field torus(double R, double r) {
             const double q = std::sqrt(p.x * p.x + p.y * p.y) - R;
             return std::sqrt(q * q + p.z * p.z) - r;
           },
-          {-R - r, -R - r, -r}, {R + r, R + r, r}};
+          {-R - r, -R - r, -r},
+          {R + r, R + r, r}};
 }
 /// The seed's capped cylinder: radius r, length 2 l along z, flat caps.
 Field capped_cylinder(double r, double l) {
@@ -26,7 +27,8 @@ Field capped_cylinder(double r, double l) {
             const double out = std::sqrt(std::max(dr, 0.0) * std::max(dr, 0.0) + std::max(dz, 0.0) * std::max(dz, 0.0));
             return out + std::min(std::max(dr, dz), 0.0);
           },
-          {-r, -r, -l}, {r, r, l}};
+          {-r, -r, -l},
+          {r, r, l}};
 }
 
 struct Case {
@@ -35,7 +37,8 @@ struct Case {
   double volume;
 };
 
-void check_mesh(const TetMesh& m, const StuffParams& p, double lo_deg, double hi_deg, double exact, double vol_tol, const Field* f = nullptr) {
+void check_mesh(const TetMesh& m, const StuffParams& p, double lo_deg, double hi_deg, double exact, double vol_tol,
+                const Field* f = nullptr) {
   if (f) {
     // The boundary lies on the isosurface: its vertices are cut points (roots of f to 40
     // bisections) or lattice vertices warped onto them.
@@ -97,7 +100,8 @@ TEST(StuffGraded, SameBoundaryAsTheUniformLatticeWithFarFewerTetrahedra) {
   // Within 2 h of the surface the graded lattice is the uniform one, so the stencils, the
   // boundary and the enclosed volume are the same; a hanging vertex or a missing tetrahedron
   // anywhere in the octree would add boundary faces and change both.
-  for (const auto& [name, field] : std::vector<std::pair<const char*, Field>>{{"ball", ball(10)}, {"torus", torus(8, 3)}}) {
+  for (const auto& [name, field] :
+       std::vector<std::pair<const char*, Field>>{{"ball", ball(10)}, {"torus", torus(8, 3)}}) {
     SCOPED_TRACE(name);
     StuffParams p;
     p.spacing_mm = 0.4;
@@ -105,9 +109,9 @@ TEST(StuffGraded, SameBoundaryAsTheUniformLatticeWithFarFewerTetrahedra) {
     p.graded = true;
     const TetMesh g = stuff(field, p);
     const TetQuality qu = tet_quality(u), qg = tet_quality(g);
-    std::printf("  %s: uniform %zu tets, graded %zu tets (%.1f%%), volume %.4f vs %.4f, boundary %zu vs %zu faces\n", name,
-                u.tets.size(), g.tets.size(), 100.0 * double(g.tets.size()) / double(u.tets.size()), qu.volume_mm3, qg.volume_mm3,
-                u.boundary.size(), g.boundary.size());
+    std::printf("  %s: uniform %zu tets, graded %zu tets (%.1f%%), volume %.4f vs %.4f, boundary %zu vs %zu faces\n",
+                name, u.tets.size(), g.tets.size(), 100.0 * double(g.tets.size()) / double(u.tets.size()),
+                qu.volume_mm3, qg.volume_mm3, u.boundary.size(), g.boundary.size());
     EXPECT_EQ(u.boundary.size(), g.boundary.size());
     EXPECT_NEAR(boundary_area(u), boundary_area(g), 1e-9 * boundary_area(u));
     EXPECT_NEAR(qu.volume_mm3, qg.volume_mm3, 1e-9 * qu.volume_mm3);
@@ -149,13 +153,17 @@ TEST(Stuff, ChainsOfWarpsStayWithinTheBounds) {
     double R, t, a, f, ph;
     Vec3 c;
   };
-  for (const Shape& k : {Shape{8.312, 1.693, 1.418, 0.969, 1.722, {0.885, 0.433, 0.486}}, Shape{8.607, 1.111, 0.887, 0.805, 0.611, {0.496, 0.335, 0.618}},
-                         Shape{8.079, 1.897, 0.969, 0.976, 4.106, {0.137, 0.767, 0.571}}, Shape{9.001, 2.291, 1.298, 0.807, 1.624, {0.185, 0.256, 0.341}}}) {
+  for (const Shape& k : {Shape{8.312, 1.693, 1.418, 0.969, 1.722, {0.885, 0.433, 0.486}},
+                         Shape{8.607, 1.111, 0.887, 0.805, 0.611, {0.496, 0.335, 0.618}},
+                         Shape{8.079, 1.897, 0.969, 0.976, 4.106, {0.137, 0.767, 0.571}},
+                         Shape{9.001, 2.291, 1.298, 0.807, 1.624, {0.185, 0.256, 0.341}}}) {
     const Field g{[k](const Vec3& p) {
                     const Vec3 q = p - k.c;
-                    return norm(q) - k.R - k.a * std::sin(k.f * q.x + k.ph) * std::cos(k.f * q.y) * std::sin(k.f * q.z + 1.3 * k.ph);
+                    return norm(q) - k.R -
+                           k.a * std::sin(k.f * q.x + k.ph) * std::cos(k.f * q.y) * std::sin(k.f * q.z + 1.3 * k.ph);
                   },
-                  {-k.R - 3 - k.t, -k.R - 3 - k.t, -k.R - 3 - k.t}, {k.R + 3 + k.t, k.R + 3 + k.t, k.R + 3 + k.t}};
+                  {-k.R - 3 - k.t, -k.R - 3 - k.t, -k.R - 3 - k.t},
+                  {k.R + 3 + k.t, k.R + 3 + k.t, k.R + 3 + k.t}};
     StuffParams p;
     p.spacing_mm = 1;
     const TetMesh m = stuff(interval_field(g, 0.0, k.t), p);
@@ -174,7 +182,8 @@ TEST(Stuff, GridFieldTrilinearBall) {
   Volume v(g);
   for (int64_t k = 0; k < 40; ++k)
     for (int64_t j = 0; j < 40; ++j)
-      for (int64_t i = 0; i < 40; ++i) v.at(i, j, k) = float(norm(g.to_physical({double(i), double(j), double(k)})) - 7.0);
+      for (int64_t i = 0; i < 40; ++i)
+        v.at(i, j, k) = float(norm(g.to_physical({double(i), double(j), double(k)})) - 7.0);
   StuffParams p;
   p.spacing_mm = 0.5;
   for (const bool graded : {false, true}) {
@@ -207,14 +216,16 @@ TEST(Stuff, BadInput) {
   EXPECT_THROW(stuff(ball(5), p), ResourceError);
   p.spacing_mm = 1;
   EXPECT_THROW(stuff(Field{[](const Vec3&) { return 1.0; }, {0, 0, 0}, {5, 5, 5}}, p), EmptyResult);
-  EXPECT_THROW(stuff(Field{[](const Vec3& x) { return x.x > 2 ? std::nan("") : -1.0; }, {0, 0, 0}, {5, 5, 5}}, p), InvalidInput);
+  EXPECT_THROW(stuff(Field{[](const Vec3& x) { return x.x > 2 ? std::nan("") : -1.0; }, {0, 0, 0}, {5, 5, 5}}, p),
+               InvalidInput);
   EXPECT_THROW(stuff_preset("best"), InvalidParameter);
   p.graded = true;
   p.spacing_mm = 1e-4;
   EXPECT_THROW(stuff(ball(5), p), ResourceError);
   p.spacing_mm = 1;
   EXPECT_THROW(stuff(Field{[](const Vec3&) { return 1.0; }, {0, 0, 0}, {5, 5, 5}}, p), EmptyResult);
-  EXPECT_THROW(stuff(Field{[](const Vec3& x) { return x.x > 2 ? std::nan("") : -1.0; }, {0, 0, 0}, {5, 5, 5}}, p), InvalidInput);
+  EXPECT_THROW(stuff(Field{[](const Vec3& x) { return x.x > 2 ? std::nan("") : -1.0; }, {0, 0, 0}, {5, 5, 5}}, p),
+               InvalidInput);
   p.grading_levels = 0;
   EXPECT_THROW(stuff(ball(5), p), InvalidParameter);
 }
@@ -226,7 +237,8 @@ TEST(Stuff, ThinShellOnAGridFieldAtACoarseLattice) {
   Volume v(g);
   for (int64_t k = 0; k < 50; ++k)
     for (int64_t j = 0; j < 50; ++j)
-      for (int64_t i = 0; i < 50; ++i) v.at(i, j, k) = float((norm(g.to_physical({double(i), double(j), double(k)})) - 10.0) / 2.0);
+      for (int64_t i = 0; i < 50; ++i)
+        v.at(i, j, k) = float((norm(g.to_physical({double(i), double(j), double(k)})) - 10.0) / 2.0);
   StuffParams p;
   p.spacing_mm = 1.0;
   for (const bool graded : {false, true}) {
@@ -338,17 +350,21 @@ TEST(StuffRegions, BloodAndWallInOneConformingMesh) {
       const TetQuality q = tet_quality(m);
       const TetQuality qb = tet_quality(region_submesh(m, 0)), qw = tet_quality(region_submesh(m, 1));
       const double vb = 4.0 / 3.0 * M_PI * 1000, vw = 4.0 / 3.0 * M_PI * (std::pow(10 + t, 3) - 1000);
-      std::printf("  wall %.1f mm %s: %zu tets, dihedral [%.2f, %.2f], blood %.1f (exact %.1f), wall %.1f (exact %.1f), %zu interface faces\n", t,
-                  graded ? "graded" : "uniform", m.tets.size(), q.min_dihedral_deg, q.max_dihedral_deg, qb.volume_mm3, vb, qw.volume_mm3, vw,
-                  m.interface.size());
-      std::printf("    blood part dihedral [%.2f, %.2f], wall part [%.2f, %.2f]\n", qb.min_dihedral_deg, qb.max_dihedral_deg, qw.min_dihedral_deg,
-                  qw.max_dihedral_deg);
+      std::printf(
+          "  wall %.1f mm %s: %zu tets, dihedral [%.2f, %.2f], blood %.1f (exact %.1f), wall %.1f (exact %.1f), %zu "
+          "interface faces\n",
+          t, graded ? "graded" : "uniform", m.tets.size(), q.min_dihedral_deg, q.max_dihedral_deg, qb.volume_mm3, vb,
+          qw.volume_mm3, vw, m.interface.size());
+      std::printf("    blood part dihedral [%.2f, %.2f], wall part [%.2f, %.2f]\n", qb.min_dihedral_deg,
+                  qb.max_dihedral_deg, qw.min_dihedral_deg, qw.max_dihedral_deg);
       EXPECT_EQ(q.inverted + q.degenerate, 0);
       EXPECT_NEAR(qb.volume_mm3, vb, 0.01 * vb);
       // A wall thinner than a lattice cell is not resolved (where no lattice vertex lies inside
       // it, no tetrahedron is made): only its resolved part is meshed.
-      if (t > 1) EXPECT_NEAR(qw.volume_mm3, vw, 0.01 * vw);
-      else EXPECT_LT(qw.volume_mm3, vw);
+      if (t > 1)
+        EXPECT_NEAR(qw.volume_mm3, vw, 0.01 * vw);
+      else
+        EXPECT_LT(qw.volume_mm3, vw);
       // The outer boundary is the outer sphere alone, closed and manifold: the regions leave no
       // gap or overlap between them.
       const SurfaceCheck c = check_surface(boundary_surface(m));

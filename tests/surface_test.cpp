@@ -2,12 +2,12 @@
 
 #include <deque>
 
-#include "helpers.h"
 #include "heartmesh/error.h"
 #include "heartmesh/parallel.h"
 #include "heartmesh/phantom.h"
 #include "heartmesh/preprocess.h"
 #include "heartmesh/surface.h"
+#include "helpers.h"
 
 using namespace heartmesh;
 using namespace heartmesh::test;
@@ -161,7 +161,8 @@ TEST(ExtractRealCt, LargestComponentEnclosesTheHeartBloodPool) {
     for (int32_t vi : m.triangles[t]) {
       const Vec3 q = g.to_index(m.vertices[size_t(vi)]);
       for (int corner = 0; corner < 8; ++corner) {
-        const int64_t i = int64_t(corner & 1 ? std::ceil(q.x) : std::floor(q.x)), j = int64_t(corner & 2 ? std::ceil(q.y) : std::floor(q.y)),
+        const int64_t i = int64_t(corner & 1 ? std::ceil(q.x) : std::floor(q.x)),
+                      j = int64_t(corner & 2 ? std::ceil(q.y) : std::floor(q.y)),
                       k = int64_t(corner & 4 ? std::ceil(q.z) : std::floor(q.z));
         if (i < 0 || j < 0 || k < 0 || i >= g.size[0] || j >= g.size[1] || k >= g.size[2]) continue;
         const int64_t idx = g.index(i, j, k);

@@ -4,9 +4,9 @@
 #include <cstring>
 #include <fstream>
 
-#include "helpers.h"
 #include "heartmesh/error.h"
 #include "heartmesh/volume.h"
+#include "helpers.h"
 
 using namespace heartmesh;
 using heartmesh::test::TempDir;
@@ -50,7 +50,8 @@ TEST_P(RoundTrip, KeepsValuesSpacingOriginDirection) {
   expect_same(v, read_volume(path), 0.0, 1e-5);
   // No temporary file is left next to it.
   int files = 0;
-  for (const auto& e : std::filesystem::directory_iterator(dir.path)) files += e.path().string().find(".part-") == std::string::npos ? 1 : 100;
+  for (const auto& e : std::filesystem::directory_iterator(dir.path))
+    files += e.path().string().find(".part-") == std::string::npos ? 1 : 100;
   EXPECT_LE(files, 2);  // .mhd has its .raw beside it
 }
 
@@ -101,9 +102,7 @@ TEST(VolumeIo, PhysicalCoordinatesFollowDirection) {
   EXPECT_LT(v.grid.to_physical({0, 0, 1}).z, v.grid.origin.z);
 }
 
-TEST(VolumeIo, MissingFile) {
-  EXPECT_THROW(read_volume("/nonexistent/ct.nii.gz"), IoError);
-}
+TEST(VolumeIo, MissingFile) { EXPECT_THROW(read_volume("/nonexistent/ct.nii.gz"), IoError); }
 
 TEST(VolumeIo, UnknownExtension) {
   TempDir dir;
@@ -161,7 +160,7 @@ TEST(VolumeIo, NiftiRescaleSlopeAndInterceptAreApplied) {
     put(108, 352.0f);
     put(112, slope);
     put(116, inter);
-    h[123] = 2;  // mm
+    h[123] = 2;            // mm
     put(252, int16_t(1));  // qform: identity rotation, origin 0
     std::memcpy(h.data() + 344, "n+1\0", 4);
     std::vector<uint16_t> data(static_cast<size_t>(nx * ny * nz));
@@ -177,7 +176,8 @@ TEST(VolumeIo, NiftiRescaleSlopeAndInterceptAreApplied) {
       const Volume v = read_volume(file);
       ASSERT_EQ(v.grid.size, (std::array<int64_t, 3>{nx, ny, nz}));
       EXPECT_DOUBLE_EQ(v.grid.spacing.x, 0.5);
-      for (size_t i = 0; i < data.size(); ++i) ASSERT_FLOAT_EQ(v.data[i], slope * float(data[i]) + inter) << file << " voxel " << i;
+      for (size_t i = 0; i < data.size(); ++i)
+        ASSERT_FLOAT_EQ(v.data[i], slope * float(data[i]) + inter) << file << " voxel " << i;
     }
   }
 }

@@ -16,8 +16,8 @@
 #include "heartmesh/error.h"
 #include "heartmesh/labels.h"
 #include "heartmesh/parallel.h"
-#include "heartmesh/pipeline.h"
 #include "heartmesh/phantom.h"
+#include "heartmesh/pipeline.h"
 #include "heartmesh/preprocess.h"
 #include "heartmesh/surface.h"
 #include "heartmesh/volume.h"
@@ -66,9 +66,9 @@ void cmd_phantom(CLI::App& app) {
     const Phantom ph = make_phantom(p);
     write_ct_int16(ph.ct, out);
     if (!labels_out.empty()) write_label_map(ph.labels, labels_out);
-    std::printf("wrote %s (%lld x %lld x %lld, %.3f x %.3f x %.3f mm)\n", out.c_str(), static_cast<long long>(p.size[0]),
-                static_cast<long long>(p.size[1]), static_cast<long long>(p.size[2]), ph.ct.grid.spacing.x,
-                ph.ct.grid.spacing.y, ph.ct.grid.spacing.z);
+    std::printf("wrote %s (%lld x %lld x %lld, %.3f x %.3f x %.3f mm)\n", out.c_str(),
+                static_cast<long long>(p.size[0]), static_cast<long long>(p.size[1]), static_cast<long long>(p.size[2]),
+                ph.ct.grid.spacing.x, ph.ct.grid.spacing.y, ph.ct.grid.spacing.z);
   });
 }
 
@@ -90,7 +90,8 @@ void cmd_extract(CLI::App& app) {
     if (std::isnan(isovalue)) {
       const IsovalueChoice c = auto_isovalue(ct);
       isovalue = c.isovalue;
-      std::printf("isovalue %.1f HU (tissue peak %.0f HU, blood peak %.0f HU)\n", c.isovalue, c.tissue_mode, c.blood_mode);
+      std::printf("isovalue %.1f HU (tissue peak %.0f HU, blood peak %.0f HU)\n", c.isovalue, c.tissue_mode,
+                  c.blood_mode);
     }
     SurfaceMesh m = extract_surface(ct, isovalue);
     if (largest) {
@@ -124,7 +125,8 @@ StageLog progress() {
 /// Options shared by the pipeline subcommands (run, curate, segment, offset, mesh).
 struct RunOpts {
   std::string in, out, recipe, from, thickness, preset;
-  double iso = std::nan(""), rho_clean = std::nan(""), rho_split = std::nan(""), band = std::nan(""), lattice = std::nan("");
+  double iso = std::nan(""), rho_clean = std::nan(""), rho_split = std::nan(""), band = std::nan(""),
+         lattice = std::nan("");
   int grid = 0, grading = -1;
   bool totalseg = false, combined = false;
 };
@@ -153,7 +155,9 @@ void cmd_run(CLI::App& app, const char* name, const std::string& until, const ch
   sub->add_option("input", o.in, "CT volume or DICOM directory")->required();
   sub->add_option("-o,--output", o.out, "output directory")->required();
   sub->add_option("--recipe", o.recipe, "replay or override with this recipe (JSON)");
-  sub->add_option("--from", o.from, "start at this stage, reusing the earlier stages' files in the output directory (offset, mesh, report)");
+  sub->add_option(
+      "--from", o.from,
+      "start at this stage, reusing the earlier stages' files in the output directory (offset, mesh, report)");
   sub->add_option("--isovalue", o.iso, "blood-pool isovalue in HU");
   sub->add_option("--rho-clean", o.rho_clean, "merge ratio for curation");
   sub->add_option("--rho-split", o.rho_split, "merge ratio for the left/right split");
@@ -162,8 +166,10 @@ void cmd_run(CLI::App& app, const char* name, const std::string& until, const ch
   sub->add_option("--band", o.band, "smoothing band width in mm (0 = none)");
   sub->add_option("--grid", o.grid, "distance grid cells along the longest side (default 257)");
   sub->add_option("--lattice", o.lattice, "tetrahedral lattice spacing in mm");
-  sub->add_option("--grading", o.grading, "graded lattice levels: cells up to 2^N lattice spacings inside (default 4; 0 = uniform)");
-  sub->add_flag("--combined", o.combined, "also write blood and wall in one conforming mesh (heart.vtu/.msh/.mesh/.elem)");
+  sub->add_option("--grading", o.grading,
+                  "graded lattice levels: cells up to 2^N lattice spacings inside (default 4; 0 = uniform)");
+  sub->add_flag("--combined", o.combined,
+                "also write blood and wall in one conforming mesh (heart.vtu/.msh/.mesh/.elem)");
   sub->add_flag("--totalsegmentator-labels", o.totalseg, "also write the label map in TotalSegmentator numbering");
   on_run(sub, [&o, until] {
     RunOptions ro;
@@ -171,8 +177,10 @@ void cmd_run(CLI::App& app, const char* name, const std::string& until, const ch
     ro.log = progress();
     if (!o.from.empty()) ro.from = o.from;
     Recipe r;
-    if (!o.recipe.empty()) r = Recipe::load(o.recipe);
-    else if (ro.from != "surface" && fs::exists(fs::path(o.out) / "recipe.json")) r = Recipe::load(fs::path(o.out) / "recipe.json");
+    if (!o.recipe.empty())
+      r = Recipe::load(o.recipe);
+    else if (ro.from != "surface" && fs::exists(fs::path(o.out) / "recipe.json"))
+      r = Recipe::load(fs::path(o.out) / "recipe.json");
     if (!std::isnan(o.iso)) r.surface.isovalue = o.iso;
     if (!std::isnan(o.rho_clean)) r.curate.rho_clean = o.rho_clean;
     if (!std::isnan(o.rho_split)) r.curate.rho_split = o.rho_split;
@@ -192,7 +200,8 @@ void cmd_run(CLI::App& app, const char* name, const std::string& until, const ch
     const Volume ct = read_volume(o.in);
     ro.log("read", 1.0, std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count());
     run_pipeline(ct, r, o.out, ro);
-    if (g_verbosity >= 0) std::printf("wrote %s%s\n", o.out.c_str(), until == "report" ? " (report.html, summary.json, recipe.json)" : "");
+    if (g_verbosity >= 0)
+      std::printf("wrote %s%s\n", o.out.c_str(), until == "report" ? " (report.html, summary.json, recipe.json)" : "");
   });
 }
 
@@ -217,7 +226,7 @@ void cmd_demo(CLI::App& app) {
 
 }  // namespace
 
-int main(int argc, char** argv) {
+int cli_main(int argc, char** argv) {
   // Freed memory is kept for reuse and large arrays are advised onto huge pages: huge_pages.cpp.
   CLI::App app{"heartmesh: cardiac CT to a labelled, simulation-ready heart model"};
   app.require_subcommand(1);
@@ -252,4 +261,13 @@ int main(int argc, char** argv) {
     return 1;
   }
   return 0;
+}
+
+int main(int argc, char** argv) {
+  try {
+    return cli_main(argc, argv);
+  } catch (...) {  // setting up the command line failed before any input was read
+    std::fputs("heartmesh: internal error\n", stderr);
+    return 1;
+  }
 }

@@ -63,7 +63,8 @@ struct SurfaceComponent {
 };
 /// Components by shared vertices, numbered as triangle_components() (0 = most triangles);
 /// `of_triangle` receives each triangle's component. `grid` is the scan the surface came from.
-std::vector<SurfaceComponent> surface_components(const SurfaceMesh& s, const Grid& grid, std::vector<int32_t>& of_triangle);
+std::vector<SurfaceComponent> surface_components(const SurfaceMesh& s, const Grid& grid,
+                                                 std::vector<int32_t>& of_triangle);
 /// The components to triangulate first: the most voluminous and every component inside its box
 /// (its cavities and islands, which belong to its flow).
 std::vector<char> first_components(const std::vector<SurfaceComponent>& c);
@@ -85,9 +86,9 @@ struct CurateParams {
 /// One row of the rho sweep behind the automatic choice (for the recipe and the report plot).
 struct RhoSample {
   double rho;
-  int64_t clusters;        ///< clusters of at least 1 % of the total in-volume
-  double largest_ml;       ///< volume of the largest cluster
-  double second_ml;        ///< volume of the second largest cluster
+  int64_t clusters;   ///< clusters of at least 1 % of the total in-volume
+  double largest_ml;  ///< volume of the largest cluster
+  double second_ml;   ///< volume of the second largest cluster
 };
 
 struct Curation {

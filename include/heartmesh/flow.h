@@ -40,13 +40,13 @@ struct FlowComplex {
     bool in;            ///< inside the surface by the normals test
     double volume = 0;  ///< of its stable manifold (mm³)
     int64_t tet_count = 0;
-    Vec3 centroid{};    ///< volume-weighted centroid of its stable manifold
+    Vec3 centroid{};  ///< volume-weighted centroid of its stable manifold
     /// Second moment of its stable manifold about the origin: sum over its tetrahedra of
     /// volume * c c^T (c = tetrahedron centroid), mm^5. Gives shape (covariance) of unions.
     Mat3 moment{{0, 0, 0, 0, 0, 0, 0, 0, 0}};
   };
-  std::vector<Maximum> maxima;   ///< sorted by h descending (ties by tet id)
-  std::vector<int32_t> manifold; ///< per t: the maximum whose stable manifold holds t, or -1
+  std::vector<Maximum> maxima;    ///< sorted by h descending (ties by tet id)
+  std::vector<int32_t> manifold;  ///< per t: the maximum whose stable manifold holds t, or -1
 
   /// Adjacent in-manifolds: a < b index maxima; h = the largest smallest-enclosing-ball radius
   /// over their shared triangles (the saddle value). Sorted by h descending, then (a, b).

@@ -42,8 +42,8 @@ constexpr bool is_compartment(int l) { return l >= kLV && l <= kPA; }
 constexpr bool is_left(int l) { return l == kLV || l == kLA || l == kAO; }
 
 constexpr std::string_view label_name(int l) {
-  constexpr std::array<std::string_view, 12> names{"background", "LV", "RV", "LA", "RA", "AO",
-                                                   "PA", "myocardium", "bone", "vessel", "bridge", "lung"};
+  constexpr std::array<std::string_view, 12> names{"background", "LV",         "RV",   "LA",     "RA",     "AO",
+                                                   "PA",         "myocardium", "bone", "vessel", "bridge", "lung"};
   return l >= 0 && l < 12 ? names[static_cast<size_t>(l)] : std::string_view("unknown");
 }
 

@@ -22,14 +22,14 @@ struct OffsetParams {
   /// e.g. Beinart et al., J Cardiovasc Electrophysiol 2011), aorta 2.5 (wall 2-3 mm), pulmonary
   /// artery 2 (thinner than the aorta). Docs: docs/DESIGN.md, "Offset".
   std::array<double, 7> thickness_mm{0, 10, 4, 2, 2, 2.5, 2};
-  double iso = 1.0;          ///< isovalue of the outer wall; weights are w_k = iso / t_k
-  double band_mm = 5.0;      ///< smoothing band half-width b on the inner wall (0 = no bands)
-  bool smoothstep = false;   ///< blend with smoothstep instead of linearly
+  double iso = 1.0;         ///< isovalue of the outer wall; weights are w_k = iso / t_k
+  double band_mm = 5.0;     ///< smoothing band half-width b on the inner wall (0 = no bands)
+  bool smoothstep = false;  ///< blend with smoothstep instead of linearly
   /// Grid: `grid_size` cells along the longest side of the model's box (the seed's 257), or an
   /// explicit spacing in mm when > 0.
   int grid_size = 257;
   double spacing_mm = 0;
-  double max_bytes = 8e9;    ///< memory budget, checked before allocating
+  double max_bytes = 8e9;  ///< memory budget, checked before allocating
 
   /// The recipe's "offset" section (max_bytes is not part of it). from_json throws InvalidInput
   /// on unknown keys or values of the wrong type.
@@ -52,8 +52,8 @@ SurfaceMesh inner_wall(const FlowComplex& fc, const std::vector<int16_t>& tet_la
 std::vector<double> interface_geodesic_distance(const SurfaceMesh& wall, double reach);
 
 struct DistanceVolume {
-  Volume g;           ///< generalized signed distance (dimensionless: w * mm); iso = outer wall
-  LabelMap nearest;   ///< compartment of the closest inner-wall point
+  Volume g;          ///< generalized signed distance (dimensionless: w * mm); iso = outer wall
+  LabelMap nearest;  ///< compartment of the closest inner-wall point
   double iso = 1.0;
   double band_limit = 0;  ///< |p - x| beyond which g is clamped (mm)
 };
@@ -88,6 +88,7 @@ struct ThicknessStats {
 };
 /// Distance from inner to outer wall along inner-wall normals, per compartment, measured at
 /// inner-wall vertices farther than the band from any interface.
-std::array<ThicknessStats, 7> wall_thickness(const SurfaceMesh& inner_wall, const DistanceVolume& d, const OffsetParams& p);
+std::array<ThicknessStats, 7> wall_thickness(const SurfaceMesh& inner_wall, const DistanceVolume& d,
+                                             const OffsetParams& p);
 
 }  // namespace heartmesh

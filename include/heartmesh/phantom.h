@@ -20,10 +20,10 @@ namespace heartmesh {
 /// has a known thickness per compartment; spine, sternum and ribs, tapering thin vessels and a
 /// thin left-right bridge are the clutter; lungs and air surround it.
 struct PhantomParams {
-  std::array<int64_t, 3> size{160, 160, 131};  ///< voxels; presets via phantom_size()
-  double blur_mm = 0.6;                         ///< Gaussian partial-volume blur, sigma in mm (0 = none)
-  double noise_hu = 15;                         ///< Gaussian noise, sigma in HU (0 = none)
-  uint64_t seed = 1;                            ///< noise seed; the result does not depend on threads
+  std::array<int64_t, 3> size{160, 160, 131};        ///< voxels; presets via phantom_size()
+  double blur_mm = 0.6;                              ///< Gaussian partial-volume blur, sigma in mm (0 = none)
+  double noise_hu = 15;                              ///< Gaussian noise, sigma in HU (0 = none)
+  uint64_t seed = 1;                                 ///< noise seed; the result does not depend on threads
   double hu_blood_left = 420, hu_blood_right = 360;  ///< contrast blood, arterial phase
   double hu_myocardium = 120, hu_soft = 40, hu_lung = -800, hu_air = -1000;
   double hu_bone = 1100, hu_bone_cancellous = 300;  ///< cortex (outer 2 mm) and interior

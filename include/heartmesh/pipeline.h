@@ -35,9 +35,9 @@ struct SegmentStageParams {
 
 /// The recipe's "mesh" section: the tetrahedral meshes (stuff.h) and which are written.
 struct MeshStageParams {
-  double lattice_mm = 1.0;  ///< BCC lattice spacing of the tetrahedral meshes
+  double lattice_mm = 1.0;                             ///< BCC lattice spacing of the tetrahedral meshes
   double alpha_long = 0.24999, alpha_short = 0.41189;  ///< isosurface stuffing warping thresholds
-  bool blood_mesh = true;   ///< also mesh the blood volume {g <= 0}
+  bool blood_mesh = true;                              ///< also mesh the blood volume {g <= 0}
   /// Graded lattice (stuff.h): lattice_mm at the surfaces, coarser by factors of two inside,
   /// up to 2^grading_levels lattice_mm. The surfaces, angles and volumes are those of the
   /// uniform lattice; the blood interior needs no more resolution than its surface.

@@ -20,11 +20,11 @@ struct ReportInputs {
   const SurfaceMesh* initial = nullptr;      ///< initial isosurface
   const SurfaceMesh* curated = nullptr;      ///< kept heart (labels 1 left, 2 right)
   const SurfaceMesh* discarded = nullptr;
-  const SurfaceMesh* compartments = nullptr; ///< labelled by compartment
-  const SurfaceMesh* cut_vessels = nullptr;  ///< kept by curation, in no compartment (veins, aortic branches)
-  const SurfaceMesh* outer = nullptr;        ///< outer wall
-  const TetMesh* wall = nullptr;             ///< muscle-wall tetrahedra, labelled
-  nlohmann::json summary;                    ///< the run's summary (timings, sweeps, quality)
+  const SurfaceMesh* compartments = nullptr;  ///< labelled by compartment
+  const SurfaceMesh* cut_vessels = nullptr;   ///< kept by curation, in no compartment (veins, aortic branches)
+  const SurfaceMesh* outer = nullptr;         ///< outer wall
+  const TetMesh* wall = nullptr;              ///< muscle-wall tetrahedra, labelled
+  nlohmann::json summary;                     ///< the run's summary (timings, sweeps, quality)
 };
 
 /// The summary's rho sweeps (curation section), rows [rho, clusters, largest_ml, second_ml],

@@ -86,7 +86,8 @@ struct Segmentation {
   std::vector<int16_t> label_of_maximum;  ///< kLV..kPA, or 0 (not kept / out)
   std::vector<PieceAssignment> assignments;
   std::array<CompartmentSummary, 7> compartments{};  ///< index = label
-  double cut_vessels_ml = 0;  ///< kept by curation but in no compartment: veins cut off at the atria, branches of the aorta
+  double cut_vessels_ml =
+      0;  ///< kept by curation but in no compartment: veins cut off at the atria, branches of the aorta
   /// Tetrahedra of atrium atoms that are a cut vein's stub (step 6, the left atrium) or its tube
   /// (step 6b, either atrium): in no compartment.
   /// Derived from the assignments, so a replayed or edited recipe recomputes them. Ascending.

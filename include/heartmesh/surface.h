@@ -5,8 +5,8 @@
 #include <array>
 #include <cstdint>
 #include <filesystem>
-#include <string>
 #include <optional>
+#include <string>
 #include <vector>
 
 #include <nlohmann/json.hpp>
@@ -49,8 +49,8 @@ struct IsovalueChoice {
 
 /// Chooses the blood-pool isovalue from the histogram: the midpoint between the contrast-blood
 /// peak (the highest peak in [150, 1000] HU) and the soft-tissue/myocardium peak (the highest peak
-/// in [-100, min(200, blood - 100)] HU: soft tissue and enhanced myocardium). The midpoint of the two intensities is where partial-volume
-/// blurring puts the true boundary. Throws InvalidInput when no contrast peak exists.
+/// in [-100, min(200, blood - 100)] HU: soft tissue and enhanced myocardium). The midpoint of the two intensities is
+/// where partial-volume blurring puts the true boundary. Throws InvalidInput when no contrast peak exists.
 IsovalueChoice auto_isovalue(const Volume& ct);
 
 /// Isosurface {value = isovalue} by marching cubes with a consistent face rule (the surface is a
@@ -67,9 +67,9 @@ SurfaceMesh select_triangles(const SurfaceMesh& m, const std::vector<char>& keep
 
 /// Topological checks.
 struct SurfaceCheck {
-  int64_t boundary_edges = 0;     ///< edges with one triangle
-  int64_t nonmanifold_edges = 0;  ///< edges with more than two triangles
-  int64_t inconsistent_edges = 0; ///< interior edges traversed in the same direction twice
+  int64_t boundary_edges = 0;      ///< edges with one triangle
+  int64_t nonmanifold_edges = 0;   ///< edges with more than two triangles
+  int64_t inconsistent_edges = 0;  ///< interior edges traversed in the same direction twice
   int64_t degenerate_triangles = 0;
   bool watertight() const { return boundary_edges == 0 && nonmanifold_edges == 0; }
   bool oriented() const { return inconsistent_edges == 0; }

@@ -47,7 +47,8 @@ struct Grid {
   /// nearest_voxel moved into the grid along each axis (the border voxel beyond the grid).
   std::array<int64_t, 3> nearest_voxel_clamped(const Vec3& p) const {
     std::array<int64_t, 3> v = nearest_voxel(p);
-    for (int a = 0; a < 3; ++a) v[static_cast<size_t>(a)] = std::clamp<int64_t>(v[static_cast<size_t>(a)], 0, size[static_cast<size_t>(a)] - 1);
+    for (int a = 0; a < 3; ++a)
+      v[static_cast<size_t>(a)] = std::clamp<int64_t>(v[static_cast<size_t>(a)], 0, size[static_cast<size_t>(a)] - 1);
     return v;
   }
 };
@@ -61,9 +62,7 @@ struct Image {
   Image() = default;
   explicit Image(const Grid& g, T fill = T{}) : grid(g), data(static_cast<size_t>(g.voxel_count()), fill) {}
   T& at(int64_t i, int64_t j, int64_t k) { return data[static_cast<size_t>(grid.index(i, j, k))]; }
-  const T& at(int64_t i, int64_t j, int64_t k) const {
-    return data[static_cast<size_t>(grid.index(i, j, k))];
-  }
+  const T& at(int64_t i, int64_t j, int64_t k) const { return data[static_cast<size_t>(grid.index(i, j, k))]; }
   const T& at(const std::array<int64_t, 3>& v) const { return at(v[0], v[1], v[2]); }
   /// The value of the voxel nearest to p (mm); beyond the grid, of the border voxel.
   T at_point(const Vec3& p) const { return at(grid.nearest_voxel_clamped(p)); }
@@ -94,8 +93,7 @@ void write_ct_int16(const Volume& v, const std::filesystem::path& path);
 /// Writes a DICOM series (one int16 CT file per slice) into a new directory. `file_order[k]` is
 /// the number in the file name of slice k (default: k), so a test can name files out of order
 /// and check that reading sorts slices by position.
-void write_dicom_series(const Volume& v, const std::filesystem::path& dir,
-                        const std::vector<int>& file_order = {});
+void write_dicom_series(const Volume& v, const std::filesystem::path& dir, const std::vector<int>& file_order = {});
 
 /// Values at the minimum and maximum.
 std::pair<float, float> value_range(const Volume& v);

@@ -32,7 +32,7 @@ std::string full_extension(const std::filesystem::path& p) {
   std::string name = p.filename().string();
   std::transform(name.begin(), name.end(), name.begin(), [](unsigned char c) { return std::tolower(c); });
   for (const char* compound : {".nii.gz", ".tar.gz"}) {
-    const std::string c = compound;
+    std::string c = compound;
     if (name.size() > c.size() && name.compare(name.size() - c.size(), c.size(), c) == 0) return c;
   }
   const auto dot = name.rfind('.');

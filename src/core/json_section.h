@@ -59,6 +59,8 @@ class JsonSection {
 };
 
 /// An optional number as JSON (null when unset).
-inline nlohmann::json json_or_null(const std::optional<double>& x) { return x ? nlohmann::json(*x) : nlohmann::json(nullptr); }
+inline nlohmann::json json_or_null(const std::optional<double>& x) {
+  return x ? nlohmann::json(*x) : nlohmann::json(nullptr);
+}
 
 }  // namespace heartmesh

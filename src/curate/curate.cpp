@@ -16,7 +16,8 @@ bool should_merge(double hmax_a, double hmax_b, double saddle_h, double rho) {
   return std::max(hmax_a, hmax_b) <= rho * saddle_h;
 }
 
-ManifoldHierarchy::ManifoldHierarchy(const FlowComplex& fc, std::vector<char> subset) : fc_(fc), subset_(std::move(subset)) {
+ManifoldHierarchy::ManifoldHierarchy(const FlowComplex& fc, std::vector<char> subset)
+    : fc_(fc), subset_(std::move(subset)) {
   if (subset_.empty()) {
     subset_.resize(fc.maxima.size());
     for (size_t m = 0; m < fc.maxima.size(); ++m) subset_[m] = fc.maxima[m].in;
@@ -169,7 +170,8 @@ Curation curate(const FlowComplex& fc, const CurateParams& params) {
   return cur;
 }
 
-std::vector<SurfaceComponent> surface_components(const SurfaceMesh& s, const Grid& grid, std::vector<int32_t>& of_triangle) {
+std::vector<SurfaceComponent> surface_components(const SurfaceMesh& s, const Grid& grid,
+                                                 std::vector<int32_t>& of_triangle) {
   int32_t count = 0;
   of_triangle = triangle_components(s, &count);
   std::vector<SurfaceComponent> c(static_cast<size_t>(count));
@@ -220,7 +222,8 @@ std::vector<SurfaceComponent> surface_components(const SurfaceMesh& s, const Gri
     for (int a = 0; a < 3 && std::isinf(v); ++a)  // an axis whose border planes it does not reach
       if (!T[static_cast<size_t>(2 * a)] && !T[static_cast<size_t>(2 * a + 1)]) v = flux[k][static_cast<size_t>(2 * a)];
     for (int a = 0; a < 3 && std::isinf(v); ++a)  // else one it leaves on one side only
-      if (T[static_cast<size_t>(2 * a)] != T[static_cast<size_t>(2 * a + 1)]) v = flux[k][static_cast<size_t>(T[static_cast<size_t>(2 * a)] ? 2 * a : 2 * a + 1)];
+      if (T[static_cast<size_t>(2 * a)] != T[static_cast<size_t>(2 * a + 1)])
+        v = flux[k][static_cast<size_t>(T[static_cast<size_t>(2 * a)] ? 2 * a : 2 * a + 1)];
     c[k].volume_mm3 = std::isinf(v) ? v : v * det;
   }
   return c;
@@ -309,10 +312,13 @@ LabelMap rasterize_tets(const FlowComplex& fc, const Grid& grid, const std::vect
       const int16_t v = value[static_cast<size_t>(t)];
       if (v == 0) continue;
       Vec3 q[4];
-      for (int i = 0; i < 4; ++i) q[i] = Minv * (fc.points[static_cast<size_t>(fc.tets[static_cast<size_t>(t)][static_cast<size_t>(i)])] - grid.origin);
+      for (int i = 0; i < 4; ++i)
+        q[i] = Minv *
+               (fc.points[static_cast<size_t>(fc.tets[static_cast<size_t>(t)][static_cast<size_t>(i)])] - grid.origin);
       int64_t lo[3], hi[3];
       for (int a = 0; a < 3; ++a) {
-        const double mn = std::min({q[0][a], q[1][a], q[2][a], q[3][a]}), mx = std::max({q[0][a], q[1][a], q[2][a], q[3][a]});
+        const double mn = std::min({q[0][a], q[1][a], q[2][a], q[3][a]}),
+                     mx = std::max({q[0][a], q[1][a], q[2][a], q[3][a]});
         lo[a] = std::max<int64_t>(0, static_cast<int64_t>(std::ceil(mn - 1e-6)));
         hi[a] = std::min<int64_t>(grid.size[static_cast<size_t>(a)] - 1, static_cast<int64_t>(std::floor(mx + 1e-6)));
       }
@@ -340,10 +346,14 @@ LabelMap rasterize_tets(const FlowComplex& fc, const Grid& grid, const std::vect
           double xl = static_cast<double>(lo[0]), xh = static_cast<double>(hi[0]);
           bool empty = false;
           for (int i = 0; i < 4 && !empty; ++i) {
-            const double A = g[i].x, B = g[i].y * static_cast<double>(j) + g[i].z * static_cast<double>(k) + h[i] + kTol;
-            if (A > 0) xl = std::max(xl, -B / A);
-            else if (A < 0) xh = std::min(xh, -B / A);
-            else empty = B < 0;
+            const double A = g[i].x,
+                         B = g[i].y * static_cast<double>(j) + g[i].z * static_cast<double>(k) + h[i] + kTol;
+            if (A > 0)
+              xl = std::max(xl, -B / A);
+            else if (A < 0)
+              xh = std::min(xh, -B / A);
+            else
+              empty = B < 0;
           }
           if (empty) continue;
           for (int64_t i = static_cast<int64_t>(std::ceil(xl)); i <= static_cast<int64_t>(std::floor(xh)); ++i) {

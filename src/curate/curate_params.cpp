@@ -6,7 +6,8 @@
 namespace heartmesh {
 
 nlohmann::json CurateParams::to_json() const {
-  return {{"rho_clean", json_or_null(rho_clean)}, {"rho_split", json_or_null(rho_split)}, {"keep_clusters", keep_clusters}};
+  return {
+      {"rho_clean", json_or_null(rho_clean)}, {"rho_split", json_or_null(rho_split)}, {"keep_clusters", keep_clusters}};
 }
 
 CurateParams CurateParams::from_json(const nlohmann::json& j) {

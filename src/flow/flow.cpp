@@ -46,7 +46,8 @@ void distinct_samples(const SurfaceMesh& s, std::vector<Vec3>& pts, std::vector<
   };
   std::vector<Keyed> order(s.vertices.size());
   parallel_for(static_cast<long>(order.size()), 1 << 14, [&](long b, long e) {
-    for (long i = b; i < e; ++i) order[static_cast<size_t>(i)] = {s.vertices[static_cast<size_t>(i)], static_cast<int32_t>(i)};
+    for (long i = b; i < e; ++i)
+      order[static_cast<size_t>(i)] = {s.vertices[static_cast<size_t>(i)], static_cast<int32_t>(i)};
   });
   tbb::parallel_sort(order.begin(), order.end());
   pts.reserve(order.size());
@@ -188,7 +189,8 @@ void extract_tets(Dt& dt, FlowComplex& fc) {
     for (long c = b; c < e; ++c) {
       const auto& cell = cells[static_cast<size_t>(c)];
       auto& row = fc.neighbors[static_cast<size_t>(rank[static_cast<size_t>(c)])];
-      for (int i = 0; i < 4; ++i) row[static_cast<size_t>(i)] = cell->neighbor(local[static_cast<size_t>(c)][static_cast<size_t>(i)])->info();
+      for (int i = 0; i < 4; ++i)
+        row[static_cast<size_t>(i)] = cell->neighbor(local[static_cast<size_t>(c)][static_cast<size_t>(i)])->info();
     }
   });
 }
@@ -206,11 +208,14 @@ bool flows_across(const Vec3& a, const Vec3& b, const Vec3& c, const Vec3& v) {
   // or degenerate samples, common on grid-aligned surfaces) goes to CGAL's exact predicate.
   const Vec3 p = a - c, q = b - c, d = v - c;
   const Vec3 n = cross(p, q);
-  const Vec3 N{std::abs(p.y * q.z) + std::abs(p.z * q.y), std::abs(p.z * q.x) + std::abs(p.x * q.z), std::abs(p.x * q.y) + std::abs(p.y * q.x)};
+  const Vec3 N{std::abs(p.y * q.z) + std::abs(p.z * q.y), std::abs(p.z * q.x) + std::abs(p.x * q.z),
+               std::abs(p.x * q.y) + std::abs(p.y * q.x)};
   const double p2 = norm2(p), q2 = norm2(q), d2 = norm2(d);
   const Vec3 qn = cross(q, n), np = cross(n, p);
-  const Vec3 QN{std::abs(q.y) * N.z + std::abs(q.z) * N.y, std::abs(q.z) * N.x + std::abs(q.x) * N.z, std::abs(q.x) * N.y + std::abs(q.y) * N.x};
-  const Vec3 NP{N.y * std::abs(p.z) + N.z * std::abs(p.y), N.z * std::abs(p.x) + N.x * std::abs(p.z), N.x * std::abs(p.y) + N.y * std::abs(p.x)};
+  const Vec3 QN{std::abs(q.y) * N.z + std::abs(q.z) * N.y, std::abs(q.z) * N.x + std::abs(q.x) * N.z,
+                std::abs(q.x) * N.y + std::abs(q.y) * N.x};
+  const Vec3 NP{N.y * std::abs(p.z) + N.z * std::abs(p.y), N.z * std::abs(p.x) + N.x * std::abs(p.z),
+                N.x * std::abs(p.y) + N.y * std::abs(p.x)};
   const Vec3 S = p2 * qn + q2 * np, SA = p2 * QN + q2 * NP;
   const double E = d2 * norm2(n) - dot(d, S);
   const double Eabs = d2 * norm2(N) + std::abs(d.x) * SA.x + std::abs(d.y) * SA.y + std::abs(d.z) * SA.z;
@@ -251,20 +256,15 @@ double smallest_enclosing_radius(const Vec3& a, const Vec3& b, const Vec3& c) {
   const double ab = norm2(b - a), bc = norm2(c - b), ca = norm2(a - c);
   const double longest = std::max({ab, bc, ca});
   if (2 * longest >= ab + bc + ca) return 0.5 * std::sqrt(longest);  // right or obtuse
-  const double area2 = norm(cross(b - a, c - a));                     // twice the area
+  const double area2 = norm(cross(b - a, c - a));                    // twice the area
   return std::sqrt(ab * bc * ca) / (2.0 * area2);
 }
 
-FlowComplex build_flow(const SurfaceMesh& surface, const FlowParams& params, FlowTimings* timings) {
-  if (surface.vertices.empty()) throw InvalidInput("empty surface: no samples for the Delaunay triangulation");
-  if (surface.normals.size() != surface.vertices.size())
-    throw InvalidInput("surface samples have no normals (the in/out test needs outward normals)");
-  FlowComplex fc;
-  distinct_samples(surface, fc.points, fc.normals);
-  if (fc.points.size() < 8)
-    throw InvalidInput("surface too small: " + std::to_string(fc.points.size()) + " distinct samples (need at least 8)");
-  morton_order(fc.points, fc.normals);
-  const auto t0 = std::chrono::steady_clock::now();
+namespace {
+
+/// The Delaunay tetrahedra of fc.points (in parallel when there are threads); throws InvalidInput
+/// when the samples span no volume.
+void delaunay_tetrahedra(FlowComplex& fc, const FlowParams& params) {
   std::vector<std::pair<Point, int32_t>> input(fc.points.size());
   for (size_t i = 0; i < input.size(); ++i) input[i] = {P(fc.points[i]), static_cast<int32_t>(i)};
   int dim = 0;
@@ -281,18 +281,29 @@ FlowComplex build_flow(const SurfaceMesh& surface, const FlowParams& params, Flo
     if (dim == 3) extract_tets(dt, fc);
   }
   if (dim < 3) throw InvalidInput("all surface samples are coplanar (or collinear): no tetrahedra");
-  const auto t1 = std::chrono::steady_clock::now();
+}
 
-  // Flow relation, circumradius and volume per tetrahedron.
+/// Per tetrahedron, what the flow needs besides the complex: its circumcentre and which
+/// neighbours flow into it.
+struct FlowRelation {
+  std::vector<Vec3> centers;
+  std::vector<uint8_t> incoming;
+};
+
+// Flow relation, circumradius and volume per tetrahedron.
+FlowRelation flow_relation(FlowComplex& fc) {
+  FlowRelation fr;
   const size_t nt = fc.tets.size();
   fc.flows.assign(nt, 0);
   fc.circumradius.resize(nt);
   fc.volume.resize(nt);
-  std::vector<Vec3> centers(nt);
+  std::vector<Vec3>& centers = fr.centers;
+  centers.resize(nt);
   // Per tetrahedron, which neighbours flow into it (bit i: neighbour i), set by the neighbour
   // that flows (an atomic OR: the result does not depend on the order), so the serial collection
   // of stable manifolds below reads one byte instead of searching each neighbour's faces.
-  std::vector<uint8_t> incoming(nt, 0);
+  std::vector<uint8_t>& incoming = fr.incoming;
+  incoming.assign(nt, 0);
   parallel_for(static_cast<long>(nt), 4096, [&](long b, long e) {
     for (long t = b; t < e; ++t) {
       const auto& T = fc.tets[static_cast<size_t>(t)];
@@ -319,7 +330,12 @@ FlowComplex build_flow(const SurfaceMesh& surface, const FlowParams& params, Flo
     }
   });
 
-  // Maxima, by h descending.
+  return fr;
+}
+
+// Maxima, by h descending.
+void find_maxima(FlowComplex& fc, const std::vector<Vec3>& centers) {
+  const size_t nt = fc.tets.size();
   for (size_t t = 0; t < nt; ++t)
     if (fc.flows[t] == 0) {
       FlowComplex::Maximum m;
@@ -333,13 +349,16 @@ FlowComplex build_flow(const SurfaceMesh& surface, const FlowParams& params, Flo
       }
       fc.maxima.push_back(m);
     }
-  std::sort(fc.maxima.begin(), fc.maxima.end(), [](const auto& a, const auto& b) { return a.h != b.h ? a.h > b.h : a.tet < b.tet; });
-  const auto t2 = std::chrono::steady_clock::now();
+  std::sort(fc.maxima.begin(), fc.maxima.end(),
+            [](const auto& a, const auto& b) { return a.h != b.h ? a.h > b.h : a.tet < b.tet; });
+}
 
-  // Stable manifolds: collect backwards along the flow, higher maxima first (serial: the first
-  // maximum to reach a tetrahedron takes it). The walk only records each manifold's tetrahedra,
-  // contiguously in visiting order; their sums are then taken per manifold in parallel, in that
-  // same order (so the figures do not depend on the threads).
+// Stable manifolds: collect backwards along the flow, higher maxima first (serial: the first
+// maximum to reach a tetrahedron takes it). The walk only records each manifold's tetrahedra,
+// contiguously in visiting order; their sums are then taken per manifold in parallel, in that
+// same order (so the figures do not depend on the threads).
+void stable_manifolds(FlowComplex& fc, const std::vector<uint8_t>& incoming) {
+  const size_t nt = fc.tets.size();
   fc.manifold.assign(nt, -1);
   std::vector<int32_t> stack, order;
   order.reserve(nt);
@@ -384,9 +403,12 @@ FlowComplex build_flow(const SurfaceMesh& surface, const FlowParams& params, Flo
       M.centroid = M.volume > 0 ? wsum / M.volume : M.center;
     }
   });
+}
 
-  // Saddle graph between in-manifolds: each chunk of tetrahedra lists its faces between two
-  // in-manifolds, and the lists are joined in chunk order (the serial order).
+// Saddle graph between in-manifolds: each chunk of tetrahedra lists its faces between two
+// in-manifolds, and the lists are joined in chunk order (the serial order).
+void saddle_graph(FlowComplex& fc) {
+  const size_t nt = fc.tets.size();
   constexpr long kChunk = 1 << 15;
   const long chunks = (static_cast<long>(nt) + kChunk - 1) / kChunk;
   std::vector<std::vector<FlowComplex::Saddle>> found(static_cast<size_t>(chunks));
@@ -418,10 +440,35 @@ FlowComplex build_flow(const SurfaceMesh& surface, const FlowParams& params, Flo
     pairs.reserve(total);
     for (const auto& f : found) pairs.insert(pairs.end(), f.begin(), f.end());
   }
-  std::sort(pairs.begin(), pairs.end(), [](const auto& x, const auto& y) { return std::tie(x.a, x.b, y.h) < std::tie(y.a, y.b, x.h); });
+  std::sort(pairs.begin(), pairs.end(),
+            [](const auto& x, const auto& y) { return std::tie(x.a, x.b, y.h) < std::tie(y.a, y.b, x.h); });
   for (size_t i = 0; i < pairs.size(); ++i)
     if (i == 0 || pairs[i].a != pairs[i - 1].a || pairs[i].b != pairs[i - 1].b) fc.saddles.push_back(pairs[i]);
-  std::sort(fc.saddles.begin(), fc.saddles.end(), [](const auto& x, const auto& y) { return x.h != y.h ? x.h > y.h : std::tie(x.a, x.b) < std::tie(y.a, y.b); });
+  std::sort(fc.saddles.begin(), fc.saddles.end(), [](const auto& x, const auto& y) {
+    return x.h != y.h ? x.h > y.h : std::tie(x.a, x.b) < std::tie(y.a, y.b);
+  });
+}
+
+}  // namespace
+
+FlowComplex build_flow(const SurfaceMesh& surface, const FlowParams& params, FlowTimings* timings) {
+  if (surface.vertices.empty()) throw InvalidInput("empty surface: no samples for the Delaunay triangulation");
+  if (surface.normals.size() != surface.vertices.size())
+    throw InvalidInput("surface samples have no normals (the in/out test needs outward normals)");
+  FlowComplex fc;
+  distinct_samples(surface, fc.points, fc.normals);
+  if (fc.points.size() < 8)
+    throw InvalidInput("surface too small: " + std::to_string(fc.points.size()) +
+                       " distinct samples (need at least 8)");
+  morton_order(fc.points, fc.normals);
+  const auto t0 = std::chrono::steady_clock::now();
+  delaunay_tetrahedra(fc, params);
+  const auto t1 = std::chrono::steady_clock::now();
+  const FlowRelation fr = flow_relation(fc);
+  find_maxima(fc, fr.centers);
+  const auto t2 = std::chrono::steady_clock::now();
+  stable_manifolds(fc, fr.incoming);
+  saddle_graph(fc);
   const auto t3 = std::chrono::steady_clock::now();
   if (timings) {
     timings->delaunay = std::chrono::duration<double>(t1 - t0).count();

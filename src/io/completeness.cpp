@@ -134,7 +134,8 @@ void check_data_complete(const fs::path& path, const std::string& ext, uint64_t 
     bool complete = false;
     const uint64_t n = inflated_size(reinterpret_cast<const unsigned char*>(bytes.data()), bytes.size(), complete);
     if (!complete) truncated(path, "gzip stream ends early");
-    if (n < 348 + expected) truncated(path, std::to_string(n) + " bytes uncompressed, header needs " + std::to_string(348 + expected));
+    if (n < 348 + expected)
+      truncated(path, std::to_string(n) + " bytes uncompressed, header needs " + std::to_string(348 + expected));
   } else if (ext == ".nrrd" || ext == ".mha") {
     const std::string bytes = read_all(path);
     size_t data_at = std::string::npos;
@@ -144,7 +145,8 @@ void check_data_complete(const fs::path& path, const std::string& ext, uint64_t 
       if (end == std::string::npos) truncated(path, "no end of header");
       const std::string header = bytes.substr(0, end);
       data_at = end + 2;
-      compressed = header.find("encoding: gz") != std::string::npos || header.find("encoding: gzip") != std::string::npos;
+      compressed =
+          header.find("encoding: gz") != std::string::npos || header.find("encoding: gzip") != std::string::npos;
       detached = header.find("data file:") != std::string::npos || header.find("datafile:") != std::string::npos;
       if (!compressed && header.find("encoding: raw") == std::string::npos) detached = true;  // ascii/hex: ITK checks
     } else {
@@ -159,11 +161,13 @@ void check_data_complete(const fs::path& path, const std::string& ext, uint64_t 
     if (detached) return;
     if (!compressed) {
       if (bytes.size() - data_at < expected)
-        truncated(path, std::to_string(bytes.size() - data_at) + " data bytes, header needs " + std::to_string(expected));
+        truncated(path,
+                  std::to_string(bytes.size() - data_at) + " data bytes, header needs " + std::to_string(expected));
       return;
     }
     bool complete = false;
-    const uint64_t n = inflated_size(reinterpret_cast<const unsigned char*>(bytes.data() + data_at), bytes.size() - data_at, complete);
+    const uint64_t n =
+        inflated_size(reinterpret_cast<const unsigned char*>(bytes.data() + data_at), bytes.size() - data_at, complete);
     if (!complete || n < expected) truncated(path, "compressed data ends early");
   }
 }

@@ -20,7 +20,8 @@ inline Grid grid_of(const itk::ImageBase<3>* img) {
     g.size[static_cast<size_t>(a)] = static_cast<int64_t>(size[static_cast<unsigned>(a)]);
     g.spacing[a] = img->GetSpacing()[static_cast<unsigned>(a)];
     g.origin[a] = img->GetOrigin()[static_cast<unsigned>(a)];
-    for (int c = 0; c < 3; ++c) g.direction(a, c) = img->GetDirection()(static_cast<unsigned>(a), static_cast<unsigned>(c));
+    for (int c = 0; c < 3; ++c)
+      g.direction(a, c) = img->GetDirection()(static_cast<unsigned>(a), static_cast<unsigned>(c));
   }
   return g;
 }

@@ -4,15 +4,15 @@
 #include <cstdint>
 #include <cstring>
 #include <fstream>
-#include <string>
-#include <vector>
 #include <map>
 #include <set>
+#include <string>
+#include <vector>
 
 #include "core/atomic_file.h"
-#include "io/text_writer.h"
 #include "heartmesh/error.h"
 #include "heartmesh/labels.h"
+#include "io/text_writer.h"
 
 namespace heartmesh {
 namespace fs = std::filesystem;
@@ -25,7 +25,8 @@ std::string region_name(int l) {
 }
 std::string tag_name(int t) {
   if (t == kEpicardiumTag) return "epicardium";
-  if (t > kEndocardiumTag && t < kEndocardiumTag + 10) return "endocardium_" + std::string(label_name(t - kEndocardiumTag));
+  if (t > kEndocardiumTag && t < kEndocardiumTag + 10)
+    return "endocardium_" + std::string(label_name(t - kEndocardiumTag));
   return "boundary_" + std::to_string(t);
 }
 
@@ -39,13 +40,17 @@ void write_vtu(const TetMesh& m, std::ostream& os) {
   uint64_t off = 0;
   std::string xml;
   const auto array = [&](const char* type, const char* name, int comps, uint64_t bytes) {
-    xml += std::string("<DataArray type=\"") + type + "\"" + (name[0] ? std::string(" Name=\"") + name + "\"" : std::string()) +
-           (comps > 1 ? " NumberOfComponents=\"" + std::to_string(comps) + "\"" : std::string()) + " format=\"appended\" offset=\"" +
-           std::to_string(off) + "\"/>\n";
+    xml += std::string("<DataArray type=\"") + type + "\"" +
+           (name[0] ? std::string(" Name=\"") + name + "\"" : std::string()) +
+           (comps > 1 ? " NumberOfComponents=\"" + std::to_string(comps) + "\"" : std::string()) +
+           " format=\"appended\" offset=\"" + std::to_string(off) + "\"/>\n";
     off += 8 + bytes;
   };
-  xml += "<?xml version=\"1.0\"?>\n<VTKFile type=\"UnstructuredGrid\" version=\"1.0\" byte_order=\"LittleEndian\" header_type=\"UInt64\">\n"
-         "<UnstructuredGrid>\n<Piece NumberOfPoints=\"" + std::to_string(n_pts) + "\" NumberOfCells=\"" + std::to_string(n_cells) + "\">\n<Points>\n";
+  xml +=
+      "<?xml version=\"1.0\"?>\n<VTKFile type=\"UnstructuredGrid\" version=\"1.0\" byte_order=\"LittleEndian\" "
+      "header_type=\"UInt64\">\n"
+      "<UnstructuredGrid>\n<Piece NumberOfPoints=\"" +
+      std::to_string(n_pts) + "\" NumberOfCells=\"" + std::to_string(n_cells) + "\">\n<Points>\n";
   array("Float64", "", 3, b_pts);
   xml += "</Points>\n<Cells>\n";
   array("Int64", "connectivity", 1, b_conn);
@@ -113,7 +118,8 @@ void write_msh(const TetMesh& m, std::ostream& stream) {
     box();
     os << " 1 " << l + 1 << " 0\n";
   }
-  os << "$EndEntities\n$Nodes\n1 " << m.vertices.size() << " 1 " << m.vertices.size() << "\n3 1 0 " << m.vertices.size() << "\n";
+  os << "$EndEntities\n$Nodes\n1 " << m.vertices.size() << " 1 " << m.vertices.size() << "\n3 1 0 " << m.vertices.size()
+     << "\n";
   for (size_t i = 0; i < m.vertices.size(); ++i) os << i + 1 << "\n";
   for (const auto& v : m.vertices) os << v.x << " " << v.y << " " << v.z << "\n";
   const size_t ne = m.tets.size() + m.boundary.size();
@@ -122,13 +128,15 @@ void write_msh(const TetMesh& m, std::ostream& stream) {
   e = 1;
   for (const auto& [t, v] : by_tag) {
     os << "2 " << e++ << " 2 " << v.size() << "\n";
-    for (size_t i : v) os << id++ << " " << m.boundary[i][0] + 1 << " " << m.boundary[i][1] + 1 << " " << m.boundary[i][2] + 1 << "\n";
+    for (size_t i : v)
+      os << id++ << " " << m.boundary[i][0] + 1 << " " << m.boundary[i][1] + 1 << " " << m.boundary[i][2] + 1 << "\n";
   }
   e = 1;
   for (const auto& [l, v] : by_label) {
     os << "3 " << e++ << " 4 " << v.size() << "\n";
     for (size_t i : v)
-      os << id++ << " " << m.tets[i][0] + 1 << " " << m.tets[i][1] + 1 << " " << m.tets[i][2] + 1 << " " << m.tets[i][3] + 1 << "\n";
+      os << id++ << " " << m.tets[i][0] + 1 << " " << m.tets[i][1] + 1 << " " << m.tets[i][2] + 1 << " "
+         << m.tets[i][3] + 1 << "\n";
   }
   os << "$EndElements\n";
 }
@@ -177,7 +185,8 @@ TetMesh read_vtu(const fs::path& path) {
     return static_cast<uint64_t>(std::stoull(xml.substr(at + std::strlen(key))));
   };
   const uint64_t n_pts = count("NumberOfPoints=\""), n_cells = count("NumberOfCells=\"");
-  if (xml.find("header_type=\"UInt64\"") == std::string::npos || xml.find("byte_order=\"LittleEndian\"") == std::string::npos)
+  if (xml.find("header_type=\"UInt64\"") == std::string::npos ||
+      xml.find("byte_order=\"LittleEndian\"") == std::string::npos)
     throw bad("not a heartmesh .vtu (header type or byte order)");
   const auto block = [&](uint64_t expect, const char* what) {
     uint64_t bytes = 0;
@@ -198,7 +207,7 @@ TetMesh read_vtu(const fs::path& path) {
   for (uint64_t c = 0; c < n_cells; ++c)
     for (int k = 0; k < 4; ++k) {
       int64_t v;
-      std::memcpy(&v, conn.data() + 32 * c + 8 * k, 8);
+      std::memcpy(&v, conn.data() + 32 * c + 8 * static_cast<size_t>(k), 8);
       if (v < 0 || static_cast<uint64_t>(v) >= n_pts) throw bad("vertex index out of range");
       m.tets[c][static_cast<size_t>(k)] = static_cast<int32_t>(v);
     }
@@ -238,7 +247,8 @@ void write_tet_mesh(const TetMesh& m, const fs::path& path) {
     });
     return;
   }
-  throw IoError("unknown tetrahedral mesh format '" + ext + "' for " + path.string() + " (use .vtu, .msh, .mesh or .elem)");
+  throw IoError("unknown tetrahedral mesh format '" + ext + "' for " + path.string() +
+                " (use .vtu, .msh, .mesh or .elem)");
 }
 
 }  // namespace heartmesh

@@ -33,7 +33,8 @@ void write_rawiv(const Volume& v, const std::filesystem::path& path) {
   const auto& g = v.grid;
   for (int a = 0; a < 3; ++a) put_f32(os, static_cast<float>(g.origin[a]));
   for (int a = 0; a < 3; ++a)
-    put_f32(os, static_cast<float>(g.origin[a] + g.spacing[a] * static_cast<double>(g.size[static_cast<size_t>(a)] - 1)));
+    put_f32(os,
+            static_cast<float>(g.origin[a] + g.spacing[a] * static_cast<double>(g.size[static_cast<size_t>(a)] - 1)));
   put_u32(os, static_cast<uint32_t>(g.voxel_count()));
   put_u32(os, static_cast<uint32_t>((g.size[0] - 1) * (g.size[1] - 1) * (g.size[2] - 1)));
   for (int a = 0; a < 3; ++a) put_u32(os, static_cast<uint32_t>(g.size[static_cast<size_t>(a)]));

@@ -78,14 +78,18 @@ void write_stl(const SurfaceMesh& m, std::ostream& os) {
 
 void write_vtp(const SurfaceMesh& m, std::ostream& os) {
   os.precision(10);
-  os << "<?xml version=\"1.0\"?>\n<VTKFile type=\"PolyData\" version=\"1.0\" byte_order=\"LittleEndian\" header_type=\"UInt64\">\n"
-     << "<PolyData>\n<Piece NumberOfPoints=\"" << m.vertices.size() << "\" NumberOfPolys=\"" << m.triangles.size() << "\">\n";
+  os << "<?xml version=\"1.0\"?>\n<VTKFile type=\"PolyData\" version=\"1.0\" byte_order=\"LittleEndian\" "
+        "header_type=\"UInt64\">\n"
+     << "<PolyData>\n<Piece NumberOfPoints=\"" << m.vertices.size() << "\" NumberOfPolys=\"" << m.triangles.size()
+     << "\">\n";
   os << "<Points><DataArray type=\"Float64\" NumberOfComponents=\"3\" format=\"ascii\">\n";
   for (const auto& v : m.vertices) os << v.x << " " << v.y << " " << v.z << "\n";
   os << "</DataArray></Points>\n";
   if (m.normals.size() == m.vertices.size() && !m.normals.empty()) {
-    os << "<PointData Normals=\"Normals\"><DataArray type=\"Float32\" Name=\"Normals\" NumberOfComponents=\"3\" format=\"ascii\">\n";
-    for (const auto& n : m.normals) os << static_cast<float>(n.x) << " " << static_cast<float>(n.y) << " " << static_cast<float>(n.z) << "\n";
+    os << "<PointData Normals=\"Normals\"><DataArray type=\"Float32\" Name=\"Normals\" NumberOfComponents=\"3\" "
+          "format=\"ascii\">\n";
+    for (const auto& n : m.normals)
+      os << static_cast<float>(n.x) << " " << static_cast<float>(n.y) << " " << static_cast<float>(n.z) << "\n";
     os << "</DataArray></PointData>\n";
   }
   if (m.labels.size() == m.triangles.size() && !m.labels.empty()) {
@@ -120,12 +124,16 @@ SurfaceMesh read_ply(const fs::path& p, std::istream& is) {
     if (w == "format") {
       std::string f;
       ls >> f;
-      if (f == "binary_little_endian") binary = true;
-      else if (f != "ascii") corrupt(p, "unsupported PLY format " + f);
+      if (f == "binary_little_endian")
+        binary = true;
+      else if (f != "ascii")
+        corrupt(p, "unsupported PLY format " + f);
     } else if (w == "element") {
       ls >> current;
-      if (current == "vertex") ls >> nv;
-      else if (current == "face") ls >> nf;
+      if (current == "vertex")
+        ls >> nv;
+      else if (current == "face")
+        ls >> nf;
     } else if (w == "property") {
       std::string type, name;
       ls >> type;
@@ -136,7 +144,10 @@ SurfaceMesh read_ply(const fs::path& p, std::istream& is) {
         continue;
       }
       ls >> name;
-      (current == "vertex" ? vprops : fprops).push_back(type + " " + name);
+      std::string prop = type;
+      prop += ' ';
+      prop += name;
+      (current == "vertex" ? vprops : fprops).push_back(prop);
     } else if (w == "end_header") {
       break;
     }
@@ -157,9 +168,21 @@ SurfaceMesh read_ply(const fs::path& p, std::istream& is) {
       if (!(is >> x)) corrupt(p, "truncated");
       return x;
     }
-    if (type == "double") { double x; is.read(reinterpret_cast<char*>(&x), 8); return x; }
-    if (type == "float") { float x; is.read(reinterpret_cast<char*>(&x), 4); return x; }
-    if (type == "int") { int32_t x; is.read(reinterpret_cast<char*>(&x), 4); return x; }
+    if (type == "double") {
+      double x;
+      is.read(reinterpret_cast<char*>(&x), 8);
+      return x;
+    }
+    if (type == "float") {
+      float x;
+      is.read(reinterpret_cast<char*>(&x), 4);
+      return x;
+    }
+    if (type == "int") {
+      int32_t x;
+      is.read(reinterpret_cast<char*>(&x), 4);
+      return x;
+    }
     corrupt(p, "unsupported PLY property type " + type);
   };
   for (int64_t i = 0; i < nv; ++i) {
@@ -178,7 +201,8 @@ SurfaceMesh read_ply(const fs::path& p, std::istream& is) {
       is >> count;
     }
     if (count != 3) corrupt(p, "only triangles are supported");
-    for (int s = 0; s < 3; ++s) m.triangles[static_cast<size_t>(i)][static_cast<size_t>(s)] = static_cast<int32_t>(read_scalar("int"));
+    for (int s = 0; s < 3; ++s)
+      m.triangles[static_cast<size_t>(i)][static_cast<size_t>(s)] = static_cast<int32_t>(read_scalar("int"));
     if (has_label) m.labels[static_cast<size_t>(i)] = static_cast<int32_t>(read_scalar(fprops[0]));
   }
   if (!is) corrupt(p, "truncated");
@@ -263,7 +287,8 @@ void write_surface(const SurfaceMesh& m, const fs::path& path) {
       {".ply", write_ply}, {".off", write_off}, {".obj", write_obj}, {".stl", write_stl}, {".vtp", write_vtp}};
   const auto it = writers.find(ext);
   if (it == writers.end())
-    throw IoError("unknown surface format '" + ext + "' for " + path.string() + " (use .ply, .off, .stl, .obj or .vtp)");
+    throw IoError("unknown surface format '" + ext + "' for " + path.string() +
+                  " (use .ply, .off, .stl, .obj or .vtp)");
   write_atomically(path, [&](const fs::path& tmp) {
     std::ofstream os(tmp, std::ios::binary);
     if (!os) throw IoError("cannot open " + path.string() + " for writing");
@@ -278,11 +303,16 @@ SurfaceMesh read_surface(const fs::path& path) {
   std::ifstream is(path, std::ios::binary);
   const std::string ext = full_extension(path);
   SurfaceMesh m;
-  if (ext == ".ply") m = read_ply(path, is);
-  else if (ext == ".off") m = read_off(path, is);
-  else if (ext == ".obj") m = read_obj(path, is);
-  else if (ext == ".stl") m = read_stl(path, is);
-  else throw IoError("unknown surface format '" + ext + "' for " + path.string() + " (use .ply, .off, .obj or .stl)");
+  if (ext == ".ply")
+    m = read_ply(path, is);
+  else if (ext == ".off")
+    m = read_off(path, is);
+  else if (ext == ".obj")
+    m = read_obj(path, is);
+  else if (ext == ".stl")
+    m = read_stl(path, is);
+  else
+    throw IoError("unknown surface format '" + ext + "' for " + path.string() + " (use .ply, .off, .obj or .stl)");
   for (const auto& t : m.triangles)
     for (int32_t v : t)
       if (v < 0 || v >= static_cast<int32_t>(m.vertices.size())) corrupt(path, "vertex index out of range");

@@ -7,16 +7,16 @@
 #include <itkImageSeriesReader.h>
 
 #include <algorithm>
-#include <cmath>
 #include <atomic>
+#include <cmath>
 #include <fstream>
 #include <limits>
 #include <set>
 
 #include "core/atomic_file.h"
 #include "heartmesh/error.h"
-#include "heartmesh/volume.h"
 #include "heartmesh/parallel.h"
+#include "heartmesh/volume.h"
 #include "io/completeness.h"
 #include "io/itk_convert.h"
 #include "io/rawiv.h"
@@ -55,7 +55,8 @@ std::pair<float, float> value_range(const Volume& v) {
   std::vector<std::pair<float, float>> part(static_cast<size_t>(blocks));
   parallel_for(blocks, 1, [&](long b0, long b1) {
     for (long b = b0; b < b1; ++b) {
-      const auto first = v.data.begin() + b * kBlock, last = v.data.begin() + std::min<long>(static_cast<long>(v.data.size()), (b + 1) * kBlock);
+      const auto first = v.data.begin() + b * kBlock,
+                 last = v.data.begin() + std::min<long>(static_cast<long>(v.data.size()), (b + 1) * kBlock);
       const auto [lo, hi] = std::minmax_element(first, last);
       part[static_cast<size_t>(b)] = {*lo, *hi};
     }
@@ -104,11 +105,10 @@ void check_3d(const itk::ImageIOBase* io, const fs::path& path) {
   if (n < 3 || real_dims < 3)
     throw InvalidInput("not a 3-D volume: " + path.string() + " has " + std::to_string(real_dims) +
                        " dimension(s) with more than one voxel");
-  if (n > 3 && io->GetDimensions(3) > 1)
-    throw InvalidInput("not a 3-D volume: " + path.string() + " is 4-D");
+  if (n > 3 && io->GetDimensions(3) > 1) throw InvalidInput("not a 3-D volume: " + path.string() + " is 4-D");
   if (io->GetNumberOfComponents() != 1)
-    throw InvalidInput("not a scalar volume: " + path.string() + " has " +
-                       std::to_string(io->GetNumberOfComponents()) + " components per voxel");
+    throw InvalidInput("not a scalar volume: " + path.string() + " has " + std::to_string(io->GetNumberOfComponents()) +
+                       " components per voxel");
 }
 
 template <class T>
@@ -173,9 +173,11 @@ Image<T> read_any(const fs::path& path) {
       g.spacing[static_cast<int>(a)] = io->GetSpacing(a);
       g.origin[static_cast<int>(a)] = io->GetOrigin(a);
       const std::vector<double> d = io->GetDirection(a);  // axis a's direction: column a
-      for (unsigned r = 0; r < 3; ++r) g.direction(static_cast<int>(r), static_cast<int>(a)) = r < d.size() ? d[r] : (r == a ? 1.0 : 0.0);
+      for (unsigned r = 0; r < 3; ++r)
+        g.direction(static_cast<int>(r), static_cast<int>(a)) = r < d.size() ? d[r] : (r == a ? 1.0 : 0.0);
     }
-    if (buf.size() != static_cast<size_t>(g.voxel_count())) throw IoError("cannot read " + path.string() + ": data size does not match the header");
+    if (buf.size() != static_cast<size_t>(g.voxel_count()))
+      throw IoError("cannot read " + path.string() + ": data size does not match the header");
     v.grid = g;
     v.data.resize(buf.size());
     std::atomic<bool> finite{true};
@@ -193,15 +195,32 @@ Image<T> read_any(const fs::path& path) {
   };
   using C = itk::IOComponentEnum;
   switch (io->GetComponentType()) {
-    case C::UCHAR: read_as(uint8_t{}); break;
-    case C::CHAR: read_as(int8_t{}); break;
-    case C::USHORT: read_as(uint16_t{}); break;
-    case C::SHORT: read_as(int16_t{}); break;
-    case C::UINT: read_as(uint32_t{}); break;
-    case C::INT: read_as(int32_t{}); break;
-    case C::FLOAT: read_as(float{}); break;
-    case C::DOUBLE: read_as(double{}); break;
-    default: break;
+    case C::UCHAR:
+      read_as(uint8_t{});
+      break;
+    case C::CHAR:
+      read_as(int8_t{});
+      break;
+    case C::USHORT:
+      read_as(uint16_t{});
+      break;
+    case C::SHORT:
+      read_as(int16_t{});
+      break;
+    case C::UINT:
+      read_as(uint32_t{});
+      break;
+    case C::INT:
+      read_as(int32_t{});
+      break;
+    case C::FLOAT:
+      read_as(float{});
+      break;
+    case C::DOUBLE:
+      read_as(double{});
+      break;
+    default:
+      break;
   }
   if (done) return v;
   using Pixel = std::conditional_t<std::is_same_v<T, float>, float, int16_t>;
@@ -280,7 +299,9 @@ void write_ct_int16(const Volume& v, const fs::path& path) {
   if (full_extension(path) == ".rawiv") return write_any(v, path);
   Image<int16_t> q(v.grid);
   parallel_for(static_cast<long>(v.data.size()), 1 << 16, [&](long b, long e) {
-    for (long i = b; i < e; ++i) q.data[static_cast<size_t>(i)] = static_cast<int16_t>(std::clamp(std::lround(v.data[static_cast<size_t>(i)]), -32768L, 32767L));
+    for (long i = b; i < e; ++i)
+      q.data[static_cast<size_t>(i)] =
+          static_cast<int16_t>(std::clamp(std::lround(v.data[static_cast<size_t>(i)]), -32768L, 32767L));
   });
   write_any(q, path);
 }

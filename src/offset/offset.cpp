@@ -29,34 +29,54 @@ namespace {
 Vec3 closest_on_triangle(const Vec3& p, const Vec3& a, const Vec3& b, const Vec3& c, double bary[3]) {
   const Vec3 ab = b - a, ac = c - a, ap = p - a;
   const double d1 = dot(ab, ap), d2 = dot(ac, ap);
-  if (d1 <= 0 && d2 <= 0) { bary[0] = 1; bary[1] = bary[2] = 0; return a; }
+  if (d1 <= 0 && d2 <= 0) {
+    bary[0] = 1;
+    bary[1] = bary[2] = 0;
+    return a;
+  }
   const Vec3 bp = p - b;
   const double d3 = dot(ab, bp), d4 = dot(ac, bp);
-  if (d3 >= 0 && d4 <= d3) { bary[1] = 1; bary[0] = bary[2] = 0; return b; }
+  if (d3 >= 0 && d4 <= d3) {
+    bary[1] = 1;
+    bary[0] = bary[2] = 0;
+    return b;
+  }
   const double vc = d1 * d4 - d3 * d2;
   if (vc <= 0 && d1 >= 0 && d3 <= 0) {
     const double v = d1 / (d1 - d3);
-    bary[0] = 1 - v; bary[1] = v; bary[2] = 0;
+    bary[0] = 1 - v;
+    bary[1] = v;
+    bary[2] = 0;
     return a + ab * v;
   }
   const Vec3 cp = p - c;
   const double d5 = dot(ab, cp), d6 = dot(ac, cp);
-  if (d6 >= 0 && d5 <= d6) { bary[2] = 1; bary[0] = bary[1] = 0; return c; }
+  if (d6 >= 0 && d5 <= d6) {
+    bary[2] = 1;
+    bary[0] = bary[1] = 0;
+    return c;
+  }
   const double vb = d5 * d2 - d1 * d6;
   if (vb <= 0 && d2 >= 0 && d6 <= 0) {
     const double w = d2 / (d2 - d6);
-    bary[0] = 1 - w; bary[1] = 0; bary[2] = w;
+    bary[0] = 1 - w;
+    bary[1] = 0;
+    bary[2] = w;
     return a + ac * w;
   }
   const double va = d3 * d6 - d5 * d4;
   if (va <= 0 && (d4 - d3) >= 0 && (d5 - d6) >= 0) {
     const double w = (d4 - d3) / ((d4 - d3) + (d5 - d6));
-    bary[0] = 0; bary[1] = 1 - w; bary[2] = w;
+    bary[0] = 0;
+    bary[1] = 1 - w;
+    bary[2] = w;
     return b + (c - b) * w;
   }
   const double denom = 1.0 / (va + vb + vc);
   const double v = vb * denom, w = vc * denom;
-  bary[0] = 1 - v - w; bary[1] = v; bary[2] = w;
+  bary[0] = 1 - v - w;
+  bary[1] = v;
+  bary[2] = w;
   return a + ab * v + ac * w;
 }
 
@@ -65,7 +85,7 @@ Vec3 closest_on_triangle(const Vec3& p, const Vec3& a, const Vec3& b, const Vec3
 template <class T>
 struct UninitAllocator : std::allocator<T> {
   template <class U>
-  struct rebind {
+  struct rebind {  // NOLINT(readability-identifier-naming): the name std::allocator_traits looks for
     using other = UninitAllocator<U>;
   };
   template <class U>
@@ -98,7 +118,8 @@ struct VertexTriangles {
     tris.resize(static_cast<size_t>(start.back()));
     std::vector<int32_t> fill(start.begin(), start.end() - 1);
     for (size_t t = 0; t < s.triangles.size(); ++t)
-      for (const int32_t v : s.triangles[t]) tris[static_cast<size_t>(fill[static_cast<size_t>(v)]++)] = static_cast<int32_t>(t);
+      for (const int32_t v : s.triangles[t])
+        tris[static_cast<size_t>(fill[static_cast<size_t>(v)]++)] = static_cast<int32_t>(t);
   }
   std::span<const int32_t> of(int32_t v) const {
     return {tris.data() + start[static_cast<size_t>(v)], tris.data() + start[static_cast<size_t>(v) + 1]};
@@ -151,7 +172,8 @@ void interface_distance(const SurfaceMesh& s, const VertexTriangles& vt, double 
         // Through-triangle update from the edge (v, w) with both ends known.
         const int32_t w = T[0] != u && T[0] != v ? T[0] : (T[1] != u && T[1] != v ? T[1] : T[2]);
         if (std::isfinite(dist[static_cast<size_t>(w)])) {
-          const Vec3 &P = s.vertices[static_cast<size_t>(v)], &Q = s.vertices[static_cast<size_t>(w)], &X = s.vertices[static_cast<size_t>(u)];
+          const Vec3 &P = s.vertices[static_cast<size_t>(v)], &Q = s.vertices[static_cast<size_t>(w)],
+                     &X = s.vertices[static_cast<size_t>(u)];
           const double dv = d, dw = dist[static_cast<size_t>(w)];
           // Planar front across the triangle (Kimmel and Sethian's fast-marching update): the
           // linear function with values dv at P, dw at Q and unit gradient, valid when its
@@ -180,7 +202,7 @@ void interface_distance(const SurfaceMesh& s, const VertexTriangles& vt, double 
 
 /// Interface distances are needed up to 1.5 bands (the thickness report skips vertices closer
 /// than that); farther vertices are left at infinity.
-constexpr double interface_reach = 1.5;
+constexpr double kInterfaceReach = 1.5;
 
 /// The compartment across the nearest interface, seen from compartment k.
 int16_t across(const std::array<int16_t, 2>& pair, int16_t k) { return pair[0] == k ? pair[1] : pair[0]; }
@@ -217,7 +239,9 @@ DistanceVolume generalized_distance(const SurfaceMesh& S, const LabelMap& blood,
   std::array<double, 7> w{};
   for (int l = 1; l <= 6; ++l) {
     const double t = p.thickness_mm[static_cast<size_t>(l)];
-    if (!(t > 0)) throw InvalidParameter(std::string("wall thickness of ") + std::string(label_name(l)) + " must be > 0 mm (weight > 0)");
+    if (!(t > 0))
+      throw InvalidParameter(std::string("wall thickness of ") + std::string(label_name(l)) +
+                             " must be > 0 mm (weight > 0)");
     w[static_cast<size_t>(l)] = p.iso / t;
     tmax = std::max(tmax, t);
   }
@@ -258,16 +282,18 @@ DistanceVolume generalized_distance(const SurfaceMesh& S, const LabelMap& blood,
     for (long t = t0; t < t1; ++t)
       for (int c = 0; c < 3; ++c)
         for (int x = 0; x < 3; ++x)
-          corner[static_cast<size_t>(t)][static_cast<size_t>(3 * c + x)] =
-              static_cast<float>(S.vertices[static_cast<size_t>(S.triangles[static_cast<size_t>(t)][static_cast<size_t>(c)])][x] - g.origin[x]);
+          corner[static_cast<size_t>(t)][static_cast<size_t>(3 * c + x)] = static_cast<float>(
+              S.vertices[static_cast<size_t>(S.triangles[static_cast<size_t>(t)][static_cast<size_t>(c)])][x] -
+              g.origin[x]);
   });
   const auto corner_of = [&](int32_t t, int c) {
-    const float* f = corner[static_cast<size_t>(t)].data() + 3 * c;
+    const float* f = corner[static_cast<size_t>(t)].data() + 3 * static_cast<size_t>(c);
     return Vec3{f[0], f[1], f[2]};
   };
   const auto tri_dist = [&](const Vec3& q, int32_t t) {
     double bary[3];
-    return static_cast<float>(norm(q - closest_on_triangle(q, corner_of(t, 0), corner_of(t, 1), corner_of(t, 2), bary)));
+    return static_cast<float>(
+        norm(q - closest_on_triangle(q, corner_of(t, 0), corner_of(t, 1), corner_of(t, 2), bary)));
   };
   // A candidate wins by smaller distance, ties by smaller triangle index (order-independent).
   const auto better = [](float d, int32_t t, float d0, int32_t t0) { return d < d0 || (d == d0 && t < t0); };
@@ -278,7 +304,8 @@ DistanceVolume generalized_distance(const SurfaceMesh& S, const LabelMap& blood,
   const auto block_z = [&](int64_t b) { return g.size[2] * b / nblock; };
   std::vector<int32_t> block_of_slice(static_cast<size_t>(g.size[2]));
   for (int64_t b = 0; b < nblock; ++b)
-    for (int64_t k = block_z(b); k < block_z(b + 1); ++k) block_of_slice[static_cast<size_t>(k)] = static_cast<int32_t>(b);
+    for (int64_t k = block_z(b); k < block_z(b + 1); ++k)
+      block_of_slice[static_cast<size_t>(k)] = static_cast<int32_t>(b);
   // Work on the wall alone (edge adjacency, the geodesic distances to the interfaces: both
   // sequential) runs beside seeding and propagation.
   struct Update {
@@ -304,144 +331,156 @@ DistanceVolume generalized_distance(const SurfaceMesh& S, const LabelMap& blood,
       }
       adj_start[t + 1] = static_cast<int32_t>(adj.size());
     }
-    if (p.band_mm > 0) interface_distance(S, vt, interface_reach * p.band_mm, vdist, vpair);
+    if (p.band_mm > 0) interface_distance(S, vt, kInterfaceReach * p.band_mm, vdist, vpair);
   };
   const auto distances = [&] {
-  // 1. Seeds: every voxel within half a voxel of a triangle's box gets the triangle's exact
-  //    distance (the nearest of all such triangles). Per block in parallel: triangles are
-  //    bucketed by the block of their lowest slice, a block reads the buckets that can reach
-  //    it and writes only its own slices.
-  const auto box_of = [&](int32_t t) {
-    std::array<int64_t, 6> B{};
-    for (int x = 0; x < 3; ++x) {
-      const float* f = corner[static_cast<size_t>(t)].data();
-      const double a = std::min({f[x], f[3 + x], f[6 + x]}), b = std::max({f[x], f[3 + x], f[6 + x]});
-      B[static_cast<size_t>(2 * x)] = std::max<int64_t>(0, static_cast<int64_t>(std::ceil(a / h - 0.5)));
-      B[static_cast<size_t>(2 * x + 1)] = std::min<int64_t>(g.size[static_cast<size_t>(x)] - 1, static_cast<int64_t>(std::floor(b / h + 0.5)));
-    }
-    return B;
-  };
-  {
-    std::vector<int32_t> bucket_start(static_cast<size_t>(nblock) + 1, 0), bucket(S.triangles.size());
-    std::vector<int32_t> first_block(S.triangles.size());
-    int64_t reach = 0;  // blocks a triangle's box spans beyond its first
-    for (size_t t = 0; t < S.triangles.size(); ++t) {
-      const auto B = box_of(static_cast<int32_t>(t));
-      const int32_t b0 = block_of_slice[static_cast<size_t>(std::min(B[4], g.size[2] - 1))];
-      first_block[t] = b0;
-      reach = std::max<int64_t>(reach, block_of_slice[static_cast<size_t>(std::max(B[5], B[4]))] - b0);
-      ++bucket_start[static_cast<size_t>(b0) + 1];
-    }
-    for (int64_t b = 0; b < nblock; ++b) bucket_start[static_cast<size_t>(b) + 1] += bucket_start[static_cast<size_t>(b)];
+    // 1. Seeds: every voxel within half a voxel of a triangle's box gets the triangle's exact
+    //    distance (the nearest of all such triangles). Per block in parallel: triangles are
+    //    bucketed by the block of their lowest slice, a block reads the buckets that can reach
+    //    it and writes only its own slices.
+    const auto box_of = [&](int32_t t) {
+      std::array<int64_t, 6> B{};
+      for (int x = 0; x < 3; ++x) {
+        const float* f = corner[static_cast<size_t>(t)].data();
+        const double a = std::min({f[x], f[3 + x], f[6 + x]}), b = std::max({f[x], f[3 + x], f[6 + x]});
+        B[static_cast<size_t>(2 * x)] = std::max<int64_t>(0, static_cast<int64_t>(std::ceil(a / h - 0.5)));
+        B[static_cast<size_t>(2 * x + 1)] =
+            std::min<int64_t>(g.size[static_cast<size_t>(x)] - 1, static_cast<int64_t>(std::floor(b / h + 0.5)));
+      }
+      return B;
+    };
     {
-      std::vector<int32_t> fill(bucket_start.begin(), bucket_start.end() - 1);
-      for (size_t t = 0; t < S.triangles.size(); ++t) bucket[static_cast<size_t>(fill[static_cast<size_t>(first_block[t])]++)] = static_cast<int32_t>(t);
-    }
-    parallel_for(static_cast<long>(nblock), 1, [&](long b0, long b1) {
-      for (int64_t b = b0; b < b1; ++b)
-        for (int32_t e = bucket_start[static_cast<size_t>(std::max<int64_t>(0, b - reach))]; e < bucket_start[static_cast<size_t>(b) + 1]; ++e) {
-          const int32_t t = bucket[static_cast<size_t>(e)];
-          const auto B = box_of(t);
-          for (int64_t k = std::max(B[4], block_z(b)); k <= std::min(B[5], block_z(b + 1) - 1); ++k)
-            for (int64_t j = B[2]; j <= B[3]; ++j)
-              for (int64_t i = B[0]; i <= B[1]; ++i) {
-                const auto v = static_cast<size_t>(g.index(i, j, k));
-                const float d = tri_dist(pos(i, j, k), t);
-                if (better(d, t, dist[v], tri[v])) {
-                  dist[v] = d;
-                  tri[v] = t;
-                }
-              }
-        }
-    });
-  }
-  // 2. Propagation to the band limit by synchronous waves: each round, every voxel next to one
-  //    that changed in the previous round tries those neighbours' closest triangles and keeps
-  //    the best. A round reads only the previous round's state and applies its changes
-  //    afterwards (Jacobi), so the fixed point reached does not depend on the order of work or
-  //    the thread count. Every stored distance is an exact point-triangle distance; the waves
-  //    only decide which triangles are tried.
-  const int64_t step[6] = {-1, 1, -g.size[0], g.size[0], -plane, plane};
-  const auto has_neighbour = [&](int64_t v, int n) {
-    switch (n) {
-      case 0: return v % g.size[0] > 0;
-      case 1: return v % g.size[0] + 1 < g.size[0];
-      case 2: return (v / g.size[0]) % g.size[1] > 0;
-      case 3: return (v / g.size[0]) % g.size[1] + 1 < g.size[1];
-      case 4: return v >= plane;
-      default: return v + plane < N;
-    }
-  };
-  const auto voxel_pos = [&](int64_t v) { return pos(v % g.size[0], (v / g.size[0]) % g.size[1], v / plane); };
-  {
-    std::vector<std::vector<int64_t>> changed(static_cast<size_t>(nblock));  // per block, in index order
-    std::vector<uint8_t> fresh(static_cast<size_t>(N), 0);                    // changed in the last round
-    parallel_for(static_cast<long>(nblock), 1, [&](long b0, long b1) {
-      for (int64_t b = b0; b < b1; ++b)
-        for (int64_t v = block_z(b) * plane; v < block_z(b + 1) * plane; ++v)
-          if (tri[static_cast<size_t>(v)] >= 0) {
-            changed[static_cast<size_t>(b)].push_back(v);
-            fresh[static_cast<size_t>(v)] = 1;
-          }
-    });
-    std::vector<uint8_t> queued(static_cast<size_t>(N), 0);
-    std::vector<std::vector<Update>> staged(static_cast<size_t>(nblock));
-    for (bool any = true; any;) {
-      parallel_for(static_cast<long>(nblock), 1, [&](long b0, long b1) {
-        std::vector<int64_t> todo;
-        for (int64_t b = b0; b < b1; ++b) {
-          const int64_t lo = block_z(b) * plane, hi = block_z(b + 1) * plane;
-          todo.clear();
-          for (int64_t c = std::max<int64_t>(0, b - 1); c <= std::min(nblock - 1, b + 1); ++c)
-            for (const int64_t x : changed[static_cast<size_t>(c)])
-              for (int n = 0; n < 6; ++n) {
-                const int64_t u = x + step[n];
-                if (u < lo || u >= hi || !has_neighbour(x, n) || queued[static_cast<size_t>(u)]) continue;
-                queued[static_cast<size_t>(u)] = 1;
-                todo.push_back(u);
-              }
-          auto& out = staged[static_cast<size_t>(b)];
-          out.clear();
-          for (const int64_t v : todo) {
-            queued[static_cast<size_t>(v)] = 0;
-            const int32_t own = tri[static_cast<size_t>(v)];
-            float bd = dist[static_cast<size_t>(v)];
-            int32_t bt = own;
-            int32_t tried[6];
-            int ntried = 0;
-            Vec3 q;
-            for (int n = 0; n < 6; ++n) {
-              const int64_t u = v + step[n];
-              if (!has_neighbour(v, n) || !fresh[static_cast<size_t>(u)]) continue;
-              const int32_t t = tri[static_cast<size_t>(u)];
-              if (t == own || dist[static_cast<size_t>(u)] > limit || std::find(tried, tried + ntried, t) != tried + ntried) continue;
-              if (ntried == 0) q = voxel_pos(v);
-              tried[ntried++] = t;
-              const float d = tri_dist(q, t);
-              if (better(d, t, bd, bt)) {
-                bd = d;
-                bt = t;
-              }
-            }
-            if (bt != own) out.push_back({v, bd, bt});
-          }
-        }
-      });
-      any = false;
-      for (int64_t b = 0; b < nblock; ++b) {
-        for (const int64_t v : changed[static_cast<size_t>(b)]) fresh[static_cast<size_t>(v)] = 0;
-        changed[static_cast<size_t>(b)].clear();
+      std::vector<int32_t> bucket_start(static_cast<size_t>(nblock) + 1, 0), bucket(S.triangles.size());
+      std::vector<int32_t> first_block(S.triangles.size());
+      int64_t reach = 0;  // blocks a triangle's box spans beyond its first
+      for (size_t t = 0; t < S.triangles.size(); ++t) {
+        const auto B = box_of(static_cast<int32_t>(t));
+        const int32_t b0 = block_of_slice[static_cast<size_t>(std::min(B[4], g.size[2] - 1))];
+        first_block[t] = b0;
+        reach = std::max<int64_t>(reach, block_of_slice[static_cast<size_t>(std::max(B[5], B[4]))] - b0);
+        ++bucket_start[static_cast<size_t>(b0) + 1];
       }
       for (int64_t b = 0; b < nblock; ++b)
-        for (const Update& u : staged[static_cast<size_t>(b)]) {
-          dist[static_cast<size_t>(u.v)] = u.d;
-          tri[static_cast<size_t>(u.v)] = u.t;
-          fresh[static_cast<size_t>(u.v)] = 1;
-          changed[static_cast<size_t>(b)].push_back(u.v);
-          any = true;
-        }
+        bucket_start[static_cast<size_t>(b) + 1] += bucket_start[static_cast<size_t>(b)];
+      {
+        std::vector<int32_t> fill(bucket_start.begin(), bucket_start.end() - 1);
+        for (size_t t = 0; t < S.triangles.size(); ++t)
+          bucket[static_cast<size_t>(fill[static_cast<size_t>(first_block[t])]++)] = static_cast<int32_t>(t);
+      }
+      parallel_for(static_cast<long>(nblock), 1, [&](long b0, long b1) {
+        for (int64_t b = b0; b < b1; ++b)
+          for (int32_t e = bucket_start[static_cast<size_t>(std::max<int64_t>(0, b - reach))];
+               e < bucket_start[static_cast<size_t>(b) + 1]; ++e) {
+            const int32_t t = bucket[static_cast<size_t>(e)];
+            const auto B = box_of(t);
+            for (int64_t k = std::max(B[4], block_z(b)); k <= std::min(B[5], block_z(b + 1) - 1); ++k)
+              for (int64_t j = B[2]; j <= B[3]; ++j)
+                for (int64_t i = B[0]; i <= B[1]; ++i) {
+                  const auto v = static_cast<size_t>(g.index(i, j, k));
+                  const float d = tri_dist(pos(i, j, k), t);
+                  if (better(d, t, dist[v], tri[v])) {
+                    dist[v] = d;
+                    tri[v] = t;
+                  }
+                }
+          }
+      });
     }
-  }
+    // 2. Propagation to the band limit by synchronous waves: each round, every voxel next to one
+    //    that changed in the previous round tries those neighbours' closest triangles and keeps
+    //    the best. A round reads only the previous round's state and applies its changes
+    //    afterwards (Jacobi), so the fixed point reached does not depend on the order of work or
+    //    the thread count. Every stored distance is an exact point-triangle distance; the waves
+    //    only decide which triangles are tried.
+    const int64_t step[6] = {-1, 1, -g.size[0], g.size[0], -plane, plane};
+    const auto has_neighbour = [&](int64_t v, int n) {
+      switch (n) {
+        case 0:
+          return v % g.size[0] > 0;
+        case 1:
+          return v % g.size[0] + 1 < g.size[0];
+        case 2:
+          return (v / g.size[0]) % g.size[1] > 0;
+        case 3:
+          return (v / g.size[0]) % g.size[1] + 1 < g.size[1];
+        case 4:
+          return v >= plane;
+        default:
+          return v + plane < N;
+      }
+    };
+    const auto voxel_pos = [&](int64_t v) { return pos(v % g.size[0], (v / g.size[0]) % g.size[1], v / plane); };
+    {
+      std::vector<std::vector<int64_t>> changed(static_cast<size_t>(nblock));  // per block, in index order
+      std::vector<uint8_t> fresh(static_cast<size_t>(N), 0);                   // changed in the last round
+      parallel_for(static_cast<long>(nblock), 1, [&](long b0, long b1) {
+        for (int64_t b = b0; b < b1; ++b)
+          for (int64_t v = block_z(b) * plane; v < block_z(b + 1) * plane; ++v)
+            if (tri[static_cast<size_t>(v)] >= 0) {
+              changed[static_cast<size_t>(b)].push_back(v);
+              fresh[static_cast<size_t>(v)] = 1;
+            }
+      });
+      std::vector<uint8_t> queued(static_cast<size_t>(N), 0);
+      std::vector<std::vector<Update>> staged(static_cast<size_t>(nblock));
+      for (bool any = true; any;) {
+        parallel_for(static_cast<long>(nblock), 1, [&](long b0, long b1) {
+          std::vector<int64_t> todo;
+          for (int64_t b = b0; b < b1; ++b) {
+            const int64_t lo = block_z(b) * plane, hi = block_z(b + 1) * plane;
+            todo.clear();
+            for (int64_t c = std::max<int64_t>(0, b - 1); c <= std::min(nblock - 1, b + 1); ++c)
+              for (const int64_t x : changed[static_cast<size_t>(c)])
+                for (int n = 0; n < 6; ++n) {
+                  const int64_t u = x + step[n];
+                  if (u < lo || u >= hi || !has_neighbour(x, n) || queued[static_cast<size_t>(u)]) continue;
+                  queued[static_cast<size_t>(u)] = 1;
+                  todo.push_back(u);
+                }
+            auto& out = staged[static_cast<size_t>(b)];
+            out.clear();
+            for (const int64_t v : todo) {
+              queued[static_cast<size_t>(v)] = 0;
+              const int32_t own = tri[static_cast<size_t>(v)];
+              float bd = dist[static_cast<size_t>(v)];
+              int32_t bt = own;
+              int32_t tried[6];
+              int ntried = 0;
+              Vec3 q;
+              for (int n = 0; n < 6; ++n) {
+                const int64_t u = v + step[n];
+                if (!has_neighbour(v, n) || !fresh[static_cast<size_t>(u)]) continue;
+                const int32_t t = tri[static_cast<size_t>(u)];
+                if (t == own || dist[static_cast<size_t>(u)] > limit ||
+                    std::find(tried, tried + ntried, t) != tried + ntried)
+                  continue;
+                if (ntried == 0) q = voxel_pos(v);
+                tried[ntried++] = t;
+                const float d = tri_dist(q, t);
+                if (better(d, t, bd, bt)) {
+                  bd = d;
+                  bt = t;
+                }
+              }
+              if (bt != own) out.push_back({v, bd, bt});
+            }
+          }
+        });
+        any = false;
+        for (int64_t b = 0; b < nblock; ++b) {
+          for (const int64_t v : changed[static_cast<size_t>(b)]) fresh[static_cast<size_t>(v)] = 0;
+          changed[static_cast<size_t>(b)].clear();
+        }
+        for (int64_t b = 0; b < nblock; ++b)
+          for (const Update& u : staged[static_cast<size_t>(b)]) {
+            dist[static_cast<size_t>(u.v)] = u.d;
+            tri[static_cast<size_t>(u.v)] = u.t;
+            fresh[static_cast<size_t>(u.v)] = 1;
+            changed[static_cast<size_t>(b)].push_back(u.v);
+            any = true;
+          }
+      }
+    }
   };
   parallel_invoke(wall_work, distances);
   // 2b. Refinement where g shapes the wall or the blood surface (|g| <= 1.6 iso with the
@@ -464,7 +503,8 @@ DistanceVolume generalized_distance(const SurfaceMesh& S, const LabelMap& blood,
         for (int64_t v = block_z(b) * plane; v < block_z(b + 1) * plane; ++v) {
           const int32_t own = tri[static_cast<size_t>(v)];
           if (own < 0 || dist[static_cast<size_t>(v)] > limit) continue;
-          if (dist[static_cast<size_t>(v)] * w[static_cast<size_t>(S.labels[static_cast<size_t>(own)])] > 1.6 * p.iso) continue;
+          if (dist[static_cast<size_t>(v)] * w[static_cast<size_t>(S.labels[static_cast<size_t>(own)])] > 1.6 * p.iso)
+            continue;
           const int64_t i = v % g.size[0], j = (v / g.size[0]) % g.size[1], k = v / plane;
           const Vec3 q = pos(i, j, k);
           float bd = dist[static_cast<size_t>(v)];
@@ -527,10 +567,14 @@ DistanceVolume generalized_distance(const SurfaceMesh& S, const LabelMap& blood,
   } else {
     std::vector<std::vector<double>> hits(static_cast<size_t>(g.size[1] * g.size[2]));
     for (const auto& T : S.triangles) {
-      const Vec3 &A = S.vertices[static_cast<size_t>(T[0])], &B = S.vertices[static_cast<size_t>(T[1])], &C = S.vertices[static_cast<size_t>(T[2])];
-      const double ylo = std::min({A.y, B.y, C.y}), yhi = std::max({A.y, B.y, C.y}), zlo = std::min({A.z, B.z, C.z}), zhi = std::max({A.z, B.z, C.z});
-      for (int64_t k = std::max<int64_t>(0, static_cast<int64_t>(std::ceil((zlo - g.origin.z) / h))); k < g.size[2] && g.origin.z + k * h <= zhi; ++k)
-        for (int64_t j = std::max<int64_t>(0, static_cast<int64_t>(std::ceil((ylo - g.origin.y) / h))); j < g.size[1] && g.origin.y + j * h <= yhi; ++j) {
+      const Vec3 &A = S.vertices[static_cast<size_t>(T[0])], &B = S.vertices[static_cast<size_t>(T[1])],
+                 &C = S.vertices[static_cast<size_t>(T[2])];
+      const double ylo = std::min({A.y, B.y, C.y}), yhi = std::max({A.y, B.y, C.y}), zlo = std::min({A.z, B.z, C.z}),
+                   zhi = std::max({A.z, B.z, C.z});
+      for (int64_t k = std::max<int64_t>(0, static_cast<int64_t>(std::ceil((zlo - g.origin.z) / h)));
+           k < g.size[2] && g.origin.z + k * h <= zhi; ++k)
+        for (int64_t j = std::max<int64_t>(0, static_cast<int64_t>(std::ceil((ylo - g.origin.y) / h)));
+             j < g.size[1] && g.origin.y + j * h <= yhi; ++j) {
           // Ray (y, z) = row centre, slightly perturbed so it never meets an edge exactly.
           const double y = g.origin.y + j * h + 1.234567e-7 * h, z = g.origin.z + k * h + 2.345678e-7 * h;
           const double d0 = (B.y - A.y) * (C.z - A.z) - (C.y - A.y) * (B.z - A.z);
@@ -557,12 +601,15 @@ DistanceVolume generalized_distance(const SurfaceMesh& S, const LabelMap& blood,
     // A band wider than a compartment leaves it no unblended core: refuse it.
     std::array<double, 7> far{};
     for (size_t t = 0; t < S.triangles.size(); ++t)
-      for (int32_t v : S.triangles[t]) far[static_cast<size_t>(S.labels[t])] = std::max(far[static_cast<size_t>(S.labels[t])], std::isfinite(vdist[static_cast<size_t>(v)]) ? vdist[static_cast<size_t>(v)] : 1e300);
+      for (int32_t v : S.triangles[t])
+        far[static_cast<size_t>(S.labels[t])] =
+            std::max(far[static_cast<size_t>(S.labels[t])],
+                     std::isfinite(vdist[static_cast<size_t>(v)]) ? vdist[static_cast<size_t>(v)] : 1e300);
     for (int l = 1; l <= 6; ++l)
       if (far[static_cast<size_t>(l)] > 0 && far[static_cast<size_t>(l)] < p.band_mm)
         throw InvalidParameter("smoothing band " + std::to_string(p.band_mm) + " mm is wider than compartment " +
-                               std::string(label_name(l)) + " (no point farther than " + std::to_string(far[static_cast<size_t>(l)]) +
-                               " mm from an interface)");
+                               std::string(label_name(l)) + " (no point farther than " +
+                               std::to_string(far[static_cast<size_t>(l)]) + " mm from an interface)");
   }
   DistanceVolume out;
   out.iso = p.iso;
@@ -589,7 +636,9 @@ DistanceVolume generalized_distance(const SurfaceMesh& S, const LabelMap& blood,
         for (int c = 0; c < 3; ++c) {
           const double dv = vdist[static_cast<size_t>(T[static_cast<size_t>(c)])];
           delta += bary[c] * (std::isfinite(dv) ? dv : 1e9);
-          if (vdist[static_cast<size_t>(T[static_cast<size_t>(c)])] < vdist[static_cast<size_t>(T[static_cast<size_t>(best)])]) best = c;
+          if (vdist[static_cast<size_t>(T[static_cast<size_t>(c)])] <
+              vdist[static_cast<size_t>(T[static_cast<size_t>(best)])])
+            best = c;
         }
         const int16_t other = across(vpair[static_cast<size_t>(T[static_cast<size_t>(best)])], k);
         if (delta < p.band_mm && other > 0 && other != k) {
@@ -598,7 +647,8 @@ DistanceVolume generalized_distance(const SurfaceMesh& S, const LabelMap& blood,
           wk += (0.5 * (w[static_cast<size_t>(k)] + w[static_cast<size_t>(other)]) - wk) * f;
         }
       }
-      out.g.data[static_cast<size_t>(v)] = static_cast<float>(s * wk * std::min<double>(dist[static_cast<size_t>(v)], limit));
+      out.g.data[static_cast<size_t>(v)] =
+          static_cast<float>(s * wk * std::min<double>(dist[static_cast<size_t>(v)], limit));
       out.nearest.data[static_cast<size_t>(v)] = k;
     }
   });
@@ -608,7 +658,8 @@ DistanceVolume generalized_distance(const SurfaceMesh& S, const LabelMap& blood,
   {
     // Only labelled voxels next to unlabelled blood can claim anything: start from those.
     const auto open_neighbour = [&](int64_t i, int64_t j, int64_t k) {
-      const int64_t nb[6][3] = {{i - 1, j, k}, {i + 1, j, k}, {i, j - 1, k}, {i, j + 1, k}, {i, j, k - 1}, {i, j, k + 1}};
+      const int64_t nb[6][3] = {{i - 1, j, k}, {i + 1, j, k}, {i, j - 1, k},
+                                {i, j + 1, k}, {i, j, k - 1}, {i, j, k + 1}};
       for (const auto& q : nb) {
         if (q[0] < 0 || q[1] < 0 || q[2] < 0 || q[0] >= g.size[0] || q[1] >= g.size[1] || q[2] >= g.size[2]) continue;
         const auto u = static_cast<size_t>(g.index(q[0], q[1], q[2]));
@@ -622,7 +673,8 @@ DistanceVolume generalized_distance(const SurfaceMesh& S, const LabelMap& blood,
         for (int64_t j = 0; j < g.size[1]; ++j)
           for (int64_t i = 0; i < g.size[0]; ++i) {
             const int64_t v = g.index(i, j, k);
-            if (out.nearest.data[static_cast<size_t>(v)] > 0 && open_neighbour(i, j, k)) front[static_cast<size_t>(k)].push_back(v);
+            if (out.nearest.data[static_cast<size_t>(v)] > 0 && open_neighbour(i, j, k))
+              front[static_cast<size_t>(k)].push_back(v);
           }
     });
     std::vector<int64_t> queue;
@@ -630,7 +682,8 @@ DistanceVolume generalized_distance(const SurfaceMesh& S, const LabelMap& blood,
     for (size_t head = 0; head < queue.size(); ++head) {
       const int64_t v = queue[head];
       const int64_t i = v % g.size[0], j = (v / g.size[0]) % g.size[1], k = v / (g.size[0] * g.size[1]);
-      const int64_t nb[6][3] = {{i - 1, j, k}, {i + 1, j, k}, {i, j - 1, k}, {i, j + 1, k}, {i, j, k - 1}, {i, j, k + 1}};
+      const int64_t nb[6][3] = {{i - 1, j, k}, {i + 1, j, k}, {i, j - 1, k},
+                                {i, j + 1, k}, {i, j, k - 1}, {i, j, k + 1}};
       for (const auto& q : nb) {
         if (q[0] < 0 || q[1] < 0 || q[2] < 0 || q[0] >= g.size[0] || q[1] >= g.size[1] || q[2] >= g.size[2]) continue;
         const int64_t u = g.index(q[0], q[1], q[2]);
@@ -709,7 +762,9 @@ SurfaceMesh outer_wall(const DistanceVolume& d) {
   s.labels.resize(s.triangles.size());
   for (size_t t = 0; t < s.triangles.size(); ++t) {
     const auto& T = s.triangles[t];
-    const Vec3 c = (s.vertices[static_cast<size_t>(T[0])] + s.vertices[static_cast<size_t>(T[1])] + s.vertices[static_cast<size_t>(T[2])]) / 3.0;
+    const Vec3 c = (s.vertices[static_cast<size_t>(T[0])] + s.vertices[static_cast<size_t>(T[1])] +
+                    s.vertices[static_cast<size_t>(T[2])]) /
+                   3.0;
     s.labels[t] = d.nearest.at_point(c);
   }
   return s;
@@ -717,7 +772,8 @@ SurfaceMesh outer_wall(const DistanceVolume& d) {
 
 std::array<ThicknessStats, 7> wall_thickness(const SurfaceMesh& S, const DistanceVolume& d, const OffsetParams& p) {
   std::array<std::vector<double>, 7> samples;
-  const std::vector<double> vdist = p.band_mm > 0 ? interface_geodesic_distance(S, interface_reach * p.band_mm) : std::vector<double>{};
+  const std::vector<double> vdist =
+      p.band_mm > 0 ? interface_geodesic_distance(S, kInterfaceReach * p.band_mm) : std::vector<double>{};
   const Field gf = grid_field(d.g);
   std::vector<int16_t> vlabel(S.vertices.size(), 0);
   for (size_t t = 0; t < S.triangles.size(); ++t)
@@ -736,8 +792,7 @@ std::array<ThicknessStats, 7> wall_thickness(const SurfaceMesh& S, const Distanc
         const double frac = (d.iso - prev_g) / (gv - prev_g);
         // Count it only where the outer wall still belongs to this compartment.
         const Vec3 at = S.vertices[v] + normals[v] * (prev_s + frac * (s - prev_s));
-        if (d.nearest.at_point_or(at, 0) == l)
-          samples[static_cast<size_t>(l)].push_back(prev_s + frac * (s - prev_s));
+        if (d.nearest.at_point_or(at, 0) == l) samples[static_cast<size_t>(l)].push_back(prev_s + frac * (s - prev_s));
         break;
       }
       if (gv < prev_g - 1e-6 && s > h) break;  // ran into another lumen
@@ -752,8 +807,8 @@ std::array<ThicknessStats, 7> wall_thickness(const SurfaceMesh& S, const Distanc
     std::sort(x.begin(), x.end());
     double sum = 0;
     for (double y : x) sum += y;
-    out[static_cast<size_t>(l)] = {sum / static_cast<double>(x.size()), x[x.size() * 5 / 100], x[std::min(x.size() - 1, x.size() * 95 / 100)],
-                                   static_cast<int64_t>(x.size())};
+    out[static_cast<size_t>(l)] = {sum / static_cast<double>(x.size()), x[x.size() * 5 / 100],
+                                   x[std::min(x.size() - 1, x.size() * 95 / 100)], static_cast<int64_t>(x.size())};
   }
   return out;
 }

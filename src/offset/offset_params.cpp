@@ -8,7 +8,8 @@ namespace heartmesh {
 nlohmann::json OffsetParams::to_json() const {
   nlohmann::json th = nlohmann::json::object();
   for (int l = kLV; l <= kPA; ++l) th[std::string(label_name(l))] = thickness_mm[static_cast<size_t>(l)];
-  return {{"thickness_mm", th},          {"iso", iso}, {"band_mm", band_mm}, {"smoothstep", smoothstep},
+  return {{"thickness_mm", th},     {"iso", iso},
+          {"band_mm", band_mm},     {"smoothstep", smoothstep},
           {"grid_size", grid_size}, {"spacing_mm", spacing_mm}};
 }
 

@@ -25,8 +25,10 @@ void parse_hu_table(const std::string& text, FromLabelsParams& p) {
     const std::string key = item.substr(0, eq), val = item.substr(eq + 1);
     try {
       const double hu = std::stod(val);
-      if (key == "default") p.hu_default = hu;
-      else p.hu[std::stoi(key)] = hu;
+      if (key == "default")
+        p.hu_default = hu;
+      else
+        p.hu[std::stoi(key)] = hu;
     } catch (const std::logic_error&) {
       throw InvalidParameter("bad HU table entry '" + item + "' (expected label=HU)");
     }

@@ -1,7 +1,6 @@
 // The synthetic cardiac CT phantom. Geometry is documented in phantom.h; numbers are mm, LPS.
 #include "heartmesh/phantom.h"
 
-
 #include <cmath>
 
 #include "heartmesh/error.h"
@@ -60,18 +59,18 @@ struct Anatomy {
     const Vec3 asc{2, -5, 0}, desc{28, 62, 0};
     const double arch_z = 40;
     const Vec3 arch_c = (asc + desc) * 0.5 + Vec3{0, 0, arch_z};
-    const double arch_R = 0.5 * norm(desc - asc);
+    const double arch_r = 0.5 * norm(desc - asc);
     blood[kAO] = {phantom::cylinder({asc.x, asc.y, 17}, {asc.x, asc.y, arch_z}, 13),
-                  phantom::torus_arc(arch_c, asc - desc, arch_R, 12),
+                  phantom::torus_arc(arch_c, asc - desc, arch_r, 12),
                   phantom::cylinder({desc.x, desc.y, arch_z}, {desc.x, desc.y, -110}, 11)};
     // Pulmonary trunk with its bifurcation into left and right pulmonary arteries.
     const Vec3 bif{20, -25, 50};
     blood[kPA] = {phantom::cylinder({6, -34, 21}, bif, 11), phantom::tube(bif, {47, -8, 58}, 8, 6),
                   phantom::tube(bif, {-18, -42, 72}, 8, 6)};
-    valves = {{phantom::cylinder({20, 10, 5}, {22, 24, 35}, 10), kLA},      // mitral
-              {phantom::cylinder({12, -2, 0}, {2, -5, 30}, 10), kAO},       // aortic
-              {phantom::cylinder({-18, -20, -5}, {-26, 2, 22}, 12), kRA},   // tricuspid
-              {phantom::cylinder({-5, -30, 0}, {8, -35, 27}, 9), kPA}};     // pulmonary
+    valves = {{phantom::cylinder({20, 10, 5}, {22, 24, 35}, 10), kLA},     // mitral
+              {phantom::cylinder({12, -2, 0}, {2, -5, 30}, 10), kAO},      // aortic
+              {phantom::cylinder({-18, -20, -5}, {-26, 2, 22}, 12), kRA},  // tricuspid
+              {phantom::cylinder({-5, -30, 0}, {8, -35, 27}, 9), kPA}};    // pulmonary
     // Bone: spine (vertebral bodies with discs), sternum, ribs (elliptic arcs, tubes of r 5 mm).
     bone.emplace_back();
     for (double z = -92; z < 92; z += 26) bone.back().add(phantom::cylinder({10, 92, z}, {10, 92, z + 22}, 17));
@@ -82,15 +81,19 @@ struct Anatomy {
         bone.emplace_back();
         for (int s = 0; s < 14; ++s) {
           const double t0 = M_PI * s / 14.0, t1 = M_PI * (s + 1) / 14.0;
-          const auto at = [&](double t) { return Vec3{side * 100 * std::sin(t), 20 - 88 * std::cos(t), z + 6 * std::sin(t)}; };
+          const auto at = [&](double t) {
+            return Vec3{side * 100 * std::sin(t), 20 - 88 * std::cos(t), z + 6 * std::sin(t)};
+          };
           if (s < 2) continue;  // ribs end short of the sternum (costal cartilage is soft tissue)
           bone.back().add(phantom::tube(at(t0), at(t1), 5, 5));
         }
       }
     // Thin vessels: coronary arteries from the aortic root, thin tapering veins into the LA.
     // Valve openings are short tunnels (the chambers nearly abut at each valve, as in patients).
-    vessels = {phantom::tube({-8, -10, 28}, {-28, -32, 12}, 1.8, 1.5), phantom::tube({-28, -32, 12}, {-36, -30, -25}, 1.5, 1.0),
-               phantom::tube({12, -12, 28}, {38, -18, 8}, 1.8, 1.5), phantom::tube({38, -18, 8}, {50, -2, -30}, 1.5, 1.0)};
+    vessels = {phantom::tube({-8, -10, 28}, {-28, -32, 12}, 1.8, 1.5),
+               phantom::tube({-28, -32, 12}, {-36, -30, -25}, 1.5, 1.0),
+               phantom::tube({12, -12, 28}, {38, -18, 8}, 1.8, 1.5),
+               phantom::tube({38, -18, 8}, {50, -2, -30}, 1.5, 1.0)};
     for (const Vec3& end : {Vec3{58, 40, 48}, Vec3{56, 36, 26}, Vec3{-10, 44, 50}, Vec3{-8, 40, 28}})
       vessels.push_back(phantom::tube({22, 25, 40}, end, 1.8, 1.2));
     bridge = {phantom::tube({8, 22, 38}, {-14, 12, 32}, 1.6, 1.6)};
@@ -144,15 +147,28 @@ const Anatomy& anatomy() {
 
 double hu_of(const PhantomParams& p, int16_t label) {
   switch (label) {
-    case kLV: case kLA: case kAO: return p.hu_blood_left;
-    case kRV: case kRA: case kPA: return p.hu_blood_right;
-    case kVessel: return p.hu_blood_left;
-    case kBridge: return 0.5 * (p.hu_blood_left + p.hu_blood_right);
-    case kMyocardium: return p.hu_myocardium;
-    case kBone: return p.hu_bone;
-    case kLung: return p.hu_lung;
-    case kBackground: return p.hu_soft;
-    default: return p.hu_air;
+    case kLV:
+    case kLA:
+    case kAO:
+      return p.hu_blood_left;
+    case kRV:
+    case kRA:
+    case kPA:
+      return p.hu_blood_right;
+    case kVessel:
+      return p.hu_blood_left;
+    case kBridge:
+      return 0.5 * (p.hu_blood_left + p.hu_blood_right);
+    case kMyocardium:
+      return p.hu_myocardium;
+    case kBone:
+      return p.hu_bone;
+    case kLung:
+      return p.hu_lung;
+    case kBackground:
+      return p.hu_soft;
+    default:
+      return p.hu_air;
   }
 }
 
@@ -216,7 +232,8 @@ std::map<int, double> phantom_label_volumes(const PhantomParams& p, double cell_
     lo[a] = std::max(lo[a], A.heart_box.lo[a]);
     hi[a] = std::min(hi[a], A.heart_box.hi[a]);
   }
-  const int64_t n[3] = {static_cast<int64_t>(std::ceil((hi.x - lo.x) / cell_mm)), static_cast<int64_t>(std::ceil((hi.y - lo.y) / cell_mm)),
+  const int64_t n[3] = {static_cast<int64_t>(std::ceil((hi.x - lo.x) / cell_mm)),
+                        static_cast<int64_t>(std::ceil((hi.y - lo.y) / cell_mm)),
                         static_cast<int64_t>(std::ceil((hi.z - lo.z) / cell_mm))};
   const Vec3 h{(hi.x - lo.x) / n[0], (hi.y - lo.y) / n[1], (hi.z - lo.z) / n[2]};
   std::vector<std::map<int, double>> per_slab(static_cast<size_t>(n[2]));
@@ -233,7 +250,8 @@ std::map<int, double> phantom_label_volumes(const PhantomParams& p, double cell_
           return;
         }
         const Vec3 hd = d * 0.5;
-        for (int c = 0; c < 8; ++c) cell(c0 + Vec3{(c & 1) * hd.x, ((c >> 1) & 1) * hd.y, ((c >> 2) & 1) * hd.z}, hd, level + 1, acc);
+        for (int c = 0; c < 8; ++c)
+          cell(c0 + Vec3{(c & 1) * hd.x, ((c >> 1) & 1) * hd.y, ((c >> 2) & 1) * hd.z}, hd, level + 1, acc);
       };
   parallel_for(n[2], 1, [&](long k0, long k1) {
     for (int64_t k = k0; k < k1; ++k)

@@ -14,8 +14,8 @@ namespace heartmesh::phantom {
 struct Box {
   Vec3 lo{1e300, 1e300, 1e300}, hi{-1e300, -1e300, -1e300};
   bool contains(const Vec3& p, double pad) const {
-    return p.x >= lo.x - pad && p.x <= hi.x + pad && p.y >= lo.y - pad && p.y <= hi.y + pad &&
-           p.z >= lo.z - pad && p.z <= hi.z + pad;
+    return p.x >= lo.x - pad && p.x <= hi.x + pad && p.y >= lo.y - pad && p.y <= hi.y + pad && p.z >= lo.z - pad &&
+           p.z <= hi.z + pad;
   }
   void add(const Vec3& p, double r) {
     for (int a = 0; a < 3; ++a) {
@@ -28,10 +28,10 @@ struct Box {
 struct Shape {
   enum class Kind { Ellipsoid, Cylinder, Tube, TorusArc };
   Kind kind = Kind::Ellipsoid;
-  Vec3 a, b;         // ellipsoid: centre, semi-axes; cylinder/tube: end points; torus: centre, e1
+  Vec3 a, b;              // ellipsoid: centre, semi-axes; cylinder/tube: end points; torus: centre, e1
   double r0 = 0, r1 = 0;  // radii (tube tapers r0 -> r1); torus: major r0, minor r1
-  Vec3 e2{0, 0, 1};  // torus: second in-plane axis (the arc spans angles 0..pi from e1 to e2)
-  Box box;           // not inflated
+  Vec3 e2{0, 0, 1};       // torus: second in-plane axis (the arc spans angles 0..pi from e1 to e2)
+  Box box;                // not inflated
 
   bool inside(const Vec3& p, double t = 0) const {
     if (!box.contains(p, t)) return false;

@@ -34,14 +34,15 @@ StuffParams MeshStageParams::stuff() const {
 }
 
 json MeshStageParams::to_json() const {
-  return {{"lattice_mm", lattice_mm}, {"alpha_long", alpha_long}, {"alpha_short", alpha_short},
-          {"blood_mesh", blood_mesh}, {"graded", graded},         {"grading_levels", grading_levels},
+  return {{"lattice_mm", lattice_mm},      {"alpha_long", alpha_long}, {"alpha_short", alpha_short},
+          {"blood_mesh", blood_mesh},      {"graded", graded},         {"grading_levels", grading_levels},
           {"combined_mesh", combined_mesh}};
 }
 
 MeshStageParams MeshStageParams::from_json(const json& j) {
-  const JsonSection s(j, "mesh",
-                      {"lattice_mm", "alpha_long", "alpha_short", "blood_mesh", "graded", "grading_levels", "combined_mesh"});
+  const JsonSection s(
+      j, "mesh",
+      {"lattice_mm", "alpha_long", "alpha_short", "blood_mesh", "graded", "grading_levels", "combined_mesh"});
   MeshStageParams p;
   s.read("lattice_mm", p.lattice_mm);
   s.read("alpha_long", p.alpha_long);

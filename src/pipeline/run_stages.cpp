@@ -37,7 +37,7 @@ json earlier_summary(const std::vector<StageDef>& stages, size_t from, const fs:
   json s = json::parse(std::ifstream(out / files::kStagesSummary));
   for (size_t j = 0; j < from; ++j) {
     if (!s.contains("timings") || !s["timings"].contains(stages[j].name))
-      throw InvalidInput(start + out.string() + " holds no results of stage '" + stages[j].name + "' of an earlier run");
+      throw InvalidInput(start + out.string() + " holds no results of stage '" + stages[j].name + "'");
     for (const auto& f : stages[j].kept)
       if (!fs::exists(out / f)) throw InvalidInput(start + out.string() + " holds no " + f);
   }

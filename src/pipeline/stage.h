@@ -57,8 +57,8 @@ struct Model {
 /// What a stage is given besides the Model.
 struct StageContext {
   const Volume& input;
-  Recipe& recipe;            ///< automatic choices are written back into it
-  nlohmann::json& summary;   ///< the run's summary.json, section by section
+  Recipe& recipe;           ///< automatic choices are written back into it
+  nlohmann::json& summary;  ///< the run's summary.json, section by section
   std::filesystem::path out;
   std::filesystem::path file(const char* name) const { return out / name; }
 };

@@ -71,7 +71,8 @@ Volume gaussian_smooth(const Volume& v, double sigma_mm) {
   if (!(sigma_mm > 0)) throw InvalidParameter("Gaussian sigma must be > 0 mm");
   const auto& n = v.grid.size;
   Volume a(v.grid);
-  parallel_for(static_cast<long>(v.data.size()), 1 << 16, [&](long b, long e) { std::copy(v.data.begin() + b, v.data.begin() + e, a.data.begin() + b); });
+  parallel_for(static_cast<long>(v.data.size()), 1 << 16,
+               [&](long b, long e) { std::copy(v.data.begin() + b, v.data.begin() + e, a.data.begin() + b); });
   float* data = a.data.data();
   constexpr int64_t kLanes = 16;
   for (int axis = 0; axis < 3; ++axis) {
@@ -80,7 +81,8 @@ Volume gaussian_smooth(const Volume& v, double sigma_mm) {
     if (r < 1) continue;
     std::vector<float> w(static_cast<size_t>(2 * r + 1));
     double sum = 0;
-    for (int64_t t = -r; t <= r; ++t) sum += w[static_cast<size_t>(t + r)] = static_cast<float>(std::exp(-0.5 * double(t * t) / (s * s)));
+    for (int64_t t = -r; t <= r; ++t)
+      sum += w[static_cast<size_t>(t + r)] = static_cast<float>(std::exp(-0.5 * double(t * t) / (s * s)));
     for (float& x : w) x = static_cast<float>(x / sum);
     const int64_t len = n[static_cast<size_t>(axis)];
     const int64_t padded = len + 2 * r;
@@ -90,7 +92,8 @@ Volume gaussian_smooth(const Volume& v, double sigma_mm) {
         std::vector<float> line(static_cast<size_t>(padded));
         for (long l = l0; l < l1; ++l) {
           float* base = data + l * n[0];
-          for (int64_t q = 0; q < padded; ++q) line[static_cast<size_t>(q)] = base[std::clamp<int64_t>(q - r, 0, len - 1)];
+          for (int64_t q = 0; q < padded; ++q)
+            line[static_cast<size_t>(q)] = base[std::clamp<int64_t>(q - r, 0, len - 1)];
           for (int64_t q = 0; q < len; ++q) {
             float acc = 0;
             for (int64_t t = 0; t <= 2 * r; ++t) acc += w[static_cast<size_t>(t)] * line[static_cast<size_t>(q + t)];

@@ -8,19 +8,27 @@ namespace heartmesh::render {
 
 std::array<uint8_t, 3> label_color(int l) {
   switch (l) {
-    case 1: return {220, 40, 40};    // LV red
-    case 2: return {50, 90, 220};    // RV blue
-    case 3: return {245, 160, 30};   // LA orange
-    case 4: return {40, 200, 230};   // RA cyan
-    case 5: return {230, 60, 200};   // AO magenta
-    case 6: return {60, 190, 70};    // PA green
-    case 7: return {170, 110, 80};   // myocardium brown
-    default: return {200, 200, 200};
+    case 1:
+      return {220, 40, 40};  // LV red
+    case 2:
+      return {50, 90, 220};  // RV blue
+    case 3:
+      return {245, 160, 30};  // LA orange
+    case 4:
+      return {40, 200, 230};  // RA cyan
+    case 5:
+      return {230, 60, 200};  // AO magenta
+    case 6:
+      return {60, 190, 70};  // PA green
+    case 7:
+      return {170, 110, 80};  // myocardium brown
+    default:
+      return {200, 200, 200};
   }
 }
 
-void draw_triangles(Image& img, const Camera& cam, const std::vector<Vec3>& v, const std::vector<std::array<int32_t, 3>>& t,
-                    const std::vector<std::array<uint8_t, 3>>& color) {
+void draw_triangles(Image& img, const Camera& cam, const std::vector<Vec3>& v,
+                    const std::vector<std::array<int32_t, 3>>& t, const std::vector<std::array<uint8_t, 3>>& color) {
   // Fit the box: project its corners.
   double umin = 1e300, umax = -1e300, vmin = 1e300, vmax = -1e300;
   for (int c = 0; c < 8; ++c) {
@@ -35,11 +43,13 @@ void draw_triangles(Image& img, const Camera& cam, const std::vector<Vec3>& v, c
   std::vector<float> zbuf(static_cast<size_t>(img.w * img.h), std::numeric_limits<float>::infinity());
   const Vec3 light = normalized(-cam.forward + cam.up * 0.6 - cam.right * 0.3);
   for (size_t i = 0; i < t.size(); ++i) {
-    const Vec3 &a = v[static_cast<size_t>(t[i][0])], &b = v[static_cast<size_t>(t[i][1])], &c = v[static_cast<size_t>(t[i][2])];
+    const Vec3 &a = v[static_cast<size_t>(t[i][0])], &b = v[static_cast<size_t>(t[i][1])],
+               &c = v[static_cast<size_t>(t[i][2])];
     const Vec3 n = normalized(cross(b - a, c - a));
     const double shade = 0.25 + 0.75 * std::abs(dot(n, light));
     std::array<uint8_t, 3> col{};
-    for (int k = 0; k < 3; ++k) col[static_cast<size_t>(k)] = static_cast<uint8_t>(std::min(255.0, color[i][static_cast<size_t>(k)] * shade));
+    for (int k = 0; k < 3; ++k)
+      col[static_cast<size_t>(k)] = static_cast<uint8_t>(std::min(255.0, color[i][static_cast<size_t>(k)] * shade));
     double px[3], py[3], pz[3];
     const Vec3* P[3] = {&a, &b, &c};
     for (int k = 0; k < 3; ++k) {

@@ -13,7 +13,8 @@ namespace heartmesh::render {
 struct Image {
   int w = 0, h = 0;
   std::vector<uint8_t> rgb;  // row-major, top row first
-  Image(int width, int height, uint8_t bg = 255) : w(width), h(height), rgb(static_cast<size_t>(3 * width * height), bg) {}
+  Image(int width, int height, uint8_t bg = 255)
+      : w(width), h(height), rgb(static_cast<size_t>(3 * width * height), bg) {}
   void set(int x, int y, std::array<uint8_t, 3> c) {
     if (x < 0 || y < 0 || x >= w || y >= h) return;
     const size_t i = static_cast<size_t>(3 * (y * w + x));
@@ -34,7 +35,7 @@ struct Camera {
 };
 
 /// Renders triangles (vertex positions, index triples, a colour per triangle) into `img`.
-void draw_triangles(Image& img, const Camera& cam, const std::vector<Vec3>& v, const std::vector<std::array<int32_t, 3>>& t,
-                    const std::vector<std::array<uint8_t, 3>>& color);
+void draw_triangles(Image& img, const Camera& cam, const std::vector<Vec3>& v,
+                    const std::vector<std::array<int32_t, 3>>& t, const std::vector<std::array<uint8_t, 3>>& color);
 
 }  // namespace heartmesh::render

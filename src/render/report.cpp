@@ -35,8 +35,8 @@ void png_to(const std::vector<uint8_t>& rgb, int w, int h, std::vector<uint8_t>&
         o->insert(o->end(), data, data + n);
       },
       nullptr);
-  png_set_IHDR(png, info, static_cast<png_uint_32>(w), static_cast<png_uint_32>(h), 8, PNG_COLOR_TYPE_RGB, PNG_INTERLACE_NONE,
-               PNG_COMPRESSION_TYPE_DEFAULT, PNG_FILTER_TYPE_DEFAULT);
+  png_set_IHDR(png, info, static_cast<png_uint_32>(w), static_cast<png_uint_32>(h), 8, PNG_COLOR_TYPE_RGB,
+               PNG_INTERLACE_NONE, PNG_COMPRESSION_TYPE_DEFAULT, PNG_FILTER_TYPE_DEFAULT);
   png_write_info(png, info);
   for (int y = 0; y < h; ++y) png_write_row(png, const_cast<png_bytep>(rgb.data() + static_cast<size_t>(3 * w * y)));
   png_write_end(png, nullptr);
@@ -48,7 +48,8 @@ std::string base64(const std::vector<uint8_t>& d) {
   std::string out;
   out.reserve((d.size() + 2) / 3 * 4);
   for (size_t i = 0; i < d.size(); i += 3) {
-    const uint32_t n = (static_cast<uint32_t>(d[i]) << 16) | (i + 1 < d.size() ? static_cast<uint32_t>(d[i + 1]) << 8 : 0) |
+    const uint32_t n = (static_cast<uint32_t>(d[i]) << 16) |
+                       (i + 1 < d.size() ? static_cast<uint32_t>(d[i + 1]) << 8 : 0) |
                        (i + 2 < d.size() ? d[i + 2] : 0);
     out += tbl[(n >> 18) & 63];
     out += tbl[(n >> 12) & 63];
@@ -87,8 +88,9 @@ render::Camera anterior(const Vec3& lo, const Vec3& hi) { return {{1, 0, 0}, {0,
 /// right), up = +z, depth = -y. The atria and the pulmonary veins lie at the back.
 render::Camera posterior(const Vec3& lo, const Vec3& hi) { return {{-1, 0, 0}, {0, 0, 1}, {0, -1, 0}, lo, hi}; }
 
-Picture surface_picture(const std::vector<const SurfaceMesh*>& meshes, const std::vector<std::function<std::array<uint8_t, 3>(int)>>& colour,
-                      const render::Camera& cam) {
+Picture surface_picture(const std::vector<const SurfaceMesh*>& meshes,
+                        const std::vector<std::function<std::array<uint8_t, 3>(int)>>& colour,
+                        const render::Camera& cam) {
   Picture img(440, 440, 255);
   for (size_t m = 0; m < meshes.size(); ++m) {
     if (!meshes[m] || meshes[m]->triangles.empty()) continue;
@@ -100,8 +102,8 @@ Picture surface_picture(const std::vector<const SurfaceMesh*>& meshes, const std
 }
 
 /// The faces of the tetrahedra kept by `keep`, that are not shared by two kept tetrahedra.
-void cut_faces(const TetMesh& m, const std::function<bool(const Vec3&)>& keep, std::vector<std::array<int32_t, 3>>& tris,
-               std::vector<std::array<uint8_t, 3>>& cols) {
+void cut_faces(const TetMesh& m, const std::function<bool(const Vec3&)>& keep,
+               std::vector<std::array<int32_t, 3>>& tris, std::vector<std::array<uint8_t, 3>>& cols) {
   TetMesh kept;
   kept.vertices = m.vertices;
   for (size_t t = 0; t < m.tets.size(); ++t) {
@@ -119,11 +121,13 @@ void cut_faces(const TetMesh& m, const std::function<bool(const Vec3&)>& keep, s
 
 /// A CT slice through `centre` spanning two LPS axes (a, b; b downward), with label overlay and
 /// the outer-wall contour; sampled in physical space, so any voxel order shows the same picture.
-Picture slice_picture(const Volume& ct, const LabelMap* labels, const DistanceVolume* d, const Vec3& centre, int a, int b, bool b_down_is_minus) {
+Picture slice_picture(const Volume& ct, const LabelMap* labels, const DistanceVolume* d, const Vec3& centre, int a,
+                      int b, bool b_down_is_minus) {
   const auto& g = ct.grid;
   Vec3 lo{1e300, 1e300, 1e300}, hi{-1e300, -1e300, -1e300};
   for (int c = 0; c < 8; ++c) {
-    const Vec3 p = g.to_physical({double((c & 1) * (g.size[0] - 1)), double(((c >> 1) & 1) * (g.size[1] - 1)), double(((c >> 2) & 1) * (g.size[2] - 1))});
+    const Vec3 p = g.to_physical({double((c & 1) * (g.size[0] - 1)), double(((c >> 1) & 1) * (g.size[1] - 1)),
+                                  double(((c >> 2) & 1) * (g.size[2] - 1))});
     for (int x = 0; x < 3; ++x) {
       lo[x] = std::min(lo[x], p[x]);
       hi[x] = std::max(hi[x], p[x]);
@@ -153,7 +157,8 @@ Picture slice_picture(const Volume& ct, const LabelMap* labels, const DistanceVo
         const int16_t l = at(*labels, p, lok);
         if (lok && l > 0) {
           const auto lc = render::label_color(l);
-          for (int k = 0; k < 3; ++k) c[static_cast<size_t>(k)] = 0.45 * c[static_cast<size_t>(k)] + 0.55 * lc[static_cast<size_t>(k)];
+          for (int k = 0; k < 3; ++k)
+            c[static_cast<size_t>(k)] = 0.45 * c[static_cast<size_t>(k)] + 0.55 * lc[static_cast<size_t>(k)];
         }
       }
       if (d) {
@@ -166,7 +171,8 @@ Picture slice_picture(const Volume& ct, const LabelMap* labels, const DistanceVo
   if (d)  // outer-wall contour: pixels where g crosses iso towards a neighbour
     for (int y = 0; y + 1 < H; ++y)
       for (int x = 0; x + 1 < W; ++x) {
-        const float g0 = gval[static_cast<size_t>(y * W + x)], g1 = gval[static_cast<size_t>(y * W + x + 1)], g2 = gval[static_cast<size_t>((y + 1) * W + x)];
+        const float g0 = gval[static_cast<size_t>(y * W + x)], g1 = gval[static_cast<size_t>(y * W + x + 1)],
+                    g2 = gval[static_cast<size_t>((y + 1) * W + x)];
         if (g0 > 1e8f) continue;
         if ((g0 < d->iso) != (g1 < d->iso) || (g0 < d->iso) != (g2 < d->iso)) img.set(x, y, {255, 255, 0});
       }
@@ -189,7 +195,8 @@ std::string colour_legend() {
 std::string img_tag(const std::string& id, const Picture& im, const std::string& caption) {
   std::vector<uint8_t> png;
   png_to(im.rgb, im.w, im.h, png);
-  return "<figure><img id=\"" + id + "\" alt=\"" + caption + "\" src=\"data:image/png;base64," + base64(png) + "\"><figcaption>" + caption + "</figcaption></figure>\n";
+  return "<figure><img id=\"" + id + "\" alt=\"" + caption + "\" src=\"data:image/png;base64," + base64(png) +
+         "\"><figcaption>" + caption + "</figcaption></figure>\n";
 }
 
 /// Axis tick text: three significant digits (1.54e+06 style for large counts).
@@ -206,8 +213,10 @@ std::string esc(const std::string& s) {
 }
 
 /// A line plot (x log scale) with optional vertical markers, as SVG.
-std::string svg_lines(const std::string& id, const std::string& title, const std::vector<std::pair<std::string, std::vector<std::pair<double, double>>>>& series,
-                      const std::vector<std::pair<std::string, double>>& markers, const std::string& xlabel, const std::string& ylabel, bool logx) {
+std::string svg_lines(const std::string& id, const std::string& title,
+                      const std::vector<std::pair<std::string, std::vector<std::pair<double, double>>>>& series,
+                      const std::vector<std::pair<std::string, double>>& markers, const std::string& xlabel,
+                      const std::string& ylabel, bool logx) {
   const double W = 460, H = 280, L = 72, R = 15, T = 30, B = 40;
   double x0 = 1e300, x1 = -1e300, y1 = 0;
   for (const auto& [n, s] : series)
@@ -221,12 +230,15 @@ std::string svg_lines(const std::string& id, const std::string& title, const std
   const auto X = [&](double x) { return L + (W - L - R) * ((logx ? std::log(x) : x) - x0) / (x1 - x0); };
   const auto Y = [&](double y) { return H - B - (H - T - B) * y / y1; };
   std::ostringstream o;
-  o << "<svg id=\"" << id << "\" width=\"" << W << "\" height=\"" << H << "\" xmlns=\"http://www.w3.org/2000/svg\" font-size=\"11\">"
+  o << "<svg id=\"" << id << "\" width=\"" << W << "\" height=\"" << H
+    << "\" xmlns=\"http://www.w3.org/2000/svg\" font-size=\"11\">"
     << "<text x=\"" << W / 2 << "\" y=\"16\" text-anchor=\"middle\" font-weight=\"bold\">" << esc(title) << "</text>"
-    << "<line x1=\"" << L << "\" y1=\"" << H - B << "\" x2=\"" << W - R << "\" y2=\"" << H - B << "\" stroke=\"black\"/>"
+    << "<line x1=\"" << L << "\" y1=\"" << H - B << "\" x2=\"" << W - R << "\" y2=\"" << H - B
+    << "\" stroke=\"black\"/>"
     << "<line x1=\"" << L << "\" y1=\"" << T << "\" x2=\"" << L << "\" y2=\"" << H - B << "\" stroke=\"black\"/>"
     << "<text x=\"" << W / 2 << "\" y=\"" << H - 8 << "\" text-anchor=\"middle\">" << esc(xlabel) << "</text>"
-    << "<text x=\"12\" y=\"" << H / 2 << "\" transform=\"rotate(-90 12 " << H / 2 << ")\" text-anchor=\"middle\">" << esc(ylabel) << "</text>";
+    << "<text x=\"12\" y=\"" << H / 2 << "\" transform=\"rotate(-90 12 " << H / 2 << ")\" text-anchor=\"middle\">"
+    << esc(ylabel) << "</text>";
   for (int k = 0; k <= 4; ++k) {
     const double y = y1 * k / 4;
     o << "<text x=\"" << L - 4 << "\" y=\"" << Y(y) + 4 << "\" text-anchor=\"end\">" << tick(y) << "</text>";
@@ -239,19 +251,22 @@ std::string svg_lines(const std::string& id, const std::string& title, const std
   for (const auto& [name, s] : series) {
     o << "<polyline fill=\"none\" stroke=\"" << colours[ci % 4] << "\" stroke-width=\"1.8\" points=\"";
     for (const auto& [x, y] : s) o << X(x) << "," << Y(y) << " ";
-    o << "\"/><text x=\"" << W - R - 4 << "\" y=\"" << H - B - 8 - 14 * ci << "\" text-anchor=\"end\" fill=\"" << colours[ci % 4] << "\">" << esc(name) << "</text>";
+    o << "\"/><text x=\"" << W - R - 4 << "\" y=\"" << H - B - 8 - 14 * ci << "\" text-anchor=\"end\" fill=\""
+      << colours[ci % 4] << "\">" << esc(name) << "</text>";
     ++ci;
   }
   for (const auto& [name, x] : markers)
-    o << "<line x1=\"" << X(x) << "\" y1=\"" << T << "\" x2=\"" << X(x) << "\" y2=\"" << H - B << "\" stroke=\"#555\" stroke-dasharray=\"4 3\"/>"
+    o << "<line x1=\"" << X(x) << "\" y1=\"" << T << "\" x2=\"" << X(x) << "\" y2=\"" << H - B
+      << "\" stroke=\"#555\" stroke-dasharray=\"4 3\"/>"
       << "<text x=\"" << X(x) + 3 << "\" y=\"" << T + 10 << "\">" << esc(name) << "</text>";
   o << "</svg>\n";
   return o.str();
 }
 
 /// A bar chart, with optional whiskers (lo, hi) and reference ticks, as SVG.
-std::string svg_bars(const std::string& id, const std::string& title, const std::vector<std::string>& names, const std::vector<double>& values,
-                     const std::vector<std::pair<double, double>>& whiskers, const std::vector<double>& reference, const std::string& ylabel) {
+std::string svg_bars(const std::string& id, const std::string& title, const std::vector<std::string>& names,
+                     const std::vector<double>& values, const std::vector<std::pair<double, double>>& whiskers,
+                     const std::vector<double>& reference, const std::string& ylabel) {
   const double W = 460, H = 280, L = 72, R = 15, T = 30, B = 40;
   double y1 = 0;
   for (double v : values) y1 = std::max(y1, v);
@@ -262,20 +277,28 @@ std::string svg_bars(const std::string& id, const std::string& title, const std:
   const auto Y = [&](double y) { return H - B - (H - T - B) * y / y1; };
   const double bw = (W - L - R) / std::max<size_t>(1, names.size());
   std::ostringstream o;
-  o << "<svg id=\"" << id << "\" width=\"" << W << "\" height=\"" << H << "\" xmlns=\"http://www.w3.org/2000/svg\" font-size=\"11\">"
+  o << "<svg id=\"" << id << "\" width=\"" << W << "\" height=\"" << H
+    << "\" xmlns=\"http://www.w3.org/2000/svg\" font-size=\"11\">"
     << "<text x=\"" << W / 2 << "\" y=\"16\" text-anchor=\"middle\" font-weight=\"bold\">" << esc(title) << "</text>"
-    << "<line x1=\"" << L << "\" y1=\"" << H - B << "\" x2=\"" << W - R << "\" y2=\"" << H - B << "\" stroke=\"black\"/>"
-    << "<text x=\"12\" y=\"" << H / 2 << "\" transform=\"rotate(-90 12 " << H / 2 << ")\" text-anchor=\"middle\">" << esc(ylabel) << "</text>";
+    << "<line x1=\"" << L << "\" y1=\"" << H - B << "\" x2=\"" << W - R << "\" y2=\"" << H - B
+    << "\" stroke=\"black\"/>"
+    << "<text x=\"12\" y=\"" << H / 2 << "\" transform=\"rotate(-90 12 " << H / 2 << ")\" text-anchor=\"middle\">"
+    << esc(ylabel) << "</text>";
   for (int k = 0; k <= 4; ++k)
-    o << "<text x=\"" << L - 4 << "\" y=\"" << Y(y1 * k / 4) + 4 << "\" text-anchor=\"end\">" << tick(y1 * k / 4) << "</text>";
+    o << "<text x=\"" << L - 4 << "\" y=\"" << Y(y1 * k / 4) + 4 << "\" text-anchor=\"end\">" << tick(y1 * k / 4)
+      << "</text>";
   for (size_t i = 0; i < names.size(); ++i) {
     const double x = L + bw * i + bw * 0.15, w = bw * 0.7;
-    o << "<rect x=\"" << x << "\" y=\"" << Y(values[i]) << "\" width=\"" << w << "\" height=\"" << H - B - Y(values[i]) << "\" fill=\"#4c78a8\"/>"
-      << "<text x=\"" << x + w / 2 << "\" y=\"" << H - B + 14 << "\" text-anchor=\"middle\">" << esc(names[i]) << "</text>";
+    o << "<rect x=\"" << x << "\" y=\"" << Y(values[i]) << "\" width=\"" << w << "\" height=\"" << H - B - Y(values[i])
+      << "\" fill=\"#4c78a8\"/>"
+      << "<text x=\"" << x + w / 2 << "\" y=\"" << H - B + 14 << "\" text-anchor=\"middle\">" << esc(names[i])
+      << "</text>";
     if (i < whiskers.size())
-      o << "<line x1=\"" << x + w / 2 << "\" y1=\"" << Y(whiskers[i].first) << "\" x2=\"" << x + w / 2 << "\" y2=\"" << Y(whiskers[i].second) << "\" stroke=\"black\"/>";
+      o << "<line x1=\"" << x + w / 2 << "\" y1=\"" << Y(whiskers[i].first) << "\" x2=\"" << x + w / 2 << "\" y2=\""
+        << Y(whiskers[i].second) << "\" stroke=\"black\"/>";
     if (i < reference.size())
-      o << "<line x1=\"" << x - 3 << "\" y1=\"" << Y(reference[i]) << "\" x2=\"" << x + w + 3 << "\" y2=\"" << Y(reference[i]) << "\" stroke=\"#d62728\" stroke-width=\"2\"/>";
+      o << "<line x1=\"" << x - 3 << "\" y1=\"" << Y(reference[i]) << "\" x2=\"" << x + w + 3 << "\" y2=\""
+        << Y(reference[i]) << "\" stroke=\"#d62728\" stroke-width=\"2\"/>";
   }
   o << "</svg>\n";
   return o.str();
@@ -291,27 +314,46 @@ const std::vector<std::string>& report_pictures() {
   return p;
 }
 
-void write_report(const ReportInputs& in, const fs::path& html) {
-  std::ostringstream body;
-  const json& S = in.summary;
-  // Heart box: compartments, else curated.
-  const SurfaceMesh* frame = in.compartments && !in.compartments->empty() ? in.compartments : in.curated;
+namespace {
+
+/// The box the pictures frame: the outer wall's, else the compartments', else the curated heart's.
+struct Frame {
   Vec3 lo{-50, -50, -50}, hi{50, 50, 50};
+  Vec3 centre() const { return (lo + hi) * 0.5; }
+};
+
+Frame heart_frame(const ReportInputs& in) {
+  Frame f;
+  const SurfaceMesh* frame = in.compartments && !in.compartments->empty() ? in.compartments : in.curated;
   if (frame && !frame->empty()) {
-    lo = box_lo(frame->vertices);
-    hi = box_hi(frame->vertices);
+    f.lo = box_lo(frame->vertices);
+    f.hi = box_hi(frame->vertices);
   }
   if (in.outer && !in.outer->empty()) {
-    lo = box_lo(in.outer->vertices);
-    hi = box_hi(in.outer->vertices);
+    f.lo = box_lo(in.outer->vertices);
+    f.hi = box_hi(in.outer->vertices);
   }
-  const Vec3 centre = (lo + hi) * 0.5;
-  body << "<h2>CT slices with compartments and the outer wall (yellow)</h2>" << colour_legend() << "<div class=\"row\">";
+  return f;
+}
+
+/// The CT slices through the frame's centre, with the compartments and the outer wall.
+void slices_section(std::ostringstream& body, const ReportInputs& in, const Vec3& centre) {
+  body << "<h2>CT slices with compartments and the outer wall (yellow)</h2>" << colour_legend()
+       << "<div class=\"row\">";
   if (in.ct) {
-    body << img_tag("slice_axial", slice_picture(*in.ct, in.labels, in.distance, centre, 0, 1, false), "axial (patient right on the left, anterior up)");
-    body << img_tag("slice_coronal", slice_picture(*in.ct, in.labels, in.distance, centre, 0, 2, true), "coronal (superior up)");
-    body << img_tag("slice_sagittal", slice_picture(*in.ct, in.labels, in.distance, centre, 1, 2, true), "sagittal (anterior left)");
+    body << img_tag("slice_axial", slice_picture(*in.ct, in.labels, in.distance, centre, 0, 1, false),
+                    "axial (patient right on the left, anterior up)");
+    body << img_tag("slice_coronal", slice_picture(*in.ct, in.labels, in.distance, centre, 0, 2, true),
+                    "coronal (superior up)");
+    body << img_tag("slice_sagittal", slice_picture(*in.ct, in.labels, in.distance, centre, 1, 2, true),
+                    "sagittal (anterior left)");
   }
+}
+
+/// The models from the front (and behind), each stage's surfaces and the wall mesh cut open.
+void models_section(std::ostringstream& body, const ReportInputs& in, const Frame& frame) {
+  const Vec3 &lo = frame.lo, &hi = frame.hi;
+  const Vec3 centre = frame.centre();
   body << "</div><h2>Models (anterior view)</h2><div class=\"row\">";
   const auto grey = [](int) { return std::array<uint8_t, 3>{205, 205, 205}; };
   const auto kept = [](int) { return std::array<uint8_t, 3>{230, 200, 190}; };
@@ -319,8 +361,10 @@ void write_report(const ReportInputs& in, const fs::path& html) {
   const auto lab = [](int l) { return render::label_color(l); };
   const auto dim = [](int) { return std::array<uint8_t, 3>{150, 150, 150}; };
   if (in.initial && !in.initial->empty())
-    body << img_tag("initial_surface", surface_picture({in.initial}, {grey}, anterior(box_lo(in.initial->vertices), box_hi(in.initial->vertices))),
-                    "initial model: the isosurface");
+    body << img_tag(
+        "initial_surface",
+        surface_picture({in.initial}, {grey}, anterior(box_lo(in.initial->vertices), box_hi(in.initial->vertices))),
+        "initial model: the isosurface");
   if (in.curated) {
     Vec3 l2 = lo, h2 = hi;
     widen_box(l2, h2, in.discarded);
@@ -344,18 +388,27 @@ void write_report(const ReportInputs& in, const fs::path& html) {
                     cut ? "the same from behind, where the atria and the pulmonary veins lie"
                         : "the same from behind, where the atria lie");
   }
-  if (in.outer) body << img_tag("muscle_wall", surface_picture({in.outer}, {lab}, anterior(lo, hi)), "muscle wall (outer wall by nearest compartment)");
+  if (in.outer)
+    body << img_tag("muscle_wall", surface_picture({in.outer}, {lab}, anterior(lo, hi)),
+                    "muscle wall (outer wall by nearest compartment)");
   if (in.wall && !in.wall->tets.empty()) {
     std::vector<std::array<int32_t, 3>> t1, t2;
     std::vector<std::array<uint8_t, 3>> c1, c2;
-    cut_faces(*in.wall, [&](const Vec3& c) { return c.z < centre.z; }, t1, c1);
-    cut_faces(*in.wall, [&](const Vec3& c) { return c.y > centre.y; }, t2, c2);
+    cut_faces(
+        *in.wall, [&](const Vec3& c) { return c.z < centre.z; }, t1, c1);
+    cut_faces(
+        *in.wall, [&](const Vec3& c) { return c.y > centre.y; }, t2, c2);
     Picture a(440, 440, 255), b(440, 440, 255);
-    render::draw_triangles(a, {{1, 0, 0}, {0, -1, 0}, {0, 0, -1}, lo, hi}, in.wall->vertices, t1, c1);  // from above, anterior up
+    render::draw_triangles(a, {{1, 0, 0}, {0, -1, 0}, {0, 0, -1}, lo, hi}, in.wall->vertices, t1,
+                           c1);  // from above, anterior up
     render::draw_triangles(b, anterior(lo, hi), in.wall->vertices, t2, c2);
     body << img_tag("mesh_cut_axial", a, "tetrahedral wall mesh cut at mid height, seen from above, coloured by label");
     body << img_tag("mesh_cut_coronal", b, "tetrahedral wall mesh cut at mid depth, seen from the front");
   }
+}
+
+/// The rho sweep, dihedral angles, wall thickness and seconds per stage, from the summary.
+void plots_section(std::ostringstream& body, const json& S) {
   body << "</div><h2>Plots</h2><div class=\"row\">";
   if (S.contains("curation")) {
     const json& c = S["curation"];
@@ -365,7 +418,8 @@ void write_report(const ReportInputs& in, const fs::path& html) {
       v.push_back({r[0].get<double>(), r[2].get<double>()});
     }
     body << svg_lines("plot_rho", "clusters (>= 1 % of volume) against rho", {{"clusters", n}},
-                      {{"rho_clean", c["rho_clean"].get<double>()}, {"rho_split", c["rho_split"].get<double>()}}, "rho (log)", "clusters", true);
+                      {{"rho_clean", c["rho_clean"].get<double>()}, {"rho_split", c["rho_split"].get<double>()}},
+                      "rho (log)", "clusters", true);
     body << svg_lines("plot_rho_volume", "largest cluster volume against rho", {{"largest cluster (mL)", v}},
                       {{"rho_clean", c["rho_clean"].get<double>()}}, "rho (log)", "mL", true);
   }
@@ -390,7 +444,8 @@ void write_report(const ReportInputs& in, const fs::path& html) {
       wh.push_back({t["p5_mm"].get<double>(), t["p95_mm"].get<double>()});
       req.push_back(t["requested_mm"].get<double>());
     }
-    body << svg_bars("plot_thickness", "wall thickness: measured mean, 5-95 %, requested (red)", names, vals, wh, req, "mm");
+    body << svg_bars("plot_thickness", "wall thickness: measured mean, 5-95 %, requested (red)", names, vals, wh, req,
+                     "mm");
   }
   if (S.contains("timings")) {
     std::vector<std::string> names;
@@ -402,15 +457,23 @@ void write_report(const ReportInputs& in, const fs::path& html) {
       }
     body << svg_bars("plot_timing", "seconds per stage", names, vals, {}, {}, "s");
   }
-  body << "</div><h2>Summary</h2><table><tr><th>compartment</th><th>volume (mL)</th><th>inner-wall area (cm²)</th><th>naming confidence</th></tr>";
+}
+
+/// The compartments' table, the warnings and the summary itself.
+void summary_section(std::ostringstream& body, const json& S) {
+  body << "</div><h2>Summary</h2><table><tr><th>compartment</th><th>volume (mL)</th><th>inner-wall area "
+          "(cm²)</th><th>naming confidence</th></tr>";
   if (S.contains("segmentation")) {
     const bool replayed = S["segmentation"].value("naming", "automatic") == "recipe";
     for (const auto& [k, v] : S["segmentation"]["compartments"].items())
       body << "<tr><td>" << k << "</td><td>" << std::to_string(v["volume_ml"].get<double>()).substr(0, 6) << "</td><td>"
            << std::to_string(v["area_mm2"].get<double>() / 100).substr(0, 6) << "</td><td>"
-           << (replayed ? std::string("from the recipe") : std::to_string(v["confidence"].get<double>()).substr(0, 4)) << "</td></tr>";
+           << (replayed ? std::string("from the recipe") : std::to_string(v["confidence"].get<double>()).substr(0, 4))
+           << "</td></tr>";
     if (S["segmentation"].contains("cut_vessels_ml") && S["segmentation"]["cut_vessels_ml"].get<double>() > 0)
-      body << "<tr><td>vessels cut off (veins, artery branches)</td><td>" << std::to_string(S["segmentation"]["cut_vessels_ml"].get<double>()).substr(0, 6) << "</td><td></td><td></td></tr>";
+      body << "<tr><td>vessels cut off (veins, artery branches)</td><td>"
+           << std::to_string(S["segmentation"]["cut_vessels_ml"].get<double>()).substr(0, 6)
+           << "</td><td></td><td></td></tr>";
   }
   body << "</table>";
   if (S.contains("segmentation") && !S["segmentation"]["warnings"].empty()) {
@@ -419,11 +482,25 @@ void write_report(const ReportInputs& in, const fs::path& html) {
     body << "</ul>";
   }
   body << "<pre>" << esc(S.dump(1).substr(0, 6000)) << "</pre>";
-  const std::string page = "<!DOCTYPE html><html><head><meta charset=\"utf-8\"><title>heartmesh report</title><style>"
-                           "body{font-family:sans-serif;margin:20px;max-width:1450px}.row{display:flex;flex-wrap:wrap;gap:12px}"
-                           "figure{margin:0}figcaption{font-size:12px;color:#444;max-width:440px}img{max-width:440px;border:1px solid #ccc}"
-                           "table{border-collapse:collapse}td,th{border:1px solid #bbb;padding:3px 8px}.warn{color:#b00}pre{font-size:11px;background:#f4f4f4;padding:8px}"
-                           "</style></head><body><h1>heartmesh report</h1>\n" + body.str() + "</body></html>\n";
+}
+
+}  // namespace
+
+void write_report(const ReportInputs& in, const fs::path& html) {
+  std::ostringstream body;
+  const Frame frame = heart_frame(in);
+  slices_section(body, in, frame.centre());
+  models_section(body, in, frame);
+  plots_section(body, in.summary);
+  summary_section(body, in.summary);
+  const std::string page =
+      "<!DOCTYPE html><html><head><meta charset=\"utf-8\"><title>heartmesh report</title><style>"
+      "body{font-family:sans-serif;margin:20px;max-width:1450px}.row{display:flex;flex-wrap:wrap;gap:12px}"
+      "figure{margin:0}figcaption{font-size:12px;color:#444;max-width:440px}img{max-width:440px;border:1px solid #ccc}"
+      "table{border-collapse:collapse}td,th{border:1px solid #bbb;padding:3px "
+      "8px}.warn{color:#b00}pre{font-size:11px;background:#f4f4f4;padding:8px}"
+      "</style></head><body><h1>heartmesh report</h1>\n" +
+      body.str() + "</body></html>\n";
   write_atomically(html, [&](const fs::path& tmp) {
     std::ofstream os(tmp);
     os << page;

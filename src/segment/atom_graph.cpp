@@ -70,6 +70,7 @@ std::vector<int32_t> watershed_groups(const AtomGraph& g, const std::vector<std:
 
 std::vector<int32_t> watershed(const AtomGraph& g, const std::vector<int32_t>& seeds) {
   std::vector<std::vector<int32_t>> groups;
+  groups.reserve(seeds.size());
   for (int32_t s : seeds) groups.push_back({s});
   return watershed_groups(g, groups);
 }

@@ -284,7 +284,8 @@ std::vector<int16_t> label_whole(const AtomGraph& g, double& confidence, std::ve
     const std::vector<double> b = bottleneck_to(g, seeds);
     std::vector<std::pair<double, int32_t>> r;
     for (size_t a = 0; a < n; ++a)
-      if (g.h[a] >= 0.35 * g.h[static_cast<size_t>(widest)] && b[a] > 0 && std::isfinite(b[a])) r.push_back({-g.h[a] / b[a], static_cast<int32_t>(a)});
+      if (g.h[a] >= 0.35 * g.h[static_cast<size_t>(widest)] && b[a] > 0 && std::isfinite(b[a]))
+        r.push_back({-g.h[a] / b[a], static_cast<int32_t>(a)});
     std::sort(r.begin(), r.end());
     bool added = false;
     for (size_t i = 0; i < r.size() && i < 12 && !added; ++i) {
@@ -332,13 +333,18 @@ std::vector<int16_t> label_whole(const AtomGraph& g, double& confidence, std::ve
     std::vector<std::vector<int32_t>> members(6);
     for (size_t a = 0; a < n; ++a)
       if (region[a] >= 0) members[static_cast<size_t>(region[a])].push_back(static_cast<int32_t>(a));
-    for (int i = 0; i < 6; ++i) elong[static_cast<size_t>(i)] = std::log(elongation(g, members[static_cast<size_t>(i)]));
+    for (int i = 0; i < 6; ++i)
+      elong[static_cast<size_t>(i)] = std::log(elongation(g, members[static_cast<size_t>(i)]));
   }
   // perm[label index] = region; label order LV RV LA RA AO PA.
   std::array<int, 6> perm{0, 1, 2, 3, 4, 5}, best_perm = perm;
   double best = -1e300, second = -1e300;
   do {
-    const auto C = [&](int l1, int l2) { return contact[static_cast<size_t>(perm[static_cast<size_t>(l1)])][static_cast<size_t>(perm[static_cast<size_t>(l2)])] / csum; };
+    const auto C = [&](int l1, int l2) {
+      return contact[static_cast<size_t>(perm[static_cast<size_t>(l1)])]
+                    [static_cast<size_t>(perm[static_cast<size_t>(l2)])] /
+             csum;
+    };
     const auto P = [&](int l) { return cen[static_cast<size_t>(perm[static_cast<size_t>(l)])]; };
     enum { LV, RV, LA, RA, AO, PA };
     double sc = 0;
@@ -355,7 +361,7 @@ std::vector<int16_t> label_whole(const AtomGraph& g, double& confidence, std::ve
     sc += clamp1((P(LA).z - P(LV).z) / 20) + clamp1((P(RA).z - P(RV).z) / 20);  // atria above ventricles
     sc += clamp1((P(AO).y - P(PA).y) / 20);                                     // pulmonary trunk anterior
     const auto E = [&](int l) { return elong[static_cast<size_t>(perm[static_cast<size_t>(l)])]; };
-    sc += (E(AO) + E(PA)) - 0.5 * (E(LA) + E(RA) + E(LV) + E(RV));               // great vessels are the tubes
+    sc += (E(AO) + E(PA)) - 0.5 * (E(LA) + E(RA) + E(LV) + E(RV));  // great vessels are the tubes
     if (sc > best) {
       second = best;
       best = sc;
@@ -405,163 +411,174 @@ std::vector<int16_t> Segmentation::label_of_tet(const FlowComplex& fc) const {
   return out;
 }
 
-Segmentation segment(const FlowComplex& fc, const Curation& cur, const SegmentParams& params) {
-  Segmentation seg;
-  seg.label_of_maximum.assign(fc.maxima.size(), 0);
-  std::vector<char> kept(fc.maxima.size(), 0);
-  for (size_t m = 0; m < fc.maxima.size(); ++m) kept[m] = cur.part[m] > 0;
-  seg.from_recipe = params.assignments.has_value();
-  if (params.assignments) {
-    // Match every kept atom to the assignment key nearest its centre (within 0.05 mm: the same
-    // scan read back through a file may move centres by float rounding). Atoms left unmatched
-    // take the label of their widest matched neighbour; more than 2 % of the kept volume
-    // unmatched means the recipe belongs to another scan.
-    constexpr double kTol = 0.05;
-    std::map<std::array<int64_t, 3>, std::vector<size_t>> cells;
-    const auto cell = [&](const Vec3& p) {
-      return std::array<int64_t, 3>{static_cast<int64_t>(std::floor(p.x / kTol)), static_cast<int64_t>(std::floor(p.y / kTol)),
-                                    static_cast<int64_t>(std::floor(p.z / kTol))};
-    };
-    const auto& A = *params.assignments;
-    for (size_t i = 0; i < A.size(); ++i) {
-      if (A[i].label != 0 && !is_compartment(A[i].label)) throw InvalidInput("recipe assigns an atom to an invalid compartment");
-      cells[cell(A[i].key)].push_back(i);
-    }
-    std::vector<char> used(A.size(), 0), matched(fc.maxima.size(), 0);
-    double kept_vol = 0, unmatched_vol = 0;
-    for (size_t m = 0; m < fc.maxima.size(); ++m) {
-      if (!kept[m]) continue;
-      kept_vol += fc.maxima[m].volume;
-      const auto c0 = cell(fc.maxima[m].center);
-      double best = kTol;
-      int64_t hit = -1;
-      for (int dx = -1; dx <= 1; ++dx)
-        for (int dy = -1; dy <= 1; ++dy)
-          for (int dz = -1; dz <= 1; ++dz) {
-            const auto it = cells.find({c0[0] + dx, c0[1] + dy, c0[2] + dz});
-            if (it == cells.end()) continue;
-            for (size_t i : it->second) {
-              const double d = norm(A[i].key - fc.maxima[m].center);
-              if (d <= best) {
-                best = d;
-                hit = static_cast<int64_t>(i);
-              }
+namespace {
+
+/// Names from a recipe: every kept atom takes the label of the assignment key nearest its
+/// centre; atoms left unmatched take the label of their widest matched neighbour.
+void names_from_recipe(const FlowComplex& fc, const std::vector<char>& kept, const std::vector<PieceAssignment>& A,
+                       Segmentation& seg) {
+  // Match every kept atom to the assignment key nearest its centre (within 0.05 mm: the same
+  // scan read back through a file may move centres by float rounding). Atoms left unmatched
+  // take the label of their widest matched neighbour; more than 2 % of the kept volume
+  // unmatched means the recipe belongs to another scan.
+  constexpr double kTol = 0.05;
+  std::map<std::array<int64_t, 3>, std::vector<size_t>> cells;
+  const auto cell = [&](const Vec3& p) {
+    return std::array<int64_t, 3>{static_cast<int64_t>(std::floor(p.x / kTol)),
+                                  static_cast<int64_t>(std::floor(p.y / kTol)),
+                                  static_cast<int64_t>(std::floor(p.z / kTol))};
+  };
+  for (size_t i = 0; i < A.size(); ++i) {
+    if (A[i].label != 0 && !is_compartment(A[i].label))
+      throw InvalidInput("recipe assigns an atom to an invalid compartment");
+    cells[cell(A[i].key)].push_back(i);
+  }
+  std::vector<char> used(A.size(), 0), matched(fc.maxima.size(), 0);
+  double kept_vol = 0, unmatched_vol = 0;
+  for (size_t m = 0; m < fc.maxima.size(); ++m) {
+    if (!kept[m]) continue;
+    kept_vol += fc.maxima[m].volume;
+    const auto c0 = cell(fc.maxima[m].center);
+    double best = kTol;
+    int64_t hit = -1;
+    for (int dx = -1; dx <= 1; ++dx)
+      for (int dy = -1; dy <= 1; ++dy)
+        for (int dz = -1; dz <= 1; ++dz) {
+          const auto it = cells.find({c0[0] + dx, c0[1] + dy, c0[2] + dz});
+          if (it == cells.end()) continue;
+          for (size_t i : it->second) {
+            const double d = norm(A[i].key - fc.maxima[m].center);
+            if (d <= best) {
+              best = d;
+              hit = static_cast<int64_t>(i);
             }
           }
-      if (hit >= 0) {
-        seg.label_of_maximum[m] = A[static_cast<size_t>(hit)].label;
-        used[static_cast<size_t>(hit)] = 1;
-        matched[m] = 1;
-      } else {
-        unmatched_vol += fc.maxima[m].volume;
-      }
-    }
-    size_t unused = 0;
-    for (char u : used) unused += !u;
-    if (unmatched_vol > 0.02 * kept_vol || unused > A.size() / 50 + 1)
-      throw InvalidInput("recipe does not match this scan: " + std::to_string(static_cast<int>(100 * unmatched_vol / std::max(kept_vol, 1e-9))) +
-                         " % of the kept heart has no assignment and " + std::to_string(unused) + " assignments match no atom");
-    for (bool changed = true; changed;) {
-      changed = false;
-      for (const auto& sd : fc.saddles)
-        for (auto [x, y] : {std::pair{sd.a, sd.b}, std::pair{sd.b, sd.a}})
-          if (kept[static_cast<size_t>(x)] && !matched[static_cast<size_t>(x)] && matched[static_cast<size_t>(y)] && seg.label_of_maximum[static_cast<size_t>(y)] > 0) {
-            seg.label_of_maximum[static_cast<size_t>(x)] = seg.label_of_maximum[static_cast<size_t>(y)];
-            matched[static_cast<size_t>(x)] = 1;
-            changed = true;
-          }
-    }
-  } else {
-    // Kept atoms in neither part (at rho_split the great vessels are often clusters of their
-    // own) join the side they have the wider blood passage to: the narrowest passage on the
-    // widest path to each side (bottleneck_to). The merge rule is not used here because it
-    // weighs the passage against the side's largest lumen (the left atrium), which says nothing
-    // about how this atom is connected; on the real CT it sent the whole aorta to the right
-    // through a 4.6 mm contact instead of to the left through its 7.2 mm passage.
-    std::vector<int8_t> side(cur.part.begin(), cur.part.end());
-    {
-      const AtomGraph all = side_graph(fc, kept);
-      std::vector<int32_t> left, right;
-      for (size_t a = 0; a < all.atoms.size(); ++a) {
-        const int8_t p = cur.part[static_cast<size_t>(all.atoms[a])];
-        if (p == 1) left.push_back(static_cast<int32_t>(a));
-        if (p == 2) right.push_back(static_cast<int32_t>(a));
-      }
-      const std::vector<double> to_left = bottleneck_to(all, left), to_right = bottleneck_to(all, right);
-      for (size_t a = 0; a < all.atoms.size(); ++a) {
-        int8_t& sd = side[static_cast<size_t>(all.atoms[a])];
-        if (sd != 3 || (to_left[a] <= 0 && to_right[a] <= 0)) continue;
-        sd = to_left[a] >= to_right[a] ? 1 : 2;
-      }
-    }
-    if (params.whole_heart) {
-      const AtomGraph g = side_graph(fc, kept);
-      double conf = 0;
-      const auto labels = label_whole(g, conf, seg.warnings);
-      for (size_t a = 0; a < g.atoms.size(); ++a) seg.label_of_maximum[static_cast<size_t>(g.atoms[a])] = labels[a];
-      for (int l = kLV; l <= kPA; ++l) seg.compartments[static_cast<size_t>(l)].confidence = conf;
-    }
-    std::optional<WallProbes> walls;
-    if (params.ct) walls = probe_walls(fc, kept, *params.ct, params.isovalue);
-    std::optional<AvPlane> left_plane;  // the left heart's atrioventricular plane (step 1b)
-    for (int s = 1; s <= 2 && !params.whole_heart; ++s) {
-      std::vector<char> in_side(fc.maxima.size(), 0);
-      for (size_t m = 0; m < fc.maxima.size(); ++m) in_side[m] = side[m] == s;
-      const AtomGraph g = side_graph(fc, in_side, walls ? &*walls : nullptr);
-      if (g.atoms.empty()) continue;
-      double conf = 0, by_walls = 0;
-      const auto roles = label_side(g, conf, by_walls, seg.warnings, s == 1 ? "left" : "right", s == 1,
-                                    s == 2 ? left_plane : std::nullopt);
-      if (s == 1) left_plane = av_plane(g, roles);
-      seg.artery_by_walls_ml[s == 1 ? 0 : 1] = by_walls;
-      const int16_t names[3] = {static_cast<int16_t>(s == 1 ? kLV : kRV), static_cast<int16_t>(s == 1 ? kLA : kRA),
-                                static_cast<int16_t>(s == 1 ? kAO : kPA)};
-      for (size_t a = 0; a < g.atoms.size(); ++a)
-        seg.label_of_maximum[static_cast<size_t>(g.atoms[a])] = roles[a] == kCutRole ? int16_t(0) : names[roles[a]];
-      for (int16_t l : names) seg.compartments[static_cast<size_t>(l)].confidence = conf;
+        }
+    if (hit >= 0) {
+      seg.label_of_maximum[m] = A[static_cast<size_t>(hit)].label;
+      used[static_cast<size_t>(hit)] = 1;
+      matched[m] = 1;
+    } else {
+      unmatched_vol += fc.maxima[m].volume;
     }
   }
-  // Assignments for the recipe: every kept atom by its key (grouped by label when written; kept
-  // atoms in no compartment, the veins, under "none").
-  for (size_t m = 0; m < fc.maxima.size(); ++m)
-    if (kept[m]) seg.assignments.push_back({fc.maxima[m].center, seg.label_of_maximum[m]});
-  // Step 6: the stubs of the cut veins inside the left atrium's atoms (derived from the names,
-  // so replaying or editing a recipe recomputes them).
+  size_t unused = 0;
+  for (char u : used) unused += !u;
+  if (unmatched_vol > 0.02 * kept_vol || unused > A.size() / 50 + 1)
+    throw InvalidInput("recipe does not match this scan: " +
+                       std::to_string(static_cast<int>(100 * unmatched_vol / std::max(kept_vol, 1e-9))) +
+                       " % of the kept heart has no assignment and " + std::to_string(unused) +
+                       " assignments match no atom");
+  for (bool changed = true; changed;) {
+    changed = false;
+    for (const auto& sd : fc.saddles)
+      for (auto [x, y] : {std::pair{sd.a, sd.b}, std::pair{sd.b, sd.a}})
+        if (kept[static_cast<size_t>(x)] && !matched[static_cast<size_t>(x)] && matched[static_cast<size_t>(y)] &&
+            seg.label_of_maximum[static_cast<size_t>(y)] > 0) {
+          seg.label_of_maximum[static_cast<size_t>(x)] = seg.label_of_maximum[static_cast<size_t>(y)];
+          matched[static_cast<size_t>(x)] = 1;
+          changed = true;
+        }
+  }
+}
+
+/// Each kept atom's side: curation's part, and for the atoms in neither part (at rho_split the
+/// great vessels are often clusters of their own) the side they have the wider blood passage to,
+/// the narrowest passage on the widest path to each side (bottleneck_to). The merge rule is not
+/// used here: it weighs the passage against the side's largest lumen (the left atrium), which
+/// says nothing about how this atom is connected.
+std::vector<int8_t> sides(const FlowComplex& fc, const Curation& cur, const std::vector<char>& kept) {
+  std::vector<int8_t> side(cur.part.begin(), cur.part.end());
+  const AtomGraph all = side_graph(fc, kept);
+  std::vector<int32_t> left, right;
+  for (size_t a = 0; a < all.atoms.size(); ++a) {
+    const int8_t p = cur.part[static_cast<size_t>(all.atoms[a])];
+    if (p == 1) left.push_back(static_cast<int32_t>(a));
+    if (p == 2) right.push_back(static_cast<int32_t>(a));
+  }
+  const std::vector<double> to_left = bottleneck_to(all, left), to_right = bottleneck_to(all, right);
+  for (size_t a = 0; a < all.atoms.size(); ++a) {
+    int8_t& sd = side[static_cast<size_t>(all.atoms[a])];
+    if (sd != 3 || (to_left[a] <= 0 && to_right[a] <= 0)) continue;
+    sd = to_left[a] >= to_right[a] ? 1 : 2;
+  }
+  return side;
+}
+
+/// Automatic names: side by side (or the whole heart at once), from the seeds, the regions and
+/// the patient axes (the steps in segment.h).
+void name_automatically(const FlowComplex& fc, const Curation& cur, const std::vector<char>& kept,
+                        const SegmentParams& params, Segmentation& seg) {
+  const std::vector<int8_t> side = sides(fc, cur, kept);
+  if (params.whole_heart) {
+    const AtomGraph g = side_graph(fc, kept);
+    double conf = 0;
+    const auto labels = label_whole(g, conf, seg.warnings);
+    for (size_t a = 0; a < g.atoms.size(); ++a) seg.label_of_maximum[static_cast<size_t>(g.atoms[a])] = labels[a];
+    for (int l = kLV; l <= kPA; ++l) seg.compartments[static_cast<size_t>(l)].confidence = conf;
+  }
+  std::optional<WallProbes> walls;
+  if (params.ct) walls = probe_walls(fc, kept, *params.ct, params.isovalue);
+  std::optional<AvPlane> left_plane;  // the left heart's atrioventricular plane (step 1b)
+  for (int s = 1; s <= 2 && !params.whole_heart; ++s) {
+    std::vector<char> in_side(fc.maxima.size(), 0);
+    for (size_t m = 0; m < fc.maxima.size(); ++m) in_side[m] = side[m] == s;
+    const AtomGraph g = side_graph(fc, in_side, walls ? &*walls : nullptr);
+    if (g.atoms.empty()) continue;
+    double conf = 0, by_walls = 0;
+    const auto roles = label_side(g, conf, by_walls, seg.warnings, s == 1 ? "left" : "right", s == 1,
+                                  s == 2 ? left_plane : std::nullopt);
+    if (s == 1) left_plane = av_plane(g, roles);
+    seg.artery_by_walls_ml[s == 1 ? 0 : 1] = by_walls;
+    const int16_t names[3] = {static_cast<int16_t>(s == 1 ? kLV : kRV), static_cast<int16_t>(s == 1 ? kLA : kRA),
+                              static_cast<int16_t>(s == 1 ? kAO : kPA)};
+    for (size_t a = 0; a < g.atoms.size(); ++a)
+      seg.label_of_maximum[static_cast<size_t>(g.atoms[a])] = roles[a] == kCutRole ? int16_t(0) : names[roles[a]];
+    for (int16_t l : names) seg.compartments[static_cast<size_t>(l)].confidence = conf;
+  }
+}
+
+/// Steps 6 and 6b: the cut veins' stubs inside the left atrium's atoms and their ends as tubes
+/// inside either atrium (derived from the names, so replaying or editing a recipe recomputes
+/// them). Returns each tetrahedron's compartment with them cut.
+std::vector<int16_t> cut_vein_ends(const FlowComplex& fc, const Curation& cur, const std::vector<char>& kept,
+                                   Segmentation& seg) {
   std::vector<int16_t> tl = seg.label_of_tet(fc);  // by atom: no stubs yet
-  {
-    std::vector<char> cut_tet(fc.tets.size(), 0);
+  std::vector<char> cut_tet(fc.tets.size(), 0);
+  for (size_t t = 0; t < fc.tets.size(); ++t)
+    cut_tet[t] = fc.tet_in(static_cast<int32_t>(t)) && kept[static_cast<size_t>(fc.manifold[t])] && tl[t] == 0;
+  // A vein opens into the atrium of its own side: only the cut vessels of the curation's part
+  // (left or right) that holds the atrium's widest atom, or of neither part, are the atrium's
+  // veins. A vessel of the other side only touches the atrium's wall; joined to the atrium's own
+  // veins it would make one wide "vein" of them all, whose tube would cut into the atrium.
+  const auto veins_of = [&](int16_t atrium) {
+    int8_t side = 0;
+    double hmax = 0;
+    for (size_t m = 0; m < fc.maxima.size(); ++m)
+      if (seg.label_of_maximum[m] == atrium && fc.maxima[m].h > hmax) hmax = fc.maxima[m].h, side = cur.part[m];
+    std::vector<char> own = cut_tet;
     for (size_t t = 0; t < fc.tets.size(); ++t)
-      cut_tet[t] = fc.tet_in(static_cast<int32_t>(t)) && kept[static_cast<size_t>(fc.manifold[t])] && tl[t] == 0;
-    // A vein opens into the atrium of its own side: only the cut vessels of the curation's part
-    // (left or right) that holds the atrium's widest atom, or of neither part (part 3: the real
-    // CT's pulmonary veins are partly there), are the atrium's veins. A vessel of the other side
-    // only touches the atrium's wall, and joined to the atrium's own veins it makes one "vein" of
-    // them all (real CT at 1.0 mm: the superior vena cava and right pulmonary veins against the
-    // left atrium's roof, whose tube, r 18 mm, cut 4.9 mL of the atrium inside ref_heart).
-    const auto veins_of = [&](int16_t atrium) {
-      int8_t side = 0;
-      double hmax = 0;
-      for (size_t m = 0; m < fc.maxima.size(); ++m)
-        if (seg.label_of_maximum[m] == atrium && fc.maxima[m].h > hmax) hmax = fc.maxima[m].h, side = cur.part[m];
-      std::vector<char> own = cut_tet;
-      for (size_t t = 0; t < fc.tets.size(); ++t)
-        if (own[t] && cur.part[static_cast<size_t>(fc.manifold[t])] != side &&
-            cur.part[static_cast<size_t>(fc.manifold[t])] != 3)
-          own[t] = 0;
-      return own;
-    };
-    seg.vein_stub_tets = vein_stubs(fc, tl, veins_of(kLA), kLA);
-    for (int32_t t : seg.vein_stub_tets) tl[static_cast<size_t>(t)] = 0, cut_tet[static_cast<size_t>(t)] = 1;
-    // Step 6b: the veins' ends as tubes inside either atrium (the superior vena cava is as wide as
-    // the RA's body balls, so step 6 cannot see its stub), cut at the ostium.
-    for (int16_t atrium : {kLA, kRA}) {
-      const auto tubes = vein_tubes(fc, tl, veins_of(atrium), atrium);
-      for (int32_t t : tubes) tl[static_cast<size_t>(t)] = 0, cut_tet[static_cast<size_t>(t)] = 1;
-      seg.vein_stub_tets.insert(seg.vein_stub_tets.end(), tubes.begin(), tubes.end());
-    }
-    std::sort(seg.vein_stub_tets.begin(), seg.vein_stub_tets.end());  // tl = seg.label_of_tet(fc)
+      if (own[t] && cur.part[static_cast<size_t>(fc.manifold[t])] != side &&
+          cur.part[static_cast<size_t>(fc.manifold[t])] != 3)
+        own[t] = 0;
+    return own;
+  };
+  seg.vein_stub_tets = vein_stubs(fc, tl, veins_of(kLA), kLA);
+  for (int32_t t : seg.vein_stub_tets) tl[static_cast<size_t>(t)] = 0, cut_tet[static_cast<size_t>(t)] = 1;
+  // Step 6b: the veins' ends as tubes inside either atrium (the superior vena cava is as wide as
+  // the RA's body balls, so step 6 cannot see its stub), cut at the ostium.
+  for (int16_t atrium : {kLA, kRA}) {
+    const auto tubes = vein_tubes(fc, tl, veins_of(atrium), atrium);
+    for (int32_t t : tubes) tl[static_cast<size_t>(t)] = 0, cut_tet[static_cast<size_t>(t)] = 1;
+    seg.vein_stub_tets.insert(seg.vein_stub_tets.end(), tubes.begin(), tubes.end());
   }
-  // Summary.
+  std::sort(seg.vein_stub_tets.begin(), seg.vein_stub_tets.end());  // tl = seg.label_of_tet(fc)
+  return tl;
+}
+
+/// Volumes, atoms, inner-wall areas and warnings per compartment; the volume cut off.
+void summarise(const FlowComplex& fc, const std::vector<char>& kept, const std::vector<int16_t>& tl,
+               Segmentation& seg) {
   for (size_t m = 0; m < fc.maxima.size(); ++m) {
     const int16_t l = seg.label_of_maximum[m];
     if (l <= 0) continue;
@@ -598,10 +615,32 @@ Segmentation segment(const FlowComplex& fc, const Curation& cur, const SegmentPa
   for (int l = kLV; l <= kPA; ++l) {
     auto& c = seg.compartments[static_cast<size_t>(l)];
     c.label = static_cast<int16_t>(l);
-    if (c.volume_ml <= 0) seg.warnings.push_back(std::string(label_name(l)) + " is missing (does the scan cover the whole heart?)");
+    if (c.volume_ml <= 0)
+      seg.warnings.push_back(std::string(label_name(l)) + " is missing (does the scan cover the whole heart?)");
     else if (c.volume_ml < 0.03 * total)
-      seg.warnings.push_back(std::string(label_name(l)) + " is implausibly small (" + std::to_string(c.volume_ml) + " mL)");
+      seg.warnings.push_back(std::string(label_name(l)) + " is implausibly small (" + std::to_string(c.volume_ml) +
+                             " mL)");
   }
+}
+
+}  // namespace
+
+Segmentation segment(const FlowComplex& fc, const Curation& cur, const SegmentParams& params) {
+  Segmentation seg;
+  seg.label_of_maximum.assign(fc.maxima.size(), 0);
+  std::vector<char> kept(fc.maxima.size(), 0);
+  for (size_t m = 0; m < fc.maxima.size(); ++m) kept[m] = cur.part[m] > 0;
+  seg.from_recipe = params.assignments.has_value();
+  if (params.assignments)
+    names_from_recipe(fc, kept, *params.assignments, seg);
+  else
+    name_automatically(fc, cur, kept, params, seg);
+  // Assignments for the recipe: every kept atom by its key (grouped by label when written; kept
+  // atoms in no compartment, the veins, under "none").
+  for (size_t m = 0; m < fc.maxima.size(); ++m)
+    if (kept[m]) seg.assignments.push_back({fc.maxima[m].center, seg.label_of_maximum[m]});
+  const std::vector<int16_t> tl = cut_vein_ends(fc, cur, kept, seg);
+  summarise(fc, kept, tl, seg);
   return seg;
 }
 
@@ -614,7 +653,8 @@ nlohmann::json label_table_json(bool ts) {
   j["numbering"] = ts ? "TotalSegmentator heartchambers_highres" : "heartmesh";
   nlohmann::json labels = nlohmann::json::object();
   labels["0"] = "background";
-  for (int l = kLV; l <= kMyocardium; ++l) labels[std::to_string(ts ? to_totalsegmentator(l) : l)] = std::string(label_name(l));
+  for (int l = kLV; l <= kMyocardium; ++l)
+    labels[std::to_string(ts ? to_totalsegmentator(l) : l)] = std::string(label_name(l));
   j["labels"] = labels;
   return j;
 }
@@ -629,12 +669,14 @@ nlohmann::json assignments_to_json(const std::vector<PieceAssignment>& a) {
   nlohmann::json j = nlohmann::json::object();
   for (int l = kLV; l <= kPA; ++l) j[std::string(label_name(l))] = nlohmann::json::array();
   j["none"] = nlohmann::json::array();
-  for (const auto& p : a) j[p.label ? std::string(label_name(p.label)) : std::string("none")].push_back({p.key.x, p.key.y, p.key.z});
+  for (const auto& p : a)
+    j[p.label ? std::string(label_name(p.label)) : std::string("none")].push_back({p.key.x, p.key.y, p.key.z});
   return j;
 }
 
 std::vector<PieceAssignment> assignments_from_json(const nlohmann::json& j) {
-  if (!j.is_object()) throw InvalidInput("recipe 'assignments' must be an object of compartment -> list of atom centres");
+  if (!j.is_object())
+    throw InvalidInput("recipe 'assignments' must be an object of compartment -> list of atom centres");
   std::vector<PieceAssignment> out;
   for (const auto& [name, list] : j.items()) {
     const int16_t l = label_from_name(name);

@@ -84,7 +84,7 @@ void segment_detail::split_vein(const AtomGraph& g, std::vector<int8_t>& role) {
 /// compartments) that do not hold its widest lumen: lumens joined to the atrium's body only
 /// through passages narrower than a third of its widest lumen.
 void segment_detail::split_atrial_vein(const AtomGraph& g, std::vector<int8_t>& role) {
-  constexpr double rho = 3.0;
+  constexpr double kVeinRho = 3.0;
   const size_t n = g.atoms.size();
   std::vector<char> in_a(n);
   for (size_t x = 0; x < n; ++x) in_a[x] = role[x] == kAtriumRole;
@@ -102,7 +102,8 @@ void segment_detail::split_atrial_vein(const AtomGraph& g, std::vector<int8_t>& 
   };
   for (const Passage& e : passages_widest_first(ag)) {
     const int32_t ra = find(e.a), rb = find(e.b);
-    if (ra == rb || !should_merge(hmax[static_cast<size_t>(ra)], hmax[static_cast<size_t>(rb)], e.h, rho)) continue;
+    if (ra == rb || !should_merge(hmax[static_cast<size_t>(ra)], hmax[static_cast<size_t>(rb)], e.h, kVeinRho))
+      continue;
     parent[static_cast<size_t>(std::max(ra, rb))] = std::min(ra, rb);
     hmax[static_cast<size_t>(std::min(ra, rb))] =
         std::max(hmax[static_cast<size_t>(ra)], hmax[static_cast<size_t>(rb)]);

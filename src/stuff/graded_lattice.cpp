@@ -43,7 +43,9 @@ class Octree {
     b[1] = (i / dim(L, 0)) % dim(L, 1);
     b[2] = i / (dim(L, 0) * dim(L, 1));
   }
-  bool split(int L, const int64_t b[3]) const { return L >= 1 && split_[static_cast<size_t>(L)][static_cast<size_t>(index(L, b))]; }
+  bool split(int L, const int64_t b[3]) const {
+    return L >= 1 && split_[static_cast<size_t>(L)][static_cast<size_t>(index(L, b))];
+  }
   void set_split(int L, const int64_t b[3]) { split_[static_cast<size_t>(L)][static_cast<size_t>(index(L, b))] = 1; }
   bool exists(int L, const int64_t b[3]) const {
     if (!in_range(L, b)) return false;
@@ -83,7 +85,8 @@ bool near_surface(const Field& F, const Vec3& lo, double h, int L, const int64_t
 
 constexpr int kKeyBits = 21;
 uint64_t key_of(int64_t x, int64_t y, int64_t z) {
-  return static_cast<uint64_t>(x) | (static_cast<uint64_t>(y) << kKeyBits) | (static_cast<uint64_t>(z) << (2 * kKeyBits));
+  return static_cast<uint64_t>(x) | (static_cast<uint64_t>(y) << kKeyBits) |
+         (static_cast<uint64_t>(z) << (2 * kKeyBits));
 }
 
 /// Calls emit(k0, k1, k2, k3) with the vertex keys of every tetrahedron of the leaf (L, b).
@@ -187,7 +190,7 @@ struct GradedOctree {
     const uint64_t mask = (uint64_t{1} << kKeyBits) - 1;
     const int64_t x = static_cast<int64_t>(key & mask), y = static_cast<int64_t>((key >> kKeyBits) & mask),
                   z = static_cast<int64_t>(key >> (2 * kKeyBits));
-    if ((x & 1) == 0) return x / 2 + (N[0] + 1) * (y / 2 + (N[1] + 1) * (z / 2));  // all even: a corner
+    if ((x & 1) == 0) return x / 2 + (N[0] + 1) * (y / 2 + (N[1] + 1) * (z / 2));           // all even: a corner
     return (N[0] + 1) * (N[1] + 1) * (N[2] + 1) + x / 2 + N[0] * (y / 2 + N[1] * (z / 2));  // all odd: a level-0 centre
   }
   std::array<int32_t, 3> half_coords(int64_t s) const {
@@ -196,18 +199,22 @@ struct GradedOctree {
       return {static_cast<int32_t>(2 * (s % (N[0] + 1))), static_cast<int32_t>(2 * ((s / (N[0] + 1)) % (N[1] + 1))),
               static_cast<int32_t>(2 * (s / ((N[0] + 1) * (N[1] + 1))))};
     s -= nc;
-    return {static_cast<int32_t>(2 * (s % N[0]) + 1), static_cast<int32_t>(2 * ((s / N[0]) % N[1]) + 1), static_cast<int32_t>(2 * (s / (N[0] * N[1])) + 1)};
+    return {static_cast<int32_t>(2 * (s % N[0]) + 1), static_cast<int32_t>(2 * ((s / N[0]) % N[1]) + 1),
+            static_cast<int32_t>(2 * (s / (N[0] * N[1])) + 1)};
   }
   int32_t vertex(uint64_t key) const { return id[static_cast<size_t>(slot(key))]; }
 };
 
-GradedLattice build_graded_lattice(const Field& F, const Vec3& lo, double h, const int64_t n[3], int max_level, double max_bytes) {
-  if (max_level < 1 || max_level > 6) throw InvalidParameter("grading levels must lie in [1, 6], got " + std::to_string(max_level));
+GradedLattice build_graded_lattice(const Field& F, const Vec3& lo, double h, const int64_t n[3], int max_level,
+                                   double max_bytes) {
+  if (max_level < 1 || max_level > 6)
+    throw InvalidParameter("grading levels must lie in [1, 6], got " + std::to_string(max_level));
   Octree T(n, max_level);
   const int D = T.levels();
   for (int a = 0; a < 3; ++a)
     if (2 * T.dim(0, a) + 2 >= (int64_t{1} << kKeyBits))
-      throw ResourceError("lattice spacing " + std::to_string(h) + " mm is too fine: " + std::to_string(T.dim(0, a)) + " cubes along an axis");
+      throw ResourceError("lattice spacing " + std::to_string(h) + " mm is too fine: " + std::to_string(T.dim(0, a)) +
+                          " cubes along an axis");
   if (T.flag_bytes() > max_bytes)
     throw ResourceError("lattice spacing " + std::to_string(h) + " mm is too fine for memory: the octree needs ~" +
                         std::to_string(static_cast<int64_t>(T.flag_bytes() / 1e6)) + " MB");
@@ -261,7 +268,8 @@ GradedLattice build_graded_lattice(const Field& F, const Vec3& lo, double h, con
   const int64_t corners = (N[0] + 1) * (N[1] + 1) * (N[2] + 1), centres = N[0] * N[1] * N[2];
   const double map_bytes = static_cast<double>(corners + centres) * 5.0 + T.flag_bytes();
   if (map_bytes > max_bytes || corners + centres > std::numeric_limits<int32_t>::max())
-    throw ResourceError("lattice spacing " + std::to_string(h) + " mm is too fine for memory: the graded lattice needs ~" +
+    throw ResourceError("lattice spacing " + std::to_string(h) +
+                        " mm is too fine for memory: the graded lattice needs ~" +
                         std::to_string(static_cast<int64_t>(map_bytes / 1e6)) + " MB");
   auto tree = std::make_shared<GradedOctree>(std::move(T), N);
   const GradedOctree& G0 = *tree;
@@ -272,7 +280,8 @@ GradedLattice build_graded_lattice(const Field& F, const Vec3& lo, double h, con
       G0.tree.coords(D, r, b);
       visit_leaves(G0.tree, D, b, [&](int L, const int64_t* lb) {
         leaf_tets(G0.tree, L, lb, [&](uint64_t k0, uint64_t k1, uint64_t k2, uint64_t k3) {
-          for (uint64_t k : {k0, k1, k2, k3}) std::atomic_ref<uint8_t>(used[static_cast<size_t>(G0.slot(k))]).store(1, std::memory_order_relaxed);
+          for (uint64_t k : {k0, k1, k2, k3})
+            std::atomic_ref<uint8_t>(used[static_cast<size_t>(G0.slot(k))]).store(1, std::memory_order_relaxed);
         });
       });
     }

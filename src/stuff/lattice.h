@@ -178,6 +178,7 @@ struct GradedLattice {
 /// Builds the graded lattice over the uniform lattice's box (lo, h, n cubes per axis, extended
 /// to whole octree roots of 2^max_level cubes). Throws ResourceError when it would exceed
 /// max_bytes (estimated before each allocation).
-GradedLattice build_graded_lattice(const Field& F, const Vec3& lo, double h, const int64_t n[3], int max_level, double max_bytes);
+GradedLattice build_graded_lattice(const Field& F, const Vec3& lo, double h, const int64_t n[3], int max_level,
+                                   double max_bytes);
 
 }  // namespace heartmesh::stuffing

@@ -25,7 +25,6 @@
 #include "heartmesh/parallel.h"
 #include "lattice.h"
 
-
 namespace heartmesh {
 namespace {
 
@@ -113,7 +112,8 @@ bool split_pinched_vertices(TetMesh& m, const std::vector<std::array<int32_t, 3>
       }
       std::sort(faces.begin(), faces.end());
       const auto find = [&](int32_t x) {
-        while (parent[static_cast<size_t>(x)] != x) x = parent[static_cast<size_t>(x)] = parent[static_cast<size_t>(parent[static_cast<size_t>(x)])];
+        while (parent[static_cast<size_t>(x)] != x)
+          x = parent[static_cast<size_t>(x)] = parent[static_cast<size_t>(parent[static_cast<size_t>(x)])];
         return x;
       };
       for (size_t i = 0; i + 1 < faces.size(); ++i)
@@ -230,7 +230,9 @@ std::vector<FaceRef> select_faces(const TetMesh& m, Pick&& pick) {
   std::vector<int64_t> start(nv + 1, 0);
   for (const auto& t : m.tets)
     for (const auto& f : kTetFace)
-      ++start[static_cast<size_t>(std::min({t[static_cast<size_t>(f[0])], t[static_cast<size_t>(f[1])], t[static_cast<size_t>(f[2])]})) + 1];
+      ++start[static_cast<size_t>(std::min(
+                  {t[static_cast<size_t>(f[0])], t[static_cast<size_t>(f[1])], t[static_cast<size_t>(f[2])]})) +
+              1];
   for (size_t v = 0; v < nv; ++v) start[v + 1] += start[v];
   std::vector<Face> faces(static_cast<size_t>(start[nv]));
   {
@@ -244,7 +246,8 @@ std::vector<FaceRef> select_faces(const TetMesh& m, Pick&& pick) {
           Face F2;
           F2.sorted = sorted_face(T, f);
           F2.ref = {static_cast<int32_t>(t), f};
-          const int64_t slot = std::atomic_ref<int64_t>(fill[static_cast<size_t>(F2.sorted[0])]).fetch_add(1, std::memory_order_relaxed);
+          const int64_t slot =
+              std::atomic_ref<int64_t>(fill[static_cast<size_t>(F2.sorted[0])]).fetch_add(1, std::memory_order_relaxed);
           faces[static_cast<size_t>(slot)] = F2;
         }
     });
@@ -254,7 +257,9 @@ std::vector<FaceRef> select_faces(const TetMesh& m, Pick&& pick) {
     for (long v = v0; v < v1; ++v) {
       auto b = faces.begin() + start[static_cast<size_t>(v)], e = faces.begin() + start[static_cast<size_t>(v) + 1];
       // Within a group, by tetrahedron: the fill order, whatever it was, does not matter.
-      std::sort(b, e, [](const Face& x, const Face& y) { return std::tie(x.sorted, x.ref.tet) < std::tie(y.sorted, y.ref.tet); });
+      std::sort(b, e, [](const Face& x, const Face& y) {
+        return std::tie(x.sorted, x.ref.tet) < std::tie(y.sorted, y.ref.tet);
+      });
       int64_t c = 0;
       for (auto i = b; i != e;) {
         auto j = i + 1;
@@ -322,7 +327,8 @@ std::vector<std::array<int32_t, 3>> faces_of(const TetMesh& m, const std::vector
     for (long i = b; i < e; ++i) {
       const auto& T = m.tets[static_cast<size_t>(refs[static_cast<size_t>(i)].tet)];
       const auto& F = kTetFace[static_cast<size_t>(refs[static_cast<size_t>(i)].face)];
-      out[static_cast<size_t>(i)] = {T[static_cast<size_t>(F[0])], T[static_cast<size_t>(F[1])], T[static_cast<size_t>(F[2])]};
+      out[static_cast<size_t>(i)] = {T[static_cast<size_t>(F[0])], T[static_cast<size_t>(F[1])],
+                                     T[static_cast<size_t>(F[2])]};
     }
   });
   return out;
@@ -333,7 +339,8 @@ std::vector<std::array<int32_t, 3>> faces_of(const TetMesh& m, const std::vector
 std::vector<std::array<int32_t, 3>> region_interface(const TetMesh& m) {
   const auto refs = select_faces(m, [&](const BucketFace* b, const BucketFace* e) -> const BucketFace* {
     if (e - b != 2) return nullptr;
-    const int16_t l0 = m.tet_labels[static_cast<size_t>(b[0].ref.tet)], l1 = m.tet_labels[static_cast<size_t>(b[1].ref.tet)];
+    const int16_t l0 = m.tet_labels[static_cast<size_t>(b[0].ref.tet)],
+                  l1 = m.tet_labels[static_cast<size_t>(b[1].ref.tet)];
     if (l0 == l1) return nullptr;
     return l0 < l1 ? b : b + 1;
   });
@@ -344,11 +351,14 @@ std::vector<std::array<int32_t, 3>> region_interface(const TetMesh& m) {
 /// form two or more fans sharing no face (the fans stay face-connected elsewhere around both end
 /// vertices, so splitting vertices cannot separate them). Returns the tetrahedra of every fan but
 /// the largest (ties: the fan holding the smallest tetrahedron stays).
-std::vector<int32_t> minor_fans_at_pinched_edges(const TetMesh& m, const std::vector<std::array<int32_t, 3>>& boundary) {
+std::vector<int32_t> minor_fans_at_pinched_edges(const TetMesh& m,
+                                                 const std::vector<std::array<int32_t, 3>>& boundary) {
   std::vector<std::array<int32_t, 2>> be;
   be.reserve(boundary.size() * 3);
   for (const auto& f : boundary)
-    for (int x = 0; x < 3; ++x) be.push_back({std::min(f[static_cast<size_t>(x)], f[static_cast<size_t>((x + 1) % 3)]), std::max(f[static_cast<size_t>(x)], f[static_cast<size_t>((x + 1) % 3)])});
+    for (int x = 0; x < 3; ++x)
+      be.push_back({std::min(f[static_cast<size_t>(x)], f[static_cast<size_t>((x + 1) % 3)]),
+                    std::max(f[static_cast<size_t>(x)], f[static_cast<size_t>((x + 1) % 3)])});
   std::sort(be.begin(), be.end());
   std::vector<std::array<int32_t, 2>> bad;
   for (size_t i = 0; i < be.size();) {
@@ -540,7 +550,8 @@ Field grid_field(const Volume& v, double offset) {
   F.lo = g.to_physical({0, 0, 0});
   F.hi = F.lo;
   for (int c = 0; c < 8; ++c) {
-    const Vec3 p = g.to_physical({static_cast<double>((c & 1) * (g.size[0] - 1)), static_cast<double>(((c >> 1) & 1) * (g.size[1] - 1)),
+    const Vec3 p = g.to_physical({static_cast<double>((c & 1) * (g.size[0] - 1)),
+                                  static_cast<double>(((c >> 1) & 1) * (g.size[1] - 1)),
                                   static_cast<double>(((c >> 2) & 1) * (g.size[2] - 1))});
     for (int a = 0; a < 3; ++a) {
       F.lo[a] = std::min(F.lo[a], p[a]);
@@ -594,7 +605,9 @@ TetMesh stuff_on(const Field& F, const StuffParams& P, const Lat& L, const Level
     inside += x < LV.at.back();
   }
   if (inside == 0) throw EmptyResult("empty domain: the field is nowhere negative on the lattice");
-  const auto crosses = [&](double a, double b, double level) { return (a < level && b > level) || (a > level && b < level); };
+  const auto crosses = [&](double a, double b, double level) {
+    return (a < level && b > level) || (a > level && b < level);
+  };
 
   // 2. Cut points on edges with a strict sign change (per level): the edges, chunk by chunk
   //    (parallel; a lattice may list an edge more than once), sorted and made unique, then one
@@ -605,7 +618,8 @@ TetMesh stuff_on(const Field& F, const StuffParams& P, const Lat& L, const Level
       L.edges_of_chunk(k, [&](int64_t u, int64_t w) {
         const double fu = val[static_cast<size_t>(u)], fw = val[static_cast<size_t>(w)];
         for (int l = 0; l < K; ++l)
-          if (crosses(fu, fw, LV.at[static_cast<size_t>(l)])) chunk_keys[static_cast<size_t>(k)].push_back((edge_key(u, w) << 1) | static_cast<uint64_t>(l));
+          if (crosses(fu, fw, LV.at[static_cast<size_t>(l)]))
+            chunk_keys[static_cast<size_t>(k)].push_back((edge_key(u, w) << 1) | static_cast<uint64_t>(l));
       });
   });
   const auto cut_u = [](uint64_t key) { return static_cast<int64_t>(key >> 33); };
@@ -626,7 +640,8 @@ TetMesh stuff_on(const Field& F, const StuffParams& P, const Lat& L, const Level
         const uint64_t key = keys[static_cast<size_t>(i)];
         const int64_t u = cut_u(key), w = cut_w(key);
         const double level = LV.at[static_cast<size_t>(cut_level(key))];
-        cuts[static_cast<size_t>(i)] = {key, find_root(F, level, L.position(u), val[static_cast<size_t>(u)] - level, L.position(w), val[static_cast<size_t>(w)] - level)};
+        cuts[static_cast<size_t>(i)] = {key, find_root(F, level, L.position(u), val[static_cast<size_t>(u)] - level,
+                                                       L.position(w), val[static_cast<size_t>(w)] - level)};
       }
     });
   }
@@ -660,10 +675,13 @@ TetMesh stuff_on(const Field& F, const StuffParams& P, const Lat& L, const Level
       for (int64_t v : {u, w}) {
         incident.push_back({v, static_cast<int64_t>(c)});
         const double d = norm(cuts[c].p - L.position(v));
-        if (d < alpha * len) cand.push_back({LV.shared(cut_level(cuts[c].key)) ? 0 : 1, d / len, v, static_cast<int64_t>(c)});
+        if (d < alpha * len)
+          cand.push_back({LV.shared(cut_level(cuts[c].key)) ? 0 : 1, d / len, v, static_cast<int64_t>(c)});
       }
     }
-    std::sort(cand.begin(), cand.end(), [](const Candidate& x, const Candidate& y) { return std::tie(x.pass, x.ratio, x.v, x.cut) < std::tie(y.pass, y.ratio, y.v, y.cut); });
+    std::sort(cand.begin(), cand.end(), [](const Candidate& x, const Candidate& y) {
+      return std::tie(x.pass, x.ratio, x.v, x.cut) < std::tie(y.pass, y.ratio, y.v, y.cut);
+    });
     std::sort(incident.begin(), incident.end());
     on_edges = incident;
     std::vector<char> cut_alive(cuts.size(), 1);
@@ -676,11 +694,14 @@ TetMesh stuff_on(const Field& F, const StuffParams& P, const Lat& L, const Level
     }
   }
   for (int64_t v = 0; v < NV; ++v)
-    if (snap[static_cast<size_t>(v)] >= 0) val[static_cast<size_t>(v)] = LV.at[static_cast<size_t>(cut_level(cuts[static_cast<size_t>(snap[static_cast<size_t>(v)])].key))];
+    if (snap[static_cast<size_t>(v)] >= 0)
+      val[static_cast<size_t>(v)] =
+          LV.at[static_cast<size_t>(cut_level(cuts[static_cast<size_t>(snap[static_cast<size_t>(v)])].key))];
   // Cut points survive only on edges whose endpoints still lie strictly on both sides of the level.
   std::vector<Cut> live;
   for (const Cut& c : cuts)
-    if (crosses(val[static_cast<size_t>(cut_u(c.key))], val[static_cast<size_t>(cut_w(c.key))], LV.at[static_cast<size_t>(cut_level(c.key))]))
+    if (crosses(val[static_cast<size_t>(cut_u(c.key))], val[static_cast<size_t>(cut_w(c.key))],
+                LV.at[static_cast<size_t>(cut_level(c.key))]))
       live.push_back(c);
   const auto cut_id = [&](int64_t u, int64_t w, int level) -> int64_t {
     const uint64_t key = (edge_key(u, w) << 1) | static_cast<uint64_t>(level);
@@ -711,7 +732,8 @@ TetMesh stuff_on(const Field& F, const StuffParams& P, const Lat& L, const Level
         const int64_t T[4] = {a, b, c, d};
         for (int region = 0; region < K; ++region) {
           const int lo_level = region - 1, hi_level = region;  // lo_level < 0: unbounded below
-          const double lo = lo_level >= 0 ? LV.at[static_cast<size_t>(lo_level)] : -std::numeric_limits<double>::infinity();
+          const double lo =
+              lo_level >= 0 ? LV.at[static_cast<size_t>(lo_level)] : -std::numeric_limits<double>::infinity();
           const double hi = LV.at[static_cast<size_t>(hi_level)];
           // Per vertex: -1 inside (strictly), 0 on a bounding level, 1 outside.
           int sg[4], nin = 0, nout = 0;
@@ -727,9 +749,12 @@ TetMesh stuff_on(const Field& F, const StuffParams& P, const Lat& L, const Level
           const auto emit = [&](int64_t p, int64_t q, int64_t r, int64_t s) {
             const Vec3 A = vertex_pos(p), B = vertex_pos(q), C = vertex_pos(r), D = vertex_pos(s);
             const double vol = dot(B - A, cross(C - A, D - A));
-            if (vol > 0) out.push_back({p, q, r, s});
-            else if (vol < 0) out.push_back({p, r, q, s});
-            else return;  // vol == 0 only for degenerate input (cannot happen for a valid stencil)
+            if (vol > 0)
+              out.push_back({p, q, r, s});
+            else if (vol < 0)
+              out.push_back({p, r, q, s});
+            else
+              return;  // vol == 0 only for degenerate input (cannot happen for a valid stencil)
             out_region.push_back(static_cast<int16_t>(region));
           };
           if (nout == 0) {
@@ -758,7 +783,9 @@ TetMesh stuff_on(const Field& F, const StuffParams& P, const Lat& L, const Level
             for (int j = i + 1; j < 4; ++j)
               for (int s = 0; s < 2; ++s) {
                 const int l = bounding[s];
-                if (l < 0 || !crosses(val[static_cast<size_t>(T[i])], val[static_cast<size_t>(T[j])], LV.at[static_cast<size_t>(l)])) continue;
+                if (l < 0 || !crosses(val[static_cast<size_t>(T[i])], val[static_cast<size_t>(T[j])],
+                                      LV.at[static_cast<size_t>(l)]))
+                  continue;
                 const int64_t cp = cut_id(T[i], T[j], l);
                 section[s].push_back(cp);
                 for (int f = 0; f < 4; ++f)
@@ -809,7 +836,9 @@ TetMesh stuff_on(const Field& F, const StuffParams& P, const Lat& L, const Level
           }
           // Polygons whose triangulation is fixed by a rule that reads only the polygon, so both
           // sides agree: lattice faces, and sections shared by two meshed regions.
-          const auto is_fixed = [&](const Poly& p) { return p.v.size() >= 4 && (p.plane < 4 || LV.shared(p.plane - 4)); };
+          const auto is_fixed = [&](const Poly& p) {
+            return p.v.size() >= 4 && (p.plane < 4 || LV.shared(p.plane - 4));
+          };
           const auto min_angle = [](const Vec3& x, const Vec3& y, const Vec3& z) {
             const auto ang = [](const Vec3& o, const Vec3& u, const Vec3& w) {
               return std::acos(std::clamp(dot(normalized(u - o), normalized(w - o)), -1.0, 1.0));
@@ -833,7 +862,8 @@ TetMesh stuff_on(const Field& F, const StuffParams& P, const Lat& L, const Level
             for (size_t s0 = 0; s0 < n; ++s0) {
               double worst = 10;
               for (size_t i = 1; i + 1 < n; ++i)
-                worst = std::min(worst, min_angle(vertex_pos(p.v[s0]), vertex_pos(p.v[(s0 + i) % n]), vertex_pos(p.v[(s0 + i + 1) % n])));
+                worst = std::min(worst, min_angle(vertex_pos(p.v[s0]), vertex_pos(p.v[(s0 + i) % n]),
+                                                  vertex_pos(p.v[(s0 + i + 1) % n])));
               if (worst > best_angle + 1e-12 || (std::abs(worst - best_angle) <= 1e-12 && p.v[s0] < best)) {
                 if (worst > best_angle + 1e-12) best_angle = worst;
                 best = p.v[s0];
@@ -877,9 +907,12 @@ TetMesh stuff_on(const Field& F, const StuffParams& P, const Lat& L, const Level
                 const Poly& p = polys[pi];
                 size_t s0 = 0;
                 const size_t ia = index_of(p, apex);
-                if (is_fixed(p)) s0 = fixed_start[pi];
-                else if (ia < p.v.size()) s0 = ia;
-                else if (p.plane >= 4) s0 = opt;
+                if (is_fixed(p))
+                  s0 = fixed_start[pi];
+                else if (ia < p.v.size())
+                  s0 = ia;
+                else if (p.plane >= 4)
+                  s0 = opt;
                 for (const auto& t : triangulate(p, s0)) {
                   if (t[0] == apex || t[1] == apex || t[2] == apex) continue;
                   if (std::find(apl_begin, apl_end, p.plane) != apl_end) {
@@ -893,7 +926,9 @@ TetMesh stuff_on(const Field& F, const StuffParams& P, const Lat& L, const Level
               // The smallest dihedral angle, 180° - acos(min n_k . n_l), compared through the
               // smallest normal dot product (monotone; no acos per candidate).
               double worst = 2;
-              for (const auto& t : tris) worst = std::min(worst, min_normal_dot(vertex_pos(apex), vertex_pos(t[0]), vertex_pos(t[1]), vertex_pos(t[2])));
+              for (const auto& t : tris)
+                worst = std::min(
+                    worst, min_normal_dot(vertex_pos(apex), vertex_pos(t[0]), vertex_pos(t[1]), vertex_pos(t[2])));
               if (worst > best_angle) {
                 best_angle = worst;
                 best_tris = tris;
@@ -952,7 +987,8 @@ TetMesh stuff_on(const Field& F, const StuffParams& P, const Lat& L, const Level
           const auto& lt = layer_tets[static_cast<size_t>(k)];
           for (size_t j = 0; j < lt.size(); ++j)
             for (int64_t id : lt[j])
-              if (id < NV && std::binary_search(movable.begin(), movable.end(), id)) chunk_inc[static_cast<size_t>(k)].push_back({id, {k, j}});
+              if (id < NV && std::binary_search(movable.begin(), movable.end(), id))
+                chunk_inc[static_cast<size_t>(k)].push_back({id, {k, j}});
         }
       });
       std::vector<std::pair<int64_t, std::pair<int64_t, size_t>>> inc;
@@ -1005,20 +1041,25 @@ TetMesh stuff_on(const Field& F, const StuffParams& P, const Lat& L, const Level
     for (long k = k0; k < k1; ++k)
       for (const auto& t : layer_tets[static_cast<size_t>(k)])
         for (int64_t id : t)
-          if (id < steiner_base) std::atomic_ref<int32_t>(remap[static_cast<size_t>(id)]).store(1, std::memory_order_relaxed);
+          if (id < steiner_base)
+            std::atomic_ref<int32_t>(remap[static_cast<size_t>(id)]).store(1, std::memory_order_relaxed);
   });
   int64_t used = 0;
   for (auto& r : remap) r = r ? static_cast<int32_t>(used++) : -1;
   std::vector<int64_t> steiner_first(layer_steiner.size() + 1, used);
-  for (size_t k = 0; k < layer_steiner.size(); ++k) steiner_first[k + 1] = steiner_first[k] + static_cast<int64_t>(layer_steiner[k].size());
-  if (steiner_first.back() > std::numeric_limits<int32_t>::max()) throw ResourceError("too many mesh vertices for 32-bit indices");
+  for (size_t k = 0; k < layer_steiner.size(); ++k)
+    steiner_first[k + 1] = steiner_first[k] + static_cast<int64_t>(layer_steiner[k].size());
+  if (steiner_first.back() > std::numeric_limits<int32_t>::max())
+    throw ResourceError("too many mesh vertices for 32-bit indices");
   m.vertices.resize(static_cast<size_t>(steiner_first.back()));
   parallel_for(static_cast<long>(steiner_base), 1 << 14, [&](long b0, long b1) {
     for (long id = b0; id < b1; ++id)
-      if (remap[static_cast<size_t>(id)] >= 0) m.vertices[static_cast<size_t>(remap[static_cast<size_t>(id)])] = vertex_pos(id);
+      if (remap[static_cast<size_t>(id)] >= 0)
+        m.vertices[static_cast<size_t>(remap[static_cast<size_t>(id)])] = vertex_pos(id);
   });
   for (size_t k = 0; k < layer_steiner.size(); ++k)
-    for (size_t i = 0; i < layer_steiner[k].size(); ++i) m.vertices[static_cast<size_t>(steiner_first[k]) + i] = layer_steiner[k][i];
+    for (size_t i = 0; i < layer_steiner[k].size(); ++i)
+      m.vertices[static_cast<size_t>(steiner_first[k]) + i] = layer_steiner[k][i];
   m.tets.resize(static_cast<size_t>(offset.back()));
   parallel_for(static_cast<long>(layer_tets.size()), 1, [&](long k0, long k1) {
     for (long k = k0; k < k1; ++k) {
@@ -1078,9 +1119,9 @@ TetMesh stuff_levels(const Field& F, const Levels& LV, const StuffParams& P) {
   }
   const double bytes = static_cast<double>(L.size()) * 16.0;  // values + bookkeeping, before cut points
   if (bytes > P.max_bytes || L.size() > std::numeric_limits<int32_t>::max() / 2)
-    throw ResourceError("lattice spacing " + std::to_string(P.spacing_mm) + " mm is too fine for memory: " +
-                        std::to_string(L.size()) + " lattice vertices (~" + std::to_string(static_cast<int64_t>(bytes / 1e6)) +
-                        " MB)");
+    throw ResourceError("lattice spacing " + std::to_string(P.spacing_mm) +
+                        " mm is too fine for memory: " + std::to_string(L.size()) + " lattice vertices (~" +
+                        std::to_string(static_cast<int64_t>(bytes / 1e6)) + " MB)");
   return stuff_on(F, P, L, LV);
 }
 
@@ -1125,10 +1166,12 @@ TetQuality tet_quality(const TetMesh& m) {
           ++q.dihedral_histogram[static_cast<size_t>(std::clamp(static_cast<int>(x / 10.0), 0, 17))];
         }
         // Radius ratio: 3 r_in / R_circ.
-        const double A = 0.5 * (norm(cross(b - a, c - a)) + norm(cross(b - a, d - a)) + norm(cross(c - a, d - a)) + norm(cross(c - b, d - b)));
+        const double A = 0.5 * (norm(cross(b - a, c - a)) + norm(cross(b - a, d - a)) + norm(cross(c - a, d - a)) +
+                                norm(cross(c - b, d - b)));
         const double rin = 3.0 * std::abs(vol) / A;
         const Vec3 u = b - a, v = c - a, w = d - a;
-        const Vec3 cc = (norm2(u) * cross(v, w) + norm2(v) * cross(w, u) + norm2(w) * cross(u, v)) / (2.0 * dot(u, cross(v, w)));
+        const Vec3 cc =
+            (norm2(u) * cross(v, w) + norm2(v) * cross(w, u) + norm2(w) * cross(u, v)) / (2.0 * dot(u, cross(v, w)));
         q.min_radius_ratio = std::min(q.min_radius_ratio, 3.0 * rin / norm(cc));
       }
     }

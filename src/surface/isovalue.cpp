@@ -12,8 +12,8 @@ namespace heartmesh {
 IsovalueChoice auto_isovalue(const Volume& ct) {
   // 5 HU bins over [-200, 1200), smoothed with a 25 HU (sigma) Gaussian to find peaks robustly
   // under noise.
-  constexpr double lo = -200, hi = 1200, bin = 5;
-  const int n = static_cast<int>((hi - lo) / bin);
+  constexpr double kLo = -200, kHi = 1200, kBin = 5;
+  const int n = static_cast<int>((kHi - kLo) / kBin);
   // Counts per fixed block of voxels, summed afterwards: integers, so exact in any order.
   constexpr long kBlock = 1 << 20;
   const long blocks = (static_cast<long>(ct.data.size()) + kBlock - 1) / kBlock;
@@ -23,7 +23,7 @@ IsovalueChoice auto_isovalue(const Volume& ct) {
       std::vector<int64_t> c(static_cast<size_t>(n), 0);
       const size_t e = std::min(ct.data.size(), static_cast<size_t>((blk + 1) * kBlock));
       for (size_t i = static_cast<size_t>(blk * kBlock); i < e; ++i) {
-        const int b = static_cast<int>(std::floor((ct.data[i] - lo) / bin));
+        const int b = static_cast<int>(std::floor((ct.data[i] - kLo) / kBin));
         if (b >= 0 && b < n) ++c[static_cast<size_t>(b)];
       }
       part[static_cast<size_t>(blk)] = std::move(c);
@@ -46,8 +46,8 @@ IsovalueChoice auto_isovalue(const Volume& ct) {
     }
     s[static_cast<size_t>(i)] = acc / wsum;
   }
-  const auto bin_of = [&](double hu) { return std::clamp(static_cast<int>((hu - lo) / bin), 0, n - 1); };
-  const auto center = [&](int b) { return lo + (b + 0.5) * bin; };
+  const auto bin_of = [&](double hu) { return std::clamp(static_cast<int>((hu - kLo) / kBin), 0, n - 1); };
+  const auto center = [&](int b) { return kLo + (b + 0.5) * kBin; };
   // A peak: a local maximum of the smoothed histogram. The highest one in a window wins.
   const auto best_peak = [&](double from, double to) {
     int best = -1;
@@ -72,7 +72,8 @@ IsovalueChoice auto_isovalue(const Volume& ct) {
     throw InvalidInput("no contrast-enhanced blood pool: the histogram has no peak between 150 and 1000 HU");
   const int tissue = best_peak(-100, std::min(200.0, center(blood) - 100));
   if (tissue < 0)
-    throw InvalidInput("no soft-tissue or myocardium peak between -100 and 200 HU: cannot place the blood-pool boundary");
+    throw InvalidInput(
+        "no soft-tissue or myocardium peak between -100 and 200 HU: cannot place the blood-pool boundary");
   IsovalueChoice c;
   c.blood_mode = center(blood);
   c.tissue_mode = center(tissue);

@@ -40,6 +40,7 @@ std::vector<int32_t> triangle_components(const SurfaceMesh& m, int32_t* count) {
     ++sizes[root[i]];
   }
   std::vector<std::pair<int64_t, int32_t>> order;  // (-size, root) so ties go by root id
+  order.reserve(sizes.size());
   for (const auto& [r, s] : sizes) order.emplace_back(-s, r);
   std::sort(order.begin(), order.end());
   std::unordered_map<int32_t, int32_t> rank;
@@ -60,7 +61,8 @@ SurfaceMesh select_triangles(const SurfaceMesh& m, const std::vector<char>& keep
       if (r < 0) {
         r = static_cast<int32_t>(out.vertices.size());
         out.vertices.push_back(m.vertices[static_cast<size_t>(m.triangles[i][static_cast<size_t>(s)])]);
-        if (!m.normals.empty()) out.normals.push_back(m.normals[static_cast<size_t>(m.triangles[i][static_cast<size_t>(s)])]);
+        if (!m.normals.empty())
+          out.normals.push_back(m.normals[static_cast<size_t>(m.triangles[i][static_cast<size_t>(s)])]);
       }
       t[static_cast<size_t>(s)] = r;
     }
@@ -78,7 +80,8 @@ SurfaceCheck check_surface(const SurfaceMesh& m) {
   for (const auto& t : m.triangles) {
     if (t[0] == t[1] || t[1] == t[2] || t[0] == t[2]) ++c.degenerate_triangles;
     for (int s = 0; s < 3; ++s) {
-      const uint32_t a = static_cast<uint32_t>(t[static_cast<size_t>(s)]), b = static_cast<uint32_t>(t[static_cast<size_t>((s + 1) % 3)]);
+      const uint32_t a = static_cast<uint32_t>(t[static_cast<size_t>(s)]),
+                     b = static_cast<uint32_t>(t[static_cast<size_t>((s + 1) % 3)]);
       const uint64_t key = (static_cast<uint64_t>(std::min(a, b)) << 32) | std::max(a, b);
       edges.emplace_back(key, a < b ? 1 : -1);
     }

@@ -3,7 +3,9 @@
 
 namespace heartmesh {
 
-nlohmann::json SurfaceParams::to_json() const { return {{"smooth_mm", smooth_mm}, {"isovalue", json_or_null(isovalue)}}; }
+nlohmann::json SurfaceParams::to_json() const {
+  return {{"smooth_mm", smooth_mm}, {"isovalue", json_or_null(isovalue)}};
+}
 
 SurfaceParams SurfaceParams::from_json(const nlohmann::json& j) {
   const JsonSection s(j, "surface", {"smooth_mm", "isovalue"});

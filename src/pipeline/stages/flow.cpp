@@ -9,8 +9,7 @@ namespace heartmesh::pipeline {
 
 SurfaceMesh chosen_triangles(const Model& m, bool chosen) {
   std::vector<char> keep(m.initial.triangles.size());
-  for (size_t t = 0; t < keep.size(); ++t)
-    keep[t] = (m.chosen[static_cast<size_t>(m.component_of[t])] != 0) == chosen;
+  for (size_t t = 0; t < keep.size(); ++t) keep[t] = (m.chosen[static_cast<size_t>(m.component_of[t])] != 0) == chosen;
   return select_triangles(m.initial, keep);
 }
 

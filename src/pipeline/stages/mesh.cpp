@@ -122,7 +122,8 @@ nlohmann::json label_combined(TetMesh& m, const DistanceVolume& d) {
   label_mesh(m, d, true);
   for (size_t t = 0; t < m.tets.size(); ++t)
     if (blood[t])
-      m.tet_labels[t] = static_cast<int16_t>(kBloodLabelOffset + (is_compartment(m.tet_labels[t]) ? m.tet_labels[t] : 0));
+      m.tet_labels[t] =
+          static_cast<int16_t>(kBloodLabelOffset + (is_compartment(m.tet_labels[t]) ? m.tet_labels[t] : 0));
   nlohmann::json vol = nlohmann::json::object();
   for (const auto& [l, v] : tet_volume_per_label(m)) vol[std::to_string(l)] = v / 1000.0;
   for (const auto& f : m.interface) {
@@ -144,7 +145,8 @@ nlohmann::json label_combined(TetMesh& m, const DistanceVolume& d) {
 /// Meshes this run does not make must not survive from an earlier run into the same folder.
 void remove_unmade_meshes(const MeshStageParams& p, const std::filesystem::path& out) {
   std::error_code ec;
-  for (const auto& [made, stem] : {std::pair{p.blood_mesh, files::kBloodStem}, std::pair{p.combined_mesh, files::kHeartStem}})
+  for (const auto& [made, stem] :
+       {std::pair{p.blood_mesh, files::kBloodStem}, std::pair{p.combined_mesh, files::kHeartStem}})
     if (!made)
       for (const char* ext : files::kTetMeshFiles) std::filesystem::remove(out / (std::string(stem) + ext), ec);
 }
@@ -177,8 +179,8 @@ void run_mesh(Model& m, StageContext& c) {
     nlohmann::json blood_quality;
     parallel_invoke([&] { write_tet_mesh_formats(blood, c.file(files::kBloodStem)); },
                     [&] {
-                      blood_quality =
-                          quality_json(blood, interval_volume_per_label(dv, -std::numeric_limits<double>::infinity(), 0.0));
+                      blood_quality = quality_json(
+                          blood, interval_volume_per_label(dv, -std::numeric_limits<double>::infinity(), 0.0));
                     });
     c.summary["mesh"]["blood"] = blood_quality;
   }

@@ -1,7 +1,7 @@
 // Stage "offset": the generalized weighted offset of the inner wall (offset.h): the distance
 // volume, the outer wall and the measured wall thickness per compartment.
-#include "heartmesh/labels.h"
 #include "heartmesh/offset.h"
+#include "heartmesh/labels.h"
 #include "heartmesh/parallel.h"
 #include "pipeline/files.h"
 #include "pipeline/stage.h"
@@ -15,10 +15,10 @@ nlohmann::json offset_json(const DistanceVolume& dv, const OffsetParams& p, cons
   for (int l = kLV; l <= kPA; ++l) {
     const auto& t = th[static_cast<size_t>(l)];
     tj[std::string(label_name(l))] = {{"requested_mm", p.thickness_mm[static_cast<size_t>(l)]},
-                                     {"mean_mm", t.mean},
-                                     {"p5_mm", t.p5},
-                                     {"p95_mm", t.p95},
-                                     {"samples", t.samples}};
+                                      {"mean_mm", t.mean},
+                                      {"p5_mm", t.p5},
+                                      {"p95_mm", t.p95},
+                                      {"samples", t.samples}};
   }
   return {{"grid", dv.g.grid.size}, {"spacing_mm", dv.g.grid.spacing.x}, {"thickness", tj}};
 }

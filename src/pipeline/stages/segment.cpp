@@ -1,9 +1,9 @@
 // Stage "segment": the kept heart's atoms named as six compartments (segment.h), veins and the
 // aorta's branches cut off; the model's blood pool as label maps and surfaces.
+#include "heartmesh/segment.h"
 #include "heartmesh/labels.h"
 #include "heartmesh/offset.h"
 #include "heartmesh/parallel.h"
-#include "heartmesh/segment.h"
 #include "pipeline/files.h"
 #include "pipeline/stage.h"
 

@@ -1,0 +1,20 @@
+#!/usr/bin/env bash
+# The house style, checked (after scripts/build.sh, which writes build/compile_commands.json):
+#  - clang-format (.clang-format): every tracked C++ file formatted, no diff;
+#  - clang-tidy (.clang-tidy) on src/ and apps/: no warning, among them no function over 120 lines.
+set -euo pipefail
+cd "$(dirname "$0")/.."
+mapfile -t sources < <(git ls-files '*.cpp' '*.h' 2>/dev/null || find src include apps tests bench -name '*.cpp' -o -name '*.h')
+if ! clang-format --dry-run -Werror "${sources[@]}" 2>/tmp/heartmesh-format.log; then
+  grep -m 20 "error:" /tmp/heartmesh-format.log || true
+  echo "lint: clang-format: files above differ from .clang-format (run: clang-format -i FILE)"
+  exit 1
+fi
+echo "lint: clang-format: ${#sources[@]} files formatted"
+mapfile -t units < <(find src apps -name '*.cpp' | sort)
+if ! printf '%s\n' "${units[@]}" | xargs -P "$(nproc)" -n 2 clang-tidy -p build --quiet >/tmp/heartmesh-tidy.log 2>&1; then
+  grep -E "(warning|error):" /tmp/heartmesh-tidy.log | head -40 || tail -20 /tmp/heartmesh-tidy.log
+  echo "lint: clang-tidy: the warnings above are errors"
+  exit 1
+fi
+echo "lint: clang-tidy: ${#units[@]} translation units clean"
