@@ -232,91 +232,132 @@ SurfaceMesh inner_wall(const FlowComplex& fc, const std::vector<int16_t>& tl) {
   return labelled_faces(fc, tl, FaceRule::AgainstUnlabelled);
 }
 
-DistanceVolume generalized_distance(const SurfaceMesh& S, const LabelMap& blood, const OffsetParams& p) {
-  if (S.triangles.empty()) throw InvalidInput("empty inner wall: nothing to offset");
-  if (!(p.iso > 0)) throw InvalidParameter("offset isovalue must be > 0");
-  double tmax = 0;
-  std::array<double, 7> w{};
-  for (int l = 1; l <= 6; ++l) {
-    const double t = p.thickness_mm[static_cast<size_t>(l)];
-    if (!(t > 0))
-      throw InvalidParameter(std::string("wall thickness of ") + std::string(label_name(l)) +
-                             " must be > 0 mm (weight > 0)");
-    w[static_cast<size_t>(l)] = p.iso / t;
-    tmax = std::max(tmax, t);
-  }
-  if (p.band_mm < 0) throw InvalidParameter("smoothing band must be >= 0 mm");
-  // Box of the wall plus the largest thickness and a margin.
-  Vec3 lo{1e300, 1e300, 1e300}, hi{-1e300, -1e300, -1e300};
-  for (const auto& v : S.vertices)
-    for (int a = 0; a < 3; ++a) {
-      lo[a] = std::min(lo[a], v[a]);
-      hi[a] = std::max(hi[a], v[a]);
-    }
-  const double margin = 1.5 * tmax;
-  lo = lo - Vec3{margin, margin, margin};
-  hi = hi + Vec3{margin, margin, margin};
-  double h = p.spacing_mm;
-  if (!(h > 0)) {
-    if (p.grid_size < 8) throw InvalidParameter("grid size must be >= 8");
-    h = std::max({hi.x - lo.x, hi.y - lo.y, hi.z - lo.z}) / (p.grid_size - 1);
-  }
+namespace {
+
+/// The generalized distance's computation: the grid, the closest triangle and its distance per
+/// voxel (seeds, propagation, refinement), the sign, the blended weights and g.
+struct OffsetField {
+  const SurfaceMesh& S;
+  const OffsetParams& p;
+  std::array<double, 7> w{};  ///< weight per compartment, iso / thickness
+  double tmax = 0;            ///< the largest thickness
   Grid g;
-  g.spacing = {h, h, h};
-  g.origin = lo;
-  for (int a = 0; a < 3; ++a) g.size[static_cast<size_t>(a)] = static_cast<int64_t>(std::ceil((hi[a] - lo[a]) / h)) + 1;
-  const double bytes = static_cast<double>(g.voxel_count()) * (4 + 2 + 4 + 4 + 1);
-  if (bytes > p.max_bytes)
-    throw ResourceError("distance grid " + std::to_string(g.size[0]) + " x " + std::to_string(g.size[1]) + " x " +
-                        std::to_string(g.size[2]) + " needs ~" + std::to_string(static_cast<int64_t>(bytes / 1e6)) +
-                        " MB, over the budget");
-  const int64_t N = g.voxel_count();
-  const double limit = 1.5 * tmax + 2 * h;
-  Buffer<float> dist = filled<float>(N, std::numeric_limits<float>::infinity());
-  Buffer<int32_t> tri = filled<int32_t>(N, -1);
-  // Positions relative to the grid origin; triangle corners side by side in single precision
-  // (one cache line per distance, not four; 1e-5 mm at 200 mm from the origin).
-  const auto pos = [&](int64_t i, int64_t j, int64_t k) { return Vec3{i * h, j * h, k * h}; };
-  std::vector<std::array<float, 9>> corner(S.triangles.size());
-  parallel_for(static_cast<long>(S.triangles.size()), 1 << 14, [&](long t0, long t1) {
-    for (long t = t0; t < t1; ++t)
-      for (int c = 0; c < 3; ++c)
-        for (int x = 0; x < 3; ++x)
-          corner[static_cast<size_t>(t)][static_cast<size_t>(3 * c + x)] = static_cast<float>(
-              S.vertices[static_cast<size_t>(S.triangles[static_cast<size_t>(t)][static_cast<size_t>(c)])][x] -
-              g.origin[x]);
-  });
-  const auto corner_of = [&](int32_t t, int c) {
-    const float* f = corner[static_cast<size_t>(t)].data() + 3 * static_cast<size_t>(c);
-    return Vec3{f[0], f[1], f[2]};
-  };
-  const auto tri_dist = [&](const Vec3& q, int32_t t) {
-    double bary[3];
-    return static_cast<float>(
-        norm(q - closest_on_triangle(q, corner_of(t, 0), corner_of(t, 1), corner_of(t, 2), bary)));
-  };
-  // A candidate wins by smaller distance, ties by smaller triangle index (order-independent).
-  const auto better = [](float d, int32_t t, float d0, int32_t t0) { return d < d0 || (d == d0 && t < t0); };
-  // Fixed blocks of z-slices: every parallel pass below writes per block, so results do not
-  // depend on the thread count.
-  const int64_t plane = g.size[0] * g.size[1];
-  const int64_t nblock = std::min<int64_t>(g.size[2], 64);
-  const auto block_z = [&](int64_t b) { return g.size[2] * b / nblock; };
-  std::vector<int32_t> block_of_slice(static_cast<size_t>(g.size[2]));
-  for (int64_t b = 0; b < nblock; ++b)
-    for (int64_t k = block_z(b); k < block_z(b + 1); ++k)
-      block_of_slice[static_cast<size_t>(k)] = static_cast<int32_t>(b);
-  // Work on the wall alone (edge adjacency, the geodesic distances to the interfaces: both
-  // sequential) runs beside seeding and propagation.
+  double h = 0;
+  int64_t N = 0;
+  double limit = 0;  ///< the band limit: distances beyond are clamped
+  Buffer<float> dist;
+  Buffer<int32_t> tri;
+  /// Triangle corners relative to the grid origin, side by side in single precision (one cache
+  /// line per distance, not four; 1e-5 mm at 200 mm from the origin).
+  std::vector<std::array<float, 9>> corner;
+  /// Fixed blocks of z-slices: every parallel pass writes per block, so results do not depend
+  /// on the thread count.
+  int64_t plane = 0, nblock = 0;
+  std::vector<int32_t> block_of_slice;
+  std::vector<double> vdist;                  ///< per wall vertex: geodesic distance to an interface
+  std::vector<std::array<int16_t, 2>> vpair;  ///< the interface's two compartments
+  std::vector<int32_t> adj_start, adj;        ///< edge-adjacent triangles per triangle
+  std::vector<char> inside;                   ///< per voxel: in the blood
+
   struct Update {
     int64_t v;
     float d;
     int32_t t;
   };
-  std::vector<double> vdist;
-  std::vector<std::array<int16_t, 2>> vpair;
-  std::vector<int32_t> adj_start(S.triangles.size() + 1, 0), adj;
-  const auto wall_work = [&] {
+
+  OffsetField(const SurfaceMesh& wall, const OffsetParams& params) : S(wall), p(params) {
+    if (S.triangles.empty()) throw InvalidInput("empty inner wall: nothing to offset");
+    if (!(p.iso > 0)) throw InvalidParameter("offset isovalue must be > 0");
+    for (int l = 1; l <= 6; ++l) {
+      const double t = p.thickness_mm[static_cast<size_t>(l)];
+      if (!(t > 0))
+        throw InvalidParameter(std::string("wall thickness of ") + std::string(label_name(l)) +
+                               " must be > 0 mm (weight > 0)");
+      w[static_cast<size_t>(l)] = p.iso / t;
+      tmax = std::max(tmax, t);
+    }
+    if (p.band_mm < 0) throw InvalidParameter("smoothing band must be >= 0 mm");
+    // Box of the wall plus the largest thickness and a margin.
+    Vec3 lo{1e300, 1e300, 1e300}, hi{-1e300, -1e300, -1e300};
+    for (const auto& v : S.vertices)
+      for (int a = 0; a < 3; ++a) {
+        lo[a] = std::min(lo[a], v[a]);
+        hi[a] = std::max(hi[a], v[a]);
+      }
+    const double margin = 1.5 * tmax;
+    lo = lo - Vec3{margin, margin, margin};
+    hi = hi + Vec3{margin, margin, margin};
+    h = p.spacing_mm;
+    if (!(h > 0)) {
+      if (p.grid_size < 8) throw InvalidParameter("grid size must be >= 8");
+      h = std::max({hi.x - lo.x, hi.y - lo.y, hi.z - lo.z}) / (p.grid_size - 1);
+    }
+    g.spacing = {h, h, h};
+    g.origin = lo;
+    for (int a = 0; a < 3; ++a)
+      g.size[static_cast<size_t>(a)] = static_cast<int64_t>(std::ceil((hi[a] - lo[a]) / h)) + 1;
+    const double bytes = static_cast<double>(g.voxel_count()) * (4 + 2 + 4 + 4 + 1);
+    if (bytes > p.max_bytes)
+      throw ResourceError("distance grid " + std::to_string(g.size[0]) + " x " + std::to_string(g.size[1]) + " x " +
+                          std::to_string(g.size[2]) + " needs ~" + std::to_string(static_cast<int64_t>(bytes / 1e6)) +
+                          " MB, over the budget");
+    N = g.voxel_count();
+    limit = 1.5 * tmax + 2 * h;
+    dist = filled<float>(N, std::numeric_limits<float>::infinity());
+    tri = filled<int32_t>(N, -1);
+    corner.resize(S.triangles.size());
+    parallel_for(static_cast<long>(S.triangles.size()), 1 << 14, [&](long t0, long t1) {
+      for (long t = t0; t < t1; ++t)
+        for (int c = 0; c < 3; ++c)
+          for (int x = 0; x < 3; ++x)
+            corner[static_cast<size_t>(t)][static_cast<size_t>(3 * c + x)] = static_cast<float>(
+                S.vertices[static_cast<size_t>(S.triangles[static_cast<size_t>(t)][static_cast<size_t>(c)])][x] -
+                g.origin[x]);
+    });
+    plane = g.size[0] * g.size[1];
+    nblock = std::min<int64_t>(g.size[2], 64);
+    block_of_slice.resize(static_cast<size_t>(g.size[2]));
+    for (int64_t b = 0; b < nblock; ++b)
+      for (int64_t k = block_z(b); k < block_z(b + 1); ++k)
+        block_of_slice[static_cast<size_t>(k)] = static_cast<int32_t>(b);
+    adj_start.assign(S.triangles.size() + 1, 0);
+  }
+
+  Vec3 pos(int64_t i, int64_t j, int64_t k) const { return Vec3{i * h, j * h, k * h}; }
+  Vec3 corner_of(int32_t t, int c) const {
+    const float* f = corner[static_cast<size_t>(t)].data() + 3 * static_cast<size_t>(c);
+    return Vec3{f[0], f[1], f[2]};
+  }
+  float tri_dist(const Vec3& q, int32_t t) const {
+    double bary[3];
+    return static_cast<float>(
+        norm(q - closest_on_triangle(q, corner_of(t, 0), corner_of(t, 1), corner_of(t, 2), bary)));
+  }
+  /// A candidate wins by smaller distance, ties by smaller triangle index (order-independent).
+  static bool better(float d, int32_t t, float d0, int32_t t0) { return d < d0 || (d == d0 && t < t0); }
+  int64_t block_z(int64_t b) const { return g.size[2] * b / nblock; }
+  bool has_neighbour(int64_t v, int n) const {
+    switch (n) {
+      case 0:
+        return v % g.size[0] > 0;
+      case 1:
+        return v % g.size[0] + 1 < g.size[0];
+      case 2:
+        return (v / g.size[0]) % g.size[1] > 0;
+      case 3:
+        return (v / g.size[0]) % g.size[1] + 1 < g.size[1];
+      case 4:
+        return v >= plane;
+      default:
+        return v + plane < N;
+    }
+  }
+  Vec3 voxel_pos(int64_t v) const { return pos(v % g.size[0], (v / g.size[0]) % g.size[1], v / plane); }
+
+  /// Work on the wall alone (sequential): triangles sharing an edge with each triangle (all of
+  /// them at a non-manifold edge), for the refinement, and the geodesic distances to the
+  /// interfaces, for the bands.
+  void wall_work() {
     const VertexTriangles vt(S);
     // Triangles sharing an edge with each triangle (all of them at a non-manifold edge), for the
     // refinement below.
@@ -332,12 +373,13 @@ DistanceVolume generalized_distance(const SurfaceMesh& S, const LabelMap& blood,
       adj_start[t + 1] = static_cast<int32_t>(adj.size());
     }
     if (p.band_mm > 0) interface_distance(S, vt, kInterfaceReach * p.band_mm, vdist, vpair);
-  };
-  const auto distances = [&] {
-    // 1. Seeds: every voxel within half a voxel of a triangle's box gets the triangle's exact
-    //    distance (the nearest of all such triangles). Per block in parallel: triangles are
-    //    bucketed by the block of their lowest slice, a block reads the buckets that can reach
-    //    it and writes only its own slices.
+  }
+
+  // Seeds: every voxel within half a voxel of a triangle's box gets the triangle's exact
+  // distance (the nearest of all such triangles). Per block in parallel: triangles are
+  // bucketed by the block of their lowest slice, a block reads the buckets that can reach
+  // it and writes only its own slices.
+  void seed() {
     const auto box_of = [&](int32_t t) {
       std::array<int64_t, 6> B{};
       for (int x = 0; x < 3; ++x) {
@@ -386,12 +428,15 @@ DistanceVolume generalized_distance(const SurfaceMesh& S, const LabelMap& blood,
           }
       });
     }
-    // 2. Propagation to the band limit by synchronous waves: each round, every voxel next to one
-    //    that changed in the previous round tries those neighbours' closest triangles and keeps
-    //    the best. A round reads only the previous round's state and applies its changes
-    //    afterwards (Jacobi), so the fixed point reached does not depend on the order of work or
-    //    the thread count. Every stored distance is an exact point-triangle distance; the waves
-    //    only decide which triangles are tried.
+  }
+
+  // Propagation to the band limit by synchronous waves: each round, every voxel next to one
+  // that changed in the previous round tries those neighbours' closest triangles and keeps
+  // the best. A round reads only the previous round's state and applies its changes
+  // afterwards (Jacobi), so the fixed point reached does not depend on the order of work or
+  // the thread count. Every stored distance is an exact point-triangle distance; the waves
+  // only decide which triangles are tried.
+  void propagate() {
     const int64_t step[6] = {-1, 1, -g.size[0], g.size[0], -plane, plane};
     const auto has_neighbour = [&](int64_t v, int n) {
       switch (n) {
@@ -481,218 +526,248 @@ DistanceVolume generalized_distance(const SurfaceMesh& S, const LabelMap& blood,
           }
       }
     }
-  };
-  parallel_invoke(wall_work, distances);
-  // 2b. Refinement where g shapes the wall or the blood surface (|g| <= 1.6 iso with the
-  //     compartment's own weight, a margin over the 1.5 iso the meshes use): the propagated
-  //     triangle can be a near miss, since triangles are smaller than voxels and a voxel's closest
-  //     triangle need not be any neighbour's. Each such voxel tries its 26 neighbours' triangles,
-  //     then searches the wall outward from the best over edge-adjacent triangles, going on
-  //     through every triangle within a slack of 1/20 voxel of the best distance so far (the
-  //     inner wall is made of Delaunay faces and has many shallow local minima; a plain
-  //     descent stopped in them 0.05 mm short). Jacobi again: candidates come from the
-  //     propagated state, results are staged per block and applied afterwards.
-  {
-    constexpr int kMaxVisit = 96;
-    const float slack = static_cast<float>(0.05 * h);
-    std::vector<std::vector<Update>> staged(static_cast<size_t>(nblock));
-    parallel_for(static_cast<long>(nblock), 1, [&](long b0, long b1) {
-      for (int64_t b = b0; b < b1; ++b) {
-        auto& out = staged[static_cast<size_t>(b)];
-        out.clear();
-        for (int64_t v = block_z(b) * plane; v < block_z(b + 1) * plane; ++v) {
-          const int32_t own = tri[static_cast<size_t>(v)];
-          if (own < 0 || dist[static_cast<size_t>(v)] > limit) continue;
-          if (dist[static_cast<size_t>(v)] * w[static_cast<size_t>(S.labels[static_cast<size_t>(own)])] > 1.6 * p.iso)
-            continue;
-          const int64_t i = v % g.size[0], j = (v / g.size[0]) % g.size[1], k = v / plane;
-          const Vec3 q = pos(i, j, k);
-          float bd = dist[static_cast<size_t>(v)];
-          int32_t bt = own;
-          int32_t seen[27];
-          int nseen = 0;
-          seen[nseen++] = own;
-          for (int64_t c = std::max<int64_t>(0, k - 1); c <= std::min(g.size[2] - 1, k + 1); ++c)
-            for (int64_t bb = std::max<int64_t>(0, j - 1); bb <= std::min(g.size[1] - 1, j + 1); ++bb)
-              for (int64_t a = std::max<int64_t>(0, i - 1); a <= std::min(g.size[0] - 1, i + 1); ++a) {
-                const int32_t t = tri[static_cast<size_t>(g.index(a, bb, c))];
-                if (t < 0 || std::find(seen, seen + nseen, t) != seen + nseen) continue;
-                seen[nseen++] = t;
+  }
+
+  // Refinement where g shapes the wall or the blood surface (|g| <= 1.6 iso with the
+  // compartment's own weight, a margin over the 1.5 iso the meshes use): the propagated
+  // triangle can be a near miss, since triangles are smaller than voxels and a voxel's closest
+  // triangle need not be any neighbour's. Each such voxel tries its 26 neighbours' triangles,
+  // then searches the wall outward from the best over edge-adjacent triangles, going on
+  // through every triangle within a slack of 1/20 voxel of the best distance so far (the
+  // inner wall is made of Delaunay faces and has many shallow local minima; a plain
+  // descent stopped in them 0.05 mm short). Jacobi again: candidates come from the
+  // propagated state, results are staged per block and applied afterwards.
+  void refine() {
+    {
+      constexpr int kMaxVisit = 96;
+      const float slack = static_cast<float>(0.05 * h);
+      std::vector<std::vector<Update>> staged(static_cast<size_t>(nblock));
+      parallel_for(static_cast<long>(nblock), 1, [&](long b0, long b1) {
+        for (int64_t b = b0; b < b1; ++b) {
+          auto& out = staged[static_cast<size_t>(b)];
+          out.clear();
+          for (int64_t v = block_z(b) * plane; v < block_z(b + 1) * plane; ++v) {
+            const int32_t own = tri[static_cast<size_t>(v)];
+            if (own < 0 || dist[static_cast<size_t>(v)] > limit) continue;
+            if (dist[static_cast<size_t>(v)] * w[static_cast<size_t>(S.labels[static_cast<size_t>(own)])] > 1.6 * p.iso)
+              continue;
+            const int64_t i = v % g.size[0], j = (v / g.size[0]) % g.size[1], k = v / plane;
+            const Vec3 q = pos(i, j, k);
+            float bd = dist[static_cast<size_t>(v)];
+            int32_t bt = own;
+            int32_t seen[27];
+            int nseen = 0;
+            seen[nseen++] = own;
+            for (int64_t c = std::max<int64_t>(0, k - 1); c <= std::min(g.size[2] - 1, k + 1); ++c)
+              for (int64_t bb = std::max<int64_t>(0, j - 1); bb <= std::min(g.size[1] - 1, j + 1); ++bb)
+                for (int64_t a = std::max<int64_t>(0, i - 1); a <= std::min(g.size[0] - 1, i + 1); ++a) {
+                  const int32_t t = tri[static_cast<size_t>(g.index(a, bb, c))];
+                  if (t < 0 || std::find(seen, seen + nseen, t) != seen + nseen) continue;
+                  seen[nseen++] = t;
+                  const float d = tri_dist(q, t);
+                  if (better(d, t, bd, bt)) {
+                    bd = d;
+                    bt = t;
+                  }
+                }
+            // Search outward over edge-adjacent triangles while they come within `slack` of the
+            // best distance so far (a bumpy wall has many shallow local minima).
+            int32_t visit[kMaxVisit];
+            int nvisit = 0, head = 0;
+            visit[nvisit++] = bt;
+            while (head < nvisit) {
+              const int32_t t0 = visit[head++];
+              for (int32_t e = adj_start[static_cast<size_t>(t0)]; e < adj_start[static_cast<size_t>(t0) + 1]; ++e) {
+                const int32_t t = adj[static_cast<size_t>(e)];
+                if (std::find(visit, visit + nvisit, t) != visit + nvisit) continue;
                 const float d = tri_dist(q, t);
                 if (better(d, t, bd, bt)) {
                   bd = d;
                   bt = t;
                 }
+                if (d <= bd + slack && nvisit < kMaxVisit) visit[nvisit++] = t;
               }
-          // Search outward over edge-adjacent triangles while they come within `slack` of the
-          // best distance so far (a bumpy wall has many shallow local minima).
-          int32_t visit[kMaxVisit];
-          int nvisit = 0, head = 0;
-          visit[nvisit++] = bt;
-          while (head < nvisit) {
-            const int32_t t0 = visit[head++];
-            for (int32_t e = adj_start[static_cast<size_t>(t0)]; e < adj_start[static_cast<size_t>(t0) + 1]; ++e) {
-              const int32_t t = adj[static_cast<size_t>(e)];
-              if (std::find(visit, visit + nvisit, t) != visit + nvisit) continue;
-              const float d = tri_dist(q, t);
-              if (better(d, t, bd, bt)) {
-                bd = d;
-                bt = t;
-              }
-              if (d <= bd + slack && nvisit < kMaxVisit) visit[nvisit++] = t;
             }
+            if (bt != own) out.push_back({v, bd, bt});
           }
-          if (bt != own) out.push_back({v, bd, bt});
         }
-      }
-    });
-    for (const auto& out : staged)
-      for (const Update& u : out) {
-        dist[static_cast<size_t>(u.v)] = u.d;
-        tri[static_cast<size_t>(u.v)] = u.t;
-      }
-  }
-  // 3. Sign: blood mask, or ray parity along x through the closed wall.
-  std::vector<char> inside(static_cast<size_t>(N), 0);
-  if (!blood.data.empty()) {
-    parallel_for(static_cast<long>(g.size[2]), 1, [&](long k0, long k1) {
-      for (int64_t k = k0; k < k1; ++k)
-        for (int64_t j = 0; j < g.size[1]; ++j)
-          for (int64_t i = 0; i < g.size[0]; ++i) {
-            const auto v = blood.grid.nearest_voxel(g.origin + pos(i, j, k));
-            if (!blood.grid.contains(v)) continue;
-            inside[static_cast<size_t>(g.index(i, j, k))] = blood.at(v) > 0;
-          }
-    });
-  } else {
-    std::vector<std::vector<double>> hits(static_cast<size_t>(g.size[1] * g.size[2]));
-    for (const auto& T : S.triangles) {
-      const Vec3 &A = S.vertices[static_cast<size_t>(T[0])], &B = S.vertices[static_cast<size_t>(T[1])],
-                 &C = S.vertices[static_cast<size_t>(T[2])];
-      const double ylo = std::min({A.y, B.y, C.y}), yhi = std::max({A.y, B.y, C.y}), zlo = std::min({A.z, B.z, C.z}),
-                   zhi = std::max({A.z, B.z, C.z});
-      for (int64_t k = std::max<int64_t>(0, static_cast<int64_t>(std::ceil((zlo - g.origin.z) / h)));
-           k < g.size[2] && g.origin.z + k * h <= zhi; ++k)
-        for (int64_t j = std::max<int64_t>(0, static_cast<int64_t>(std::ceil((ylo - g.origin.y) / h)));
-             j < g.size[1] && g.origin.y + j * h <= yhi; ++j) {
-          // Ray (y, z) = row centre, slightly perturbed so it never meets an edge exactly.
-          const double y = g.origin.y + j * h + 1.234567e-7 * h, z = g.origin.z + k * h + 2.345678e-7 * h;
-          const double d0 = (B.y - A.y) * (C.z - A.z) - (C.y - A.y) * (B.z - A.z);
-          if (d0 == 0) continue;
-          const double u = ((y - A.y) * (C.z - A.z) - (C.y - A.y) * (z - A.z)) / d0;
-          const double v = ((B.y - A.y) * (z - A.z) - (y - A.y) * (B.z - A.z)) / d0;
-          if (u < 0 || v < 0 || u + v > 1) continue;
-          hits[static_cast<size_t>(j + g.size[1] * k)].push_back(A.x + u * (B.x - A.x) + v * (C.x - A.x));
+      });
+      for (const auto& out : staged)
+        for (const Update& u : out) {
+          dist[static_cast<size_t>(u.v)] = u.d;
+          tri[static_cast<size_t>(u.v)] = u.t;
         }
     }
-    for (int64_t k = 0; k < g.size[2]; ++k)
-      for (int64_t j = 0; j < g.size[1]; ++j) {
-        auto& row = hits[static_cast<size_t>(j + g.size[1] * k)];
-        std::sort(row.begin(), row.end());
-        for (size_t r = 0; r + 1 < row.size(); r += 2)
-          for (int64_t i = 0; i < g.size[0]; ++i) {
-            const double x = g.origin.x + i * h;
-            if (x > row[r] && x < row[r + 1]) inside[static_cast<size_t>(g.index(i, j, k))] = 1;
+  }
+
+  /// The sign: blood mask, or ray parity along x through the closed wall.
+  void sign(const LabelMap& blood) {
+    inside.assign(static_cast<size_t>(N), 0);
+    if (!blood.data.empty()) {
+      parallel_for(static_cast<long>(g.size[2]), 1, [&](long k0, long k1) {
+        for (int64_t k = k0; k < k1; ++k)
+          for (int64_t j = 0; j < g.size[1]; ++j)
+            for (int64_t i = 0; i < g.size[0]; ++i) {
+              const auto v = blood.grid.nearest_voxel(g.origin + pos(i, j, k));
+              if (!blood.grid.contains(v)) continue;
+              inside[static_cast<size_t>(g.index(i, j, k))] = blood.at(v) > 0;
+            }
+      });
+    } else {
+      std::vector<std::vector<double>> hits(static_cast<size_t>(g.size[1] * g.size[2]));
+      for (const auto& T : S.triangles) {
+        const Vec3 &A = S.vertices[static_cast<size_t>(T[0])], &B = S.vertices[static_cast<size_t>(T[1])],
+                   &C = S.vertices[static_cast<size_t>(T[2])];
+        const double ylo = std::min({A.y, B.y, C.y}), yhi = std::max({A.y, B.y, C.y}), zlo = std::min({A.z, B.z, C.z}),
+                     zhi = std::max({A.z, B.z, C.z});
+        for (int64_t k = std::max<int64_t>(0, static_cast<int64_t>(std::ceil((zlo - g.origin.z) / h)));
+             k < g.size[2] && g.origin.z + k * h <= zhi; ++k)
+          for (int64_t j = std::max<int64_t>(0, static_cast<int64_t>(std::ceil((ylo - g.origin.y) / h)));
+               j < g.size[1] && g.origin.y + j * h <= yhi; ++j) {
+            // Ray (y, z) = row centre, slightly perturbed so it never meets an edge exactly.
+            const double y = g.origin.y + j * h + 1.234567e-7 * h, z = g.origin.z + k * h + 2.345678e-7 * h;
+            const double d0 = (B.y - A.y) * (C.z - A.z) - (C.y - A.y) * (B.z - A.z);
+            if (d0 == 0) continue;
+            const double u = ((y - A.y) * (C.z - A.z) - (C.y - A.y) * (z - A.z)) / d0;
+            const double v = ((B.y - A.y) * (z - A.z) - (y - A.y) * (B.z - A.z)) / d0;
+            if (u < 0 || v < 0 || u + v > 1) continue;
+            hits[static_cast<size_t>(j + g.size[1] * k)].push_back(A.x + u * (B.x - A.x) + v * (C.x - A.x));
           }
       }
-  }
-  // 4. Weights with smoothing bands, and g.
-  if (p.band_mm > 0) {
-    // A band wider than a compartment leaves it no unblended core: refuse it.
-    std::array<double, 7> far{};
-    for (size_t t = 0; t < S.triangles.size(); ++t)
-      for (int32_t v : S.triangles[t])
-        far[static_cast<size_t>(S.labels[t])] =
-            std::max(far[static_cast<size_t>(S.labels[t])],
-                     std::isfinite(vdist[static_cast<size_t>(v)]) ? vdist[static_cast<size_t>(v)] : 1e300);
-    for (int l = 1; l <= 6; ++l)
-      if (far[static_cast<size_t>(l)] > 0 && far[static_cast<size_t>(l)] < p.band_mm)
-        throw InvalidParameter("smoothing band " + std::to_string(p.band_mm) + " mm is wider than compartment " +
-                               std::string(label_name(l)) + " (no point farther than " +
-                               std::to_string(far[static_cast<size_t>(l)]) + " mm from an interface)");
-  }
-  DistanceVolume out;
-  out.iso = p.iso;
-  out.band_limit = limit;
-  out.g = Volume(g);
-  out.nearest = LabelMap(g);
-  parallel_for(static_cast<long>(N), 1 << 14, [&](long b0, long b1) {
-    for (long v = b0; v < b1; ++v) {
-      const int32_t t = tri[static_cast<size_t>(v)];
-      const double s = inside[static_cast<size_t>(v)] ? -1.0 : 1.0;
-      if (t < 0) {
-        out.g.data[static_cast<size_t>(v)] = static_cast<float>(s * limit * 2.0);
-        continue;
-      }
-      const int16_t k = static_cast<int16_t>(S.labels[static_cast<size_t>(t)]);
-      double wk = w[static_cast<size_t>(k)];
-      if (p.band_mm > 0) {
-        const int64_t i = v % g.size[0], j = (v / g.size[0]) % g.size[1], kk = v / (g.size[0] * g.size[1]);
-        const auto& T = S.triangles[static_cast<size_t>(t)];
-        double bary[3];
-        closest_on_triangle(pos(i, j, kk), corner_of(t, 0), corner_of(t, 1), corner_of(t, 2), bary);
-        double delta = 0;
-        int best = 0;
-        for (int c = 0; c < 3; ++c) {
-          const double dv = vdist[static_cast<size_t>(T[static_cast<size_t>(c)])];
-          delta += bary[c] * (std::isfinite(dv) ? dv : 1e9);
-          if (vdist[static_cast<size_t>(T[static_cast<size_t>(c)])] <
-              vdist[static_cast<size_t>(T[static_cast<size_t>(best)])])
-            best = c;
+      for (int64_t k = 0; k < g.size[2]; ++k)
+        for (int64_t j = 0; j < g.size[1]; ++j) {
+          auto& row = hits[static_cast<size_t>(j + g.size[1] * k)];
+          std::sort(row.begin(), row.end());
+          for (size_t r = 0; r + 1 < row.size(); r += 2)
+            for (int64_t i = 0; i < g.size[0]; ++i) {
+              const double x = g.origin.x + i * h;
+              if (x > row[r] && x < row[r + 1]) inside[static_cast<size_t>(g.index(i, j, k))] = 1;
+            }
         }
-        const int16_t other = across(vpair[static_cast<size_t>(T[static_cast<size_t>(best)])], k);
-        if (delta < p.band_mm && other > 0 && other != k) {
-          const double x = delta / p.band_mm;
-          const double f = p.smoothstep ? 1.0 - x * x * (3 - 2 * x) : 1.0 - x;
-          wk += (0.5 * (w[static_cast<size_t>(k)] + w[static_cast<size_t>(other)]) - wk) * f;
-        }
-      }
-      out.g.data[static_cast<size_t>(v)] =
-          static_cast<float>(s * wk * std::min<double>(dist[static_cast<size_t>(v)], limit));
-      out.nearest.data[static_cast<size_t>(v)] = k;
     }
-  });
+  }
+
+  /// A band wider than a compartment leaves it no unblended core: refuse it.
+  void check_band() const {
+    {
+      std::array<double, 7> far{};
+      for (size_t t = 0; t < S.triangles.size(); ++t)
+        for (int32_t v : S.triangles[t])
+          far[static_cast<size_t>(S.labels[t])] =
+              std::max(far[static_cast<size_t>(S.labels[t])],
+                       std::isfinite(vdist[static_cast<size_t>(v)]) ? vdist[static_cast<size_t>(v)] : 1e300);
+      for (int l = 1; l <= 6; ++l)
+        if (far[static_cast<size_t>(l)] > 0 && far[static_cast<size_t>(l)] < p.band_mm)
+          throw InvalidParameter("smoothing band " + std::to_string(p.band_mm) + " mm is wider than compartment " +
+                                 std::string(label_name(l)) + " (no point farther than " +
+                                 std::to_string(far[static_cast<size_t>(l)]) + " mm from an interface)");
+    }
+  }
+
+  /// The weights blended across the bands, and g; each voxel's nearest compartment.
+  void field(DistanceVolume& out) const {
+    parallel_for(static_cast<long>(N), 1 << 14, [&](long b0, long b1) {
+      for (long v = b0; v < b1; ++v) {
+        const int32_t t = tri[static_cast<size_t>(v)];
+        const double s = inside[static_cast<size_t>(v)] ? -1.0 : 1.0;
+        if (t < 0) {
+          out.g.data[static_cast<size_t>(v)] = static_cast<float>(s * limit * 2.0);
+          continue;
+        }
+        const int16_t k = static_cast<int16_t>(S.labels[static_cast<size_t>(t)]);
+        double wk = w[static_cast<size_t>(k)];
+        if (p.band_mm > 0) {
+          const int64_t i = v % g.size[0], j = (v / g.size[0]) % g.size[1], kk = v / (g.size[0] * g.size[1]);
+          const auto& T = S.triangles[static_cast<size_t>(t)];
+          double bary[3];
+          closest_on_triangle(pos(i, j, kk), corner_of(t, 0), corner_of(t, 1), corner_of(t, 2), bary);
+          double delta = 0;
+          int best = 0;
+          for (int c = 0; c < 3; ++c) {
+            const double dv = vdist[static_cast<size_t>(T[static_cast<size_t>(c)])];
+            delta += bary[c] * (std::isfinite(dv) ? dv : 1e9);
+            if (vdist[static_cast<size_t>(T[static_cast<size_t>(c)])] <
+                vdist[static_cast<size_t>(T[static_cast<size_t>(best)])])
+              best = c;
+          }
+          const int16_t other = across(vpair[static_cast<size_t>(T[static_cast<size_t>(best)])], k);
+          if (delta < p.band_mm && other > 0 && other != k) {
+            const double x = delta / p.band_mm;
+            const double f = p.smoothstep ? 1.0 - x * x * (3 - 2 * x) : 1.0 - x;
+            wk += (0.5 * (w[static_cast<size_t>(k)] + w[static_cast<size_t>(other)]) - wk) * f;
+          }
+        }
+        out.g.data[static_cast<size_t>(v)] =
+            static_cast<float>(s * wk * std::min<double>(dist[static_cast<size_t>(v)], limit));
+        out.nearest.data[static_cast<size_t>(v)] = k;
+      }
+    });
+  }
+
   // Blood deeper than the band limit has no closest triangle: give it the compartment of the
   // nearest labelled voxel (breadth-first, 6-neighbours, seeds in index order: deterministic),
   // so every blood tetrahedron gets a compartment.
-  {
-    // Only labelled voxels next to unlabelled blood can claim anything: start from those.
-    const auto open_neighbour = [&](int64_t i, int64_t j, int64_t k) {
-      const int64_t nb[6][3] = {{i - 1, j, k}, {i + 1, j, k}, {i, j - 1, k},
-                                {i, j + 1, k}, {i, j, k - 1}, {i, j, k + 1}};
-      for (const auto& q : nb) {
-        if (q[0] < 0 || q[1] < 0 || q[2] < 0 || q[0] >= g.size[0] || q[1] >= g.size[1] || q[2] >= g.size[2]) continue;
-        const auto u = static_cast<size_t>(g.index(q[0], q[1], q[2]));
-        if (inside[u] && out.nearest.data[u] <= 0) return true;
-      }
-      return false;
-    };
-    std::vector<std::vector<int64_t>> front(static_cast<size_t>(g.size[2]));
-    parallel_for(static_cast<long>(g.size[2]), 1, [&](long k0, long k1) {
-      for (int64_t k = k0; k < k1; ++k)
-        for (int64_t j = 0; j < g.size[1]; ++j)
-          for (int64_t i = 0; i < g.size[0]; ++i) {
-            const int64_t v = g.index(i, j, k);
-            if (out.nearest.data[static_cast<size_t>(v)] > 0 && open_neighbour(i, j, k))
-              front[static_cast<size_t>(k)].push_back(v);
-          }
-    });
-    std::vector<int64_t> queue;
-    for (const auto& f : front) queue.insert(queue.end(), f.begin(), f.end());
-    for (size_t head = 0; head < queue.size(); ++head) {
-      const int64_t v = queue[head];
-      const int64_t i = v % g.size[0], j = (v / g.size[0]) % g.size[1], k = v / (g.size[0] * g.size[1]);
-      const int64_t nb[6][3] = {{i - 1, j, k}, {i + 1, j, k}, {i, j - 1, k},
-                                {i, j + 1, k}, {i, j, k - 1}, {i, j, k + 1}};
-      for (const auto& q : nb) {
-        if (q[0] < 0 || q[1] < 0 || q[2] < 0 || q[0] >= g.size[0] || q[1] >= g.size[1] || q[2] >= g.size[2]) continue;
-        const int64_t u = g.index(q[0], q[1], q[2]);
-        if (!inside[static_cast<size_t>(u)] || out.nearest.data[static_cast<size_t>(u)] > 0) continue;
-        out.nearest.data[static_cast<size_t>(u)] = out.nearest.data[static_cast<size_t>(v)];
-        queue.push_back(u);
+  void fill_deep_blood(DistanceVolume& out) const {
+    {
+      // Only labelled voxels next to unlabelled blood can claim anything: start from those.
+      const auto open_neighbour = [&](int64_t i, int64_t j, int64_t k) {
+        const int64_t nb[6][3] = {{i - 1, j, k}, {i + 1, j, k}, {i, j - 1, k},
+                                  {i, j + 1, k}, {i, j, k - 1}, {i, j, k + 1}};
+        for (const auto& q : nb) {
+          if (q[0] < 0 || q[1] < 0 || q[2] < 0 || q[0] >= g.size[0] || q[1] >= g.size[1] || q[2] >= g.size[2]) continue;
+          const auto u = static_cast<size_t>(g.index(q[0], q[1], q[2]));
+          if (inside[u] && out.nearest.data[u] <= 0) return true;
+        }
+        return false;
+      };
+      std::vector<std::vector<int64_t>> front(static_cast<size_t>(g.size[2]));
+      parallel_for(static_cast<long>(g.size[2]), 1, [&](long k0, long k1) {
+        for (int64_t k = k0; k < k1; ++k)
+          for (int64_t j = 0; j < g.size[1]; ++j)
+            for (int64_t i = 0; i < g.size[0]; ++i) {
+              const int64_t v = g.index(i, j, k);
+              if (out.nearest.data[static_cast<size_t>(v)] > 0 && open_neighbour(i, j, k))
+                front[static_cast<size_t>(k)].push_back(v);
+            }
+      });
+      std::vector<int64_t> queue;
+      for (const auto& f : front) queue.insert(queue.end(), f.begin(), f.end());
+      for (size_t head = 0; head < queue.size(); ++head) {
+        const int64_t v = queue[head];
+        const int64_t i = v % g.size[0], j = (v / g.size[0]) % g.size[1], k = v / (g.size[0] * g.size[1]);
+        const int64_t nb[6][3] = {{i - 1, j, k}, {i + 1, j, k}, {i, j - 1, k},
+                                  {i, j + 1, k}, {i, j, k - 1}, {i, j, k + 1}};
+        for (const auto& q : nb) {
+          if (q[0] < 0 || q[1] < 0 || q[2] < 0 || q[0] >= g.size[0] || q[1] >= g.size[1] || q[2] >= g.size[2]) continue;
+          const int64_t u = g.index(q[0], q[1], q[2]);
+          if (!inside[static_cast<size_t>(u)] || out.nearest.data[static_cast<size_t>(u)] > 0) continue;
+          out.nearest.data[static_cast<size_t>(u)] = out.nearest.data[static_cast<size_t>(v)];
+          queue.push_back(u);
+        }
       }
     }
   }
+};
+
+}  // namespace
+
+DistanceVolume generalized_distance(const SurfaceMesh& S, const LabelMap& blood, const OffsetParams& p) {
+  OffsetField x(S, p);
+  parallel_invoke([&] { x.wall_work(); },
+                  [&] {
+                    x.seed();
+                    x.propagate();
+                  });
+  x.refine();
+  x.sign(blood);
+  if (p.band_mm > 0) x.check_band();
+  DistanceVolume out;
+  out.iso = p.iso;
+  out.band_limit = x.limit;
+  out.g = Volume(x.g);
+  out.nearest = LabelMap(x.g);
+  x.field(out);
+  x.fill_deep_blood(out);
   return out;
 }
 

@@ -590,128 +590,88 @@ struct Levels {
   bool shared(int l) const { return l + 1 < regions(); }
 };
 
-template <class Lat>
-TetMesh stuff_on(const Field& F, const StuffParams& P, const Lat& L, const Levels& LV) {
-  const int64_t NV = L.size();
-  const int K = LV.regions();  // 1 or 2
-  // 1. Field at lattice vertices.
-  std::vector<double> val(static_cast<size_t>(NV));
-  parallel_for(static_cast<long>(NV), 4096, [&](long b, long e) {
-    for (long v = b; v < e; ++v) val[static_cast<size_t>(v)] = F.f(L.position(v));
-  });
-  int64_t inside = 0;
-  for (double x : val) {
-    if (std::isnan(x)) throw InvalidInput("the field is NaN at a lattice vertex");
-    inside += x < LV.at.back();
-  }
-  if (inside == 0) throw EmptyResult("empty domain: the field is nowhere negative on the lattice");
-  const auto crosses = [&](double a, double b, double level) {
-    return (a < level && b > level) || (a > level && b < level);
+/// A polygon on the boundary of a clipped lattice tetrahedron, with the "plane" it lies in
+/// (0..3 = lattice face opposite vertex i, 4 + l = the section at level l).
+struct Poly {
+  std::vector<int64_t> v;
+  int plane;
+};
+
+/// A clipped lattice tetrahedron: its boundary polygons and the planes each vertex lies on.
+struct Clipped {
+  std::vector<Poly> polys;
+  PlanesOf planes_of;
+};
+
+/// The triangles of polygon p fanned from its vertex s0.
+std::vector<std::array<int64_t, 3>> fan(const Poly& p, size_t s0) {
+  std::vector<std::array<int64_t, 3>> tris;
+  const size_t n = p.v.size();
+  for (size_t i = 1; i + 1 < n; ++i) tris.push_back({p.v[s0], p.v[(s0 + i) % n], p.v[(s0 + i + 1) % n]});
+  return tris;
+}
+
+/// The position of x in p's vertices, or p.v.size().
+size_t index_of(const Poly& p, int64_t x) {
+  for (size_t i = 0; i < p.v.size(); ++i)
+    if (p.v[i] == x) return i;
+  return p.v.size();
+}
+
+/// The smallest angle of triangle xyz.
+double min_angle(const Vec3& x, const Vec3& y, const Vec3& z) {
+  const auto ang = [](const Vec3& o, const Vec3& u, const Vec3& w) {
+    return std::acos(std::clamp(dot(normalized(u - o), normalized(w - o)), -1.0, 1.0));
   };
+  return std::min({ang(x, y, z), ang(y, z, x), ang(z, x, y)});
+}
 
-  // 2. Cut points on edges with a strict sign change (per level): the edges, chunk by chunk
-  //    (parallel; a lattice may list an edge more than once), sorted and made unique, then one
-  //    root each. Key: (edge << 1) | level.
-  std::vector<std::vector<uint64_t>> chunk_keys(static_cast<size_t>(L.edge_chunks()));
-  parallel_for(static_cast<long>(L.edge_chunks()), 1, [&](long k0, long k1) {
-    for (int64_t k = k0; k < k1; ++k)
-      L.edges_of_chunk(k, [&](int64_t u, int64_t w) {
-        const double fu = val[static_cast<size_t>(u)], fw = val[static_cast<size_t>(w)];
-        for (int l = 0; l < K; ++l)
-          if (crosses(fu, fw, LV.at[static_cast<size_t>(l)]))
-            chunk_keys[static_cast<size_t>(k)].push_back((edge_key(u, w) << 1) | static_cast<uint64_t>(l));
-      });
-  });
-  const auto cut_u = [](uint64_t key) { return static_cast<int64_t>(key >> 33); };
-  const auto cut_w = [](uint64_t key) { return static_cast<int64_t>((key >> 1) & 0xffffffffu); };
-  const auto cut_level = [](uint64_t key) { return static_cast<int>(key & 1); };
-  std::vector<Cut> cuts;
-  {
-    std::vector<uint64_t> keys;
-    for (auto& ck : chunk_keys) {
-      keys.insert(keys.end(), ck.begin(), ck.end());
-      std::vector<uint64_t>().swap(ck);
-    }
-    parallel_sort(keys);
-    keys.erase(std::unique(keys.begin(), keys.end()), keys.end());
-    cuts.resize(keys.size());
-    parallel_for(static_cast<long>(keys.size()), 1 << 10, [&](long b, long e) {
-      for (long i = b; i < e; ++i) {
-        const uint64_t key = keys[static_cast<size_t>(i)];
-        const int64_t u = cut_u(key), w = cut_w(key);
-        const double level = LV.at[static_cast<size_t>(cut_level(key))];
-        cuts[static_cast<size_t>(i)] = {key, find_root(F, level, L.position(u), val[static_cast<size_t>(u)] - level,
-                                                       L.position(w), val[static_cast<size_t>(w)] - level)};
-      }
-    });
+/// Isosurface stuffing on one lattice (the paper's steps, in order): the field at the lattice
+/// vertices, cut points where it changes sign, warping, the stencils, the warps improved where
+/// a tetrahedron came out below the bound, and the compacted mesh.
+template <class Lat>
+class Stuffing {
+ public:
+  Stuffing(const Field& f, const StuffParams& params, const Lat& lattice, const Levels& levels)
+      : F(f), P(params), L(lattice), LV(levels), NV(lattice.size()), K(levels.regions()) {}
+
+  TetMesh run() {
+    sample_field();
+    find_cuts();
+    warp();
+    stencils();
+    improve_warps();
+    return compact();
   }
 
-  // 3. Warping. A vertex is violated by a cut point on one of its edges closer than alpha times
-  //    the edge length; it moves onto its closest violating cut point and takes that cut's level,
-  //    and the cut points on its other edges disappear — so a vertex whose violating cut points
-  //    have all disappeared is no longer violated and stays. Vertices are warped one at a time,
-  //    the most violated first (distance / edge length; ties by vertex, then cut), so the outcome
-  //    is one fixed sequence. (Warping every violated vertex at once also moved vertices onto cut
-  //    points of edges whose far end was warped elsewhere: a 10.56° tetrahedron on the real CT.)
-  //    With two regions, the shared level is warped first: a vertex violated by both levels (an
-  //    interval thinner than the lattice) keeps the shared surface right, as its single-region
-  //    mesh would, and the outer level takes what is left.
-  std::vector<int64_t> snap(static_cast<size_t>(NV), -1);  // index into cuts
-  std::vector<std::pair<int64_t, int64_t>> on_edges;       // (vertex, cut) for every cut on its edges, sorted
-  {
-    struct Candidate {
-      int pass;  // 0: a level shared by two meshed regions, 1: an outer level
-      double ratio;
-      int64_t v;
-      int64_t cut;
-    };
-    std::vector<Candidate> cand;
-    std::vector<std::pair<int64_t, int64_t>> incident;  // (vertex, cut) for both ends of every cut
-    incident.reserve(2 * cuts.size());
-    for (size_t c = 0; c < cuts.size(); ++c) {
-      const int64_t u = cut_u(cuts[c].key), w = cut_w(cuts[c].key);
-      double len = 0;
-      const double alpha = L.edge_is_long(u, w, &len) ? P.alpha_long : P.alpha_short;
-      for (int64_t v : {u, w}) {
-        incident.push_back({v, static_cast<int64_t>(c)});
-        const double d = norm(cuts[c].p - L.position(v));
-        if (d < alpha * len)
-          cand.push_back({LV.shared(cut_level(cuts[c].key)) ? 0 : 1, d / len, v, static_cast<int64_t>(c)});
-      }
-    }
-    std::sort(cand.begin(), cand.end(), [](const Candidate& x, const Candidate& y) {
-      return std::tie(x.pass, x.ratio, x.v, x.cut) < std::tie(y.pass, y.ratio, y.v, y.cut);
-    });
-    std::sort(incident.begin(), incident.end());
-    on_edges = incident;
-    std::vector<char> cut_alive(cuts.size(), 1);
-    for (const Candidate& k : cand) {
-      if (snap[static_cast<size_t>(k.v)] >= 0 || !cut_alive[static_cast<size_t>(k.cut)]) continue;
-      snap[static_cast<size_t>(k.v)] = k.cut;
-      for (auto it = std::lower_bound(incident.begin(), incident.end(), std::pair<int64_t, int64_t>{k.v, -1});
-           it != incident.end() && it->first == k.v; ++it)
-        cut_alive[static_cast<size_t>(it->second)] = 0;
-    }
-  }
-  for (int64_t v = 0; v < NV; ++v)
-    if (snap[static_cast<size_t>(v)] >= 0)
-      val[static_cast<size_t>(v)] =
-          LV.at[static_cast<size_t>(cut_level(cuts[static_cast<size_t>(snap[static_cast<size_t>(v)])].key))];
-  // Cut points survive only on edges whose endpoints still lie strictly on both sides of the level.
-  std::vector<Cut> live;
-  for (const Cut& c : cuts)
-    if (crosses(val[static_cast<size_t>(cut_u(c.key))], val[static_cast<size_t>(cut_w(c.key))],
-                LV.at[static_cast<size_t>(cut_level(c.key))]))
-      live.push_back(c);
-  const auto cut_id = [&](int64_t u, int64_t w, int level) -> int64_t {
+ private:
+  const Field& F;
+  const StuffParams& P;
+  const Lat& L;
+  const Levels& LV;
+  const int64_t NV;
+  const int K;                                        // 1 or 2 regions
+  std::vector<double> val;                            ///< the field at each lattice vertex (a warped vertex: its level)
+  std::vector<Cut> cuts;                              ///< every cut point, by key (edge << 1) | level
+  std::vector<int64_t> snap;                          ///< per vertex: the cut it is warped onto, or -1
+  std::vector<std::pair<int64_t, int64_t>> on_edges;  ///< (vertex, cut) for every cut on its edges, sorted
+  std::vector<Cut> live;                              ///< the cut points that survive warping
+  /// Steiner points (rare, see the stencils) get ids steiner_base + (layer << 20) + index.
+  int64_t steiner_base = 0;
+  std::vector<std::vector<Vec3>> layer_steiner;
+  std::vector<std::vector<std::array<int64_t, 4>>> layer_tets;
+  std::vector<std::vector<int16_t>> layer_regions;
+
+  static bool crosses(double a, double b, double level) { return (a < level && b > level) || (a > level && b < level); }
+  static int64_t cut_u(uint64_t key) { return static_cast<int64_t>(key >> 33); }
+  static int64_t cut_w(uint64_t key) { return static_cast<int64_t>((key >> 1) & 0xffffffffu); }
+  static int cut_level(uint64_t key) { return static_cast<int>(key & 1); }
+  int64_t cut_id(int64_t u, int64_t w, int level) const {
     const uint64_t key = (edge_key(u, w) << 1) | static_cast<uint64_t>(level);
     const auto it = std::lower_bound(live.begin(), live.end(), key, [](const Cut& c, uint64_t k) { return c.key < k; });
     return NV + (it - live.begin());
-  };
-  // Steiner points (rare, see the stencils) get ids steiner_base + (layer << 20) + index.
-  const int64_t steiner_base = NV + static_cast<int64_t>(live.size());
-  std::vector<std::vector<Vec3>> layer_steiner(static_cast<size_t>(L.tet_chunks()));
-  const auto vertex_pos = [&](int64_t id) {
+  }
+  Vec3 vertex_pos(int64_t id) const {
     if (id >= steiner_base) {
       const int64_t x = id - steiner_base;
       return layer_steiner[static_cast<size_t>(x >> 20)][static_cast<size_t>(x & ((1 << 20) - 1))];
@@ -719,370 +679,486 @@ TetMesh stuff_on(const Field& F, const StuffParams& P, const Lat& L, const Level
     if (id >= NV) return live[static_cast<size_t>(id - NV)].p;
     const int64_t s = snap[static_cast<size_t>(id)];
     return s >= 0 ? cuts[static_cast<size_t>(s)].p : L.position(id);
-  };
+  }
 
-  // 4. Stencils.
-  std::vector<std::vector<std::array<int64_t, 4>>> layer_tets(static_cast<size_t>(L.tet_chunks()));
-  std::vector<std::vector<int16_t>> layer_regions(static_cast<size_t>(L.tet_chunks()));
-  parallel_for(static_cast<long>(L.tet_chunks()), 1, [&](long k0, long k1) {
-    for (int64_t k = k0; k < k1; ++k) {
-      auto& out = layer_tets[static_cast<size_t>(k)];
-      auto& out_region = layer_regions[static_cast<size_t>(k)];
-      L.tets_of_chunk(k, [&](int64_t a, int64_t b, int64_t c, int64_t d) {
-        const int64_t T[4] = {a, b, c, d};
-        for (int region = 0; region < K; ++region) {
-          const int lo_level = region - 1, hi_level = region;  // lo_level < 0: unbounded below
-          const double lo =
-              lo_level >= 0 ? LV.at[static_cast<size_t>(lo_level)] : -std::numeric_limits<double>::infinity();
-          const double hi = LV.at[static_cast<size_t>(hi_level)];
-          // Per vertex: -1 inside (strictly), 0 on a bounding level, 1 outside.
-          int sg[4], nin = 0, nout = 0;
-          for (int i = 0; i < 4; ++i) {
-            const double x = val[static_cast<size_t>(T[i])];
-            sg[i] = (x > lo && x < hi) ? -1 : ((x == lo || x == hi) ? 0 : 1);
-            nin += sg[i] < 0;
-            nout += sg[i] > 0;
-          }
-          // No vertex strictly inside: nothing to mesh here (an all-zero tetrahedron lies on the
-          // surface and would be a sliver).
-          if (nin == 0) continue;
-          const auto emit = [&](int64_t p, int64_t q, int64_t r, int64_t s) {
-            const Vec3 A = vertex_pos(p), B = vertex_pos(q), C = vertex_pos(r), D = vertex_pos(s);
-            const double vol = dot(B - A, cross(C - A, D - A));
-            if (vol > 0)
-              out.push_back({p, q, r, s});
-            else if (vol < 0)
-              out.push_back({p, r, q, s});
-            else
-              return;  // vol == 0 only for degenerate input (cannot happen for a valid stencil)
-            out_region.push_back(static_cast<int16_t>(region));
-          };
-          if (nout == 0) {
-            emit(a, b, c, d);
-            continue;
-          }
-          // The clipped polyhedron: boundary polygons, each with the "plane" it lies in
-          // (0..3 = lattice face opposite vertex i, 4 + l = the section at level l).
-          struct Poly {
-            std::vector<int64_t> v;
-            int plane;
-          };
-          std::vector<Poly> polys;
-          PlanesOf planes_of;  // polyhedron vertex -> planes it lies on
-          const int bounding[2] = {lo_level, hi_level};
-          const auto level_of_zero = [&](int i) { return val[static_cast<size_t>(T[i])] == hi ? hi_level : lo_level; };
-          for (int i = 0; i < 4; ++i) {
-            if (sg[i] <= 0) {
-              for (int f = 0; f < 4; ++f)
-                if (f != i) planes_of.add(T[i], f);
-              if (sg[i] == 0) planes_of.add(T[i], 4 + level_of_zero(i));
-            }
-          }
-          std::vector<int64_t> section[2];  // per bounding level (index 0: lo, 1: hi)
-          for (int i = 0; i < 4; ++i)
-            for (int j = i + 1; j < 4; ++j)
-              for (int s = 0; s < 2; ++s) {
-                const int l = bounding[s];
-                if (l < 0 || !crosses(val[static_cast<size_t>(T[i])], val[static_cast<size_t>(T[j])],
-                                      LV.at[static_cast<size_t>(l)]))
-                  continue;
-                const int64_t cp = cut_id(T[i], T[j], l);
-                section[s].push_back(cp);
-                for (int f = 0; f < 4; ++f)
-                  if (f != i && f != j) planes_of.add(cp, f);
-                planes_of.add(cp, 4 + l);
-              }
-          for (int i = 0; i < 4; ++i)
-            if (sg[i] == 0) section[level_of_zero(i) == hi_level ? 1 : 0].push_back(T[i]);
-          // Lattice faces, clipped: each vertex in the region, then the cut points of the edge to
-          // the next vertex in their order along it.
-          for (int f = 0; f < 4; ++f) {
-            const int idx[3] = {(f + 1) % 4, (f + 2) % 4, (f + 3) % 4};
-            Poly p;
-            p.plane = f;
-            for (int s = 0; s < 3; ++s) {
-              const int x = idx[s], y = idx[(s + 1) % 3];
-              if (sg[x] <= 0) p.v.push_back(T[x]);
-              const double vx = val[static_cast<size_t>(T[x])], vy = val[static_cast<size_t>(T[y])];
-              const int order[2] = {vx < vy ? 0 : 1, vx < vy ? 1 : 0};  // lo first when rising
-              for (int o : order) {
-                const int l = bounding[o];
-                if (l >= 0 && crosses(vx, vy, LV.at[static_cast<size_t>(l)])) p.v.push_back(cut_id(T[x], T[y], l));
-              }
-            }
-            if (p.v.size() >= 3) polys.push_back(p);
-          }
-          // The sections, ordered around their centroids.
-          for (int s = 0; s < 2; ++s) {
-            auto& sec = section[s];
-            if (sec.size() < 3) continue;
-            Vec3 cen{};
-            for (int64_t x : sec) cen += vertex_pos(x);
-            cen = cen / static_cast<double>(sec.size());
-            Vec3 in{};
-            int ni = 0;
-            for (int i = 0; i < 4; ++i)
-              if (sg[i] < 0) {
-                in += vertex_pos(T[i]);
-                ++ni;
-              }
-            const Vec3 nrm = normalized(cen - in / ni);
-            const Vec3 e1 = normalized(vertex_pos(sec[0]) - cen), e2 = cross(nrm, e1);
-            std::sort(sec.begin(), sec.end(), [&](int64_t x, int64_t y) {
-              const Vec3 px = vertex_pos(x) - cen, py = vertex_pos(y) - cen;
-              return std::atan2(dot(px, e2), dot(px, e1)) < std::atan2(dot(py, e2), dot(py, e1));
-            });
-            polys.push_back({sec, 4 + bounding[s]});
-          }
-          // Polygons whose triangulation is fixed by a rule that reads only the polygon, so both
-          // sides agree: lattice faces, and sections shared by two meshed regions.
-          const auto is_fixed = [&](const Poly& p) {
-            return p.v.size() >= 4 && (p.plane < 4 || LV.shared(p.plane - 4));
-          };
-          const auto min_angle = [](const Vec3& x, const Vec3& y, const Vec3& z) {
-            const auto ang = [](const Vec3& o, const Vec3& u, const Vec3& w) {
-              return std::acos(std::clamp(dot(normalized(u - o), normalized(w - o)), -1.0, 1.0));
-            };
-            return std::min({ang(x, y, z), ang(y, z, x), ang(z, x, y)});
-          };
-          // A quadrilateral is split by the diagonal whose two triangles have the larger smallest
-          // angle (ties: the diagonal through the smaller vertex id); a larger polygon is fanned
-          // from the vertex whose fan has the largest smallest angle (ties: smaller vertex id).
-          const auto fixed_fan_vertex = [&](const Poly& p) -> int64_t {
-            if (p.v.size() == 4) {
-              const Vec3 q[4] = {vertex_pos(p.v[0]), vertex_pos(p.v[1]), vertex_pos(p.v[2]), vertex_pos(p.v[3])};
-              const double through02 = std::min(min_angle(q[0], q[1], q[2]), min_angle(q[0], q[2], q[3]));
-              const double through13 = std::min(min_angle(q[1], q[2], q[3]), min_angle(q[1], q[3], q[0]));
-              if (std::abs(through02 - through13) > 1e-12) return through02 > through13 ? p.v[0] : p.v[1];
-              return std::min(p.v[0], p.v[2]) < std::min(p.v[1], p.v[3]) ? p.v[0] : p.v[1];
-            }
-            const size_t n = p.v.size();
-            int64_t best = -1;
-            double best_angle = -1;
-            for (size_t s0 = 0; s0 < n; ++s0) {
-              double worst = 10;
-              for (size_t i = 1; i + 1 < n; ++i)
-                worst = std::min(worst, min_angle(vertex_pos(p.v[s0]), vertex_pos(p.v[(s0 + i) % n]),
-                                                  vertex_pos(p.v[(s0 + i + 1) % n])));
-              if (worst > best_angle + 1e-12 || (std::abs(worst - best_angle) <= 1e-12 && p.v[s0] < best)) {
-                if (worst > best_angle + 1e-12) best_angle = worst;
-                best = p.v[s0];
-              }
-            }
-            return best;
-          };
-          // Triangulate polygons; the apex must not lie in the plane of a triangle it is not in.
-          // Fixed polygons follow their rule; a free section (interior to this tetrahedron, or
-          // bounding the meshed part) may take any diagonal: among all valid apexes and free
-          // section fans, the decomposition with the largest smallest dihedral angle is emitted.
-          const auto triangulate = [&](const Poly& p, size_t s0) {
-            std::vector<std::array<int64_t, 3>> tris;
-            const size_t n = p.v.size();
-            for (size_t i = 1; i + 1 < n; ++i) tris.push_back({p.v[s0], p.v[(s0 + i) % n], p.v[(s0 + i + 1) % n]});
-            return tris;
-          };
-          const auto index_of = [](const Poly& p, int64_t x) {
-            for (size_t i = 0; i < p.v.size(); ++i)
-              if (p.v[i] == x) return i;
-            return p.v.size();
-          };
-          std::vector<size_t> fixed_start(polys.size(), 0);
-          for (size_t i = 0; i < polys.size(); ++i)
-            if (is_fixed(polys[i])) fixed_start[i] = index_of(polys[i], fixed_fan_vertex(polys[i]));
-          std::vector<std::array<int64_t, 3>> best_tris;
-          int64_t best_apex = -1;
-          double best_angle = -1;
-          for (const auto& entry : planes_of) {
-            const int64_t apex = entry.id;
-            const int* apl_begin = entry.planes;
-            const int* apl_end = entry.planes + entry.n;
-            // Free section fans to try: through the apex if it lies on the section, else from each vertex.
-            size_t options = 1;
-            for (const auto& p : polys)
-              if (p.plane >= 4 && !is_fixed(p) && index_of(p, apex) == p.v.size()) options = p.v.size();
-            for (size_t opt = 0; opt < options; ++opt) {
-              bool ok = true;
-              std::vector<std::array<int64_t, 3>> tris;
-              for (size_t pi = 0; pi < polys.size() && ok; ++pi) {
-                const Poly& p = polys[pi];
-                size_t s0 = 0;
-                const size_t ia = index_of(p, apex);
-                if (is_fixed(p))
-                  s0 = fixed_start[pi];
-                else if (ia < p.v.size())
-                  s0 = ia;
-                else if (p.plane >= 4)
-                  s0 = opt;
-                for (const auto& t : triangulate(p, s0)) {
-                  if (t[0] == apex || t[1] == apex || t[2] == apex) continue;
-                  if (std::find(apl_begin, apl_end, p.plane) != apl_end) {
-                    ok = false;  // the apex lies in this polygon's plane but off this triangle
-                    break;
-                  }
-                  tris.push_back(t);
-                }
-              }
-              if (!ok) continue;
-              // The smallest dihedral angle, 180° - acos(min n_k . n_l), compared through the
-              // smallest normal dot product (monotone; no acos per candidate).
-              double worst = 2;
-              for (const auto& t : tris)
-                worst = std::min(
-                    worst, min_normal_dot(vertex_pos(apex), vertex_pos(t[0]), vertex_pos(t[1]), vertex_pos(t[2])));
-              if (worst > best_angle) {
-                best_angle = worst;
-                best_tris = tris;
-                best_apex = apex;
-              }
-            }
-          }
-          if (best_apex >= 0) {
-            for (const auto& t : best_tris) emit(best_apex, t[0], t[1], t[2]);
-            continue;
-          }
-          // No vertex sees every face (a prism whose three quadrilateral diagonals turn the same
-          // way): cone from a Steiner point at the polyhedron's vertex centroid.
-          Vec3 cen{};
-          for (const auto& entry : planes_of) cen += vertex_pos(entry.id);
-          cen = cen / static_cast<double>(planes_of.size());
-          auto& st = layer_steiner[static_cast<size_t>(k)];
-          const int64_t sid = steiner_base + (k << 20) + static_cast<int64_t>(st.size());
-          st.push_back(cen);
-          for (size_t pi = 0; pi < polys.size(); ++pi)
-            for (const auto& t : triangulate(polys[pi], fixed_start[pi])) emit(sid, t[0], t[1], t[2]);
+  /// 1. The field at the lattice vertices.
+  void sample_field() {
+    val.resize(static_cast<size_t>(NV));
+    parallel_for(static_cast<long>(NV), 4096, [&](long b, long e) {
+      for (long v = b; v < e; ++v) val[static_cast<size_t>(v)] = F.f(L.position(v));
+    });
+    int64_t inside = 0;
+    for (double x : val) {
+      if (std::isnan(x)) throw InvalidInput("the field is NaN at a lattice vertex");
+      inside += x < LV.at.back();
+    }
+    if (inside == 0) throw EmptyResult("empty domain: the field is nowhere negative on the lattice");
+  }
+
+  // Cut points on edges with a strict sign change (per level): the edges, chunk by chunk
+  // (parallel; a lattice may list an edge more than once), sorted and made unique, then one
+  // root each. Key: (edge << 1) | level.
+  void find_cuts() {
+    std::vector<std::vector<uint64_t>> chunk_keys(static_cast<size_t>(L.edge_chunks()));
+    parallel_for(static_cast<long>(L.edge_chunks()), 1, [&](long k0, long k1) {
+      for (int64_t k = k0; k < k1; ++k)
+        L.edges_of_chunk(k, [&](int64_t u, int64_t w) {
+          const double fu = val[static_cast<size_t>(u)], fw = val[static_cast<size_t>(w)];
+          for (int l = 0; l < K; ++l)
+            if (crosses(fu, fw, LV.at[static_cast<size_t>(l)]))
+              chunk_keys[static_cast<size_t>(k)].push_back((edge_key(u, w) << 1) | static_cast<uint64_t>(l));
+        });
+    });
+    {
+      std::vector<uint64_t> keys;
+      for (auto& ck : chunk_keys) {
+        keys.insert(keys.end(), ck.begin(), ck.end());
+        std::vector<uint64_t>().swap(ck);
+      }
+      parallel_sort(keys);
+      keys.erase(std::unique(keys.begin(), keys.end()), keys.end());
+      cuts.resize(keys.size());
+      parallel_for(static_cast<long>(keys.size()), 1 << 10, [&](long b, long e) {
+        for (long i = b; i < e; ++i) {
+          const uint64_t key = keys[static_cast<size_t>(i)];
+          const int64_t u = cut_u(key), w = cut_w(key);
+          const double level = LV.at[static_cast<size_t>(cut_level(key))];
+          cuts[static_cast<size_t>(i)] = {key, find_root(F, level, L.position(u), val[static_cast<size_t>(u)] - level,
+                                                         L.position(w), val[static_cast<size_t>(w)] - level)};
         }
       });
     }
-  });
+  }
 
-  // 4b. Where a warped lattice tetrahedron still came out below the bound (a rare chain of
-  //     warps: DESIGN.md), move its warped vertices among the other cut points on their edges
-  //     (same level): the vertex stays a zero on the isosurface, so every stencil stays as it
-  //     is, and only the geometry of its tetrahedra changes. A move is kept when it raises the smallest
-  //     dihedral angle of the vertex's tetrahedra and inverts none. Vertices in id order.
-  {
-    // Smallest dihedral angle below 10.7° <=> smallest outward normal dot below -cos(10.7°).
-    const double trigger = -std::cos(10.7 * M_PI / 180.0);
-    const auto worst_dot = [&](const std::array<int64_t, 4>& t) {
-      return min_normal_dot(vertex_pos(t[0]), vertex_pos(t[1]), vertex_pos(t[2]), vertex_pos(t[3]));
-    };
-    const auto warped = [&](int64_t id) { return id < NV && snap[static_cast<size_t>(id)] >= 0; };
-    std::vector<std::vector<int64_t>> chunk_bad(layer_tets.size());
-    parallel_for(static_cast<long>(layer_tets.size()), 1, [&](long k0, long k1) {
-      for (long k = k0; k < k1; ++k)
-        for (const auto& t : layer_tets[static_cast<size_t>(k)])
-          if (std::any_of(t.begin(), t.end(), warped) && worst_dot(t) < trigger)
-            for (int64_t id : t)
-              if (warped(id)) chunk_bad[static_cast<size_t>(k)].push_back(id);
-    });
-    std::vector<int64_t> movable;
-    for (const auto& cb : chunk_bad) movable.insert(movable.end(), cb.begin(), cb.end());
-    std::sort(movable.begin(), movable.end());
-    movable.erase(std::unique(movable.begin(), movable.end()), movable.end());
-    if (!movable.empty()) {
-      // The tetrahedra of each movable vertex (chunk, index), in chunk order.
-      std::vector<std::vector<std::pair<int64_t, std::pair<int64_t, size_t>>>> chunk_inc(layer_tets.size());
-      parallel_for(static_cast<long>(layer_tets.size()), 1, [&](long k0, long k1) {
-        for (long k = k0; k < k1; ++k) {
-          const auto& lt = layer_tets[static_cast<size_t>(k)];
-          for (size_t j = 0; j < lt.size(); ++j)
-            for (int64_t id : lt[j])
-              if (id < NV && std::binary_search(movable.begin(), movable.end(), id))
-                chunk_inc[static_cast<size_t>(k)].push_back({id, {k, j}});
-        }
-      });
-      std::vector<std::pair<int64_t, std::pair<int64_t, size_t>>> inc;
-      for (const auto& ci : chunk_inc) inc.insert(inc.end(), ci.begin(), ci.end());
-      std::stable_sort(inc.begin(), inc.end(), [](const auto& x, const auto& y) { return x.first < y.first; });
-      const auto worst_around = [&](size_t b, size_t e, bool& inverted) {
-        double w = 2;
-        inverted = false;
-        for (size_t i = b; i < e; ++i) {
-          const auto& t = layer_tets[static_cast<size_t>(inc[i].second.first)][inc[i].second.second];
-          const Vec3 A = vertex_pos(t[0]), B = vertex_pos(t[1]), C = vertex_pos(t[2]), D = vertex_pos(t[3]);
-          if (!(dot(B - A, cross(C - A, D - A)) > 0)) inverted = true;
-          w = std::min(w, worst_dot(t));
-        }
-        return w;
+  // Warping. A vertex is violated by a cut point on one of its edges closer than alpha times
+  // the edge length; it moves onto its closest violating cut point and takes that cut's level,
+  // and the cut points on its other edges disappear — so a vertex whose violating cut points
+  // have all disappeared is no longer violated and stays. Vertices are warped one at a time,
+  // the most violated first (distance / edge length; ties by vertex, then cut), so the outcome
+  // is one fixed sequence. (Warping every violated vertex at once also moved vertices onto cut
+  // points of edges whose far end was warped elsewhere: a 10.56° tetrahedron on the real CT.)
+  // With two regions, the shared level is warped first: a vertex violated by both levels (an
+  // interval thinner than the lattice) keeps the shared surface right, as its single-region
+  // mesh would, and the outer level takes what is left.
+  void warp() {
+    snap.assign(static_cast<size_t>(NV), -1);
+    {
+      struct Candidate {
+        int pass;  // 0: a level shared by two meshed regions, 1: an outer level
+        double ratio;
+        int64_t v;
+        int64_t cut;
       };
-      for (size_t b = 0; b < inc.size();) {
-        size_t e = b;
-        while (e < inc.size() && inc[e].first == inc[b].first) ++e;
-        const int64_t v = inc[b].first;
-        const int64_t current = snap[static_cast<size_t>(v)];
-        const int level = cut_level(cuts[static_cast<size_t>(current)].key);
-        bool inv = false;
-        double best = worst_around(b, e, inv);
-        int64_t best_cut = current;
-        for (auto it = std::lower_bound(on_edges.begin(), on_edges.end(), std::pair<int64_t, int64_t>{v, -1});
-             it != on_edges.end() && it->first == v; ++it) {
-          if (it->second == current || cut_level(cuts[static_cast<size_t>(it->second)].key) != level) continue;
-          snap[static_cast<size_t>(v)] = it->second;
-          const double w = worst_around(b, e, inv);
-          if (!inv && w > best) {
-            best = w;
-            best_cut = it->second;
+      std::vector<Candidate> cand;
+      std::vector<std::pair<int64_t, int64_t>> incident;  // (vertex, cut) for both ends of every cut
+      incident.reserve(2 * cuts.size());
+      for (size_t c = 0; c < cuts.size(); ++c) {
+        const int64_t u = cut_u(cuts[c].key), w = cut_w(cuts[c].key);
+        double len = 0;
+        const double alpha = L.edge_is_long(u, w, &len) ? P.alpha_long : P.alpha_short;
+        for (int64_t v : {u, w}) {
+          incident.push_back({v, static_cast<int64_t>(c)});
+          const double d = norm(cuts[c].p - L.position(v));
+          if (d < alpha * len)
+            cand.push_back({LV.shared(cut_level(cuts[c].key)) ? 0 : 1, d / len, v, static_cast<int64_t>(c)});
+        }
+      }
+      std::sort(cand.begin(), cand.end(), [](const Candidate& x, const Candidate& y) {
+        return std::tie(x.pass, x.ratio, x.v, x.cut) < std::tie(y.pass, y.ratio, y.v, y.cut);
+      });
+      std::sort(incident.begin(), incident.end());
+      on_edges = incident;
+      std::vector<char> cut_alive(cuts.size(), 1);
+      for (const Candidate& k : cand) {
+        if (snap[static_cast<size_t>(k.v)] >= 0 || !cut_alive[static_cast<size_t>(k.cut)]) continue;
+        snap[static_cast<size_t>(k.v)] = k.cut;
+        for (auto it = std::lower_bound(incident.begin(), incident.end(), std::pair<int64_t, int64_t>{k.v, -1});
+             it != incident.end() && it->first == k.v; ++it)
+          cut_alive[static_cast<size_t>(it->second)] = 0;
+      }
+    }
+    for (int64_t v = 0; v < NV; ++v)
+      if (snap[static_cast<size_t>(v)] >= 0)
+        val[static_cast<size_t>(v)] =
+            LV.at[static_cast<size_t>(cut_level(cuts[static_cast<size_t>(snap[static_cast<size_t>(v)])].key))];
+    // Cut points survive only on edges whose endpoints still lie strictly on both sides of the level.
+    for (const Cut& c : cuts)
+      if (crosses(val[static_cast<size_t>(cut_u(c.key))], val[static_cast<size_t>(cut_w(c.key))],
+                  LV.at[static_cast<size_t>(cut_level(c.key))]))
+        live.push_back(c);
+    // Steiner points' ids follow the lattice's and the cut points'.
+    steiner_base = NV + static_cast<int64_t>(live.size());
+    layer_steiner.resize(static_cast<size_t>(L.tet_chunks()));
+  }
+
+  /// 4. The stencils of every lattice tetrahedron, chunk by chunk.
+  void stencils() {
+    layer_tets.resize(static_cast<size_t>(L.tet_chunks()));
+    layer_regions.resize(static_cast<size_t>(L.tet_chunks()));
+    parallel_for(static_cast<long>(L.tet_chunks()), 1, [&](long k0, long k1) {
+      for (int64_t k = k0; k < k1; ++k)
+        L.tets_of_chunk(k, [&](int64_t a, int64_t b, int64_t c, int64_t d) {
+          const int64_t T[4] = {a, b, c, d};
+          for (int region = 0; region < K; ++region) stencil(k, T, region);
+        });
+    });
+  }
+
+  /// Lattice tetrahedron T's part in `region` (levels region - 1 .. region), as tetrahedra of chunk k.
+  void stencil(int64_t k, const int64_t (&T)[4], int region) {
+    auto& out = layer_tets[static_cast<size_t>(k)];
+    auto& out_region = layer_regions[static_cast<size_t>(k)];
+    const int lo_level = region - 1, hi_level = region;  // lo_level < 0: unbounded below
+    const double lo = lo_level >= 0 ? LV.at[static_cast<size_t>(lo_level)] : -std::numeric_limits<double>::infinity();
+    const double hi = LV.at[static_cast<size_t>(hi_level)];
+    // Per vertex: -1 inside (strictly), 0 on a bounding level, 1 outside.
+    int sg[4], nin = 0, nout = 0;
+    for (int i = 0; i < 4; ++i) {
+      const double x = val[static_cast<size_t>(T[i])];
+      sg[i] = (x > lo && x < hi) ? -1 : ((x == lo || x == hi) ? 0 : 1);
+      nin += sg[i] < 0;
+      nout += sg[i] > 0;
+    }
+    // No vertex strictly inside: nothing to mesh here (an all-zero tetrahedron lies on the
+    // surface and would be a sliver).
+    if (nin == 0) return;
+    const auto emit = [&](int64_t p, int64_t q, int64_t r, int64_t s) {
+      const Vec3 A = vertex_pos(p), B = vertex_pos(q), C = vertex_pos(r), D = vertex_pos(s);
+      const double vol = dot(B - A, cross(C - A, D - A));
+      if (vol > 0)
+        out.push_back({p, q, r, s});
+      else if (vol < 0)
+        out.push_back({p, r, q, s});
+      else
+        return;  // vol == 0 only for degenerate input (cannot happen for a valid stencil)
+      out_region.push_back(static_cast<int16_t>(region));
+    };
+    if (nout == 0) {
+      emit(T[0], T[1], T[2], T[3]);
+      return;
+    }
+    const Clipped clipped = clip(T, sg, lo_level, hi_level, hi);
+    const std::vector<Poly>& polys = clipped.polys;
+    std::vector<size_t> fixed_start(polys.size(), 0);
+    for (size_t i = 0; i < polys.size(); ++i)
+      if (is_fixed(polys[i])) fixed_start[i] = index_of(polys[i], fixed_fan_vertex(polys[i]));
+    std::vector<std::array<int64_t, 3>> best_tris;
+    const int64_t best_apex = best_cone(clipped, fixed_start, best_tris);
+    if (best_apex >= 0) {
+      for (const auto& t : best_tris) emit(best_apex, t[0], t[1], t[2]);
+      return;
+    }
+    // No vertex sees every face (a prism whose three quadrilateral diagonals turn the same
+    // way): cone from a Steiner point at the polyhedron's vertex centroid.
+    Vec3 cen{};
+    for (const auto& entry : clipped.planes_of) cen += vertex_pos(entry.id);
+    cen = cen / static_cast<double>(clipped.planes_of.size());
+    auto& st = layer_steiner[static_cast<size_t>(k)];
+    const int64_t sid = steiner_base + (k << 20) + static_cast<int64_t>(st.size());
+    st.push_back(cen);
+    for (size_t pi = 0; pi < polys.size(); ++pi)
+      for (const auto& t : fan(polys[pi], fixed_start[pi])) emit(sid, t[0], t[1], t[2]);
+  }
+
+  /// The clipped polyhedron of T between levels lo_level and hi_level: boundary polygons (the
+  /// lattice faces, clipped, and the sections at the levels, ordered around their centroids).
+  Clipped clip(const int64_t (&T)[4], const int (&sg)[4], int lo_level, int hi_level, double hi) const {
+    Clipped out;
+    std::vector<Poly>& polys = out.polys;
+    PlanesOf& planes_of = out.planes_of;
+    const int bounding[2] = {lo_level, hi_level};
+    const auto level_of_zero = [&](int i) { return val[static_cast<size_t>(T[i])] == hi ? hi_level : lo_level; };
+    for (int i = 0; i < 4; ++i) {
+      if (sg[i] <= 0) {
+        for (int f = 0; f < 4; ++f)
+          if (f != i) planes_of.add(T[i], f);
+        if (sg[i] == 0) planes_of.add(T[i], 4 + level_of_zero(i));
+      }
+    }
+    std::vector<int64_t> section[2];  // per bounding level (index 0: lo, 1: hi)
+    for (int i = 0; i < 4; ++i)
+      for (int j = i + 1; j < 4; ++j)
+        for (int s = 0; s < 2; ++s) {
+          const int l = bounding[s];
+          if (l < 0 ||
+              !crosses(val[static_cast<size_t>(T[i])], val[static_cast<size_t>(T[j])], LV.at[static_cast<size_t>(l)]))
+            continue;
+          const int64_t cp = cut_id(T[i], T[j], l);
+          section[s].push_back(cp);
+          for (int f = 0; f < 4; ++f)
+            if (f != i && f != j) planes_of.add(cp, f);
+          planes_of.add(cp, 4 + l);
+        }
+    for (int i = 0; i < 4; ++i)
+      if (sg[i] == 0) section[level_of_zero(i) == hi_level ? 1 : 0].push_back(T[i]);
+    // Lattice faces, clipped: each vertex in the region, then the cut points of the edge to
+    // the next vertex in their order along it.
+    for (int f = 0; f < 4; ++f) {
+      const int idx[3] = {(f + 1) % 4, (f + 2) % 4, (f + 3) % 4};
+      Poly p;
+      p.plane = f;
+      for (int s = 0; s < 3; ++s) {
+        const int x = idx[s], y = idx[(s + 1) % 3];
+        if (sg[x] <= 0) p.v.push_back(T[x]);
+        const double vx = val[static_cast<size_t>(T[x])], vy = val[static_cast<size_t>(T[y])];
+        const int order[2] = {vx < vy ? 0 : 1, vx < vy ? 1 : 0};  // lo first when rising
+        for (int o : order) {
+          const int l = bounding[o];
+          if (l >= 0 && crosses(vx, vy, LV.at[static_cast<size_t>(l)])) p.v.push_back(cut_id(T[x], T[y], l));
+        }
+      }
+      if (p.v.size() >= 3) polys.push_back(p);
+    }
+    // The sections, ordered around their centroids.
+    for (int s = 0; s < 2; ++s) {
+      auto& sec = section[s];
+      if (sec.size() < 3) continue;
+      Vec3 cen{};
+      for (int64_t x : sec) cen += vertex_pos(x);
+      cen = cen / static_cast<double>(sec.size());
+      Vec3 in{};
+      int ni = 0;
+      for (int i = 0; i < 4; ++i)
+        if (sg[i] < 0) {
+          in += vertex_pos(T[i]);
+          ++ni;
+        }
+      const Vec3 nrm = normalized(cen - in / ni);
+      const Vec3 e1 = normalized(vertex_pos(sec[0]) - cen), e2 = cross(nrm, e1);
+      std::sort(sec.begin(), sec.end(), [&](int64_t x, int64_t y) {
+        const Vec3 px = vertex_pos(x) - cen, py = vertex_pos(y) - cen;
+        return std::atan2(dot(px, e2), dot(px, e1)) < std::atan2(dot(py, e2), dot(py, e1));
+      });
+      polys.push_back({sec, 4 + bounding[s]});
+    }
+    return out;
+  }
+
+  /// Polygons whose triangulation is fixed by a rule that reads only the polygon, so both sides
+  /// agree: lattice faces, and sections shared by two meshed regions.
+  bool is_fixed(const Poly& p) const { return p.v.size() >= 4 && (p.plane < 4 || LV.shared(p.plane - 4)); }
+
+  /// A quadrilateral is split by the diagonal whose two triangles have the larger smallest angle
+  /// (ties: the diagonal through the smaller vertex id); a larger polygon is fanned from the
+  /// vertex whose fan has the largest smallest angle (ties: smaller vertex id).
+  int64_t fixed_fan_vertex(const Poly& p) const {
+    if (p.v.size() == 4) {
+      const Vec3 q[4] = {vertex_pos(p.v[0]), vertex_pos(p.v[1]), vertex_pos(p.v[2]), vertex_pos(p.v[3])};
+      const double through02 = std::min(min_angle(q[0], q[1], q[2]), min_angle(q[0], q[2], q[3]));
+      const double through13 = std::min(min_angle(q[1], q[2], q[3]), min_angle(q[1], q[3], q[0]));
+      if (std::abs(through02 - through13) > 1e-12) return through02 > through13 ? p.v[0] : p.v[1];
+      return std::min(p.v[0], p.v[2]) < std::min(p.v[1], p.v[3]) ? p.v[0] : p.v[1];
+    }
+    const size_t n = p.v.size();
+    int64_t best = -1;
+    double best_angle = -1;
+    for (size_t s0 = 0; s0 < n; ++s0) {
+      double worst = 10;
+      for (size_t i = 1; i + 1 < n; ++i)
+        worst = std::min(
+            worst, min_angle(vertex_pos(p.v[s0]), vertex_pos(p.v[(s0 + i) % n]), vertex_pos(p.v[(s0 + i + 1) % n])));
+      if (worst > best_angle + 1e-12 || (std::abs(worst - best_angle) <= 1e-12 && p.v[s0] < best)) {
+        if (worst > best_angle + 1e-12) best_angle = worst;
+        best = p.v[s0];
+      }
+    }
+    return best;
+  }
+
+  /// Triangulate polygons; the apex must not lie in the plane of a triangle it is not in. Fixed
+  /// polygons follow their rule; a free section (interior to this tetrahedron, or bounding the
+  /// meshed part) may take any diagonal: among all valid apexes and free section fans, the
+  /// decomposition with the largest smallest dihedral angle. Returns its apex (-1: none).
+  int64_t best_cone(const Clipped& clipped, const std::vector<size_t>& fixed_start,
+                    std::vector<std::array<int64_t, 3>>& best_tris) const {
+    const std::vector<Poly>& polys = clipped.polys;
+    int64_t best_apex = -1;
+    double best_angle = -1;
+    for (const auto& entry : clipped.planes_of) {
+      const int64_t apex = entry.id;
+      const int* apl_begin = entry.planes;
+      const int* apl_end = entry.planes + entry.n;
+      // Free section fans to try: through the apex if it lies on the section, else from each vertex.
+      size_t options = 1;
+      for (const auto& p : polys)
+        if (p.plane >= 4 && !is_fixed(p) && index_of(p, apex) == p.v.size()) options = p.v.size();
+      for (size_t opt = 0; opt < options; ++opt) {
+        bool ok = true;
+        std::vector<std::array<int64_t, 3>> tris;
+        for (size_t pi = 0; pi < polys.size() && ok; ++pi) {
+          const Poly& p = polys[pi];
+          size_t s0 = 0;
+          const size_t ia = index_of(p, apex);
+          if (is_fixed(p))
+            s0 = fixed_start[pi];
+          else if (ia < p.v.size())
+            s0 = ia;
+          else if (p.plane >= 4)
+            s0 = opt;
+          for (const auto& t : fan(p, s0)) {
+            if (t[0] == apex || t[1] == apex || t[2] == apex) continue;
+            if (std::find(apl_begin, apl_end, p.plane) != apl_end) {
+              ok = false;  // the apex lies in this polygon's plane but off this triangle
+              break;
+            }
+            tris.push_back(t);
           }
         }
-        snap[static_cast<size_t>(v)] = best_cut;
-        b = e;
+        if (!ok) continue;
+        // The smallest dihedral angle, 180° - acos(min n_k . n_l), compared through the
+        // smallest normal dot product (monotone; no acos per candidate).
+        double worst = 2;
+        for (const auto& t : tris)
+          worst =
+              std::min(worst, min_normal_dot(vertex_pos(apex), vertex_pos(t[0]), vertex_pos(t[1]), vertex_pos(t[2])));
+        if (worst > best_angle) {
+          best_angle = worst;
+          best_tris = tris;
+          best_apex = apex;
+        }
+      }
+    }
+    return best_apex;
+  }
+
+  // Where a warped lattice tetrahedron still came out below the bound (a rare chain of
+  // warps: DESIGN.md), move its warped vertices among the other cut points on their edges
+  // (same level): the vertex stays a zero on the isosurface, so every stencil stays as it
+  // is, and only the geometry of its tetrahedra changes. A move is kept when it raises the smallest
+  // dihedral angle of the vertex's tetrahedra and inverts none. Vertices in id order.
+  void improve_warps() {
+    {
+      // Smallest dihedral angle below 10.7° <=> smallest outward normal dot below -cos(10.7°).
+      const double trigger = -std::cos(10.7 * M_PI / 180.0);
+      const auto worst_dot = [&](const std::array<int64_t, 4>& t) {
+        return min_normal_dot(vertex_pos(t[0]), vertex_pos(t[1]), vertex_pos(t[2]), vertex_pos(t[3]));
+      };
+      const auto warped = [&](int64_t id) { return id < NV && snap[static_cast<size_t>(id)] >= 0; };
+      std::vector<std::vector<int64_t>> chunk_bad(layer_tets.size());
+      parallel_for(static_cast<long>(layer_tets.size()), 1, [&](long k0, long k1) {
+        for (long k = k0; k < k1; ++k)
+          for (const auto& t : layer_tets[static_cast<size_t>(k)])
+            if (std::any_of(t.begin(), t.end(), warped) && worst_dot(t) < trigger)
+              for (int64_t id : t)
+                if (warped(id)) chunk_bad[static_cast<size_t>(k)].push_back(id);
+      });
+      std::vector<int64_t> movable;
+      for (const auto& cb : chunk_bad) movable.insert(movable.end(), cb.begin(), cb.end());
+      std::sort(movable.begin(), movable.end());
+      movable.erase(std::unique(movable.begin(), movable.end()), movable.end());
+      if (!movable.empty()) {
+        // The tetrahedra of each movable vertex (chunk, index), in chunk order.
+        std::vector<std::vector<std::pair<int64_t, std::pair<int64_t, size_t>>>> chunk_inc(layer_tets.size());
+        parallel_for(static_cast<long>(layer_tets.size()), 1, [&](long k0, long k1) {
+          for (long k = k0; k < k1; ++k) {
+            const auto& lt = layer_tets[static_cast<size_t>(k)];
+            for (size_t j = 0; j < lt.size(); ++j)
+              for (int64_t id : lt[j])
+                if (id < NV && std::binary_search(movable.begin(), movable.end(), id))
+                  chunk_inc[static_cast<size_t>(k)].push_back({id, {k, j}});
+          }
+        });
+        std::vector<std::pair<int64_t, std::pair<int64_t, size_t>>> inc;
+        for (const auto& ci : chunk_inc) inc.insert(inc.end(), ci.begin(), ci.end());
+        std::stable_sort(inc.begin(), inc.end(), [](const auto& x, const auto& y) { return x.first < y.first; });
+        const auto worst_around = [&](size_t b, size_t e, bool& inverted) {
+          double w = 2;
+          inverted = false;
+          for (size_t i = b; i < e; ++i) {
+            const auto& t = layer_tets[static_cast<size_t>(inc[i].second.first)][inc[i].second.second];
+            const Vec3 A = vertex_pos(t[0]), B = vertex_pos(t[1]), C = vertex_pos(t[2]), D = vertex_pos(t[3]);
+            if (!(dot(B - A, cross(C - A, D - A)) > 0)) inverted = true;
+            w = std::min(w, worst_dot(t));
+          }
+          return w;
+        };
+        for (size_t b = 0; b < inc.size();) {
+          size_t e = b;
+          while (e < inc.size() && inc[e].first == inc[b].first) ++e;
+          const int64_t v = inc[b].first;
+          const int64_t current = snap[static_cast<size_t>(v)];
+          const int level = cut_level(cuts[static_cast<size_t>(current)].key);
+          bool inv = false;
+          double best = worst_around(b, e, inv);
+          int64_t best_cut = current;
+          for (auto it = std::lower_bound(on_edges.begin(), on_edges.end(), std::pair<int64_t, int64_t>{v, -1});
+               it != on_edges.end() && it->first == v; ++it) {
+            if (it->second == current || cut_level(cuts[static_cast<size_t>(it->second)].key) != level) continue;
+            snap[static_cast<size_t>(v)] = it->second;
+            const double w = worst_around(b, e, inv);
+            if (!inv && w > best) {
+              best = w;
+              best_cut = it->second;
+            }
+          }
+          snap[static_cast<size_t>(v)] = best_cut;
+          b = e;
+        }
       }
     }
   }
 
-  // 5. Compact: used vertices only, lattice and cut points in id order, then Steiner points in
-  //    chunk order (parallel marking and mapping; the numbering does not depend on threads).
-  TetMesh m;
-  for (const auto& lr : layer_regions) m.tet_labels.insert(m.tet_labels.end(), lr.begin(), lr.end());
-  std::vector<int64_t> offset(layer_tets.size() + 1, 0);
-  for (size_t k = 0; k < layer_tets.size(); ++k) offset[k + 1] = offset[k] + static_cast<int64_t>(layer_tets[k].size());
-  std::vector<int32_t> remap(static_cast<size_t>(steiner_base), 0);
-  parallel_for(static_cast<long>(layer_tets.size()), 1, [&](long k0, long k1) {
-    for (long k = k0; k < k1; ++k)
-      for (const auto& t : layer_tets[static_cast<size_t>(k)])
-        for (int64_t id : t)
-          if (id < steiner_base)
-            std::atomic_ref<int32_t>(remap[static_cast<size_t>(id)]).store(1, std::memory_order_relaxed);
-  });
-  int64_t used = 0;
-  for (auto& r : remap) r = r ? static_cast<int32_t>(used++) : -1;
-  std::vector<int64_t> steiner_first(layer_steiner.size() + 1, used);
-  for (size_t k = 0; k < layer_steiner.size(); ++k)
-    steiner_first[k + 1] = steiner_first[k] + static_cast<int64_t>(layer_steiner[k].size());
-  if (steiner_first.back() > std::numeric_limits<int32_t>::max())
-    throw ResourceError("too many mesh vertices for 32-bit indices");
-  m.vertices.resize(static_cast<size_t>(steiner_first.back()));
-  parallel_for(static_cast<long>(steiner_base), 1 << 14, [&](long b0, long b1) {
-    for (long id = b0; id < b1; ++id)
-      if (remap[static_cast<size_t>(id)] >= 0)
-        m.vertices[static_cast<size_t>(remap[static_cast<size_t>(id)])] = vertex_pos(id);
-  });
-  for (size_t k = 0; k < layer_steiner.size(); ++k)
-    for (size_t i = 0; i < layer_steiner[k].size(); ++i)
-      m.vertices[static_cast<size_t>(steiner_first[k]) + i] = layer_steiner[k][i];
-  m.tets.resize(static_cast<size_t>(offset.back()));
-  parallel_for(static_cast<long>(layer_tets.size()), 1, [&](long k0, long k1) {
-    for (long k = k0; k < k1; ++k) {
-      const auto& lt = layer_tets[static_cast<size_t>(k)];
-      for (size_t j = 0; j < lt.size(); ++j)
-        for (int i = 0; i < 4; ++i) {
-          const int64_t id = lt[j][static_cast<size_t>(i)];
-          int32_t r;
-          if (id < steiner_base) {
-            r = remap[static_cast<size_t>(id)];
-          } else {
-            const int64_t x = id - steiner_base;
-            r = static_cast<int32_t>(steiner_first[static_cast<size_t>(x >> 20)] + (x & ((1 << 20) - 1)));
+  // Compact: used vertices only, lattice and cut points in id order, then Steiner points in
+  // chunk order (parallel marking and mapping; the numbering does not depend on threads).
+  TetMesh compact() {
+    TetMesh m;
+    for (const auto& lr : layer_regions) m.tet_labels.insert(m.tet_labels.end(), lr.begin(), lr.end());
+    std::vector<int64_t> offset(layer_tets.size() + 1, 0);
+    for (size_t k = 0; k < layer_tets.size(); ++k)
+      offset[k + 1] = offset[k] + static_cast<int64_t>(layer_tets[k].size());
+    std::vector<int32_t> remap(static_cast<size_t>(steiner_base), 0);
+    parallel_for(static_cast<long>(layer_tets.size()), 1, [&](long k0, long k1) {
+      for (long k = k0; k < k1; ++k)
+        for (const auto& t : layer_tets[static_cast<size_t>(k)])
+          for (int64_t id : t)
+            if (id < steiner_base)
+              std::atomic_ref<int32_t>(remap[static_cast<size_t>(id)]).store(1, std::memory_order_relaxed);
+    });
+    int64_t used = 0;
+    for (auto& r : remap) r = r ? static_cast<int32_t>(used++) : -1;
+    std::vector<int64_t> steiner_first(layer_steiner.size() + 1, used);
+    for (size_t k = 0; k < layer_steiner.size(); ++k)
+      steiner_first[k + 1] = steiner_first[k] + static_cast<int64_t>(layer_steiner[k].size());
+    if (steiner_first.back() > std::numeric_limits<int32_t>::max())
+      throw ResourceError("too many mesh vertices for 32-bit indices");
+    m.vertices.resize(static_cast<size_t>(steiner_first.back()));
+    parallel_for(static_cast<long>(steiner_base), 1 << 14, [&](long b0, long b1) {
+      for (long id = b0; id < b1; ++id)
+        if (remap[static_cast<size_t>(id)] >= 0)
+          m.vertices[static_cast<size_t>(remap[static_cast<size_t>(id)])] = vertex_pos(id);
+    });
+    for (size_t k = 0; k < layer_steiner.size(); ++k)
+      for (size_t i = 0; i < layer_steiner[k].size(); ++i)
+        m.vertices[static_cast<size_t>(steiner_first[k]) + i] = layer_steiner[k][i];
+    m.tets.resize(static_cast<size_t>(offset.back()));
+    parallel_for(static_cast<long>(layer_tets.size()), 1, [&](long k0, long k1) {
+      for (long k = k0; k < k1; ++k) {
+        const auto& lt = layer_tets[static_cast<size_t>(k)];
+        for (size_t j = 0; j < lt.size(); ++j)
+          for (int i = 0; i < 4; ++i) {
+            const int64_t id = lt[j][static_cast<size_t>(i)];
+            int32_t r;
+            if (id < steiner_base) {
+              r = remap[static_cast<size_t>(id)];
+            } else {
+              const int64_t x = id - steiner_base;
+              r = static_cast<int32_t>(steiner_first[static_cast<size_t>(x >> 20)] + (x & ((1 << 20) - 1)));
+            }
+            m.tets[static_cast<size_t>(offset[static_cast<size_t>(k)]) + j][static_cast<size_t>(i)] = r;
           }
-          m.tets[static_cast<size_t>(offset[static_cast<size_t>(k)]) + j][static_cast<size_t>(i)] = r;
-        }
-    }
-  });
-  std::vector<std::vector<std::array<int64_t, 4>>>().swap(layer_tets);
-  if (m.tets.empty()) throw EmptyResult("empty domain: isosurface stuffing produced no tetrahedra");
-  resolve_pinches(m);  // also computes m.boundary
-  m.boundary_tags.assign(m.boundary.size(), 0);
-  return m;
+      }
+    });
+    std::vector<std::vector<std::array<int64_t, 4>>>().swap(layer_tets);
+    if (m.tets.empty()) throw EmptyResult("empty domain: isosurface stuffing produced no tetrahedra");
+    resolve_pinches(m);  // also computes m.boundary
+    m.boundary_tags.assign(m.boundary.size(), 0);
+    return m;
+  }
+};
+
+template <class Lat>
+TetMesh stuff_on(const Field& F, const StuffParams& P, const Lat& L, const Levels& LV) {
+  return Stuffing<Lat>(F, P, L, LV).run();
 }
 
 }  // namespace
