@@ -11,7 +11,11 @@ if ! clang-format --dry-run -Werror "${sources[@]}" 2>/tmp/heartmesh-format.log;
   exit 1
 fi
 echo "lint: clang-format: ${#sources[@]} files formatted"
-mapfile -t units < <(find src apps -name '*.cpp' | sort)
+# Debian's ITK headers accept only the compiler they were built with (GCC), so clang-tidy cannot
+# parse the three translation units that include them: the ITK adapters for volumes, DICOM and
+# filters.
+mapfile -t units < <(find src apps -name '*.cpp' | grep -v -e src/io/volume_io.cpp -e src/io/dicom_io.cpp \
+  -e src/preprocess/preprocess.cpp | sort)
 if ! printf '%s\n' "${units[@]}" | xargs -P "$(nproc)" -n 2 clang-tidy -p build --quiet >/tmp/heartmesh-tidy.log 2>&1; then
   grep -E "(warning|error):" /tmp/heartmesh-tidy.log | head -40 || tail -20 /tmp/heartmesh-tidy.log
   echo "lint: clang-tidy: the warnings above are errors"

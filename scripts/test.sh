@@ -1,8 +1,10 @@
 #!/usr/bin/env bash
-# Installs what is needed, builds, and runs the whole test suite (CTest, GoogleTest).
+# Installs what is needed, builds, checks the house style (scripts/lint.sh: clang-format and
+# clang-tidy) and runs the whole test suite (CTest, GoogleTest).
 # Tests that need ../shared/data skip with a visible message when it is absent.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 bash scripts/build.sh
+bash scripts/lint.sh
 cd build
 ctest --output-on-failure --parallel "$(nproc)" --timeout 1500

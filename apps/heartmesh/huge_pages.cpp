@@ -20,9 +20,8 @@ void* allocate(std::size_t n) {
   if (n >= 2 * kHuge) {  // advise before anything touches it (memory reused from the heap is already backed)
     const auto a = (reinterpret_cast<std::uintptr_t>(p) + kHuge - 1) & ~(kHuge - 1);
     const auto e = (reinterpret_cast<std::uintptr_t>(p) + n) & ~(kHuge - 1);
-    if (e > a)
-      madvise(reinterpret_cast<void*>(a), e - a,
-              MADV_HUGEPAGE);  // NOLINT(performance-no-int-to-ptr): page-aligned address
+    // NOLINTNEXTLINE(performance-no-int-to-ptr): a page-aligned address inside the allocation
+    if (e > a) madvise(reinterpret_cast<void*>(a), e - a, MADV_HUGEPAGE);
   }
   return p;
 }

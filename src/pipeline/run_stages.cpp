@@ -39,7 +39,12 @@ json earlier_summary(const std::vector<StageDef>& stages, size_t from, const fs:
     if (!s.contains("timings") || !s["timings"].contains(stages[j].name))
       throw InvalidInput(start + out.string() + " holds no results of stage '" + stages[j].name + "'");
     for (const auto& f : stages[j].kept)
-      if (!fs::exists(out / f)) throw InvalidInput(start + out.string() + " holds no " + f);
+      if (!fs::exists(out / f)) {
+        std::string msg = start + out.string();
+        msg += " holds no ";
+        msg += f;
+        throw InvalidInput(msg);
+      }
   }
   for (size_t j = from; j < stages.size(); ++j) {
     for (const auto& key : stages[j].sections) s.erase(key);
