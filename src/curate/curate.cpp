@@ -1,4 +1,5 @@
 #include "heartmesh/curate.h"
+#include "core/union_find.h"
 
 #include <algorithm>
 #include <atomic>
@@ -28,23 +29,16 @@ ManifoldHierarchy::ManifoldHierarchy(const FlowComplex& fc, std::vector<char> su
 
 Clustering ManifoldHierarchy::cluster(double rho) const {
   const size_t n = fc_.maxima.size();
-  std::vector<int32_t> parent(n);
-  std::iota(parent.begin(), parent.end(), 0);
+  UnionFind uf(n);
   std::vector<double> hmax(n);
   for (size_t m = 0; m < n; ++m) hmax[m] = fc_.maxima[m].h;
-  const auto find = [&](int32_t x) {
-    while (parent[static_cast<size_t>(x)] != x) {
-      parent[static_cast<size_t>(x)] = parent[static_cast<size_t>(parent[static_cast<size_t>(x)])];
-      x = parent[static_cast<size_t>(x)];
-    }
-    return x;
-  };
+  const auto find = [&](int32_t x) { return uf.find(x); };
   // Pairs by decreasing saddle value; each cluster keeps its largest maximum.
   for (const auto& s : saddles_) {
     const int32_t a = find(s.a), b = find(s.b);
     if (a == b || !should_merge(hmax[static_cast<size_t>(a)], hmax[static_cast<size_t>(b)], s.h, rho)) continue;
     const int32_t root = std::min(a, b), child = std::max(a, b);
-    parent[static_cast<size_t>(child)] = root;
+    uf.link(child, root);
     hmax[static_cast<size_t>(root)] = std::max(hmax[static_cast<size_t>(root)], hmax[static_cast<size_t>(child)]);
   }
   Clustering c;

@@ -17,6 +17,7 @@
 #include <queue>
 #include <span>
 
+#include "core/vertex_simplices.h"
 #include "heartmesh/error.h"
 #include "heartmesh/parallel.h"
 #include "heartmesh/stuff.h"
@@ -108,22 +109,9 @@ Buffer<T> filled(int64_t n, T x) {
   return v;
 }
 
-/// The triangles around each vertex, in compressed rows (triangle order within a row).
-struct VertexTriangles {
-  std::vector<int32_t> start, tris;
-  explicit VertexTriangles(const SurfaceMesh& s) : start(s.vertices.size() + 1, 0) {
-    for (const auto& T : s.triangles)
-      for (const int32_t v : T) ++start[static_cast<size_t>(v) + 1];
-    for (size_t v = 0; v < s.vertices.size(); ++v) start[v + 1] += start[v];
-    tris.resize(static_cast<size_t>(start.back()));
-    std::vector<int32_t> fill(start.begin(), start.end() - 1);
-    for (size_t t = 0; t < s.triangles.size(); ++t)
-      for (const int32_t v : s.triangles[t])
-        tris[static_cast<size_t>(fill[static_cast<size_t>(v)]++)] = static_cast<int32_t>(t);
-  }
-  std::span<const int32_t> of(int32_t v) const {
-    return {tris.data() + start[static_cast<size_t>(v)], tris.data() + start[static_cast<size_t>(v) + 1]};
-  }
+/// The triangles around each vertex of a surface.
+struct VertexTriangles : VertexSimplices<3> {
+  explicit VertexTriangles(const SurfaceMesh& s) : VertexSimplices<3>(s.vertices.size(), s.triangles) {}
 };
 
 /// Per vertex of the wall: geodesic distance to the nearest interface between compartments and

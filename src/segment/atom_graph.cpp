@@ -1,5 +1,6 @@
 // The atom graph's walks shared by the segmentation's steps (atom_graph.h).
 #include "segment/atom_graph.h"
+#include "core/union_find.h"
 
 #include <algorithm>
 #include <cmath>
@@ -27,20 +28,16 @@ namespace {
 // watershed() with each group of atoms starting as one cluster, holding the group's index.
 std::vector<int32_t> watershed_groups(const AtomGraph& g, const std::vector<std::vector<int32_t>>& groups) {
   const size_t n = g.atoms.size();
-  std::vector<int32_t> parent(n), label(n, -1);
+  UnionFind uf(n);
+  std::vector<int32_t> label(n, -1);
   std::vector<double> hmax(g.h);
-  std::iota(parent.begin(), parent.end(), 0);
-  const auto find = [&](int32_t x) {
-    while (parent[static_cast<size_t>(x)] != x)
-      x = parent[static_cast<size_t>(x)] = parent[static_cast<size_t>(parent[static_cast<size_t>(x)])];
-    return x;
-  };
+  const auto find = [&](int32_t x) { return uf.find(x); };
   // Each group starts as one cluster (its smallest atom is the root) holding its label.
   for (size_t s = 0; s < groups.size(); ++s) {
     if (groups[s].empty()) continue;
     const int32_t root = *std::min_element(groups[s].begin(), groups[s].end());
     for (int32_t a : groups[s]) {
-      parent[static_cast<size_t>(a)] = root;
+      uf.link(a, root);
       hmax[static_cast<size_t>(root)] = std::max(hmax[static_cast<size_t>(root)], g.h[static_cast<size_t>(a)]);
     }
     label[static_cast<size_t>(root)] = static_cast<int32_t>(s);
@@ -54,7 +51,7 @@ std::vector<int32_t> watershed_groups(const AtomGraph& g, const std::vector<std:
       const int32_t la = label[static_cast<size_t>(ra)], lb = label[static_cast<size_t>(rb)];
       if (la >= 0 && lb >= 0 && la != lb) continue;
       const int32_t root = std::min(ra, rb), child = std::max(ra, rb);
-      parent[static_cast<size_t>(child)] = root;
+      uf.link(child, root);
       label[static_cast<size_t>(root)] = std::max(la, lb);
       hmax[static_cast<size_t>(root)] = std::max(hmax[static_cast<size_t>(root)], hmax[static_cast<size_t>(child)]);
       any = true;
@@ -77,8 +74,7 @@ std::vector<int32_t> watershed(const AtomGraph& g, const std::vector<int32_t>& s
 
 std::vector<double> bottleneck_to(const AtomGraph& g, const std::vector<int32_t>& seeds) {
   const size_t n = g.atoms.size();
-  std::vector<int32_t> parent(n);
-  std::iota(parent.begin(), parent.end(), 0);
+  UnionFind uf(n);
   std::vector<char> seeded(n, 0);
   std::vector<std::vector<int32_t>> members(n);
   for (size_t a = 0; a < n; ++a) members[a] = {static_cast<int32_t>(a)};
@@ -87,11 +83,7 @@ std::vector<double> bottleneck_to(const AtomGraph& g, const std::vector<int32_t>
     seeded[static_cast<size_t>(s)] = 1;
     out[static_cast<size_t>(s)] = std::numeric_limits<double>::infinity();
   }
-  const auto find = [&](int32_t x) {
-    while (parent[static_cast<size_t>(x)] != x)
-      x = parent[static_cast<size_t>(x)] = parent[static_cast<size_t>(parent[static_cast<size_t>(x)])];
-    return x;
-  };
+  const auto find = [&](int32_t x) { return uf.find(x); };
   for (const Passage& e : passages_widest_first(g)) {
     int32_t ra = find(e.a), rb = find(e.b);
     if (ra == rb) continue;
@@ -99,7 +91,7 @@ std::vector<double> bottleneck_to(const AtomGraph& g, const std::vector<int32_t>
     if (sa != sb)
       for (int32_t x : members[static_cast<size_t>(sa ? rb : ra)]) out[static_cast<size_t>(x)] = e.h;
     if (members[static_cast<size_t>(ra)].size() < members[static_cast<size_t>(rb)].size()) std::swap(ra, rb);
-    parent[static_cast<size_t>(rb)] = ra;
+    uf.link(rb, ra);
     members[static_cast<size_t>(ra)].insert(members[static_cast<size_t>(ra)].end(),
                                             members[static_cast<size_t>(rb)].begin(),
                                             members[static_cast<size_t>(rb)].end());

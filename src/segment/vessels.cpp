@@ -6,6 +6,7 @@
 #include <numeric>
 #include <set>
 
+#include "core/union_find.h"
 #include "heartmesh/curate.h"
 #include "segment/atom_graph.h"
 
@@ -92,19 +93,14 @@ void segment_detail::split_atrial_vein(const AtomGraph& g, std::vector<int8_t>& 
   const AtomGraph ag = subgraph(g, in_a, back);
   const size_t m = back.size();
   if (m == 0) return;
-  std::vector<int32_t> parent(m);
-  std::iota(parent.begin(), parent.end(), 0);
+  UnionFind uf(m);
   std::vector<double> hmax(ag.h);
-  const auto find = [&](int32_t x) {
-    while (parent[static_cast<size_t>(x)] != x)
-      x = parent[static_cast<size_t>(x)] = parent[static_cast<size_t>(parent[static_cast<size_t>(x)])];
-    return x;
-  };
+  const auto find = [&](int32_t x) { return uf.find(x); };
   for (const Passage& e : passages_widest_first(ag)) {
     const int32_t ra = find(e.a), rb = find(e.b);
     if (ra == rb || !should_merge(hmax[static_cast<size_t>(ra)], hmax[static_cast<size_t>(rb)], e.h, kVeinRho))
       continue;
-    parent[static_cast<size_t>(std::max(ra, rb))] = std::min(ra, rb);
+    uf.link(std::max(ra, rb), std::min(ra, rb));
     hmax[static_cast<size_t>(std::min(ra, rb))] =
         std::max(hmax[static_cast<size_t>(ra)], hmax[static_cast<size_t>(rb)]);
   }

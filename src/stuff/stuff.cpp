@@ -10,6 +10,8 @@
 // can be the apex (a prism whose three diagonals turn the same way), a Steiner point at the
 // polyhedron's centroid is the apex.
 #include "heartmesh/stuff.h"
+#include "core/union_find.h"
+#include "core/vertex_simplices.h"
 
 #include <tbb/parallel_sort.h>
 
@@ -77,29 +79,21 @@ bool split_pinched_vertices(TetMesh& m, const std::vector<std::array<int32_t, 3>
   std::vector<char> on_boundary(nv, 0);
   for (const auto& f : boundary)
     for (int32_t v : f) on_boundary[static_cast<size_t>(v)] = 1;
-  std::vector<int64_t> start(nv + 1, 0);
-  for (const auto& t : m.tets)
-    for (int32_t v : t) ++start[static_cast<size_t>(v) + 1];
-  for (size_t v = 0; v < nv; ++v) start[v + 1] += start[v];
-  std::vector<int32_t> star(static_cast<size_t>(start[nv]));
-  {
-    std::vector<int64_t> fill(start.begin(), start.end() - 1);
-    for (size_t t = 0; t < nt; ++t)
-      for (int32_t v : m.tets[t]) star[static_cast<size_t>(fill[static_cast<size_t>(v)]++)] = static_cast<int32_t>(t);
-  }
+  const VertexSimplices<4> stars(nv, m.tets);
+  const std::vector<int64_t>& start = stars.start();
+  const std::vector<int32_t>& star = stars.entries();
   // Per star entry: its group (0 = the group of the smallest tetrahedron). Parallel, read-only.
   std::vector<int32_t> group(star.size(), 0);
   std::vector<char> pinched(nv, 0);
   parallel_for(static_cast<long>(nv), 1 << 12, [&](long v0, long v1) {
     std::vector<std::pair<std::array<int32_t, 2>, int32_t>> faces;  // (other two vertices, local tet)
-    std::vector<int32_t> parent;
+    UnionFind uf;
     for (long v = v0; v < v1; ++v) {
       const int64_t b = start[static_cast<size_t>(v)], e = start[static_cast<size_t>(v) + 1];
       if (e - b < 2 || !on_boundary[static_cast<size_t>(v)]) continue;
       faces.clear();
-      parent.resize(static_cast<size_t>(e - b));
+      uf.reset(static_cast<size_t>(e - b));
       for (int64_t s2 = b; s2 < e; ++s2) {
-        parent[static_cast<size_t>(s2 - b)] = static_cast<int32_t>(s2 - b);
         const auto& T = m.tets[static_cast<size_t>(star[static_cast<size_t>(s2)])];
         int32_t others[3], n = 0;
         for (int32_t u : T)
@@ -111,16 +105,9 @@ bool split_pinched_vertices(TetMesh& m, const std::vector<std::array<int32_t, 3>
         }
       }
       std::sort(faces.begin(), faces.end());
-      const auto find = [&](int32_t x) {
-        while (parent[static_cast<size_t>(x)] != x)
-          x = parent[static_cast<size_t>(x)] = parent[static_cast<size_t>(parent[static_cast<size_t>(x)])];
-        return x;
-      };
+      const auto find = [&](int32_t x) { return uf.find(x); };
       for (size_t i = 0; i + 1 < faces.size(); ++i)
-        if (faces[i].first == faces[i + 1].first) {
-          const int32_t a = find(faces[i].second), c = find(faces[i + 1].second);
-          if (a != c) parent[static_cast<size_t>(std::max(a, c))] = std::min(a, c);
-        }
+        if (faces[i].first == faces[i + 1].first) uf.unite(faces[i].second, faces[i + 1].second);
       // Star entries are in ascending tetrahedron order, so root 0 holds the smallest tetrahedron;
       // number the groups by their first entry.
       std::vector<int32_t> id(static_cast<size_t>(e - b), -1);
@@ -386,22 +373,15 @@ std::vector<int32_t> minor_fans_at_pinched_edges(const TetMesh& m,
   std::vector<int32_t> out;
   for (const auto& [e, tets] : around) {
     const size_t n = tets.size();
-    std::vector<int32_t> parent(n);
-    std::iota(parent.begin(), parent.end(), 0);
+    UnionFind uf(n);
     std::vector<std::pair<int32_t, int32_t>> third;  // (vertex off the edge, local tet)
     for (size_t q = 0; q < n; ++q)
       for (int32_t w : m.tets[static_cast<size_t>(tets[q])])
         if (w != e[0] && w != e[1]) third.push_back({w, static_cast<int32_t>(q)});
     std::sort(third.begin(), third.end());
-    const auto find = [&](int32_t x) {
-      while (parent[static_cast<size_t>(x)] != x) x = parent[static_cast<size_t>(x)];
-      return x;
-    };
+    const auto find = [&](int32_t x) { return uf.find(x); };
     for (size_t q = 0; q + 1 < third.size(); ++q)
-      if (third[q].first == third[q + 1].first) {
-        const int32_t a = find(third[q].second), b = find(third[q + 1].second);
-        if (a != b) parent[static_cast<size_t>(std::max(a, b))] = std::min(a, b);
-      }
+      if (third[q].first == third[q + 1].first) uf.unite(third[q].second, third[q + 1].second);
     std::map<int32_t, int32_t> size;
     for (size_t q = 0; q < n; ++q) ++size[find(static_cast<int32_t>(q))];
     if (size.size() < 2) continue;

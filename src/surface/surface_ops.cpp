@@ -5,27 +5,10 @@
 
 #include "heartmesh/surface.h"
 
+#include "core/union_find.h"
+
 namespace heartmesh {
-namespace {
-
-struct UnionFind {
-  std::vector<int32_t> parent;
-  explicit UnionFind(size_t n) : parent(n) { std::iota(parent.begin(), parent.end(), 0); }
-  int32_t find(int32_t x) {
-    while (parent[static_cast<size_t>(x)] != x) {
-      parent[static_cast<size_t>(x)] = parent[static_cast<size_t>(parent[static_cast<size_t>(x)])];
-      x = parent[static_cast<size_t>(x)];
-    }
-    return x;
-  }
-  void unite(int32_t a, int32_t b) {
-    a = find(a);
-    b = find(b);
-    if (a != b) parent[static_cast<size_t>(std::max(a, b))] = std::min(a, b);
-  }
-};
-
-}  // namespace
+namespace {}  // namespace
 
 std::vector<int32_t> triangle_components(const SurfaceMesh& m, int32_t* count) {
   UnionFind uf(m.vertices.size());
