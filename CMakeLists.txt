@@ -69,6 +69,7 @@ add_library(heartmesh STATIC
   src/pipeline/stages/report.cpp
   src/render/raster.cpp
   src/render/report.cpp
+  src/evaluate/evaluate.cpp
 )
 target_include_directories(heartmesh PUBLIC include PRIVATE src)
 target_compile_options(heartmesh PRIVATE -Wall -Wextra)

@@ -1,5 +1,5 @@
 """Reads heartmesh exports with real readers and prints what they found, one key=value per line.
-Usage: read_back.py vtu FILE | msh FILE | vtp FILE   (run with Debian's /usr/bin/python3)"""
+Usage: read_back.py vtu FILE | msh FILE | vtp FILE | nii FILE | ply FILE | json FILE   (run with Debian's /usr/bin/python3)"""
 import sys
 
 kind, path = sys.argv[1], sys.argv[2]
@@ -15,6 +15,13 @@ if kind == "vtu":
     print("label_array=%d" % (1 if lab is not None else 0))
     if lab is not None:
         print("labels=%s" % ",".join(str(int(v)) for v in sorted({lab.GetValue(i) for i in range(lab.GetNumberOfTuples())})))
+elif kind == "json":
+    import json
+    def flat(prefix, x):
+        if isinstance(x, dict):
+            for k, v in x.items():
+                flat(prefix + k + ".", v) if isinstance(v, dict) else print("%s%s=%s" % (prefix, k, v))
+    flat("", json.load(open(path)).get("compartments", {}))
 elif kind == "vtp":
     import vtk
     r = vtk.vtkXMLPolyDataReader()

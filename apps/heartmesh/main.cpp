@@ -5,8 +5,11 @@
 
 #include <unistd.h>
 #include <chrono>
+#include <cmath>
 #include <cstdio>
+#include <limits>
 #include <filesystem>
+#include <fstream>
 #include <functional>
 #include <iostream>
 #include <memory>
@@ -14,6 +17,7 @@
 #include <vector>
 
 #include "heartmesh/error.h"
+#include "heartmesh/evaluate.h"
 #include "heartmesh/labels.h"
 #include "heartmesh/parallel.h"
 #include "heartmesh/phantom.h"
@@ -224,6 +228,63 @@ void cmd_demo(CLI::App& app) {
   });
 }
 
+void cmd_evaluate(CLI::App& app) {
+  auto* sub = app.add_subcommand(
+      "evaluate", "agreement of a model's compartments with reference segmentations (Dice, share inside, absent)");
+  static std::string model, map = "heartmesh", ct_path, json_out;
+  static std::vector<std::string> refs;
+  static double min_hu = std::nan("");
+  sub->add_option("model", model, "output directory of a run (its labels.nii.gz) or a label map")->required();
+  sub->add_option("references", refs, "reference label maps, or COMPARTMENT=MASK for one compartment's mask")
+      ->required();
+  sub->add_option("--map", map, "reference numbering: heartmesh | mmwhs | totalsegmentator | e.g. 500=LV,600=RV");
+  sub->add_option("--ct", ct_path, "the CT, for --min-hu");
+  sub->add_option("--min-hu", min_hu, "count only reference voxels at least this bright in the CT");
+  sub->add_option("--json", json_out, "also write the figures as JSON");
+  on_run(sub, [&] {
+    const fs::path labels_path = fs::is_directory(model) ? fs::path(model) / "labels.nii.gz" : fs::path(model);
+    if (!fs::exists(labels_path)) throw IoError("file not found: " + labels_path.string());
+    const LabelMap ours = read_label_map(labels_path);
+    if (!std::isnan(min_hu) && ct_path.empty()) throw InvalidParameter("--min-hu needs --ct");
+    Volume ct;
+    EvaluateOptions eo;
+    if (!ct_path.empty()) {
+      ct = read_volume(ct_path);
+      eo.ct = &ct;
+      eo.min_hu = std::isnan(min_hu) ? -std::numeric_limits<double>::infinity() : min_hu;
+    }
+    const ReferenceMapping mapping = reference_mapping(map);
+    Evaluation ev;
+    for (const std::string& r : refs) {
+      const auto eq = r.find('=');
+      if (eq != std::string::npos && eq <= 2 && !fs::exists(r)) {
+        const auto named = reference_mapping("0=" + r.substr(0, eq));
+        evaluate_mask(ours, read_label_map(r.substr(eq + 1)), named.begin()->second, eo, ev);
+      } else {
+        evaluate_against(ours, read_label_map(r), mapping, eo, ev);
+      }
+    }
+    for (int l = kLV; l <= kPA; ++l) {
+      const auto& a = ev.compartments[static_cast<size_t>(l)];
+      const std::string name(label_name(l));
+      if (!a.in_reference && a.ours == 0) continue;
+      if (!a.in_reference)
+        std::printf("%s  not in the reference (ours %lld voxels)\n", name.c_str(), static_cast<long long>(a.ours));
+      else
+        std::printf("%s  dice %.3f  inside %.3f  (ours %lld, reference %lld voxels)\n", name.c_str(), a.dice(),
+                    a.inside(), static_cast<long long>(a.ours), static_cast<long long>(a.reference));
+    }
+    std::string mis;
+    for (int16_t l : ev.misnamed()) mis += (mis.empty() ? "" : " ") + std::string(label_name(l));
+    std::printf("misnamed: %s\n", mis.empty() ? "none" : mis.c_str());
+    if (!json_out.empty()) {
+      std::ofstream os(json_out);
+      os << ev.to_json().dump(2) << "\n";
+      if (!os) throw IoError("cannot write " + json_out);
+    }
+  });
+}
+
 }  // namespace
 
 int cli_main(int argc, char** argv) {
@@ -245,6 +306,7 @@ int cli_main(int argc, char** argv) {
   cmd_run(app, "offset", "offset", "CT to the muscle wall: generalized distance volume, outer wall, thickness");
   cmd_run(app, "mesh", "mesh", "CT to labelled tetrahedral meshes of the wall and the blood (.vtu .msh .mesh .elem)");
   cmd_demo(app);
+  cmd_evaluate(app);
   try {
     app.parse(argc, argv);
     set_thread_count(threads);
