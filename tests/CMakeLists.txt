@@ -15,7 +15,6 @@ set(HEARTMESH_TEST_SOURCES
   mesh_io_test.cpp
   segment_test.cpp
   offset_test.cpp
-  e2e_test.cpp
   pipeline_test.cpp
   evaluate_test.cpp
 )
@@ -28,3 +27,17 @@ target_compile_definitions(heartmesh_tests PRIVATE
   HEARTMESH_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
 add_dependencies(heartmesh_tests heartmesh_cli)
 gtest_discover_tests(heartmesh_tests DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 900)
+
+# The end-to-end tests read one CLI run that the fixture EndToEndSetup makes before them.
+add_executable(heartmesh_e2e_tests e2e_test.cpp)
+target_link_libraries(heartmesh_e2e_tests PRIVATE heartmesh GTest::gtest GTest::gtest_main)
+target_compile_definitions(heartmesh_e2e_tests PRIVATE
+  HEARTMESH_CLI="$<TARGET_FILE:heartmesh_cli>"
+  HEARTMESH_SHARED_DATA="${CMAKE_SOURCE_DIR}/../shared/data"
+  HEARTMESH_SOURCE_DIR="${CMAKE_SOURCE_DIR}"
+  HEARTMESH_E2E_DIR="${CMAKE_BINARY_DIR}/e2e-run")
+add_dependencies(heartmesh_e2e_tests heartmesh_cli)
+add_test(NAME EndToEndSetup COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/e2e_setup.sh $<TARGET_FILE:heartmesh_cli>
+         ${CMAKE_BINARY_DIR}/e2e-run)
+set_tests_properties(EndToEndSetup PROPERTIES FIXTURES_SETUP e2e_run TIMEOUT 900)
+gtest_discover_tests(heartmesh_e2e_tests DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 900 FIXTURES_REQUIRED e2e_run)

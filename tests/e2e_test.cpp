@@ -1,10 +1,6 @@
 // End to end: the real CLI on a small phantom; every output checked by a real reader.
 #include <gtest/gtest.h>
 
-#include <fcntl.h>
-#include <sys/file.h>
-#include <unistd.h>
-
 #include <fstream>
 #include <map>
 #include <sstream>
@@ -28,67 +24,29 @@ std::string slurp(const std::filesystem::path& p) {
 
 }  // namespace
 
-/// One run of the CLI shared by every EndToEnd test. CTest starts each test in its own process,
-/// so the run is cached on disk (keyed by the CLI binary's path, size and time) under a file lock:
-/// the first process runs it, the others wait and reuse it. A run that fails leaves no key, so
-/// the next process runs again.
+/// One run of the CLI shared by every EndToEnd test, made by the CTest fixture EndToEndSetup
+/// (tests/e2e_setup.sh) in HEARTMESH_E2E_DIR before any of them starts.
 class EndToEnd : public ::testing::Test {
  protected:
   static void SetUpTestSuite() {
-    namespace fs = std::filesystem;
-    const fs::path cli(HEARTMESH_CLI);
-    const std::string key = fs::canonical(cli).string() + " " + std::to_string(fs::file_size(cli)) + " " +
-                            std::to_string(fs::last_write_time(cli).time_since_epoch().count());
-    dir_ = new fs::path(fs::temp_directory_path() / ("heartmesh-e2e-" + std::to_string(std::hash<std::string>{}(key))));
-    fs::create_directories(*dir_);
-    const int lock = ::open((*dir_ / "lock").c_str(), O_CREAT | O_RDWR, 0644);
-    const auto cached = [&] { return fs::exists(*dir_ / "key") && slurp(*dir_ / "key") == key; };
-    ::flock(lock, LOCK_SH);  // readers share the run; only a process that has to run it waits
-    if (!cached()) {
-      ::flock(lock, LOCK_UN);
-      ::flock(lock, LOCK_EX);
-    }
-    if (!cached()) {
-      std::error_code ec;
-      // Runs cached for earlier builds: remove those no process holds.
-      for (const auto& e : fs::directory_iterator(fs::temp_directory_path(), ec)) {
-        const std::string name = e.path().filename().string();
-        if (name.rfind("heartmesh-e2e-", 0) != 0 || e.path() == *dir_) continue;
-        const int other = ::open((e.path() / "lock").c_str(), O_RDWR);
-        if (other < 0) continue;
-        if (::flock(other, LOCK_EX | LOCK_NB) == 0) fs::remove_all(e.path(), ec);
-        ::close(other);
-      }
-      fs::remove(*dir_ / "key", ec);
-      fs::remove_all(*dir_ / "out", ec);
-      fs::remove_all(*dir_ / "again", ec);
-      PhantomParams p;
-      p.size = phantom_size("small");
-      write_volume(make_phantom(p).ct, *dir_ / "ct.nii.gz");
-      result_ = new CliResult(run_cli("run " + (*dir_ / "ct.nii.gz").string() + " -o " + (*dir_ / "out").string() +
-                                      " --lattice 2 --combined"));
-      std::ofstream(*dir_ / "result") << result_->exit_code << "\n" << result_->output;
-      if (result_->exit_code == 0) std::ofstream(*dir_ / "key") << key;
-    } else {
-      std::istringstream is(slurp(*dir_ / "result"));
-      int code = -1;
-      is >> code;
-      result_ = new CliResult{code, is.str()};
-    }
-    ::flock(lock, LOCK_SH);  // held while this process uses the run, so no cleanup removes it
-    lock_ = lock;
+    dir_ = new std::filesystem::path(HEARTMESH_E2E_DIR);
+    std::istringstream is(slurp(*dir_ / "result"));
+    int code = -1;
+    is >> code;
+    result_ = new CliResult{code, is.str()};
   }
   static void TearDownTestSuite() {
-    ::close(lock_);
     delete result_;
     delete dir_;
+  }
+  void SetUp() override {
+    if (result_->exit_code == -1)
+      GTEST_FAIL() << "no run in " << *dir_ << ": run the tests through ctest (fixture EndToEndSetup)";
   }
   static std::filesystem::path out(const std::string& f) { return *dir_ / ("out/" + f); }
   static std::filesystem::path* dir_;
   static CliResult* result_;
-  static int lock_;
 };
-int EndToEnd::lock_ = -1;
 std::filesystem::path* EndToEnd::dir_ = nullptr;
 CliResult* EndToEnd::result_ = nullptr;
 
