@@ -91,10 +91,18 @@ struct RhoSample {
   double second_ml;   ///< volume of the second largest cluster
 };
 
+/// Curation's part of each maximum (Curation::part).
+enum CurationPart : int8_t {
+  kDiscardedPart = 0,  ///< discarded, or an out-manifold
+  kLeftPart = 1,       ///< kept, left heart (LV, LA, AO)
+  kRightPart = 2,      ///< kept, right heart (RV, RA, PA)
+  kNeitherPart = 3,    ///< kept, in neither of the two largest clusters at rho_split
+};
+
 struct Curation {
   double rho_clean = 0, rho_split = 0;
   std::vector<RhoSample> clean_sweep, split_sweep;
-  /// Per maximum: 0 discarded or out, 1 kept-left, 2 kept-right, 3 kept but in neither part.
+  /// Per maximum: its CurationPart.
   std::vector<int8_t> part;
   Clustering clean;  ///< clusters at rho_clean
   double kept_ml = 0, left_ml = 0, right_ml = 0, discarded_ml = 0;

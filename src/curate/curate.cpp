@@ -156,10 +156,12 @@ Curation curate(const FlowComplex& fc, const CurateParams& params) {
       continue;
     }
     const int32_t c = split.cluster_of[m];
-    cur.part[m] = c == 0 ? (first_is_left ? 1 : 2) : c == 1 ? (first_is_left ? 2 : 1) : 3;
+    cur.part[m] = c == 0   ? (first_is_left ? kLeftPart : kRightPart)
+                  : c == 1 ? (first_is_left ? kRightPart : kLeftPart)
+                           : kNeitherPart;
     cur.kept_ml += fc.maxima[m].volume / 1000.0;
-    if (cur.part[m] == 1) cur.left_ml += fc.maxima[m].volume / 1000.0;
-    if (cur.part[m] == 2) cur.right_ml += fc.maxima[m].volume / 1000.0;
+    if (cur.part[m] == kLeftPart) cur.left_ml += fc.maxima[m].volume / 1000.0;
+    if (cur.part[m] == kRightPart) cur.right_ml += fc.maxima[m].volume / 1000.0;
   }
   return cur;
 }
@@ -284,7 +286,7 @@ SurfaceMesh discarded_surface(const FlowComplex& fc, const std::vector<int8_t>& 
   std::vector<int16_t> value(fc.tets.size(), 0);
   for (size_t t = 0; t < fc.tets.size(); ++t) {
     const int32_t m = fc.manifold[t];
-    if (m >= 0 && fc.maxima[static_cast<size_t>(m)].in && part[static_cast<size_t>(m)] == 0) value[t] = 1;
+    if (m >= 0 && fc.maxima[static_cast<size_t>(m)].in && part[static_cast<size_t>(m)] == kDiscardedPart) value[t] = 1;
   }
   SurfaceMesh s = boundary_faces(fc, value);
   std::fill(s.labels.begin(), s.labels.end(), 0);

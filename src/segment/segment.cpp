@@ -493,14 +493,14 @@ std::vector<int8_t> sides(const FlowComplex& fc, const Curation& cur, const std:
   std::vector<int32_t> left, right;
   for (size_t a = 0; a < all.atoms.size(); ++a) {
     const int8_t p = cur.part[static_cast<size_t>(all.atoms[a])];
-    if (p == 1) left.push_back(static_cast<int32_t>(a));
-    if (p == 2) right.push_back(static_cast<int32_t>(a));
+    if (p == kLeftPart) left.push_back(static_cast<int32_t>(a));
+    if (p == kRightPart) right.push_back(static_cast<int32_t>(a));
   }
   const std::vector<double> to_left = bottleneck_to(all, left), to_right = bottleneck_to(all, right);
   for (size_t a = 0; a < all.atoms.size(); ++a) {
     int8_t& sd = side[static_cast<size_t>(all.atoms[a])];
-    if (sd != 3 || (to_left[a] <= 0 && to_right[a] <= 0)) continue;
-    sd = to_left[a] >= to_right[a] ? 1 : 2;
+    if (sd != kNeitherPart || (to_left[a] <= 0 && to_right[a] <= 0)) continue;
+    sd = to_left[a] >= to_right[a] ? kLeftPart : kRightPart;
   }
   return side;
 }
@@ -520,18 +520,20 @@ void name_automatically(const FlowComplex& fc, const Curation& cur, const std::v
   std::optional<WallProbes> walls;
   if (params.ct) walls = probe_walls(fc, kept, *params.ct, params.isovalue);
   std::optional<AvPlane> left_plane;  // the left heart's atrioventricular plane (step 1b)
-  for (int s = 1; s <= 2 && !params.whole_heart; ++s) {
+  for (const int s : {kLeftPart, kRightPart}) {
+    if (params.whole_heart) break;
+    const bool left = s == kLeftPart;
     std::vector<char> in_side(fc.maxima.size(), 0);
     for (size_t m = 0; m < fc.maxima.size(); ++m) in_side[m] = side[m] == s;
     const AtomGraph g = side_graph(fc, in_side, walls ? &*walls : nullptr);
     if (g.atoms.empty()) continue;
     double conf = 0, by_walls = 0;
-    const auto roles = label_side(g, conf, by_walls, seg.warnings, s == 1 ? "left" : "right", s == 1,
-                                  s == 2 ? left_plane : std::nullopt);
-    if (s == 1) left_plane = av_plane(g, roles);
-    seg.artery_by_walls_ml[s == 1 ? 0 : 1] = by_walls;
-    const int16_t names[3] = {static_cast<int16_t>(s == 1 ? kLV : kRV), static_cast<int16_t>(s == 1 ? kLA : kRA),
-                              static_cast<int16_t>(s == 1 ? kAO : kPA)};
+    const auto roles =
+        label_side(g, conf, by_walls, seg.warnings, left ? "left" : "right", left, left ? std::nullopt : left_plane);
+    if (left) left_plane = av_plane(g, roles);
+    seg.artery_by_walls_ml[left ? 0 : 1] = by_walls;
+    const int16_t names[3] = {static_cast<int16_t>(left ? kLV : kRV), static_cast<int16_t>(left ? kLA : kRA),
+                              static_cast<int16_t>(left ? kAO : kPA)};
     for (size_t a = 0; a < g.atoms.size(); ++a)
       seg.label_of_maximum[static_cast<size_t>(g.atoms[a])] = roles[a] == kCutRole ? int16_t(0) : names[roles[a]];
     for (int16_t l : names) seg.compartments[static_cast<size_t>(l)].confidence = conf;
@@ -559,7 +561,7 @@ std::vector<int16_t> cut_vein_ends(const FlowComplex& fc, const Curation& cur, c
     std::vector<char> own = cut_tet;
     for (size_t t = 0; t < fc.tets.size(); ++t)
       if (own[t] && cur.part[static_cast<size_t>(fc.manifold[t])] != side &&
-          cur.part[static_cast<size_t>(fc.manifold[t])] != 3)
+          cur.part[static_cast<size_t>(fc.manifold[t])] != kNeitherPart)
         own[t] = 0;
     return own;
   };
