@@ -426,23 +426,6 @@ struct OffsetField {
   // only decide which triangles are tried.
   void propagate() {
     const int64_t step[6] = {-1, 1, -g.size[0], g.size[0], -plane, plane};
-    const auto has_neighbour = [&](int64_t v, int n) {
-      switch (n) {
-        case 0:
-          return v % g.size[0] > 0;
-        case 1:
-          return v % g.size[0] + 1 < g.size[0];
-        case 2:
-          return (v / g.size[0]) % g.size[1] > 0;
-        case 3:
-          return (v / g.size[0]) % g.size[1] + 1 < g.size[1];
-        case 4:
-          return v >= plane;
-        default:
-          return v + plane < N;
-      }
-    };
-    const auto voxel_pos = [&](int64_t v) { return pos(v % g.size[0], (v / g.size[0]) % g.size[1], v / plane); };
     {
       std::vector<std::vector<int64_t>> changed(static_cast<size_t>(nblock));  // per block, in index order
       std::vector<uint8_t> fresh(static_cast<size_t>(N), 0);                   // changed in the last round
