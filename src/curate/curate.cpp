@@ -129,8 +129,8 @@ Curation curate(const FlowComplex& fc, const CurateParams& params) {
   // largest cluster is largest (the larger rho among equals): the step before left and right
   // merge, when each half has gathered its pieces. It must hold at least 20 % of the kept heart.
   // Not "the largest rho with a second part of 20 %": after left and right merge, the LV alone
-  // can stay a part of about 20 % (real CT: 150.0 mL of 751.6 at rho 5.25), and resampling or
-  // noise tips it over the bound, which splits the LV from the rest of the heart.
+  // can stay a part of about 20 %, and resampling or noise tips it over the bound, which splits
+  // the LV from the rest of the heart (docs/flow-and-curation.md).
   if (params.rho_split) {
     cur.rho_split = *params.rho_split;
   } else {

@@ -74,8 +74,8 @@ void split_atrial_vein(const AtomGraph& g, std::vector<int8_t>& role);
 /// (local ids, root first) to `trunk` when given.
 void split_artery_branches(const AtomGraph& g, std::vector<int8_t>& role, std::vector<int32_t>* trunk = nullptr);
 /// Where a great artery leaves its ventricle (docs/DESIGN.md, "Segmentation", step 3b): a
-/// ventricle's outflow tract and the artery's root can be one tube of one width (real CT: the
-/// right ventricle's outflow tract and the pulmonary trunk), so no passage marks the valve; their
+/// ventricle's outflow tract and the artery's root can be one tube of one width (the right
+/// ventricle's outflow tract and the pulmonary trunk often are), so no passage marks the valve; their
 /// walls do. A ventricle is muscle a few mm thick, an artery's wall is thin with fat around it.
 /// The atoms with role kVentricleRole that connect to the kVesselRole atoms through atoms whose
 /// outer wall has more fat or lung beyond it (share of probed area) than halfway between the

@@ -29,10 +29,10 @@ std::vector<int32_t> vein_stubs(const FlowComplex& fc, const std::vector<int16_t
 namespace heartmesh::segment_detail {
 
 /// How much wider than the vein its lumen must become for the vein to have opened into a
-/// chamber (section area ratio): more than a tube's own variation (the real CT's superior vena
-/// cava's section lies within 9 % of its median over a radius), far less than any chamber's section. It only decides
-/// that there is an opening; where the cut falls is decided by the vein's own range (vein_tubes). Any value from 1.25
-/// to 3 gives the same labels on the real CT.
+/// chamber (section area ratio): more than a tube's own variation (a vein's section varies by
+/// about a tenth over a radius), far less than any chamber's section. It only decides that there
+/// is an opening; where the cut falls is decided by the vein's own range (vein_tubes), so the
+/// labels do not depend on its value between 1.25 and 3 (docs/segmentation.md, step 6b).
 constexpr double kOstiumAreaRatio = 1.5;
 
 /// How far beyond its junction with the atrium's manifolds a vein is followed (vein radii).

@@ -14,15 +14,14 @@ namespace heartmesh {
 using namespace segment_detail;
 
 /// A vein inside the vessel region. Veins open into the atrium, the great artery leaves the
-/// ventricle; when the vessel region opens into both (real CT: the superior vena cava enters the
-/// right atrium and touches the right pulmonary artery more widely than it opens into the atrium,
-/// so it joins the PA), it is split by seeded clustering between its atom with the widest passage
+/// ventricle; when the vessel region opens into both (a vena cava that enters the atrium and
+/// touches the pulmonary artery more widely than it opens into the atrium joins the artery's
+/// region), it is split by seeded clustering between its atom with the widest passage
 /// into the atrium and its atom with the widest passage into the ventricle. The atrium's part is
 /// a vein (role kCutRole: no compartment) when it opens into the atrium through a real ostium (at
 /// least half its own widest lumen) and more widely than into the ventricle.
 /// What is cut may be only the vein's mouth: a pass of the distance function can lie between the
-/// ostium and the vein's body, and the body then joins the artery it touches (real CT at 1.0 mm:
-/// the cut part is h 8.7, the superior vena cava beyond it h 11.3). So the split repeats with the
+/// ostium and the vein's body, and the body then joins the artery it touches. So the split repeats with the
 /// cut vein in the atrium's place, seeded from the vessel atom with the widest passage into what
 /// was just cut, as long as that atom is at least as wide as it: a vein's body is no narrower than
 /// its mouth, while an artery brushing past a vein's side is narrower than the vein (1.5 mm: the
@@ -114,8 +113,8 @@ void segment_detail::split_atrial_vein(const AtomGraph& g, std::vector<int8_t>& 
 
 /// Branches of the aorta. The aorta is one tube from its root to the far end of the descending
 /// aorta; what leaves it (arch vessels, coronary arteries) is not the aorta. Width cannot tell a
-/// branch from the trunk (real CT: a dissection compresses the true lumen to the arch vessels' h
-/// of 6.3-6.6 mm), but reach can: a branch runs away from the trunk, a bulge of the wall or a
+/// branch from the trunk (a dissection can compress the true lumen to the arch vessels' width),
+/// but reach can: a branch runs away from the trunk, a bulge of the wall or a
 /// second lumen beside it does not. Path lengths run through the atoms' centroids and the
 /// saddles between them.
 void segment_detail::split_artery_branches(const AtomGraph& g, std::vector<int8_t>& role,
@@ -205,10 +204,8 @@ void segment_detail::split_artery_branches(const AtomGraph& g, std::vector<int8_
       for (const auto& [y, w2] : g.adj[x]) touches_trunk = touches_trunk || on_trunk[static_cast<size_t>(y)];
     }
     // A part that does not touch the trunk lies in another connected part of the vessel's region:
-    // joined to the aorta only through other compartments' atoms, it is no part of the tube
-    // (real CT: 18 small lumens, h <= 4.7 mm, 3.9 mL, labelled AO until session 10: the right
-    // coronary artery in its groove in front of the RA, the left one at the root, small vessels
-    // beside the arch).
+    // joined to the aorta only through other compartments' atoms, it is no part of the tube (a
+    // coronary artery in its groove in front of the RA, small vessels beside the arch).
     if (!touches_trunk || longest > kBranchLength * widest)
       for (int32_t x : members) role[static_cast<size_t>(x)] = kCutRole;
   }

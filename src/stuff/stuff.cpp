@@ -715,8 +715,8 @@ class Stuffing {
   // and the cut points on its other edges disappear — so a vertex whose violating cut points
   // have all disappeared is no longer violated and stays. Vertices are warped one at a time,
   // the most violated first (distance / edge length; ties by vertex, then cut), so the outcome
-  // is one fixed sequence. (Warping every violated vertex at once also moved vertices onto cut
-  // points of edges whose far end was warped elsewhere: a 10.56° tetrahedron on the real CT.)
+  // is one fixed sequence. (Warping every violated vertex at once can move a vertex onto the cut
+  // point of an edge whose far end is warped elsewhere, which breaks the angle bound.)
   // With two regions, the shared level is warped first: a vertex violated by both levels (an
   // interval thinner than the lattice) keeps the shared surface right, as its single-region
   // mesh would, and the outer level takes what is left.
