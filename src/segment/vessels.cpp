@@ -24,8 +24,8 @@ using namespace segment_detail;
 /// ostium and the vein's body, and the body then joins the artery it touches. So the split repeats with the
 /// cut vein in the atrium's place, seeded from the vessel atom with the widest passage into what
 /// was just cut, as long as that atom is at least as wide as it: a vein's body is no narrower than
-/// its mouth, while an artery brushing past a vein's side is narrower than the vein (1.5 mm: the
-/// right pulmonary artery, h 8.7, against the vena cava's 11.2).
+/// its mouth, while an artery brushing past a vein's side is narrower than the vein (the right
+/// pulmonary artery beside the superior vena cava).
 void segment_detail::split_vein(const AtomGraph& g, std::vector<int8_t>& role) {
   const size_t n = g.atoms.size();
   int32_t to_v = -1;
