@@ -42,8 +42,11 @@ std::vector<int32_t> watershed_groups(const AtomGraph& g, const std::vector<std:
     }
     label[static_cast<size_t>(root)] = static_cast<int32_t>(s);
   }
+  // rho rises geometrically from 1 (no merge) in steps of 2 %, finer than any two passages the
+  // seeds' regions compete for, up to 50, past the seed's 20 for re-merging and curation's 40.
+  constexpr double kRhoStep = 1.02, kRhoEnd = 50.0;
   const std::vector<Passage> edges = passages_widest_first(g);
-  for (double rho = 1.0; rho < 50.0; rho *= 1.02) {
+  for (double rho = 1.0; rho < kRhoEnd; rho *= kRhoStep) {
     bool any = false;
     for (const Passage& e : edges) {
       const int32_t ra = find(e.a), rb = find(e.b);

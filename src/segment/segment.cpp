@@ -93,13 +93,16 @@ std::optional<std::array<int32_t, 3>> side_seeds(const AtomGraph& g, const std::
   // set is accepted when every seeded region holds at least 8 % of the side (a chamber or a great
   // vessel, not a branch or an appendage: chambers and great vessels hold 10-45 % of a side).
   constexpr double kMinRegion = 0.08;
+  // A seed is a lumen core: at least half as wide as the side's widest atom (narrower atoms are
+  // vessels' branches or recesses, whatever their prominence).
+  constexpr double kCoreWidth = 0.5;
   double side_volume = 0;
   for (double v : g.volume) side_volume += v;
   const auto ranked = [&](const std::vector<int32_t>& so_far, const std::function<bool(int32_t)>& allowed = nullptr) {
     const std::vector<double> b = bottleneck_to(g, so_far);
     std::vector<std::pair<double, int32_t>> r;
     for (size_t a = 0; a < n; ++a)
-      if (g.h[a] >= 0.5 * g.h[static_cast<size_t>(widest)] && b[a] > 0 && std::isfinite(b[a]) &&
+      if (g.h[a] >= kCoreWidth * g.h[static_cast<size_t>(widest)] && b[a] > 0 && std::isfinite(b[a]) &&
           (!allowed || allowed(static_cast<int32_t>(a))))
         r.push_back({-g.h[a] / b[a], static_cast<int32_t>(a)});
     std::sort(r.begin(), r.end());
@@ -122,7 +125,7 @@ std::optional<std::array<int32_t, 3>> side_seeds(const AtomGraph& g, const std::
   if (plane) {
     const auto beyond = [&](int32_t a) { return plane->beyond(c(a)); };
     for (size_t a = 0; a < n; ++a) {
-      if (g.h[a] < 0.5 * g.h[static_cast<size_t>(widest)]) continue;
+      if (g.h[a] < kCoreWidth * g.h[static_cast<size_t>(widest)]) continue;
       int32_t& best = beyond(static_cast<int32_t>(a)) > 0 ? seed_v : seed_a;
       if (best < 0 || g.h[a] > g.h[static_cast<size_t>(best)]) best = static_cast<int32_t>(a);
     }
@@ -336,6 +339,11 @@ std::vector<int16_t> label_whole(const AtomGraph& g, double& confidence, std::ve
     for (int i = 0; i < 6; ++i)
       elong[static_cast<size_t>(i)] = std::log(elongation(g, members[static_cast<size_t>(i)]));
   }
+  // The score's weights, set by hand for this experimental mode (off by default, not validated
+  // beyond the phantom): a chamber pair's contact share c scores log(1 + kContactGain c), no
+  // contact kNoContact; contact outside the two chains costs kStrayContact per unit share; each
+  // axis relation scores up to 1 for centroids kAxisScaleMm apart.
+  constexpr double kContactGain = 20, kNoContact = -4, kStrayContact = 6, kAxisScaleMm = 20;
   // perm[label index] = region; label order LV RV LA RA AO PA.
   std::array<int, 6> perm{0, 1, 2, 3, 4, 5}, best_perm = perm;
   double best = -1e300, second = -1e300;
@@ -351,15 +359,18 @@ std::vector<int16_t> label_whole(const AtomGraph& g, double& confidence, std::ve
     double chain = 0;
     for (auto [x, y] : {std::pair{LV, LA}, std::pair{LV, AO}, std::pair{RV, RA}, std::pair{RV, PA}}) {
       const double c = C(x, y);
-      sc += c > 0 ? std::log(1 + 20 * c) : -4.0;
+      sc += c > 0 ? std::log(1 + kContactGain * c) : kNoContact;
       chain += c;
     }
-    sc -= 6.0 * (1.0 - chain);  // contact outside the two chains
+    sc -= kStrayContact * (1.0 - chain);  // contact outside the two chains
     const auto clamp1 = [](double v) { return std::clamp(v, -1.0, 1.0); };
-    sc += clamp1((P(LV).x - P(RV).x) / 20) + clamp1((P(LV).y - P(RV).y) / 20);  // LV left, posterior of RV
-    sc += clamp1((P(LA).y - P(RA).y) / 20) + clamp1((P(LA).x - P(RA).x) / 20);  // LA posterior, left of RA
-    sc += clamp1((P(LA).z - P(LV).z) / 20) + clamp1((P(RA).z - P(RV).z) / 20);  // atria above ventricles
-    sc += clamp1((P(AO).y - P(PA).y) / 20);                                     // pulmonary trunk anterior
+    sc += clamp1((P(LV).x - P(RV).x) / kAxisScaleMm) +
+          clamp1((P(LV).y - P(RV).y) / kAxisScaleMm);  // LV left, posterior of RV
+    sc += clamp1((P(LA).y - P(RA).y) / kAxisScaleMm) +
+          clamp1((P(LA).x - P(RA).x) / kAxisScaleMm);  // LA posterior, left of RA
+    sc += clamp1((P(LA).z - P(LV).z) / kAxisScaleMm) +
+          clamp1((P(RA).z - P(RV).z) / kAxisScaleMm);  // atria above ventricles
+    sc += clamp1((P(AO).y - P(PA).y) / kAxisScaleMm);  // pulmonary trunk anterior
     const auto E = [&](int l) { return elong[static_cast<size_t>(perm[static_cast<size_t>(l)])]; };
     sc += (E(AO) + E(PA)) - 0.5 * (E(LA) + E(RA) + E(LV) + E(RV));  // great vessels are the tubes
     if (sc > best) {
