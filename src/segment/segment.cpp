@@ -267,22 +267,11 @@ double elongation(const AtomGraph& g, const std::vector<int32_t>& atoms) {
   return std::sqrt(std::max(ev[0], 1e-9) / std::max(ev[1], 1e-9));
 }
 
-/// Whole-heart labelling: six seeds by prominence over all kept atoms (each seeded region at
-/// least 4 % of the heart), seeded clustering, then the assignment of the six names to the six
-/// regions that best fits the heart's blood connections and orientation (exhaustive over 720):
-/// the chains LA-LV-AO and RA-RV-PA carry the contacts; other pairs should not touch; the left
-/// chain lies left and posterior of the right one; atria lie above their ventricle, and the
-/// aorta behind the pulmonary trunk. Returns a label per atom and writes a confidence.
-std::vector<int16_t> label_whole(const AtomGraph& g, double& confidence, std::vector<std::string>& warnings) {
+/// The whole-heart mode's seeds: from the widest atom, the most prominent lumen (at least 0.35 as
+/// wide) whose region keeps every region at 4 % of the heart, up to six. Fills `region`.
+std::vector<int32_t> whole_heart_seeds(const AtomGraph& g, int32_t widest, double total, std::vector<int32_t>& region) {
   const size_t n = g.atoms.size();
-  std::vector<int16_t> out(n, 0);
-  double total = 0;
-  for (double v : g.volume) total += v;
-  int32_t widest = 0;
-  for (size_t a = 1; a < n; ++a)
-    if (g.h[a] > g.h[static_cast<size_t>(widest)]) widest = static_cast<int32_t>(a);
   std::vector<int32_t> seeds{widest};
-  std::vector<int32_t> region;
   while (seeds.size() < 6) {
     const std::vector<double> b = bottleneck_to(g, seeds);
     std::vector<std::pair<double, int32_t>> r;
@@ -306,6 +295,31 @@ std::vector<int16_t> label_whole(const AtomGraph& g, double& confidence, std::ve
     }
     if (!added) break;
   }
+  return seeds;
+}
+
+// The whole-heart score's weights, set by hand for this experimental mode (off by default, not
+// validated beyond the phantom): a chamber pair's contact share c scores log(1 + kContactGain c),
+// no contact kNoContact; contact outside the two chains costs kStrayContact per unit share; each
+// axis relation scores up to 1 for centroids kAxisScaleMm apart.
+constexpr double kContactGain = 20, kNoContact = -4, kStrayContact = 6, kAxisScaleMm = 20;
+
+/// Whole-heart labelling: six seeds by prominence over all kept atoms (each seeded region at
+/// least 4 % of the heart), seeded clustering, then the assignment of the six names to the six
+/// regions that best fits the heart's blood connections and orientation (exhaustive over 720):
+/// the chains LA-LV-AO and RA-RV-PA carry the contacts; other pairs should not touch; the left
+/// chain lies left and posterior of the right one; atria lie above their ventricle, and the
+/// aorta behind the pulmonary trunk. Returns a label per atom and writes a confidence.
+std::vector<int16_t> label_whole(const AtomGraph& g, double& confidence, std::vector<std::string>& warnings) {
+  const size_t n = g.atoms.size();
+  std::vector<int16_t> out(n, 0);
+  double total = 0;
+  for (double v : g.volume) total += v;
+  int32_t widest = 0;
+  for (size_t a = 1; a < n; ++a)
+    if (g.h[a] > g.h[static_cast<size_t>(widest)]) widest = static_cast<int32_t>(a);
+  std::vector<int32_t> region;
+  const std::vector<int32_t> seeds = whole_heart_seeds(g, widest, total, region);
   if (seeds.size() < 6) {
     warnings.push_back("the heart does not show six separated lumens");
     confidence = 0;
@@ -339,11 +353,6 @@ std::vector<int16_t> label_whole(const AtomGraph& g, double& confidence, std::ve
     for (int i = 0; i < 6; ++i)
       elong[static_cast<size_t>(i)] = std::log(elongation(g, members[static_cast<size_t>(i)]));
   }
-  // The score's weights, set by hand for this experimental mode (off by default, not validated
-  // beyond the phantom): a chamber pair's contact share c scores log(1 + kContactGain c), no
-  // contact kNoContact; contact outside the two chains costs kStrayContact per unit share; each
-  // axis relation scores up to 1 for centroids kAxisScaleMm apart.
-  constexpr double kContactGain = 20, kNoContact = -4, kStrayContact = 6, kAxisScaleMm = 20;
   // perm[label index] = region; label order LV RV LA RA AO PA.
   std::array<int, 6> perm{0, 1, 2, 3, 4, 5}, best_perm = perm;
   double best = -1e300, second = -1e300;
