@@ -80,21 +80,31 @@ PipelineResult run_stages(const std::vector<StageDef>& stages, const Volume& inp
   if (from > 0) summary = earlier_summary(stages, from, out);
   Model model;
   model.input = &input;
-  StageContext ctx{input, res.recipe, summary, out};
+  StageContext ctx{input, res.recipe, summary, out, {}};
   for (size_t j = 0; j < from; ++j)
     if (stages[j].load) stages[j].load(model, ctx);
   const Stopwatch total;
+  // The previous stage's deferred writes, run beside the next stage.
+  const auto run_beside = [&](const std::vector<std::function<void()>>& writes, const std::function<void()>& work) {
+    parallel_invoke(work, [&] {
+      for (const auto& f : writes) f();
+    });
+  };
   for (size_t j = from; j <= until; ++j) {
     const StageDef& s = stages[j];
     if (opt.log) opt.log(s.name, 0.0, 0.0);
     const Stopwatch w;
-    s.run(model, ctx);
+    const std::vector<std::function<void()>> pending = std::move(ctx.deferred);
+    ctx.deferred.clear();
+    run_beside(pending, [&] { s.run(model, ctx); });
+    if (s.release) s.release(model);
     summary["timings"][s.name] = w.seconds();
     summary["peak_memory_mb"] = peak_memory_mb();
     if (opt.log) opt.log(s.name, 1.0, w.seconds());
     // What a later run that starts at the next stage reads back.
     if (j + 1 < stages.size() && stages[j + 1].not_resumable.empty()) write_json(summary, out / files::kStagesSummary);
   }
+  for (const auto& f : ctx.deferred) f();
   summary["timings"]["total"] = total.seconds();
   summary["peak_memory_mb"] = peak_memory_mb();
   write_json(res.recipe.to_json(), out / files::kRecipe);

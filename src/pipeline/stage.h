@@ -61,6 +61,10 @@ struct StageContext {
   nlohmann::json& summary;  ///< the run's summary.json, section by section
   std::filesystem::path out;
   std::filesystem::path file(const char* name) const { return out / name; }
+  /// Writes to run beside the next stage (independent files): they may read only what no later
+  /// stage modifies. The loop runs them concurrently with the next stage's run, or at the end.
+  std::vector<std::function<void()>> deferred;
+  void defer(std::function<void()> write) { deferred.push_back(std::move(write)); }
 };
 
 struct StageDef {
@@ -73,6 +77,9 @@ struct StageDef {
   /// Reads back from the output directory what later stages take from this stage. Called for the
   /// stages before the first one run.
   std::function<void(Model&, StageContext&)> load;
+  /// Frees the Model's parts that no later stage reads (called after the stage's run); a new stage
+  /// that reads them must come before this one.
+  std::function<void(Model&)> release;
   /// Files that load() reads (checked before anything is loaded).
   std::vector<std::string> kept;
   /// Empty when a run may start at this stage (every earlier stage's load gives what it reads);

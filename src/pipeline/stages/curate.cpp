@@ -99,9 +99,13 @@ void run_curate(Model& m, StageContext& c) {
   curate_widening(m, c.recipe.curate, c.summary);
   c.recipe.curate.rho_clean = m.curation.rho_clean;
   c.recipe.curate.rho_split = m.curation.rho_split;
-  m.discarded = discarded_with_untriangulated(m);
-  write_surface(m.discarded, c.file(files::kDiscarded));
   c.summary["curation"] = curation_json(m);
+  // The surface of the clutter (bones, often most of the isosurface) is built and written beside
+  // the segmentation; no later stage modifies what it reads.
+  c.defer([&m, path = c.file(files::kDiscarded)] {
+    m.discarded = discarded_with_untriangulated(m);
+    write_surface(m.discarded, path);
+  });
 }
 
 }  // namespace

@@ -128,6 +128,13 @@ StageDef segment_stage() {
   s.sections = {"segmentation"};
   s.run = run_segment;
   s.load = load_segment;
+  // No later stage reads the flow complex or the smoothed CT: freed, the offset and mesh stages
+  // run with the memory they had.
+  s.release = [](Model& m) {
+    m.flow = FlowComplex{};
+    m.ct = Volume{};
+    m.component_of = {};
+  };
   s.kept = {files::kLabels, files::kInnerWall, files::kCuratedPly, files::kCompartmentsPly};
   s.not_resumable = "segmentation reads the flow complex and the smoothed CT, which are kept in memory only";
   return s;
