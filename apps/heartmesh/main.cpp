@@ -140,14 +140,9 @@ void parse_thickness(const std::string& text, OffsetParams& p) {
   std::string item;
   while (std::getline(is, item, ',')) {
     const auto eq = item.find('=');
-    bool found = false;
-    if (eq != std::string::npos)
-      for (int l = kLV; l <= kPA; ++l)
-        if (item.substr(0, eq) == label_name(l)) {
-          p.thickness_mm[static_cast<size_t>(l)] = std::stod(item.substr(eq + 1));
-          found = true;
-        }
-    if (!found) throw InvalidParameter("bad thickness entry '" + item + "' (expected e.g. LV=10,RV=4)");
+    const int16_t l = eq == std::string::npos ? int16_t(0) : compartment_from_name(item.substr(0, eq));
+    if (l > 0) p.thickness_mm[static_cast<size_t>(l)] = std::stod(item.substr(eq + 1));
+    if (l == 0) throw InvalidParameter("bad thickness entry '" + item + "' (expected e.g. LV=10,RV=4)");
   }
 }
 
@@ -258,8 +253,9 @@ void cmd_evaluate(CLI::App& app) {
     for (const std::string& r : refs) {
       const auto eq = r.find('=');
       if (eq != std::string::npos && eq <= 2 && !fs::exists(r)) {
-        const auto named = reference_mapping("0=" + r.substr(0, eq));
-        evaluate_mask(ours, read_label_map(r.substr(eq + 1)), named.begin()->second, eo, ev);
+        const int16_t l = compartment_from_name(r.substr(0, eq));
+        if (l == 0) throw InvalidParameter("unknown compartment in '" + r + "' (LV, RV, LA, RA, AO, PA)");
+        evaluate_mask(ours, read_label_map(r.substr(eq + 1)), l, eo, ev);
       } else {
         evaluate_against(ours, read_label_map(r), mapping, eo, ev);
       }

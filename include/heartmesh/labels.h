@@ -47,6 +47,12 @@ constexpr std::string_view label_name(int l) {
   return l >= 0 && l < 12 ? names[static_cast<size_t>(l)] : std::string_view("unknown");
 }
 
+/// The compartment named LV, RV, LA, RA, AO or PA; 0 for any other name.
+constexpr int16_t compartment_from_name(std::string_view name) {
+  for (int l = kLV; l <= kPA; ++l)
+    if (label_name(l) == name) return static_cast<int16_t>(l);
+  return 0;
+}
 /// heartmesh label -> TotalSegmentator heart-chamber label (0 where it has none).
 constexpr int16_t to_totalsegmentator(int l) {
   constexpr std::array<int16_t, 8> t{0, 3, 5, 2, 4, 6, 7, 1};

@@ -10,9 +10,9 @@ namespace heartmesh {
 namespace {
 
 int16_t compartment_named(const std::string& name) {
-  for (int l = kLV; l <= kPA; ++l)
-    if (label_name(l) == name) return static_cast<int16_t>(l);
-  throw InvalidParameter("unknown compartment '" + name + "' (LV, RV, LA, RA, AO, PA)");
+  const int16_t l = compartment_from_name(name);
+  if (l == 0) throw InvalidParameter("unknown compartment '" + name + "' (LV, RV, LA, RA, AO, PA)");
+  return l;
 }
 
 /// Whether a reference voxel counts (bright enough where a CT and threshold are given).

@@ -1,6 +1,7 @@
 // The stage loop (stage.h) and the public entry points (pipeline.h).
 #include <chrono>
 #include <fstream>
+#include <utility>
 
 #include "core/atomic_file.h"
 #include "heartmesh/error.h"
@@ -84,19 +85,16 @@ PipelineResult run_stages(const std::vector<StageDef>& stages, const Volume& inp
   for (size_t j = 0; j < from; ++j)
     if (stages[j].load) stages[j].load(model, ctx);
   const Stopwatch total;
-  // The previous stage's deferred writes, run beside the next stage.
-  const auto run_beside = [&](const std::vector<std::function<void()>>& writes, const std::function<void()>& work) {
-    parallel_invoke(work, [&] {
-      for (const auto& f : writes) f();
-    });
-  };
   for (size_t j = from; j <= until; ++j) {
     const StageDef& s = stages[j];
     if (opt.log) opt.log(s.name, 0.0, 0.0);
     const Stopwatch w;
-    const std::vector<std::function<void()>> pending = std::move(ctx.deferred);
-    ctx.deferred.clear();
-    run_beside(pending, [&] { s.run(model, ctx); });
+    // The previous stage's deferred writes run beside this stage.
+    const std::vector<std::function<void()>> pending = std::exchange(ctx.deferred, {});
+    parallel_invoke([&] { s.run(model, ctx); },
+                    [&] {
+                      for (const auto& f : pending) f();
+                    });
     if (s.release) s.release(model);
     summary["timings"][s.name] = w.seconds();
     summary["peak_memory_mb"] = peak_memory_mb();
