@@ -15,11 +15,11 @@ add_executable(bench_mesh bench_mesh.cpp ${CMAKE_SOURCE_DIR}/apps/heartmesh/huge
 target_link_libraries(bench_mesh PRIVATE heartmesh CGAL::CGAL)
 
 add_executable(inspect_atoms inspect_atoms.cpp)
-target_link_libraries(inspect_atoms PRIVATE heartmesh)
+target_link_libraries(inspect_atoms PRIVATE heartmesh CLI11::CLI11)
 
 add_executable(inspect_hu inspect_hu.cpp)
 target_link_libraries(inspect_hu PRIVATE heartmesh)
 add_executable(bench_geodesic bench_geodesic.cpp)
 target_link_libraries(bench_geodesic PRIVATE heartmesh CGAL::CGAL CGAL::Eigen3_support)
 add_executable(inspect_confusion inspect_confusion.cpp)
-target_link_libraries(inspect_confusion PRIVATE heartmesh)
+target_link_libraries(inspect_confusion PRIVATE heartmesh CLI11::CLI11)

@@ -1,15 +1,18 @@
 // Diagnostic: the atoms (in-manifolds) of a real CT's kept heart next to reference masks.
 //
-//   build/bench/inspect_atoms CT.nii.gz REF_HEART REF_AORTA REF_PA [min_ml] [rho_split]
+//   build/bench/inspect_atoms CT REF_HEART REF_AORTA REF_PA [--min-ml ML] [--rho-split R]
+//       [--resample MM] [--noise HU] [--pipeline DIR [--baseline LABELS]] [--whole-heart]
+//       [--no-walls] [--path A B [--shell-hu]] [--tubes [--tubes-out LABELS]]
 //
-// Prints, for every kept atom of at least min_ml (default 1 mL): h, volume, centroid (LPS),
+// Prints, for every kept atom of at least --min-ml (default 1 mL): h, volume, centroid (LPS),
 // curation part, segmentation label and the share of its volume inside each reference mask
-// (sampled at its tetrahedra's centroids); then the saddles between those atoms; then the
-// Dice figures issue 4 asks for. Used to see why a rule fails on real anatomy.
-// Environment: RESAMPLE=mm, NOISE=sigma (variants); PIPELINE=DIR, BASELINE=labels (robustness.sh);
-// INSPECT_PATH="a b" (the widest path between two atoms), SHELL_HU=1 (the CT around its atoms);
-// TUBES=1 (the atria's pieces narrower than half their widest lumen: volume, share in ref_heart,
-// junction to the cores and reach), TUBES_OUT=labels.nii.gz (1 = cores, 2.. = the pieces).
+// (sampled at its tetrahedra's centroids); then the saddles between those atoms. Used to see
+// why a rule fails on real anatomy. --resample / --noise modify the scan first; --pipeline runs
+// the pipeline to its segmentation instead and prints its figures (and, with --baseline, each
+// compartment's agreement with another run's label map); --path prints the widest path between
+// two atoms (with --shell-hu, the CT around them); --tubes the atria's pieces narrower than half
+// their widest lumen (volume, share in ref_heart, junction to the cores and reach), --tubes-out
+// writes them as labels (1 = cores, 2.. = the pieces).
 #include <algorithm>
 #include <array>
 #include <cmath>
@@ -18,6 +21,9 @@
 #include <map>
 #include <string>
 
+#include <CLI/CLI.hpp>
+
+#include "../src/core/union_find.h"
 #include "../src/phantom/noise.h"
 #include "../src/segment/wall_probe.h"
 #include "../tests/reference_metrics.h"
@@ -33,41 +39,52 @@
 using namespace heartmesh;
 
 namespace {
-int16_t sample(const LabelMap& m, const Vec3& p) {
-  const Vec3 q = m.grid.to_index(p);
-  const int64_t i = std::lround(q.x), j = std::lround(q.y), k = std::lround(q.z);
-  if (i < 0 || j < 0 || k < 0 || i >= m.grid.size[0] || j >= m.grid.size[1] || k >= m.grid.size[2]) return 0;
-  return m.at(i, j, k);
-}
+int16_t sample(const LabelMap& m, const Vec3& p) { return m.at_point_or(p, int16_t{0}); }
 }  // namespace
 
 int main(int argc, char** argv) {
-  if (argc < 5) {
-    std::fprintf(stderr, "usage: inspect_atoms CT REF_HEART REF_AORTA REF_PA [min_ml] [rho_split]\n");
-    return 2;
-  }
-  const double min_ml = argc > 5 ? std::atof(argv[5]) : 1.0;
-  // RESAMPLE=mm: the scan resampled to that isotropic spacing first; NOISE=sigma: Gaussian
-  // noise (HU) added first (robustness of the naming to resolution and noise).
-  Volume in = read_volume(argv[1]);
-  if (const char* r = std::getenv("RESAMPLE")) in = resample(in, std::atof(r));
-  if (const char* n = std::getenv("NOISE")) phantom::blur_and_noise(in, 0.0, std::atof(n), 7);
-  const LabelMap heart = read_label_map(argv[2]), aorta = read_label_map(argv[3]), pa = read_label_map(argv[4]);
-  // PIPELINE=DIR: run the pipeline itself to its segmentation on the (modified) scan and print
-  // the figures of its label map only.
-  if (const char* dir = std::getenv("PIPELINE")) {
-    run_pipeline(in, Recipe{}, dir, "segment");
-    const LabelMap lab = read_label_map(std::string(dir) + "/labels.nii.gz");
+  CLI::App app{"The atoms of a CT's kept heart next to reference masks"};
+  std::string ct_path, heart_path, aorta_path, pa_path, pipeline_dir, baseline, tubes_out;
+  double min_ml = 1.0;
+  std::optional<double> rho_split, resample_mm, noise_hu;
+  bool whole = false, no_walls = false, shell_hu = false, tubes = false;
+  std::vector<int32_t> path;
+  app.add_option("ct", ct_path)->required();
+  app.add_option("ref_heart", heart_path)->required();
+  app.add_option("ref_aorta", aorta_path)->required();
+  app.add_option("ref_pa", pa_path)->required();
+  app.add_option("--min-ml", min_ml, "smallest atom shown (mL)");
+  app.add_option("--rho-split", rho_split, "curation's rho_split instead of the automatic one");
+  app.add_option("--resample", resample_mm, "resample the scan to this isotropic spacing (mm) first");
+  app.add_option("--noise", noise_hu, "add Gaussian noise of this sigma (HU) first");
+  app.add_option("--pipeline", pipeline_dir, "run the pipeline to its segmentation into DIR and print its figures");
+  app.add_option("--baseline", baseline, "with --pipeline: agreement with this label map");
+  app.add_flag("--whole-heart", whole, "the experimental whole-heart labelling");
+  app.add_flag("--no-walls", no_walls, "segment without the wall probes (step 7)");
+  app.add_option("--path", path, "the widest path between two atoms")->expected(2);
+  app.add_flag("--shell-hu", shell_hu, "with --path: the CT around the path's atoms");
+  app.add_flag("--tubes", tubes, "the atria's narrow pieces");
+  app.add_option("--tubes-out", tubes_out, "with --tubes: write the pieces as a label map");
+  CLI11_PARSE(app, argc, argv);
+  Volume in = read_volume(ct_path);
+  if (resample_mm) in = resample(in, *resample_mm);
+  if (noise_hu) phantom::blur_and_noise(in, 0.0, *noise_hu, 7);
+  const LabelMap heart = read_label_map(heart_path), aorta = read_label_map(aorta_path), pa = read_label_map(pa_path);
+  // --pipeline: the pipeline itself to its segmentation on the (modified) scan, and the figures of
+  // its label map only.
+  if (!pipeline_dir.empty()) {
+    run_pipeline(in, Recipe{}, pipeline_dir, "segment");
+    const LabelMap lab = read_label_map(pipeline_dir + "/labels.nii.gz");
     const std::vector<double> dh = test::distance_to_mask(heart);
     std::printf("pipeline: Dice AO %.3f PA %.3f (within 60 mm of the heart); chambers inside ref_heart %.1f %%\n",
                 test::dice_on_reference_grid(lab, kAO, aorta, test::within_of(aorta.grid, heart, dh, 60.0)),
                 test::dice_on_reference_grid(lab, kPA, pa, test::within_of(pa.grid, heart, dh, 60.0)),
                 100.0 * test::share_inside(lab, kLV, kRA, heart));
-    // BASELINE=labels.nii.gz: each compartment's agreement (Dice) with another run's label map,
-    // voxel by voxel on this run's grid (the baseline sampled at the nearest voxel).
-    if (const char* base = std::getenv("BASELINE")) {
-      const LabelMap b = read_label_map(base);
-      std::printf("agreement with %s:", base);
+    // --baseline: each compartment's agreement (Dice) with another run's label map, voxel by
+    // voxel on this run's grid (the baseline sampled at the nearest voxel).
+    if (!baseline.empty()) {
+      const LabelMap b = read_label_map(baseline);
+      std::printf("agreement with %s:", baseline.c_str());
       for (int16_t l = kLV; l <= kPA; ++l)
         std::printf(" %s %.3f", std::string(label_name(l)).c_str(), test::agreement(lab, b, l));
       std::printf("\n");
@@ -80,11 +97,11 @@ int main(int argc, char** argv) {
   const SurfaceMesh s = extract_surface(ct, iso);
   const FlowComplex fc = build_flow(s);
   CurateParams cp;
-  if (argc > 6) cp.rho_split = std::atof(argv[6]);
+  if (rho_split) cp.rho_split = *rho_split;
   const Curation cur = curate(fc, cp);
   SegmentParams sgp;
-  sgp.whole_heart = std::getenv("WHOLE") != nullptr;
-  if (!std::getenv("NO_WALLS")) {
+  sgp.whole_heart = whole;
+  if (!no_walls) {
     sgp.ct = &ct;
     sgp.isovalue = iso;
   }
@@ -124,24 +141,17 @@ int main(int argc, char** argv) {
   for (const auto& sd : fc.saddles)
     if (shown.count(sd.a) && shown.count(sd.b) && sd.h >= 3.0)
       std::printf("  %5d - %5d  h %.2f at (%.1f %.1f %.1f)\n", sd.a, sd.b, sd.h, sd.at.x, sd.at.y, sd.at.z);
-  // INSPECT_PATH="a b": the widest path between two atoms (maximum spanning tree of the kept
-  // atoms' saddle graph), atom by atom with the passage widths.
-  if (const char* ip = std::getenv("INSPECT_PATH")) {
-    int32_t src = -1, dst = -1;
-    std::sscanf(ip, "%d %d", &src, &dst);
-    std::vector<int32_t> parent(M);
-    for (size_t m = 0; m < M; ++m) parent[m] = static_cast<int32_t>(m);
-    std::function<int32_t(int32_t)> find = [&](int32_t x) {
-      return parent[static_cast<size_t>(x)] == x
-                 ? x
-                 : parent[static_cast<size_t>(x)] = find(parent[static_cast<size_t>(x)]);
-    };
+  // --path A B: the widest path between two atoms (maximum spanning tree of the kept atoms'
+  // saddle graph), atom by atom with the passage widths.
+  if (path.size() == 2) {
+    const int32_t src = path[0], dst = path[1];
+    UnionFind parent(M);
     std::vector<std::vector<std::pair<int32_t, double>>> tree(M);
     for (const auto& sd : fc.saddles) {  // sorted by h descending: Kruskal
       if (!cur.part[static_cast<size_t>(sd.a)] || !cur.part[static_cast<size_t>(sd.b)]) continue;
-      const int32_t ra = find(sd.a), rb = find(sd.b);
+      const int32_t ra = parent.find(sd.a), rb = parent.find(sd.b);
       if (ra == rb) continue;
-      parent[static_cast<size_t>(ra)] = rb;
+      parent.link(ra, rb);
       tree[static_cast<size_t>(sd.a)].push_back({sd.b, sd.h});
       tree[static_cast<size_t>(sd.b)].push_back({sd.a, sd.h});
     }
@@ -160,10 +170,10 @@ int main(int argc, char** argv) {
         }
     }
     if (prev[static_cast<size_t>(dst)] == -2) std::printf("no path %d - %d\n", src, dst);
-    // SHELL=1: the CT around each atom of the path, in layers of voxels outside the kept pool
+    // --shell-hu: the CT around each atom of the path, in layers of voxels outside the kept pool
     // (each outside voxel takes the atom of the pool voxel it was reached from, breadth first).
     std::vector<std::array<std::vector<float>, 4>> shell(M);
-    if (std::getenv("SHELL_HU")) {
+    if (shell_hu) {
       std::vector<int16_t> tv(fc.tets.size(), 0);
       for (size_t t = 0; t < fc.tets.size(); ++t) {
         const int32_t m = fc.manifold[t];
@@ -222,17 +232,14 @@ int main(int argc, char** argv) {
       if (!shell[static_cast<size_t>(x)][0].empty()) std::printf("        shell%s\n", shell_text(x).c_str());
     }
   }
-  // TUBES=1: the atria's non-core atoms (h < half the atrium's widest) grouped into connected
+  // --tubes: the atria's non-core atoms (h < half the atrium's widest) grouped into connected
   // pieces through saddles, with each piece's junction to the cores and its reach beyond it.
-  if (std::getenv("TUBES")) {
+  if (tubes) {
     double wide[8] = {};
     for (size_t m = 0; m < M; ++m)
       wide[seg.label_of_maximum[m]] = std::max(wide[seg.label_of_maximum[m]], fc.maxima[m].h);
-    std::vector<int32_t> par(M);
-    for (size_t m = 0; m < M; ++m) par[m] = static_cast<int32_t>(m);
-    std::function<int32_t(int32_t)> fnd = [&](int32_t x) {
-      return par[static_cast<size_t>(x)] == x ? x : par[static_cast<size_t>(x)] = fnd(par[static_cast<size_t>(x)]);
-    };
+    UnionFind par(M);
+    const auto fnd = [&](int32_t x) { return par.find(x); };
     auto core = [&](int32_t m) {
       return fc.maxima[static_cast<size_t>(m)].h >= 0.5 * wide[seg.label_of_maximum[static_cast<size_t>(m)]];
     };
@@ -240,7 +247,7 @@ int main(int argc, char** argv) {
       const int la = seg.label_of_maximum[static_cast<size_t>(sd.a)],
                 lb = seg.label_of_maximum[static_cast<size_t>(sd.b)];
       if (la != lb || (la != kLA && la != kRA) || core(sd.a) || core(sd.b)) continue;
-      par[static_cast<size_t>(fnd(sd.a))] = fnd(sd.b);
+      par.link(fnd(sd.a), fnd(sd.b));
     }
     struct P {
       double vol = 0, inh = 0, hmax = 0, w = 0;
@@ -268,7 +275,7 @@ int main(int argc, char** argv) {
     std::map<int32_t, int16_t> rank;
     for (auto& [r, p] : pieces)
       if (p.vol >= 300) rank[r] = static_cast<int16_t>(rank.size() + 2);
-    if (const char* out = std::getenv("TUBES_OUT")) {  // 1 = the atria's cores, 2.. = the pieces in the order printed
+    if (!tubes_out.empty()) {  // 1 = the atria's cores, 2.. = the pieces in the order printed
       std::vector<int16_t> tv(fc.tets.size(), 0);
       for (size_t t = 0; t < fc.tets.size(); ++t) {
         const int32_t m = fc.manifold[t];
@@ -280,7 +287,7 @@ int main(int argc, char** argv) {
         else if (rank.count(fnd(m)))
           tv[t] = rank[fnd(m)];
       }
-      write_label_map(rasterize_tets(fc, in.grid, tv), out);
+      write_label_map(rasterize_tets(fc, in.grid, tv), tubes_out);
     }
     for (auto& [r, p] : pieces) {
       if (p.vol < 300) continue;

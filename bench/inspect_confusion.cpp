@@ -1,10 +1,14 @@
 // Diagnostic: where a label map disagrees with the real CT's reference masks.
-//   build/bench/inspect_confusion CT LABELS REF_HEART REF_AORTA REF_PA
+//   build/bench/inspect_confusion CT LABELS REF_HEART REF_AORTA REF_PA [--out CONFUSION.nii.gz]
 // For the aorta and pulmonary-artery references (within 60 mm of the heart, on their own grids):
 // their voxels by our label and by CT intensity; for our AO and PA labels: their voxels by the
 // reference they fall in. Then each chamber's voxels outside ref_heart by the reference they fall in.
+// --out writes, on the CT grid: 1 our PA in the reference PA, 2 our PA outside it, 3 the reference
+// PA not ours; 4-6 the same for the AO.
 #include <cstdio>
 #include <string>
+
+#include <CLI/CLI.hpp>
 
 #include "../tests/reference_metrics.h"
 #include "heartmesh/labels.h"
@@ -13,21 +17,20 @@
 using namespace heartmesh;
 
 int main(int argc, char** argv) {
-  if (argc < 6) {
-    std::fprintf(stderr, "usage: inspect_confusion CT LABELS REF_HEART REF_AORTA REF_PA\n");
-    return 2;
-  }
-  const Volume ct = read_volume(argv[1]);
-  const LabelMap lab = read_label_map(argv[2]);
-  const LabelMap heart = read_label_map(argv[3]), aorta = read_label_map(argv[4]), pa = read_label_map(argv[5]);
+  CLI::App app{"Where a label map disagrees with a CT's reference masks"};
+  std::string ct_path, labels_path, heart_path, aorta_path, pa_path, out;
+  app.add_option("ct", ct_path)->required();
+  app.add_option("labels", labels_path)->required();
+  app.add_option("ref_heart", heart_path)->required();
+  app.add_option("ref_aorta", aorta_path)->required();
+  app.add_option("ref_pa", pa_path)->required();
+  app.add_option("--out", out, "write the confusion as a label map on the CT grid");
+  CLI11_PARSE(app, argc, argv);
+  const Volume ct = read_volume(ct_path);
+  const LabelMap lab = read_label_map(labels_path);
+  const LabelMap heart = read_label_map(heart_path), aorta = read_label_map(aorta_path), pa = read_label_map(pa_path);
   const std::vector<double> dh = test::distance_to_mask(heart);
-  const auto hu_at = [&](const Vec3& p) {
-    const Vec3 q = ct.grid.to_index(p);
-    const int64_t i = std::lround(q.x), j = std::lround(q.y), k = std::lround(q.z);
-    if (i < 0 || j < 0 || k < 0 || i >= ct.grid.size[0] || j >= ct.grid.size[1] || k >= ct.grid.size[2])
-      return -1000.0f;
-    return ct.at(i, j, k);
-  };
+  const auto hu_at = [&](const Vec3& p) { return ct.at_point_or(p, -1000.0f); };
   for (const auto& [name, ref, want] :
        {std::tuple{"aorta", &aorta, int16_t(kAO)}, std::tuple{"pulmonary artery", &pa, int16_t(kPA)}}) {
     const Grid& g = ref->grid;
@@ -68,8 +71,7 @@ int main(int argc, char** argv) {
         (long long)ours_other, (long long)ours_none);
   }
   const Grid& g = lab.grid;
-  if (const char* out = std::getenv("CONFUSION_OUT")) {  // on the CT grid: 1 our PA in ref PA, 2 our PA outside, 3 ref
-                                                         // PA not ours; 4-6 the same for AO
+  if (!out.empty()) {
     LabelMap d(g);
     for (int64_t k = 0; k < g.size[2]; ++k)
       for (int64_t j = 0; j < g.size[1]; ++j)

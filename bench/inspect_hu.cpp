@@ -6,6 +6,10 @@
 #include "heartmesh/volume.h"
 using namespace heartmesh;
 int main(int argc, char** argv) {
+  if (argc < 3) {
+    std::fprintf(stderr, "usage: inspect_hu CT MASK...\n");
+    return 2;
+  }
   const Volume ct = read_volume(argv[1]);
   for (int a = 2; a < argc; ++a) {
     const LabelMap m = read_label_map(argv[a]);
@@ -14,10 +18,9 @@ int main(int argc, char** argv) {
       for (int64_t j = 0; j < m.grid.size[1]; ++j)
         for (int64_t i = 0; i < m.grid.size[0]; ++i) {
           if (!m.at(i, j, k)) continue;
-          const Vec3 q = ct.grid.to_index(m.grid.to_physical({double(i), double(j), double(k)}));
-          const int64_t x = std::lround(q.x), y = std::lround(q.y), z = std::lround(q.z);
-          if (x < 0 || y < 0 || z < 0 || x >= ct.grid.size[0] || y >= ct.grid.size[1] || z >= ct.grid.size[2]) continue;
-          v.push_back(ct.at(x, y, z));
+          const Vec3 p = m.grid.to_physical({double(i), double(j), double(k)});
+          const auto q = ct.grid.nearest_voxel(p);
+          if (ct.grid.contains(q)) v.push_back(ct.at(q));
         }
     std::sort(v.begin(), v.end());
     std::printf("%s: %zu voxels; pct", argv[a], v.size());

@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# Robustness of the segmentation on the real CT (docs/DESIGN.md, "Segmentation", robustness):
+# Robustness of the segmentation on the real CT (docs/segmentation.md, "Figures"):
 # the scan with Gaussian noise and resampled to other voxel sizes, each run through the pipeline
 # to its segmentation. Prints issue 4's figures for each variant and each compartment's agreement
 # (Dice) with the scan's own result.
@@ -11,9 +11,12 @@ d=../shared/data/cta-chest
 if [ ! -f "$d/ct.nii.gz" ]; then echo "skipping: $d/ct.nii.gz absent"; exit 0; fi
 refs=("$d/ct.nii.gz" "$d/ref_heart.nii.gz" "$d/ref_aorta.nii.gz" "$d/ref_pulmonary_artery.nii.gz")
 mkdir -p "$out"
-PIPELINE="$out/scan" build/bench/inspect_atoms "${refs[@]}" | sed 's/^pipeline:/scan (1.5 mm):/'
-for v in "NOISE=10" "NOISE=20" "NOISE=40" "RESAMPLE=0.75" "RESAMPLE=1.0" "RESAMPLE=1.25" "RESAMPLE=1.75" "RESAMPLE=2.0" "RESAMPLE=1.25 NOISE=20"; do
-  name=$(echo "$v" | tr '=. ' '___')
+build/bench/inspect_atoms "${refs[@]}" --pipeline "$out/scan" | sed 's/^pipeline:/scan (1.5 mm):/'
+for v in "--noise 10" "--noise 20" "--noise 40" "--resample 0.75" "--resample 1.0" "--resample 1.25" "--resample 1.75" \
+  "--resample 2.0" "--resample 1.25 --noise 20"; do
+  name=$(echo "$v" | tr -d '-' | tr '. ' '__')
   echo "== $v"
-  env $v PIPELINE="$out/$name" BASELINE="$out/scan/labels.nii.gz" build/bench/inspect_atoms "${refs[@]}" | sed "s|$out/scan/labels.nii.gz|the scan|"
+  # shellcheck disable=SC2086  # $v is two or four words
+  build/bench/inspect_atoms "${refs[@]}" $v --pipeline "$out/$name" --baseline "$out/scan/labels.nii.gz" |
+    sed "s|$out/scan/labels.nii.gz|the scan|"
 done

@@ -17,6 +17,8 @@ set(HEARTMESH_TEST_SOURCES
   offset_test.cpp
   pipeline_test.cpp
   evaluate_test.cpp
+  core_test.cpp
+  report_test.cpp
 )
 add_executable(heartmesh_tests ${HEARTMESH_TEST_SOURCES})
 target_link_libraries(heartmesh_tests PRIVATE heartmesh GTest::gtest GTest::gtest_main CGAL::CGAL CGAL::Eigen3_support)

@@ -55,12 +55,10 @@ TEST_F(SegmentRealCt, GreatVesselsMatchTheReferencesAndChambersLieInTheHeart) {
   // at most 0.780 here); the chambers' rim outside ref_heart. These guard what is reached (AO
   // 0.768 since the arch branches and the lumens off the trunk's part are cut off, PA 0.91 since
   // the trunk is found by its walls): do not lower them.
-  EXPECT_GE(dice_ao, 0.76);           // 0.768 (0.760 with the coronary arteries, 0.736 with the arch branches)
-  EXPECT_GE(pool_inside, 0.98);       // 0.986 (0.983 with the coronary arteries, 0.975 with the pulmonary veins' stubs,
-                                      // 0.942 with the arch branches)
-  EXPECT_GE(dice_pa, 0.88);           // 0.910 (0.791 with the trunk in the RV, step 3b)
-  EXPECT_GE(chambers_inside, 0.945);  // 0.9493 (0.9495 before the side rule of steps 6 / 6b, 0.944 before step 6b,
-                                      // 0.943 before step 3b, 0.928 before the LA's vein stubs)
+  EXPECT_GE(dice_ao, 0.76);           // 0.768: needs the arch branches cut (step 8)
+  EXPECT_GE(pool_inside, 0.98);       // 0.986: needs the pulmonary veins' stubs cut (steps 9, 10)
+  EXPECT_GE(dice_pa, 0.88);           // 0.910: needs the trunk found by its walls (step 7)
+  EXPECT_GE(chambers_inside, 0.945);  // 0.9493
 
   // The same scan with i and j reversed (RAS-style voxel order) gives the same compartments.
   Volume flipped(ct.grid);
@@ -85,12 +83,10 @@ TEST_F(SegmentRealCt, GreatVesselsMatchTheReferencesAndChambersLieInTheHeart) {
         << "LPS vs RAS " << label_name(l);
 }
 
-// The same scan with noise, or resampled, gives the same heart. Before session 8 the automatic
-// rho_split was the largest rho with a second part of 20 %, and on this scan the LV alone stays
-// a part of 19.96 % after left and right merge: 10-20 HU of noise or resampling to 1.0-1.25 mm
-// tipped it over, split the LV from the rest and named every compartment wrong (AO Dice 0.02,
-// chambers 62 % inside ref_heart). At 1.25 mm the right side's seeds also needed the left
-// heart's atrioventricular plane (segmentation step 1b; PA 0.00 without it).
+// The same scan with noise, or resampled, gives the same heart. On this scan the LV alone stays a
+// part of about 20 % after left and right merge, so a split rule with a fixed share threshold is
+// tipped over by noise or resampling (every compartment misnamed); at 1.25 mm the right side's
+// seeds need the left heart's atrioventricular plane (segmentation step 1).
 TEST_F(SegmentRealCt, NoiseOrAnotherVoxelSizeGivesTheSameCompartments) {
   TempDir dir;
   run_pipeline(ct, Recipe{}, dir / "clean", "segment");
@@ -136,10 +132,10 @@ TEST_F(SegmentRealCt, NoiseOrAnotherVoxelSizeGivesTheSameCompartments) {
   EXPECT_GE(dice_pa_fn, 0.75);
   for (int16_t l : {kLV, kRV, kLA, kRA})
     EXPECT_GE(agreement(fn, clean, l), 0.85) << "1.25 mm, 20 HU: " << label_name(l);
-  // 1.0 mm: a pass lies between the superior vena cava's mouth and its body, which joined the PA
-  // (PA Dice 0.710) until the split of step 4 followed the cut mouth into the wider body (0.875
-  // measured). The cut vena cava touches the left atrium's roof; taken as one of the LA's veins,
-  // step 6b cut 6.4 mL of the LA (agreement 0.951; 0.976 measured now).
+  // 1.0 mm: a pass lies between the superior vena cava's mouth and its body, which joins the PA
+  // unless step 5 follows the cut mouth into the wider body (0.875 measured). The cut vena cava
+  // touches the left atrium's roof: it is not one of the LA's veins (steps 9-10 take only their
+  // own side's), or step 10 cuts into the LA (agreement 0.976 measured).
   run_pipeline(resample(ct, 1.0), Recipe{}, dir / "finest", "segment");
   const LabelMap f1 = read_label_map(dir / "finest/labels.nii.gz");
   const double dice_pa_1 = dice_on_reference_grid(f1, kPA, pa, within_of(pa.grid, heart, to_heart, 60.0));

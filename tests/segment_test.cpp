@@ -313,7 +313,7 @@ TEST(SegmentVein, TubesHangingOffTheAtriumThroughNarrowPassagesAreVeins) {
 }
 
 namespace {
-/// A hand-made vessel graph (LPS, z superior) for step 5: atom 0 is the ventricle at (0, 0, -25);
+/// A hand-made vessel graph (LPS, z superior) for step 8: atom 0 is the ventricle at (0, 0, -25);
 /// add() appends an atom joined to `from` through a passage of width w and returns its id.
 struct VesselGraph {
   std::vector<double> h{20};
@@ -387,7 +387,7 @@ TEST(SegmentBranches, ADescendingAortaEndingAboveTheRootIsStillTheTrunk) {
   v.expect(15, 17, "descending aorta ending above the root");
 }
 
-// Step 3b on a hand-made graph: one tube of one width (passages all 11 mm) from the ventricle's
+// Step 7 on a hand-made graph: one tube of one width (passages all 11 mm) from the ventricle's
 // body (atom 0) through its outflow tract (1, 2) and two atoms walled like the artery (3, 4)
 // into the artery (5, 6); atom 7 lies inside the tube (no outer wall) with its widest passage to
 // atom 4; atom 8 is a thin-walled pouch of the body, away from the artery. The artery takes 3, 4
@@ -564,7 +564,7 @@ TEST(SegmentVeinStubs, AVeinsStubInsideTheAtriumsManifoldsIsCutAtTheBodyAndAnApp
 
 TEST(SegmentVeinTubes, AWideVeinIsCutWhereItOpensIntoTheAtriumAndNeitherTheBodyNorAnAppendageIs) {
   // An atrium (ball R = 12) with a wide vein (tube r = 8 along +x, as wide as the body's balls,
-  // so step 6 cannot see its stub) and an appendage (tube r = 4 along -y). The vein's atoms
+  // so step 9 cannot see its stub) and an appendage (tube r = 4 along -y). The vein's atoms
   // beyond x = R + 8 are cut off; everything else is the atrium. The vein meets the ball at
   // x = sqrt(R^2 - r^2) = 8.9, where the lumen's section starts to grow.
   const double R = 12, r = 8, x_ostium = std::sqrt(R * R - r * r);

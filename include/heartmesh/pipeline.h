@@ -81,7 +81,7 @@ using StageLog = std::function<void(const std::string& stage, double fraction, d
 struct RunOptions {
   /// The first stage run. A later stage than "surface" reads the earlier stages' results back from
   /// the files of an earlier run in the output directory: possible for "offset", "mesh" and
-  /// "report" (docs/pipeline.md); the others are refused (InvalidInput).
+  /// "report" (docs/DESIGN.md); the others are refused (InvalidInput).
   std::string from = "surface";
   std::string until = "report";  ///< the last stage run
   StageLog log;

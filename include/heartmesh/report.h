@@ -6,6 +6,7 @@
 
 #include <nlohmann/json.hpp>
 
+#include "heartmesh/curate.h"
 #include "heartmesh/offset.h"
 #include "heartmesh/stuff.h"
 #include "heartmesh/surface.h"
@@ -24,13 +25,11 @@ struct ReportInputs {
   const SurfaceMesh* cut_vessels = nullptr;   ///< kept by curation, in no compartment (veins, aortic branches)
   const SurfaceMesh* outer = nullptr;         ///< outer wall
   const TetMesh* wall = nullptr;              ///< muscle-wall tetrahedra, labelled
-  nlohmann::json summary;                     ///< the run's summary (timings, sweeps, quality)
+  /// Curation's rho sweep and the two rhos it chose (plotted); no plot when the sweep is empty.
+  std::vector<RhoSample> clean_sweep;
+  double rho_clean = 0, rho_split = 0;
+  nlohmann::json summary;  ///< the run's summary (timings, quality, thickness)
 };
-
-/// The summary's rho sweeps (curation section), rows [rho, clusters, largest_ml, second_ml],
-/// which the report plots.
-inline constexpr const char* kCleanSweepKey = "clean_sweep [rho, clusters, largest_ml, second_ml]";
-inline constexpr const char* kSplitSweepKey = "split_sweep [rho, clusters, largest_ml, second_ml]";
 
 /// The picture names the report promises (each appears as an <img> with this id).
 const std::vector<std::string>& report_pictures();

@@ -407,21 +407,21 @@ void models_section(std::ostringstream& body, const ReportInputs& in, const Fram
   }
 }
 
-/// The rho sweep, dihedral angles, wall thickness and seconds per stage, from the summary.
-void plots_section(std::ostringstream& body, const json& S) {
+/// The rho sweep (from the curation), dihedral angles, wall thickness and seconds per stage (from
+/// the summary).
+void plots_section(std::ostringstream& body, const ReportInputs& in) {
+  const json& S = in.summary;
   body << "</div><h2>Plots</h2><div class=\"row\">";
-  if (S.contains("curation")) {
-    const json& c = S["curation"];
+  if (!in.clean_sweep.empty()) {
     std::vector<std::pair<double, double>> n, v;
-    for (const auto& r : c[kCleanSweepKey]) {
-      n.push_back({r[0].get<double>(), r[1].get<double>()});
-      v.push_back({r[0].get<double>(), r[2].get<double>()});
+    for (const RhoSample& r : in.clean_sweep) {
+      n.push_back({r.rho, static_cast<double>(r.clusters)});
+      v.push_back({r.rho, r.largest_ml});
     }
     body << svg_lines("plot_rho", "clusters (>= 1 % of volume) against rho", {{"clusters", n}},
-                      {{"rho_clean", c["rho_clean"].get<double>()}, {"rho_split", c["rho_split"].get<double>()}},
-                      "rho (log)", "clusters", true);
+                      {{"rho_clean", in.rho_clean}, {"rho_split", in.rho_split}}, "rho (log)", "clusters", true);
     body << svg_lines("plot_rho_volume", "largest cluster volume against rho", {{"largest cluster (mL)", v}},
-                      {{"rho_clean", c["rho_clean"].get<double>()}}, "rho (log)", "mL", true);
+                      {{"rho_clean", in.rho_clean}}, "rho (log)", "mL", true);
   }
   if (S.contains("mesh") && S["mesh"].contains("wall")) {
     std::vector<std::string> names;
@@ -491,7 +491,7 @@ void write_report(const ReportInputs& in, const fs::path& html) {
   const Frame frame = heart_frame(in);
   slices_section(body, in, frame.centre());
   models_section(body, in, frame);
-  plots_section(body, in.summary);
+  plots_section(body, in);
   summary_section(body, in.summary);
   const std::string page =
       "<!DOCTYPE html><html><head><meta charset=\"utf-8\"><title>heartmesh report</title><style>"

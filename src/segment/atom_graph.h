@@ -52,7 +52,7 @@ std::vector<std::vector<int32_t>> connected_parts(const AtomGraph& g, const std:
 /// The atoms of `g` where keep[a] holds, as a graph of their own; `back` maps its ids to g's.
 AtomGraph subgraph(const AtomGraph& g, const std::vector<char>& keep, std::vector<int32_t>& back);
 
-/// A vein inside the vessel's region (segment.h, step 4): where the atoms with role kVesselRole open
+/// A vein inside the vessel's region (segment.h, step 5): where the atoms with role kVesselRole open
 /// into both the atrium and the ventricle, the part grown (seeded clustering with the merge
 /// rule) from the vessel atom with the widest passage into the atrium, against the one with the
 /// widest passage into the ventricle, gets role kCutRole when it opens into the atrium through an
@@ -61,10 +61,10 @@ AtomGraph subgraph(const AtomGraph& g, const std::vector<char>& keep, std::vecto
 /// passage into it if that atom is at least as wide as the cut part (the vein's body beyond its
 /// mouth), until nothing more is cut.
 void split_vein(const AtomGraph& g, std::vector<int8_t>& role);
-/// Veins hanging off the atrium (segment.h, step 4): within the atoms with role kAtriumRole, the
+/// Veins hanging off the atrium (segment.h, step 6): within the atoms with role kAtriumRole, the
 /// clusters of the merge rule at rho = 3 that do not hold the widest lumen get role kCutRole.
 void split_atrial_vein(const AtomGraph& g, std::vector<int8_t>& role);
-/// Branches of the aorta (docs/DESIGN.md, "Segmentation", step 5): within the atoms with role
+/// Branches of the aorta (segment.h, step 8): within the atoms with role
 /// kVesselRole (its most voluminous connected part), the trunk is the shortest path through the
 /// atoms' centroids and saddles from the atom with the widest passage into the ventricle to the
 /// atom farthest from it; every connected part off the trunk whose atoms reach beyond the trunk's
@@ -73,7 +73,7 @@ void split_atrial_vein(const AtomGraph& g, std::vector<int8_t>& role);
 /// atom not connected to the trunk through vessel atoms (no part of the tube). Writes the trunk's atoms
 /// (local ids, root first) to `trunk` when given.
 void split_artery_branches(const AtomGraph& g, std::vector<int8_t>& role, std::vector<int32_t>* trunk = nullptr);
-/// Where a great artery leaves its ventricle (docs/DESIGN.md, "Segmentation", step 3b): a
+/// Where a great artery leaves its ventricle (segment.h, step 7): a
 /// ventricle's outflow tract and the artery's root can be one tube of one width (the right
 /// ventricle's outflow tract and the pulmonary trunk often are), so no passage marks the valve; their
 /// walls do. A ventricle is muscle a few mm thick, an artery's wall is thin with fat around it.

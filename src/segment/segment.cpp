@@ -75,157 +75,195 @@ std::optional<AvPlane> av_plane(const AtomGraph& g, const std::vector<int8_t>& r
   return AvPlane{p / w, d / norm(d)};
 }
 
-/// The three seeds of one side (segmentation steps 1, 1b and 3): ventricle, atrium and vessel, as
-/// atoms of `g`. Step 1: the side's widest atom, then twice the atom (at least half as wide) with
-/// the largest prominence h / b, b = the narrowest passage on its widest path to the seeds so far
-/// — the lumen most separated from those already found (a chamber behind a valve, however wide
-/// the valve: RA 18.6 mm behind a 15.5 mm tricuspid opening still has 1.2) — named by patient
-/// orientation. With the other side's atrioventricular plane (the right side, after the left),
-/// step 1b picks and names them from the plane instead. None when no seed set has regions of 8 %.
-std::optional<std::array<int32_t, 3>> side_seeds(const AtomGraph& g, const std::optional<AvPlane>& plane) {
-  const size_t n = g.atoms.size();
-  const auto c = [&](int32_t a) { return g.centre[static_cast<size_t>(a)]; };
-  // Candidates: lumen cores, i.e. atoms at least half as wide as the side's widest.
-  int32_t widest = 0;
-  for (size_t a = 1; a < n; ++a)
-    if (g.h[a] > g.h[static_cast<size_t>(widest)]) widest = static_cast<int32_t>(a);
-  // Candidates for further seeds, by decreasing prominence relative to the seeds so far; a seed
-  // set is accepted when every seeded region holds at least 8 % of the side (a chamber or a great
-  // vessel, not a branch or an appendage: chambers and great vessels hold 10-45 % of a side).
-  constexpr double kMinRegion = 0.08;
-  // A seed is a lumen core: at least half as wide as the side's widest atom (narrower atoms are
-  // vessels' branches or recesses, whatever their prominence).
-  constexpr double kCoreWidth = 0.5;
-  double side_volume = 0;
-  for (double v : g.volume) side_volume += v;
-  const auto ranked = [&](const std::vector<int32_t>& so_far, const std::function<bool(int32_t)>& allowed = nullptr) {
-    const std::vector<double> b = bottleneck_to(g, so_far);
-    std::vector<std::pair<double, int32_t>> r;
-    for (size_t a = 0; a < n; ++a)
-      if (g.h[a] >= kCoreWidth * g.h[static_cast<size_t>(widest)] && b[a] > 0 && std::isfinite(b[a]) &&
-          (!allowed || allowed(static_cast<int32_t>(a))))
-        r.push_back({-g.h[a] / b[a], static_cast<int32_t>(a)});
-    std::sort(r.begin(), r.end());
-    std::vector<int32_t> out;
-    for (size_t i = 0; i < r.size() && i < 8; ++i) out.push_back(r[i].second);
-    return out;
-  };
-  const auto regions_large = [&](const std::vector<int32_t>& r) {
-    double vol[3] = {0, 0, 0};
-    for (size_t a = 0; a < n; ++a)
-      if (r[a] >= 0) vol[r[a]] += g.volume[a];
-    return std::min({vol[0], vol[1], vol[2]}) >= kMinRegion * side_volume;
-  };
-  // With the other side's atrioventricular plane (step 1b): the ventricle is the widest lumen
-  // core beyond it (towards the apex), the atrium the widest before it, the vessel the most
-  // prominent lumen core (relative to those two) before it, left of the atrium (the pulmonary
-  // trunk runs left, the venae cavae lie right) and given to the ventricle by the two-seed
-  // clustering (the artery leaves the ventricle); the names follow.
-  int32_t seed_v = -1, seed_a = -1, seed_g = -1;
-  if (plane) {
-    const auto beyond = [&](int32_t a) { return plane->beyond(c(a)); };
-    for (size_t a = 0; a < n; ++a) {
-      if (g.h[a] < kCoreWidth * g.h[static_cast<size_t>(widest)]) continue;
-      int32_t& best = beyond(static_cast<int32_t>(a)) > 0 ? seed_v : seed_a;
-      if (best < 0 || g.h[a] > g.h[static_cast<size_t>(best)]) best = static_cast<int32_t>(a);
-    }
-    if (seed_v >= 0 && seed_a >= 0) {
-      const std::vector<int32_t> two = watershed(g, {seed_v, seed_a});
-      const auto candidate = [&](int32_t a) {
-        return two[static_cast<size_t>(a)] == 0 && beyond(a) < 0 && c(a).x > c(seed_a).x;
-      };
-      for (int32_t s3 : ranked({seed_v, seed_a}, candidate))
-        if (regions_large(watershed(g, {seed_v, seed_a, s3}))) {
-          seed_g = s3;
-          break;
-        }
-    }
-    if (seed_g < 0) seed_v = seed_a = -1;
-  }
+/// One side of the heart as the segmentation steps label it, in order (the list in segment.h).
+struct SideLabelling {
+  const AtomGraph& g;
+  bool left;                            ///< the left side (LV, LA, AO), or the right (RV, RA, PA)
+  const std::optional<AvPlane>& plane;  ///< the left heart's atrioventricular plane (right side only)
+  std::vector<std::string>& warnings;
+  /// Steps 1-2: the seeds (ventricle, atrium, vessel), named once `named`.
   std::vector<int32_t> seeds;
-  if (seed_g >= 0) seeds = {seed_v, seed_a, seed_g};
-  for (int32_t s2 : seed_g >= 0 ? std::vector<int32_t>{} : ranked({widest})) {
-    for (int32_t s3 : ranked({widest, s2})) {
-      if (regions_large(watershed(g, {widest, s2, s3}))) {
-        seeds = {widest, s2, s3};
-        break;
-      }
-    }
-    if (!seeds.empty()) break;
-  }
-  if (seeds.size() < 3) return std::nullopt;
-  // Without the plane, names by patient orientation (LPS): the vessel is the most
-  // superior-anterior (max z - y), the ventricle the more inferior-anterior (min z + y) of the
-  // other two.
-  if (seed_g < 0) {
-    std::sort(seeds.begin(), seeds.end(), [&](int32_t x, int32_t y) { return c(x).z - c(x).y > c(y).z - c(y).y; });
-    seed_g = seeds[0];
-    const bool first_is_v = c(seeds[1]).z + c(seeds[1]).y <= c(seeds[2]).z + c(seeds[2]).y;
-    seed_v = first_is_v ? seeds[1] : seeds[2];
-    seed_a = first_is_v ? seeds[2] : seeds[1];
-  }
-  return std::array<int32_t, 3>{seed_v, seed_a, seed_g};
+  bool named = false;
+  std::vector<int32_t> regions;  ///< step 3: each atom's seed (0-2), or -1 where no seed reaches it
+  std::vector<int8_t> role;      ///< steps 3-8: each atom's Role
+  double by_walls_ml = 0;        ///< step 7: the ventricle's volume given to the artery
+  bool failed = false;           ///< no three separated lumens: the remaining steps are skipped
+};
+using SideStep = void (*)(SideLabelling&);
+
+// A seed set is accepted when every seeded region holds at least 8 % of the side (a chamber or a
+// great vessel, not a branch or an appendage: chambers and great vessels hold 10-45 % of a side).
+constexpr double kMinRegion = 0.08;
+// A seed is a lumen core: at least half as wide as the side's widest atom (narrower atoms are
+// vessels' branches or recesses, whatever their prominence).
+constexpr double kCoreWidth = 0.5;
+
+int32_t widest_atom(const AtomGraph& g) {
+  int32_t widest = 0;
+  for (size_t a = 1; a < g.atoms.size(); ++a)
+    if (g.h[a] > g.h[static_cast<size_t>(widest)]) widest = static_cast<int32_t>(a);
+  return widest;
 }
 
-/// Labels one side: its three seeds (side_seeds), seeded clustering with the merge rule, then
-/// the veins, the artery's root by the walls and the aorta's branches (steps 2-5). Confidence: how
-/// narrow the separating passages are relative to the smaller seed's radius (1 = a thin neck,
-/// 0 = no neck).
-std::vector<int8_t> label_side(const AtomGraph& g, double& confidence, double& by_walls_ml,
-                               std::vector<std::string>& warnings, const char* side, bool aorta,
-                               const std::optional<AvPlane>& plane) {
-  const size_t n = g.atoms.size();
-  std::vector<int8_t> out(n, kVentricleRole);
-  const auto c = [&](int32_t a) { return g.centre[static_cast<size_t>(a)]; };
-  const auto seeds = side_seeds(g, plane);
-  if (!seeds) {
-    warnings.push_back(std::string("the ") + side +
-                       " heart does not show three separated lumens (ventricle, atrium, vessel)");
-    confidence = 0;
-    return out;
+/// Lumen cores by decreasing prominence h / b relative to `so_far` (b: the narrowest passage on
+/// the widest path to them), the first eight, restricted to `allowed` when given.
+std::vector<int32_t> by_prominence(const AtomGraph& g, const std::vector<int32_t>& so_far,
+                                   const std::function<bool(int32_t)>& allowed = nullptr) {
+  const double core = kCoreWidth * g.h[static_cast<size_t>(widest_atom(g))];
+  const std::vector<double> b = bottleneck_to(g, so_far);
+  std::vector<std::pair<double, int32_t>> r;
+  for (size_t a = 0; a < g.atoms.size(); ++a)
+    if (g.h[a] >= core && b[a] > 0 && std::isfinite(b[a]) && (!allowed || allowed(static_cast<int32_t>(a))))
+      r.push_back({-g.h[a] / b[a], static_cast<int32_t>(a)});
+  std::sort(r.begin(), r.end());
+  std::vector<int32_t> out;
+  for (size_t i = 0; i < r.size() && i < 8; ++i) out.push_back(r[i].second);
+  return out;
+}
+
+/// Whether every region of a three-seed clustering holds kMinRegion of the side.
+bool regions_large(const AtomGraph& g, const std::vector<int32_t>& r) {
+  double vol[3] = {0, 0, 0}, side_volume = 0;
+  for (size_t a = 0; a < g.atoms.size(); ++a) {
+    side_volume += g.volume[a];
+    if (r[a] >= 0) vol[r[a]] += g.volume[a];
   }
-  const auto [seed_v, seed_a, seed_g] = *seeds;
-  const std::vector<int32_t> three = watershed(g, {seed_v, seed_a, seed_g});
-  // Unreached atoms (not connected to any seed) take their nearest seed's role.
-  const int32_t named[3] = {seed_v, seed_a, seed_g};
+  return std::min({vol[0], vol[1], vol[2]}) >= kMinRegion * side_volume;
+}
+
+/// Step 1 by the left heart's atrioventricular plane (the right side): the ventricle is the
+/// widest lumen core beyond it (towards the apex), the atrium the widest before it, the vessel
+/// the most prominent lumen core (relative to those two) before it, left of the atrium (the
+/// pulmonary trunk runs left, the venae cavae lie right) and given to the ventricle by the
+/// two-seed clustering (the artery leaves the ventricle). Empty when no such set passes.
+std::vector<int32_t> seeds_by_plane(const AtomGraph& g, const AvPlane& plane) {
+  const double core = kCoreWidth * g.h[static_cast<size_t>(widest_atom(g))];
+  const auto c = [&](int32_t a) { return g.centre[static_cast<size_t>(a)]; };
+  int32_t seed_v = -1, seed_a = -1;
+  for (size_t a = 0; a < g.atoms.size(); ++a) {
+    if (g.h[a] < core) continue;
+    int32_t& best = plane.beyond(c(static_cast<int32_t>(a))) > 0 ? seed_v : seed_a;
+    if (best < 0 || g.h[a] > g.h[static_cast<size_t>(best)]) best = static_cast<int32_t>(a);
+  }
+  if (seed_v < 0 || seed_a < 0) return {};
+  const std::vector<int32_t> two = watershed(g, {seed_v, seed_a});
+  const auto candidate = [&](int32_t a) {
+    return two[static_cast<size_t>(a)] == 0 && plane.beyond(c(a)) < 0 && c(a).x > c(seed_a).x;
+  };
+  for (int32_t s3 : by_prominence(g, {seed_v, seed_a}, candidate))
+    if (regions_large(g, watershed(g, {seed_v, seed_a, s3}))) return {seed_v, seed_a, s3};
+  return {};
+}
+
+/// Step 1, seeds: with the left heart's atrioventricular plane (the right side), by the plane
+/// (named as they are found); otherwise, or when the plane finds no set, by prominence: the
+/// side's widest atom, then twice the most prominent lumen core relative to the seeds so far
+/// (the lumen most separated from those found: a chamber behind a valve, however wide the
+/// valve), the first set whose regions all hold kMinRegion of the side.
+void find_seeds(SideLabelling& s) {
+  if (s.plane) {
+    s.seeds = seeds_by_plane(s.g, *s.plane);
+    s.named = !s.seeds.empty();
+    if (s.named) return;
+  }
+  const int32_t widest = widest_atom(s.g);
+  for (int32_t s2 : by_prominence(s.g, {widest}))
+    for (int32_t s3 : by_prominence(s.g, {widest, s2}))
+      if (regions_large(s.g, watershed(s.g, {widest, s2, s3}))) {
+        s.seeds = {widest, s2, s3};
+        return;
+      }
+  s.warnings.push_back(std::string("the ") + (s.left ? "left" : "right") +
+                       " heart does not show three separated lumens (ventricle, atrium, vessel)");
+  s.failed = true;
+}
+
+/// Step 2, names by patient orientation (LPS): the vessel is the most superior-anterior seed
+/// (max z - y), the ventricle the more inferior-anterior (min z + y) of the other two.
+void name_seeds(SideLabelling& s) {
+  if (s.named) return;
+  const auto c = [&](int32_t a) { return s.g.centre[static_cast<size_t>(a)]; };
+  std::vector<int32_t> q = s.seeds;
+  std::sort(q.begin(), q.end(), [&](int32_t x, int32_t y) { return c(x).z - c(x).y > c(y).z - c(y).y; });
+  const bool first_is_v = c(q[1]).z + c(q[1]).y <= c(q[2]).z + c(q[2]).y;
+  s.seeds = {first_is_v ? q[1] : q[2], first_is_v ? q[2] : q[1], q[0]};
+  s.named = true;
+}
+
+/// Step 3, regions: seeded clustering with the merge rule; atoms no seed reaches take their
+/// nearest seed's role.
+void cluster_regions(SideLabelling& s) {
+  const size_t n = s.g.atoms.size();
+  const auto c = [&](int32_t a) { return s.g.centre[static_cast<size_t>(a)]; };
+  s.regions = watershed(s.g, s.seeds);
   for (size_t a = 0; a < n; ++a) {
-    int32_t r = three[a];
+    int32_t r = s.regions[a];
     if (r < 0) {
       double best = 1e300;
-      for (int s = 0; s < 3; ++s) {
-        const double d = norm(c(static_cast<int32_t>(a)) - c(named[s]));
+      for (int k = 0; k < 3; ++k) {
+        const double d = norm(c(static_cast<int32_t>(a)) - c(s.seeds[static_cast<size_t>(k)]));
         if (d < best) {
           best = d;
-          r = s;
+          r = k;
         }
       }
     }
-    out[a] = static_cast<int8_t>(r == 0 ? kVentricleRole : (r == 1 ? kAtriumRole : kVesselRole));
+    s.role[a] = static_cast<int8_t>(r == 0 ? kVentricleRole : (r == 1 ? kAtriumRole : kVesselRole));
   }
-  // With the plane, the atrium also takes the ventricle's atoms that lie before it and connect
-  // to the atrium through such atoms (a tricuspid opening as wide as both chambers lets the
-  // clustering give the ventricle part of the atrium).
-  if (plane) {
-    std::vector<int32_t> queue;
-    for (size_t a = 0; a < n; ++a)
-      if (out[a] == kAtriumRole) queue.push_back(static_cast<int32_t>(a));
-    for (size_t i = 0; i < queue.size(); ++i)
-      for (const auto& [b, w] : g.adj[static_cast<size_t>(queue[i])])
-        if (out[static_cast<size_t>(b)] == kVentricleRole && plane->beyond(c(b)) < 0) {
-          out[static_cast<size_t>(b)] = kAtriumRole;
-          queue.push_back(b);
-        }
+}
+
+/// Step 4 (with the plane): the atrium also takes the ventricle's atoms that lie before the
+/// plane and connect to the atrium through such atoms (a tricuspid opening as wide as both
+/// chambers lets the clustering give the ventricle part of the atrium).
+void atrium_before_plane(SideLabelling& s) {
+  if (!s.plane) return;
+  std::vector<int32_t> queue;
+  for (size_t a = 0; a < s.g.atoms.size(); ++a)
+    if (s.role[a] == kAtriumRole) queue.push_back(static_cast<int32_t>(a));
+  for (size_t i = 0; i < queue.size(); ++i)
+    for (const auto& [b, w] : s.g.adj[static_cast<size_t>(queue[i])])
+      if (s.role[static_cast<size_t>(b)] == kVentricleRole && s.plane->beyond(s.g.centre[static_cast<size_t>(b)]) < 0) {
+        s.role[static_cast<size_t>(b)] = kAtriumRole;
+        queue.push_back(b);
+      }
+}
+
+/// Step 5: a vein inside the vessel's region is cut off (split_vein).
+void cut_vessel_veins(SideLabelling& s) { split_vein(s.g, s.role); }
+
+/// Step 6: lumens hanging off the atrium's body are cut off as veins (split_atrial_vein).
+void cut_atrial_veins(SideLabelling& s) { split_atrial_vein(s.g, s.role); }
+
+/// Step 7: the artery's root by the walls (artery_beyond_muscle).
+void artery_root_by_walls(SideLabelling& s) { s.by_walls_ml = artery_beyond_muscle(s.g, s.role) / 1000.0; }
+
+/// Step 8 (the left side): the aorta's branches are cut off (split_artery_branches).
+void cut_aortic_branches(SideLabelling& s) {
+  if (s.left) split_artery_branches(s.g, s.role);
+}
+
+/// Steps 1-8 in execution order; steps 9 and 10 run on tetrahedra (cut_vein_ends).
+constexpr SideStep kSideSteps[] = {find_seeds,       name_seeds,       cluster_regions,      atrium_before_plane,
+                                   cut_vessel_veins, cut_atrial_veins, artery_root_by_walls, cut_aortic_branches};
+
+/// Labels one side (steps 1-8). Confidence: how narrow the separating passages are relative to
+/// the smaller seed's radius (1 = a thin neck, 0 = no neck).
+std::vector<int8_t> label_side(const AtomGraph& g, double& confidence, double& by_walls_ml,
+                               std::vector<std::string>& warnings, bool left, const std::optional<AvPlane>& plane) {
+  SideLabelling s{g, left, plane, warnings, {}, false, {}, std::vector<int8_t>(g.atoms.size(), kVentricleRole)};
+  for (const SideStep step : kSideSteps) {
+    step(s);
+    if (s.failed) {
+      confidence = 0;
+      return s.role;
+    }
   }
-  split_vein(g, out);
-  split_atrial_vein(g, out);
-  by_walls_ml = artery_beyond_muscle(g, out) / 1000.0;
-  if (aorta) split_artery_branches(g, out);
-  // Confidence from the two valve passages.
-  const auto h_of = [&](int32_t a) { return g.h[static_cast<size_t>(a)]; };
-  const double va = boundary_width(g, three, 0, 1) / std::min(h_of(seed_v), h_of(seed_a));
-  const double vg = boundary_width(g, three, 0, 2) / std::min(h_of(seed_v), h_of(seed_g));
+  by_walls_ml = s.by_walls_ml;
+  const auto h_of = [&](size_t k) { return g.h[static_cast<size_t>(s.seeds[k])]; };
+  const double va = boundary_width(g, s.regions, 0, 1) / std::min(h_of(0), h_of(1));
+  const double vg = boundary_width(g, s.regions, 0, 2) / std::min(h_of(0), h_of(2));
   confidence = std::clamp(1.0 - std::max(va, vg), 0.0, 1.0);
-  return out;
+  return s.role;
 }
 
 /// Elongation of a set of atoms: sqrt(lambda1 / lambda2) of the covariance of its volume
@@ -539,7 +577,7 @@ void name_automatically(const FlowComplex& fc, const Curation& cur, const std::v
   }
   std::optional<WallProbes> walls;
   if (params.ct) walls = probe_walls(fc, kept, *params.ct, params.isovalue);
-  std::optional<AvPlane> left_plane;  // the left heart's atrioventricular plane (step 1b)
+  std::optional<AvPlane> left_plane;  // the left heart's atrioventricular plane (step 1)
   for (const int s : {kLeftPart, kRightPart}) {
     if (params.whole_heart) break;
     const bool left = s == kLeftPart;
@@ -548,8 +586,7 @@ void name_automatically(const FlowComplex& fc, const Curation& cur, const std::v
     const AtomGraph g = side_graph(fc, in_side, walls ? &*walls : nullptr);
     if (g.atoms.empty()) continue;
     double conf = 0, by_walls = 0;
-    const auto roles =
-        label_side(g, conf, by_walls, seg.warnings, left ? "left" : "right", left, left ? std::nullopt : left_plane);
+    const auto roles = label_side(g, conf, by_walls, seg.warnings, left, left ? std::nullopt : left_plane);
     if (left) left_plane = av_plane(g, roles);
     seg.artery_by_walls_ml[left ? 0 : 1] = by_walls;
     const int16_t names[3] = {static_cast<int16_t>(left ? kLV : kRV), static_cast<int16_t>(left ? kLA : kRA),
@@ -560,42 +597,61 @@ void name_automatically(const FlowComplex& fc, const Curation& cur, const std::v
   }
 }
 
-/// Steps 6 and 6b: the cut veins' stubs inside the left atrium's atoms and their ends as tubes
-/// inside either atrium (derived from the names, so replaying or editing a recipe recomputes
-/// them). Returns each tetrahedron's compartment with them cut.
-std::vector<int16_t> cut_vein_ends(const FlowComplex& fc, const Curation& cur, const std::vector<char>& kept,
-                                   Segmentation& seg) {
-  std::vector<int16_t> tl = seg.label_of_tet(fc);  // by atom: no stubs yet
-  std::vector<char> cut_tet(fc.tets.size(), 0);
-  for (size_t t = 0; t < fc.tets.size(); ++t)
-    cut_tet[t] = fc.tet_in(static_cast<int32_t>(t)) && kept[static_cast<size_t>(fc.manifold[t])] && tl[t] == 0;
-  // A vein opens into the atrium of its own side: only the cut vessels of the curation's part
-  // (left or right) that holds the atrium's widest atom, or of neither part, are the atrium's
-  // veins. A vessel of the other side only touches the atrium's wall; joined to the atrium's own
-  // veins it would make one wide "vein" of them all, whose tube would cut into the atrium.
-  const auto veins_of = [&](int16_t atrium) {
+/// The tetrahedra as steps 9 and 10 cut the veins' ends off the atria, from the atoms' names.
+struct TetLabelling {
+  const FlowComplex& fc;
+  const Curation& cur;
+  Segmentation& seg;
+  std::vector<int16_t> tl;    ///< each tetrahedron's compartment (0: none)
+  std::vector<char> cut_tet;  ///< inside, kept, and in no compartment: the cut vessels
+
+  /// The cut vessels that are veins of `atrium`. A vein opens into the atrium of its own side:
+  /// only the cut vessels of the curation's part (left or right) that holds the atrium's widest
+  /// atom, or of neither part. A vessel of the other side only touches the atrium's wall; joined
+  /// to the atrium's own veins it would make one wide "vein" of them all, whose tube would cut
+  /// into the atrium.
+  std::vector<char> veins_of(int16_t atrium) const {
     int8_t side = 0;
     double hmax = 0;
     for (size_t m = 0; m < fc.maxima.size(); ++m)
       if (seg.label_of_maximum[m] == atrium && fc.maxima[m].h > hmax) hmax = fc.maxima[m].h, side = cur.part[m];
     std::vector<char> own = cut_tet;
-    for (size_t t = 0; t < fc.tets.size(); ++t)
-      if (own[t] && cur.part[static_cast<size_t>(fc.manifold[t])] != side &&
-          cur.part[static_cast<size_t>(fc.manifold[t])] != kNeitherPart)
-        own[t] = 0;
+    for (size_t t = 0; t < fc.tets.size(); ++t) {
+      const int8_t part = cur.part[static_cast<size_t>(fc.manifold[t])];
+      if (own[t] && part != side && part != kNeitherPart) own[t] = 0;
+    }
     return own;
-  };
-  seg.vein_stub_tets = vein_stubs(fc, tl, veins_of(kLA), kLA);
-  for (int32_t t : seg.vein_stub_tets) tl[static_cast<size_t>(t)] = 0, cut_tet[static_cast<size_t>(t)] = 1;
-  // Step 6b: the veins' ends as tubes inside either atrium (the superior vena cava is as wide as
-  // the RA's body balls, so step 6 cannot see its stub), cut at the ostium.
-  for (int16_t atrium : {kLA, kRA}) {
-    const auto tubes = vein_tubes(fc, tl, veins_of(atrium), atrium);
-    for (int32_t t : tubes) tl[static_cast<size_t>(t)] = 0, cut_tet[static_cast<size_t>(t)] = 1;
-    seg.vein_stub_tets.insert(seg.vein_stub_tets.end(), tubes.begin(), tubes.end());
   }
+  /// Cuts `tets` off their atrium.
+  void cut(const std::vector<int32_t>& tets) {
+    for (int32_t t : tets) tl[static_cast<size_t>(t)] = 0, cut_tet[static_cast<size_t>(t)] = 1;
+    seg.vein_stub_tets.insert(seg.vein_stub_tets.end(), tets.begin(), tets.end());
+  }
+};
+using TetStep = void (*)(TetLabelling&);
+
+/// Step 9: the cut veins' stubs inside the left atrium's atoms.
+void cut_vein_stubs(TetLabelling& s) { s.cut(vein_stubs(s.fc, s.tl, s.veins_of(kLA), kLA)); }
+
+/// Step 10: the veins' ends as tubes inside either atrium (the superior vena cava is as wide as
+/// the RA's body balls, so step 9 cannot see its stub), cut at the ostium.
+void cut_vein_tubes(TetLabelling& s) {
+  for (int16_t atrium : {kLA, kRA}) s.cut(vein_tubes(s.fc, s.tl, s.veins_of(atrium), atrium));
+}
+
+constexpr TetStep kTetSteps[] = {cut_vein_stubs, cut_vein_tubes};
+
+/// Steps 9 and 10, derived from the names (so replaying or editing a recipe recomputes them).
+/// Returns each tetrahedron's compartment with the veins' ends cut.
+std::vector<int16_t> cut_vein_ends(const FlowComplex& fc, const Curation& cur, const std::vector<char>& kept,
+                                   Segmentation& seg) {
+  TetLabelling s{fc, cur, seg, seg.label_of_tet(fc), {}};  // by atom: no stubs yet
+  s.cut_tet.assign(fc.tets.size(), 0);
+  for (size_t t = 0; t < fc.tets.size(); ++t)
+    s.cut_tet[t] = fc.tet_in(static_cast<int32_t>(t)) && kept[static_cast<size_t>(fc.manifold[t])] && s.tl[t] == 0;
+  for (const TetStep step : kTetSteps) step(s);
   std::sort(seg.vein_stub_tets.begin(), seg.vein_stub_tets.end());  // tl = seg.label_of_tet(fc)
-  return tl;
+  return std::move(s.tl);
 }
 
 /// Volumes, atoms, inner-wall areas and warnings per compartment; the volume cut off.

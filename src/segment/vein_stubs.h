@@ -1,5 +1,5 @@
 // Internal to segmentation (segment.cpp) and its tests: the stubs of cut-off veins that lie
-// inside an atrium's stable manifolds (docs/DESIGN.md, "Segmentation", step 6).
+// inside an atrium's stable manifolds (segment.h, step 9).
 #pragma once
 
 #include <cstdint>
@@ -11,7 +11,7 @@ namespace heartmesh::segment_detail {
 
 /// The atrium's body is the union of the Delaunay balls of its tetrahedra that are at least this
 /// fraction of its widest lumen's h: the same "at least half as wide" that makes an atom a lumen
-/// core (segmentation step 1).
+/// core (segment.h, step 1).
 constexpr double kAtrialBodyFraction = 0.5;
 
 /// A vein's stub: the tetrahedra of compartment `atrium` (by `tet_label`) whose centroid lies in
@@ -32,15 +32,15 @@ namespace heartmesh::segment_detail {
 /// chamber (section area ratio): more than a tube's own variation (a vein's section varies by
 /// about a tenth over a radius), far less than any chamber's section. It only decides that there
 /// is an opening; where the cut falls is decided by the vein's own range (vein_tubes), so the
-/// labels do not depend on its value between 1.25 and 3 (docs/segmentation.md, step 6b).
+/// labels do not depend on its value between 1.25 and 3 (docs/segmentation.md, step 10).
 constexpr double kOstiumAreaRatio = 1.5;
 
 /// How far beyond its junction with the atrium's manifolds a vein is followed (vein radii).
 constexpr double kTubeReach = 4.0;
 
-/// A vein's end as a tube inside the atrium (segmentation step 6b). A stable manifold ends at a
+/// A vein's end as a tube inside the atrium (segment.h, step 10). A stable manifold ends at a
 /// pass of the distance function; a wide vein (the superior vena cava, as wide as the atrium's
-/// body balls, so step 6 cannot see its stub) has none at its ostium, and the atrium's atoms
+/// body balls, so step 9 cannot see its stub) has none at its ostium, and the atrium's atoms
 /// reach into it. For each connected part of the cut vessels (`cut_tet`) that meets compartment
 /// `atrium`: the axis runs from the centroid of the part's tetrahedra near the junction to the
 /// junction's centroid. The lumen's section at s along the axis is the connected piece (through

@@ -1,4 +1,4 @@
-// The segmentation's steps on roles (segment.h steps 3b-5): veins in the vessel's and the atrium's
+// The segmentation's steps on roles (segment.h steps 5-8): veins in the vessel's and the atrium's
 // regions, the aorta's branches, the artery's root by the walls (atom_graph.h).
 #include <algorithm>
 #include <cmath>

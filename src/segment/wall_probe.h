@@ -1,5 +1,5 @@
 // Internal to segmentation (segment.cpp) and its tests: what lies just beyond the blood pool's
-// wall of each atom, read from the CT (docs/DESIGN.md, "Segmentation", step 3b).
+// wall of each atom, read from the CT (segment.h, step 7).
 #pragma once
 
 #include <vector>

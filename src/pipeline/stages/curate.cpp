@@ -4,9 +4,9 @@
 
 #include "heartmesh/curate.h"
 #include "heartmesh/error.h"
-#include "heartmesh/report.h"
 #include "pipeline/files.h"
 #include "pipeline/stage.h"
+#include "pipeline/stages/curation_summary.h"
 #include "pipeline/stages/flow_build.h"
 
 namespace heartmesh::pipeline {
@@ -56,12 +56,6 @@ SurfaceMesh discarded_with_untriangulated(const Model& m) {
   return d;
 }
 
-nlohmann::json sweep_json(const std::vector<RhoSample>& sweep) {
-  nlohmann::json a = nlohmann::json::array();
-  for (const auto& s : sweep) a.push_back({s.rho, s.clusters, s.largest_ml, s.second_ml});
-  return a;
-}
-
 nlohmann::json curation_json(const Model& m) {
   const Curation& cur = m.curation;
   nlohmann::json clusters = nlohmann::json::array();
@@ -109,6 +103,20 @@ void run_curate(Model& m, StageContext& c) {
 }
 
 }  // namespace
+
+nlohmann::json sweep_json(const std::vector<RhoSample>& sweep) {
+  nlohmann::json a = nlohmann::json::array();
+  for (const auto& s : sweep) a.push_back({s.rho, s.clusters, s.largest_ml, s.second_ml});
+  return a;
+}
+
+std::vector<RhoSample> clean_sweep_from_summary(const nlohmann::json& summary) {
+  std::vector<RhoSample> out;
+  if (!summary.contains("curation") || !summary["curation"].contains(kCleanSweepKey)) return out;
+  for (const auto& r : summary["curation"][kCleanSweepKey])
+    out.push_back({r[0].get<double>(), r[1].get<int64_t>(), r[2].get<double>(), r[3].get<double>()});
+  return out;
+}
 
 StageDef curate_stage() {
   StageDef s;

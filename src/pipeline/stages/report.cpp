@@ -3,6 +3,7 @@
 
 #include "pipeline/files.h"
 #include "pipeline/stage.h"
+#include "pipeline/stages/curation_summary.h"
 
 namespace heartmesh::pipeline {
 
@@ -20,6 +21,16 @@ void run_report(Model& m, StageContext& c) {
   ri.cut_vessels = &m.cut_vessels;
   ri.outer = &m.outer;
   ri.wall = &m.wall;
+  // The curation in memory, or, resumed at a later stage, as the summary recorded it.
+  if (!m.curation.clean_sweep.empty()) {
+    ri.clean_sweep = m.curation.clean_sweep;
+    ri.rho_clean = m.curation.rho_clean;
+    ri.rho_split = m.curation.rho_split;
+  } else if (c.summary.contains("curation")) {
+    ri.clean_sweep = clean_sweep_from_summary(c.summary);
+    ri.rho_clean = c.summary["curation"].value("rho_clean", 0.0);
+    ri.rho_split = c.summary["curation"].value("rho_split", 0.0);
+  }
   c.summary["timings"]["report"] = 0.0;
   ri.summary = c.summary;
   write_report(ri, c.file(files::kReport));
