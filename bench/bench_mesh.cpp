@@ -2,7 +2,7 @@
 // same domain (the interval volume 0 <= g <= iso of a distance volume), in the same run:
 // seconds, tetrahedra, tetrahedra per second, worst dihedral angles; and uniform against graded
 // lattices on the wall and on the blood volume.
-// Run: [NO_MESH3=1] [ONLY_BOTH=1 | ONLY_WALL=1] build/bench/bench_mesh [distance.nii.gz] [lattice_mm]   (default: the
+// Run: build/bench/bench_mesh [distance.nii.gz] [lattice_mm] [--no-mesh3] [--only-both | --only-wall]   (default: the
 // small phantom's wall, computed first; bench/pipeline.sh leaves seed-sized volumes in /tmp/heartmesh-bench)
 #include <CGAL/Exact_predicates_inexact_constructions_kernel.h>
 #include <CGAL/Labeled_mesh_domain_3.h>
@@ -29,8 +29,26 @@ using C3t3 = CGAL::Mesh_complex_3_in_triangulation_3<Tr>;
 using Criteria = CGAL::Mesh_criteria_3<Tr>;
 
 int main(int argc, char** argv) {
-  std::filesystem::path dist = argc > 1 ? argv[1] : "";
-  const double h = argc > 2 ? std::atof(argv[2]) : 1.0;
+  // Positional arguments, then flags: --no-mesh3 (the stuffing rows only), --only-both (the
+  // combined rows only), --only-wall (the uniform wall row only).
+  std::vector<std::string> pos;
+  bool no_mesh3 = false, only_both = false, only_wall = false;
+  for (int a = 1; a < argc; ++a) {
+    const std::string s = argv[a];
+    if (s == "--no-mesh3")
+      no_mesh3 = true;
+    else if (s == "--only-both")
+      only_both = true;
+    else if (s == "--only-wall")
+      only_wall = true;
+    else if (s.rfind("--", 0) == 0) {
+      std::fprintf(stderr, "bench_mesh: unknown option %s\n", s.c_str());
+      return 2;
+    } else
+      pos.push_back(s);
+  }
+  std::filesystem::path dist = pos.size() > 0 ? pos[0] : "";
+  const double h = pos.size() > 1 ? std::atof(pos[1].c_str()) : 1.0;
   if (dist.empty()) {
     PhantomParams p;
     p.size = phantom_size("small");
@@ -47,10 +65,9 @@ int main(int argc, char** argv) {
 
   // Uniform and graded lattices, on the wall and on the blood volume {g <= 0}.
   double t_ours = 0;
-  const bool only_both = std::getenv("ONLY_BOTH") != nullptr;  // ONLY_BOTH=1: the combined rows only
   for (const bool blood : {false, true})
     for (const bool graded : {false, true}) {
-      if (only_both || (std::getenv("ONLY_WALL") && (blood || graded))) continue;
+      if (only_both || (only_wall && (blood || graded))) continue;
       const auto t = std::chrono::steady_clock::now();
       StuffParams sp;
       sp.spacing_mm = h;
@@ -67,7 +84,7 @@ int main(int argc, char** argv) {
 
   // Both in one conforming mesh: each part's angles and the time against the two meshes above.
   for (const bool graded : {false, true}) {
-    if (std::getenv("ONLY_WALL")) break;
+    if (only_wall) break;
     const auto t = std::chrono::steady_clock::now();
     StuffParams sp;
     sp.spacing_mm = h;
@@ -84,7 +101,7 @@ int main(int argc, char** argv) {
         graded ? "graded" : "uniform", secs, m.tets.size(), qb.min_dihedral_deg, qb.max_dihedral_deg,
         qb.volume_mm3 / 1000, qw.min_dihedral_deg, qw.max_dihedral_deg, qw.volume_mm3 / 1000, m.interface.size());
   }
-  if (std::getenv("NO_MESH3")) return 0;  // NO_MESH3=1: the stuffing rows only
+  if (no_mesh3) return 0;  // the stuffing rows only
   auto t0 = std::chrono::steady_clock::now();
   const Vec3 c = (wall.lo + wall.hi) * 0.5;
   const double r = 0.5 * norm(wall.hi - wall.lo) + 2 * h;
