@@ -70,6 +70,7 @@ add_library(heartmesh STATIC
   src/render/raster.cpp
   src/render/report.cpp
   src/evaluate/evaluate.cpp
+  src/check/plausibility.cpp
 )
 target_include_directories(heartmesh PUBLIC include PRIVATE src)
 target_compile_options(heartmesh PRIVATE -Wall -Wextra)
@@ -82,6 +83,13 @@ set_target_properties(heartmesh_cli PROPERTIES OUTPUT_NAME heartmesh)
 target_link_libraries(heartmesh_cli PRIVATE heartmesh CLI11::CLI11 TBB::tbb)
 
 if(HEARTMESH_BUILD_TESTS)
+  # Scan variants with exact truth (tools/variants.h), for the tests and bench/variants.sh.
+  add_library(heartmesh_variants STATIC tools/variants.cpp)
+  target_link_libraries(heartmesh_variants PUBLIC heartmesh)
+  target_include_directories(heartmesh_variants PUBLIC tools PRIVATE src)
+  add_executable(heartmesh_variant tools/make_variant.cpp)
+  set_target_properties(heartmesh_variant PROPERTIES OUTPUT_NAME heartmesh-variant)
+  target_link_libraries(heartmesh_variant PRIVATE heartmesh_variants CLI11::CLI11)
   enable_testing()
   add_subdirectory(tests)
 endif()

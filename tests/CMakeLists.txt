@@ -19,9 +19,11 @@ set(HEARTMESH_TEST_SOURCES
   evaluate_test.cpp
   core_test.cpp
   report_test.cpp
+  plausibility_test.cpp
+  variants_test.cpp
 )
 add_executable(heartmesh_tests ${HEARTMESH_TEST_SOURCES})
-target_link_libraries(heartmesh_tests PRIVATE heartmesh GTest::gtest GTest::gtest_main CGAL::CGAL CGAL::Eigen3_support)
+target_link_libraries(heartmesh_tests PRIVATE heartmesh heartmesh_variants GTest::gtest GTest::gtest_main CGAL::CGAL CGAL::Eigen3_support)
 target_include_directories(heartmesh_tests PRIVATE ${CMAKE_SOURCE_DIR}/src)  # internal headers of units tested directly (segment/atom_graph.h)
 target_compile_definitions(heartmesh_tests PRIVATE
   HEARTMESH_CLI="$<TARGET_FILE:heartmesh_cli>"

@@ -3,6 +3,11 @@
 
 #include <fstream>
 
+#include <nlohmann/json.hpp>
+
+#include "heartmesh/labels.h"
+#include "heartmesh/phantom.h"
+#include "heartmesh/plausibility.h"
 #include "heartmesh/volume.h"
 #include "helpers.h"
 
@@ -94,4 +99,36 @@ TEST(Cli, PhantomThenExtractWritesEveryFormat) {
     EXPECT_GT(std::filesystem::file_size(dir / (std::string("s") + ext)), 1000u);
   }
   EXPECT_TRUE(dir_has_no_files(dir.path, "") == false);
+}
+
+TEST(Cli, APartialModelIsWrittenWithOneWarningPerFindingAndItsOwnExitCode) {
+  // The phantom with the scan starting 8 slices above the LV's lowest: the LV is cut by the
+  // field of view, so the model is written, the CLI says so and exits with
+  // kExitPartialOrImplausible, not 0 and not an error code.
+  TempDir dir;
+  const Phantom ph = make_phantom(PhantomParams{});
+  const Grid& g = ph.ct.grid;
+  int64_t low = g.size[2], high = -1;
+  for (int64_t k = 0; k < g.size[2]; ++k)
+    for (int64_t j = 0; j < g.size[1]; ++j)
+      for (int64_t i = 0; i < g.size[0]; ++i)
+        if (ph.labels.at(i, j, k) == kLV) low = std::min(low, k), high = std::max(high, k);
+  const bool k_up = g.direction(2, 2) > 0;  // slices run towards the head
+  const int64_t k0 = k_up ? low + 8 : 0, k1 = k_up ? g.size[2] : high - 7;
+  Grid c = g;
+  c.size[2] = k1 - k0;
+  c.origin = g.to_physical({0, 0, double(k0)});
+  Volume ct(c);
+  for (int64_t k = 0; k < c.size[2]; ++k)
+    for (int64_t j = 0; j < c.size[1]; ++j)
+      for (int64_t i = 0; i < c.size[0]; ++i) ct.at(i, j, k) = ph.ct.at(i, j, k + k0);
+  write_ct_int16(ct, dir / "ct.nii.gz");
+  const CliResult r = run_cli("segment " + (dir / "ct.nii.gz").string() + " -o " + (dir / "out").string());
+  EXPECT_EQ(r.exit_code, kExitPartialOrImplausible) << r.output;
+  EXPECT_NE(r.output.find("heartmesh: warning: LV is cut by the field of view (inferior border)"), std::string::npos)
+      << r.output;
+  EXPECT_TRUE(std::filesystem::exists(dir / "out/labels.nii.gz"));
+  const nlohmann::json s = nlohmann::json::parse(std::ifstream(dir / "out/summary.json"));
+  EXPECT_EQ(s["plausibility"]["compartments"]["LV"]["status"], "cut by the field of view");
+  EXPECT_TRUE(s["plausibility"]["partial"].get<bool>());
 }

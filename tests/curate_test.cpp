@@ -175,7 +175,13 @@ TEST(CuratePhantom, TriangulatingTheChosenComponentsGivesTheWholeSurfacesResult)
   const nlohmann::json summary = nlohmann::json::parse(std::ifstream(dir / "clusters.json"));
   ASSERT_FALSE(summary["untriangulated_components"].empty());  // bones were left out
   const FlowComplex whole = build_flow(read_surface(dir / "initial_surface.ply"));
-  const Curation cur = curate(whole, {});
+  // The same parameters as the run's: its recipe holds how many clusters it kept (the phantom's
+  // second largest is bone, which the stage recognises by its cortical shell in the CT).
+  const Recipe recipe = Recipe::load(dir / "recipe.json");
+  ASSERT_EQ(recipe.curate.keep_clusters, 1);
+  CurateParams params;
+  params.keep_clusters = recipe.curate.keep_clusters;
+  const Curation cur = curate(whole, params);
   EXPECT_NEAR(summary["rho_clean"].get<double>(), cur.rho_clean, 1e-9);
   EXPECT_NEAR(summary["rho_split"].get<double>(), cur.rho_split, 1e-9);
   EXPECT_NEAR(summary["kept_ml"].get<double>(), cur.kept_ml, 0.005 * cur.kept_ml);

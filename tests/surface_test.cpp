@@ -30,6 +30,24 @@ TEST(Extract, BallIsWatertightManifoldOutwardWithTheRightVolume) {
   for (size_t i = 0; i < m.vertices.size(); ++i) ASSERT_GT(dot(m.normals[i], m.vertices[i] - Vec3{0.1, -0.2, 0.3}), 0);
 }
 
+TEST(Extract, ABallCutByTheScansBorderIsClosedThereWithThePartInside) {
+  // Voxel centres -12 .. 11.5 mm: the scan's box ends half a voxel beyond them, at 11.75 mm. The
+  // ball (r 9 around z = 8) reaches 17 mm: the border cuts a cap of height 5.25 mm off it.
+  const Grid g = cube_grid(48, 0.5, {-12, -12, -12});
+  const Volume v = ball_volume(g, {0.1, -0.2, 8.0}, 9.0, 400, 0);
+  EXPECT_FALSE(check_surface(extract_surface(v, 200)).watertight());  // open where the scan cuts it
+  const SurfaceMesh m = extract_surface(closed_at_border(v, 200), 200);
+  const SurfaceCheck c = check_surface(m);
+  EXPECT_TRUE(c.watertight()) << c.boundary_edges << " boundary edges";
+  EXPECT_TRUE(c.oriented());
+  const double r = 9, h = 17 - 11.75;
+  const double inside = 4.0 / 3.0 * M_PI * r * r * r - M_PI * h * h * (3 * r - h) / 3;
+  EXPECT_NEAR(enclosed_volume(m), inside, 0.015 * inside);
+  double top = -1e300;
+  for (const Vec3& p : m.vertices) top = std::max(top, p.z);
+  EXPECT_NEAR(top, 11.75, 1e-6);  // the cap lies on the scan's border
+}
+
 TEST(Extract, LeftHandedAndRotatedFramesStayOutward) {
   Grid g = cube_grid(40, 0.6, {10, -5, 3});
   const double c = std::cos(0.4), s = std::sin(0.4);

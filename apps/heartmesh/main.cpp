@@ -22,6 +22,7 @@
 #include "heartmesh/parallel.h"
 #include "heartmesh/phantom.h"
 #include "heartmesh/pipeline.h"
+#include "heartmesh/plausibility.h"
 #include "heartmesh/preprocess.h"
 #include "heartmesh/surface.h"
 #include "heartmesh/volume.h"
@@ -126,6 +127,19 @@ StageLog progress() {
   };
 }
 
+/// The exit code main returns when every subcommand succeeded (kExitPartialOrImplausible when a
+/// model was written but is partial or implausible).
+int g_exit_code = 0;
+
+/// One warning line per plausibility finding of a run (plausibility.h), and its exit code.
+void report_plausibility(const nlohmann::json& summary) {
+  if (!summary.contains("plausibility")) return;
+  const auto& w = summary["plausibility"]["warnings"];
+  for (const auto& line : w)
+    if (g_verbosity >= 0) std::fprintf(stderr, "heartmesh: warning: %s\n", line.get<std::string>().c_str());
+  if (!w.empty()) g_exit_code = kExitPartialOrImplausible;
+}
+
 /// Options shared by the pipeline subcommands (run, curate, segment, offset, mesh).
 struct RunOpts {
   std::string in, out, recipe, from, thickness, preset;
@@ -198,9 +212,10 @@ void cmd_run(CLI::App& app, const char* name, const std::string& until, const ch
     const auto t0 = std::chrono::steady_clock::now();
     const Volume ct = read_volume(o.in);
     ro.log("read", 1.0, std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count());
-    run_pipeline(ct, r, o.out, ro);
+    const PipelineResult res = run_pipeline(ct, r, o.out, ro);
     if (g_verbosity >= 0)
       std::printf("wrote %s%s\n", o.out.c_str(), until == "report" ? " (report.html, summary.json, recipe.json)" : "");
+    report_plausibility(res.summary);
   });
 }
 
@@ -218,7 +233,7 @@ void cmd_demo(CLI::App& app) {
     write_label_map(ph.labels, fs::path(out) / "phantom_truth.nii.gz");
     RunOptions ro;
     ro.log = progress();
-    run_pipeline(ph.ct, Recipe{}, out, ro);
+    report_plausibility(run_pipeline(ph.ct, Recipe{}, out, ro).summary);
     if (g_verbosity >= 0) std::printf("report: %s\n", fs::absolute(fs::path(out) / "report.html").c_str());
   });
 }
@@ -318,7 +333,7 @@ int cli_main(int argc, char** argv) {
     std::fprintf(stderr, "heartmesh: internal error: %s\n", e.what());
     return 1;
   }
-  return 0;
+  return g_exit_code;
 }
 
 int main(int argc, char** argv) {

@@ -76,7 +76,9 @@ bool widen_components(const std::vector<SurfaceComponent>& c, double kept_mm3, s
 struct CurateParams {
   std::optional<double> rho_clean;  ///< unset: chosen automatically
   std::optional<double> rho_split;  ///< unset: chosen automatically
-  int keep_clusters = 1;            ///< keep this many of the most voluminous clusters
+  /// Keep this many of the most voluminous clusters; unset: the largest, and the second where it
+  /// is a separate blood pool of the heart (curate()).
+  std::optional<int> keep_clusters;
 
   /// The recipe's "curate" section. from_json throws InvalidInput on unknown keys or bad values.
   nlohmann::json to_json() const;
@@ -99,18 +101,25 @@ enum CurationPart : int8_t {
   kNeitherPart = 3,    ///< kept, in neither of the two largest clusters at rho_split
 };
 
+/// A separate pool is a heart half when it holds at least this share of the two pools together.
+inline constexpr double kSeparatePoolShare = 0.2;
+
 struct Curation {
   double rho_clean = 0, rho_split = 0;
   std::vector<RhoSample> clean_sweep, split_sweep;
   /// Per maximum: its CurationPart.
   std::vector<int8_t> part;
-  Clustering clean;  ///< clusters at rho_clean
+  Clustering clean;       ///< clusters at rho_clean
+  int kept_clusters = 1;  ///< the most voluminous clusters kept
   double kept_ml = 0, left_ml = 0, right_ml = 0, discarded_ml = 0;
 };
 
-/// Clusters at rho_clean, keeps the largest cluster(s), re-clusters them at rho_split and takes
-/// the two largest as left and right heart (left = the one further towards patient left +
-/// posterior, LPS +x +y). Throws EmptyResult when no in-manifold exists or the split finds one part.
+/// Clusters at rho_clean, keeps the largest cluster (and, unless keep_clusters says otherwise, the
+/// second where it is a separate pool of the heart: where the septa are resolved the left and
+/// right pools do not touch; kept when it holds at least 20 % of the two together and its widest
+/// lumen is at least half as wide as the first's, as a heart half's chambers are), re-clusters them at rho_split and
+/// takes the two largest as left and right heart (left = the one further towards patient left + posterior, LPS +x +y).
+/// Throws EmptyResult when no in-manifold exists or the split finds one part.
 Curation curate(const FlowComplex& fc, const CurateParams& params);
 
 /// Outputs of curation as surfaces: the kept inner wall (faces between kept tetrahedra and the

@@ -34,6 +34,9 @@ struct SurfaceMesh {
 struct SurfaceParams {
   double smooth_mm = -1;           ///< Gaussian denoising sigma (mm); < 0: half the largest spacing
   std::optional<double> isovalue;  ///< HU; unset: auto_isovalue()
+  /// Close the blood pool where the scan's border cuts it (closed_at_border), so that a chamber or
+  /// vessel the field of view cuts is a closed lumen like any other.
+  bool close_at_border = true;
 
   nlohmann::json to_json() const;
   /// Throws InvalidInput on unknown keys or values of the wrong type.
@@ -59,6 +62,13 @@ IsovalueChoice auto_isovalue(const Volume& ct);
 /// Throws InvalidParameter for an isovalue outside the data range and EmptyResult when no voxel
 /// lies above it. Deterministic for any thread count.
 SurfaceMesh extract_surface(const Volume& ct, double isovalue);
+
+/// The CT with one more voxel on every side whose value puts the isosurface exactly on the scan's
+/// border (half a voxel beyond the outermost voxel centres) wherever the blood reaches it: each
+/// added voxel takes min(v, 2 iso - v), v its nearest voxel's value. Marching cubes on it gives a
+/// surface closed at the field of view, so a lumen the scan cuts still encloses its blood (the
+/// distance function's flow would otherwise leave through the opening and lose the lumen).
+Volume closed_at_border(const Volume& ct, double isovalue);
 
 /// Connected components by shared vertices; returns a component id per triangle, 0 = largest.
 std::vector<int32_t> triangle_components(const SurfaceMesh& m, int32_t* count = nullptr);

@@ -91,6 +91,24 @@ std::vector<RhoSample> sweep(const ManifoldHierarchy& h, double total_mm3) {
 
 }  // namespace
 
+namespace {
+
+/// How many clusters at rho_clean are the heart: the largest, and the second where it is a
+/// separate pool of the heart. Where the septa are resolved (fine voxels) the left and right
+/// pools are separate components that never merge; the second is a heart half when it holds at
+/// least 20 % of the two together (the split's balance rule) and its widest lumen is at least half
+/// the first's (a lumen core, as in segmentation step 1: a heart half holds chambers as wide as
+/// the other's; clutter and vessels are narrower).
+int separate_pools(const Clustering& c) {
+  constexpr double kCoreWidth = 0.5;
+  if (c.clusters.size() < 2) return 1;
+  const auto& a = c.clusters[0];
+  const auto& b = c.clusters[1];
+  return b.volume >= kSeparatePoolShare * (a.volume + b.volume) && b.hmax >= kCoreWidth * a.hmax ? 2 : 1;
+}
+
+}  // namespace
+
 Curation curate(const FlowComplex& fc, const CurateParams& params) {
   Curation cur;
   double in_volume = 0;
@@ -116,7 +134,8 @@ Curation curate(const FlowComplex& fc, const CurateParams& params) {
   }
   if (!(cur.rho_clean >= 1.0)) throw InvalidParameter("rho_clean must be >= 1");
   cur.clean = all.cluster(cur.rho_clean);
-  const int keep = std::max(1, params.keep_clusters);
+  cur.kept_clusters = params.keep_clusters ? std::max(1, *params.keep_clusters) : separate_pools(cur.clean);
+  const int keep = cur.kept_clusters;
   std::vector<char> kept(fc.maxima.size(), 0);
   for (int k = 0; k < keep && k < static_cast<int>(cur.clean.clusters.size()); ++k)
     for (int32_t m : cur.clean.clusters[static_cast<size_t>(k)].members) kept[static_cast<size_t>(m)] = 1;
@@ -351,7 +370,9 @@ LabelMap rasterize_tets(const FlowComplex& fc, const Grid& grid, const std::vect
             else
               empty = B < 0;
           }
-          if (empty) continue;
+          // A coordinate almost constant along the row (A near 0) bounds the row at +-1e300: the
+          // interval must be empty then, never an index cast from a huge value.
+          if (empty || !(xl <= xh)) continue;
           for (int64_t i = static_cast<int64_t>(std::ceil(xl)); i <= static_cast<int64_t>(std::floor(xh)); ++i) {
             std::atomic_ref<int16_t> o(out.data[static_cast<size_t>(grid.index(i, j, k))]);
             int16_t cur = o.load(std::memory_order_relaxed);

@@ -6,8 +6,9 @@
 namespace heartmesh {
 
 nlohmann::json CurateParams::to_json() const {
-  return {
-      {"rho_clean", json_or_null(rho_clean)}, {"rho_split", json_or_null(rho_split)}, {"keep_clusters", keep_clusters}};
+  return {{"rho_clean", json_or_null(rho_clean)},
+          {"rho_split", json_or_null(rho_split)},
+          {"keep_clusters", keep_clusters ? nlohmann::json(*keep_clusters) : nlohmann::json()}};
 }
 
 CurateParams CurateParams::from_json(const nlohmann::json& j) {
@@ -15,7 +16,8 @@ CurateParams CurateParams::from_json(const nlohmann::json& j) {
   CurateParams p;
   p.rho_clean = s.number("rho_clean");
   p.rho_split = s.number("rho_split");
-  p.keep_clusters = s.integer("keep_clusters", 1, 1, std::numeric_limits<int>::max(), "a positive integer");
+  if (s.has("keep_clusters"))
+    p.keep_clusters = s.integer("keep_clusters", 1, 1, std::numeric_limits<int>::max(), "a positive integer");
   return p;
 }
 

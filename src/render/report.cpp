@@ -476,9 +476,26 @@ void summary_section(std::ostringstream& body, const json& S) {
            << "</td><td></td><td></td></tr>";
   }
   body << "</table>";
-  if (S.contains("segmentation") && !S["segmentation"]["warnings"].empty()) {
+  if (S.contains("plausibility")) {
+    body << "<h3>What the model holds</h3><table><tr><th>compartment</th><th>status</th></tr>";
+    for (const auto& [k, v] : S["plausibility"]["compartments"].items()) {
+      std::string b;
+      for (const auto& x : v["borders"]) {
+        b += b.empty() ? " (" : ", ";
+        b += x.get<std::string>();
+      }
+      body << "<tr><td>" << k << "</td><td>" << esc(v["status"].get<std::string>() + (b.empty() ? "" : b + " border)"))
+           << "</td></tr>";
+    }
+    body << "</table>";
+  }
+  std::vector<std::string> warnings;
+  for (const char* section : {"segmentation", "plausibility"})
+    if (S.contains(section))
+      for (const auto& w : S[section]["warnings"]) warnings.push_back(w.get<std::string>());
+  if (!warnings.empty()) {
     body << "<p class=\"warn\">Warnings:</p><ul>";
-    for (const auto& w : S["segmentation"]["warnings"]) body << "<li>" << esc(w.get<std::string>()) << "</li>";
+    for (const auto& w : warnings) body << "<li>" << esc(w) << "</li>";
     body << "</ul>";
   }
   body << "<pre>" << esc(S.dump(1).substr(0, 6000)) << "</pre>";

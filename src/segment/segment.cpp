@@ -688,17 +688,7 @@ void summarise(const FlowComplex& fc, const std::vector<char>& kept, const std::
   }
   for (size_t m = 0; m < fc.maxima.size(); ++m)
     if (kept[m] && seg.label_of_maximum[m] == 0) seg.cut_vessels_ml += fc.maxima[m].volume / 1000.0;
-  double total = 0;
-  for (int l = kLV; l <= kPA; ++l) total += seg.compartments[static_cast<size_t>(l)].volume_ml;
-  for (int l = kLV; l <= kPA; ++l) {
-    auto& c = seg.compartments[static_cast<size_t>(l)];
-    c.label = static_cast<int16_t>(l);
-    if (c.volume_ml <= 0)
-      seg.warnings.push_back(std::string(label_name(l)) + " is missing (does the scan cover the whole heart?)");
-    else if (c.volume_ml < 0.03 * total)
-      seg.warnings.push_back(std::string(label_name(l)) + " is implausibly small (" + std::to_string(c.volume_ml) +
-                             " mL)");
-  }
+  for (int l = kLV; l <= kPA; ++l) seg.compartments[static_cast<size_t>(l)].label = static_cast<int16_t>(l);
 }
 
 }  // namespace

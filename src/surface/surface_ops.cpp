@@ -3,6 +3,7 @@
 #include <numeric>
 #include <unordered_map>
 
+#include "heartmesh/parallel.h"
 #include "heartmesh/surface.h"
 
 #include "core/union_find.h"
@@ -117,6 +118,31 @@ std::vector<Vec3> vertex_normals(const SurfaceMesh& m) {
   }
   for (auto& x : n) x = normalized(x);
   return n;
+}
+
+}  // namespace heartmesh
+
+namespace heartmesh {
+
+Volume closed_at_border(const Volume& ct, double isovalue) {
+  const Grid& g = ct.grid;
+  Grid p = g;
+  for (size_t a = 0; a < 3; ++a) p.size[a] += 2;
+  p.origin = g.to_physical({-1, -1, -1});
+  Volume out(p);
+  const float iso = static_cast<float>(isovalue);
+  parallel_for(p.size[2], 1, [&](long kb, long ke) {
+    for (int64_t k = kb; k < ke; ++k)
+      for (int64_t j = 0; j < p.size[1]; ++j)
+        for (int64_t i = 0; i < p.size[0]; ++i) {
+          const int64_t si = i - 1, sj = j - 1, sk = k - 1;
+          const bool inside = si >= 0 && sj >= 0 && sk >= 0 && si < g.size[0] && sj < g.size[1] && sk < g.size[2];
+          const float v = ct.at(std::clamp<int64_t>(si, 0, g.size[0] - 1), std::clamp<int64_t>(sj, 0, g.size[1] - 1),
+                                std::clamp<int64_t>(sk, 0, g.size[2] - 1));
+          out.at(i, j, k) = inside ? v : std::min(v, 2 * iso - v);
+        }
+  });
+  return out;
 }
 
 }  // namespace heartmesh

@@ -29,18 +29,103 @@ Curation curate_chosen(Model& m, const CurateParams& p, nlohmann::json& summary)
   }
 }
 
+/// A bone's cortical shell (1000-1900 HU) is far brighter than contrast blood (250-650 HU): a pool
+/// whose brightest voxels exceed the heart's by half is bone.
+constexpr double kBrighterThanBlood = 1.5;
+
+/// The 95th percentile of a sample of CT values.
+double percentile95(std::vector<float> v) {
+  if (v.empty()) return 0;
+  const auto k = v.begin() + static_cast<std::ptrdiff_t>(0.95 * double(v.size() - 1));
+  std::nth_element(v.begin(), k, v.end());
+  return *k;
+}
+
+/// The smoothed CT's 95th percentile just inside a surface component (its vertices moved one
+/// voxel against their normals): in a blood pool, contrast blood; in a bone, its cortical shell.
+double inside_rim_hu(const Model& m, int32_t component) {
+  const Grid& g = m.ct.grid;
+  const double step = std::max({g.spacing.x, g.spacing.y, g.spacing.z});
+  std::vector<char> seen(m.initial.vertices.size(), 0);
+  std::vector<float> v;
+  for (size_t t = 0; t < m.initial.triangles.size(); ++t) {
+    if (m.component_of[t] != component) continue;
+    for (int32_t q : m.initial.triangles[t]) {
+      if (seen[static_cast<size_t>(q)]) continue;
+      seen[static_cast<size_t>(q)] = 1;
+      const size_t i = static_cast<size_t>(q);
+      v.push_back(m.ct.at_point(m.initial.vertices[i] - m.initial.normals[i] * step));
+    }
+  }
+  return percentile95(std::move(v));
+}
+
+/// Adds the components that could be a separate pool of the heart (curate.h,
+/// kSeparatePoolShare): at least a quarter of the kept cluster, and blood rather than bone. A
+/// bone's cortical shell (1000-1900 HU) makes the CT just inside its surface far brighter than
+/// contrast blood (250-650 HU) just inside the heart's. Returns whether `chosen` grew.
+bool add_separate_pools(Model& m) {
+  const auto& clusters = m.curation.clean.clusters;
+  if (clusters.empty()) return false;
+  const double least = kSeparatePoolShare / (1 - kSeparatePoolShare) * clusters[0].volume / 1.05;
+  int32_t heart = -1;  // the component holding the kept cluster: the most voluminous chosen one
+  for (size_t k = 0; k < m.components.size(); ++k)
+    if (m.chosen[k] && (heart < 0 || m.components[k].volume_mm3 > m.components[static_cast<size_t>(heart)].volume_mm3))
+      heart = static_cast<int32_t>(k);
+  if (heart < 0) return false;
+  const double blood = inside_rim_hu(m, heart);
+  bool grew = false;
+  for (size_t k = 0; k < m.components.size(); ++k)
+    if (!m.chosen[k] && m.components[k].volume_mm3 >= least &&
+        inside_rim_hu(m, static_cast<int32_t>(k)) <= kBrighterThanBlood * blood) {
+      m.chosen[k] = 1;
+      grew = true;
+    }
+  return grew;
+}
+
+/// The smoothed CT's 95th percentile at the centroids of a cluster's tetrahedra.
+double cluster_hu(const Model& m, const std::vector<int32_t>& members) {
+  std::vector<char> in(m.flow.maxima.size(), 0);
+  for (int32_t x : members) in[static_cast<size_t>(x)] = 1;
+  std::vector<float> v;
+  for (size_t t = 0; t < m.flow.tets.size(); ++t) {
+    const int32_t x = m.flow.manifold[t];
+    if (x < 0 || !in[static_cast<size_t>(x)]) continue;
+    Vec3 c{};
+    for (int32_t q : m.flow.tets[t]) c += m.flow.points[static_cast<size_t>(q)];
+    v.push_back(m.ct.at_point(c / 4.0));
+  }
+  return percentile95(std::move(v));
+}
+
+/// A second pool kept automatically must be blood, not bone (as in add_separate_pools: a bone's
+/// cortex is far brighter than contrast blood); otherwise curation keeps one cluster.
+Curation without_bone_pool(const Model& m, const CurateParams& p, Curation cur) {
+  if (p.keep_clusters || cur.kept_clusters < 2) return cur;
+  if (cluster_hu(m, cur.clean.clusters[1].members) <= kBrighterThanBlood * cluster_hu(m, cur.clean.clusters[0].members))
+    return cur;
+  CurateParams one = p;
+  one.keep_clusters = 1;
+  return curate(m.flow, one);
+}
+
 /// Curates, triangulating more components while one left out could hold a cluster as large as
-/// a kept one.
+/// a kept one, or (with the number of clusters automatic) a separate pool of the heart.
 void curate_widening(Model& m, const CurateParams& p, nlohmann::json& summary) {
-  m.curation = curate_chosen(m, p, summary);
+  m.curation = without_bone_pool(m, p, curate_chosen(m, p, summary));
   const auto smallest_kept = [&] {
     const auto& clusters = m.curation.clean.clusters;
-    const size_t k = std::min<size_t>(static_cast<size_t>(std::max(1, p.keep_clusters)), clusters.size());
+    const size_t k = std::min<size_t>(static_cast<size_t>(m.curation.kept_clusters), clusters.size());
     return k > 0 ? clusters[k - 1].volume : 0.0;
   };
+  if (!p.keep_clusters && add_separate_pools(m)) {
+    build_chosen_flow(m, summary);
+    m.curation = without_bone_pool(m, p, curate_chosen(m, p, summary));
+  }
   while (widen_components(m.components, smallest_kept(), m.chosen)) {
     build_chosen_flow(m, summary);
-    m.curation = curate_chosen(m, p, summary);
+    m.curation = without_bone_pool(m, p, curate_chosen(m, p, summary));
   }
 }
 
@@ -93,6 +178,7 @@ void run_curate(Model& m, StageContext& c) {
   curate_widening(m, c.recipe.curate, c.summary);
   c.recipe.curate.rho_clean = m.curation.rho_clean;
   c.recipe.curate.rho_split = m.curation.rho_split;
+  c.recipe.curate.keep_clusters = m.curation.kept_clusters;
   c.summary["curation"] = curation_json(m);
   // The surface of the clutter (bones, often most of the isosurface) is built and written beside
   // the segmentation; no later stage modifies what it reads.

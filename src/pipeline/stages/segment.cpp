@@ -4,6 +4,7 @@
 #include "heartmesh/labels.h"
 #include "heartmesh/offset.h"
 #include "heartmesh/parallel.h"
+#include "heartmesh/plausibility.h"
 #include "pipeline/files.h"
 #include "pipeline/stage.h"
 
@@ -106,6 +107,7 @@ void run_segment(Model& m, StageContext& c) {
   write_json(c.summary["curation"], c.file(files::kClusters));
   write_compartments(m, c);
   c.summary["segmentation"] = segmentation_json(m.segmentation);
+  c.summary["plausibility"] = check_plausibility(m.labels).to_json();
 }
 
 void load_segment(Model& m, StageContext& c) {
@@ -125,7 +127,7 @@ void load_segment(Model& m, StageContext& c) {
 StageDef segment_stage() {
   StageDef s;
   s.name = "segment";
-  s.sections = {"segmentation"};
+  s.sections = {"segmentation", "plausibility"};
   s.run = run_segment;
   s.load = load_segment;
   // No later stage reads the flow complex or the smoothed CT: freed, the offset and mesh stages

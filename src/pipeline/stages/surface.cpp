@@ -24,7 +24,7 @@ void run_surface(Model& m, StageContext& c) {
   } else {
     c.summary["isovalue"] = {{"value", *p.isovalue}};
   }
-  m.initial = extract_surface(m.ct, *p.isovalue);
+  m.initial = extract_surface(p.close_at_border ? closed_at_border(m.ct, *p.isovalue) : m.ct, *p.isovalue);
   write_surface(m.initial, c.file(files::kInitialSurface));
   c.summary["surface"] = {{"vertices", m.initial.vertices.size()}, {"triangles", m.initial.triangles.size()}};
 }

@@ -1,0 +1,185 @@
+#include "heartmesh/plausibility.h"
+
+#include <algorithm>
+#include <cstdio>
+
+namespace heartmesh {
+
+namespace {
+
+/// Volume bounds (mL) for a chamber, from a small child's heart (about a tenth of the adult
+/// normal) to twice the adult upper normal (a dilated chamber). Adult end-diastolic volumes by
+/// CT are about LV 90-200 mL, RV 100-250, LA 50-130, RA 60-180 (Lin et al., JACC Cardiovasc
+/// Imaging 2008; Maffei et al., Eur Radiol 2011). The great vessels' volumes depend on how much
+/// of them the scan covers and are not bounded.
+struct Range {
+  double lo, hi;
+};
+constexpr std::array<Range, 7> kVolumeMl{{{0, 0}, {3, 500}, {3, 550}, {2, 300}, {2, 400}, {0, 0}, {0, 0}}};
+
+/// Chambers scale together with body size; disease enlarges one, rarely beyond three times the
+/// other (RV/LV) or four times (an atrium against its ventricle).
+struct Ratio {
+  int16_t a, b;
+  double lo, hi;
+};
+constexpr std::array<Ratio, 3> kRatios{{{kRV, kLV, 1.0 / 3, 3.0}, {kLA, kLV, 0.25, 4.0}, {kRA, kRV, 0.25, 4.0}}};
+
+/// The chambers' blood fits in a box no longer than this: the adult heart is about 12 cm long,
+/// a dilated one up to about 16 cm.
+constexpr double kMaxChamberExtentMm = 200;
+
+/// The border a grid face lies on, named by its outward normal's dominant patient axis (LPS).
+std::string border_name(const Grid& g, int axis, bool high) {
+  const Vec3 n = g.direction.column(axis) * (high ? 1.0 : -1.0);
+  const double ax = std::abs(n.x), ay = std::abs(n.y), az = std::abs(n.z);
+  if (ax >= ay && ax >= az) return n.x > 0 ? "left" : "right";
+  if (ay >= az) return n.y > 0 ? "posterior" : "anterior";
+  return n.z > 0 ? "superior" : "inferior";
+}
+
+bool is_chamber(int l) { return l == kLV || l == kRV || l == kLA || l == kRA; }
+
+std::string fmt(double v) {
+  char b[32];
+  std::snprintf(b, sizeof b, "%.1f", v);
+  return b;
+}
+
+}  // namespace
+
+std::string CompartmentStatus::name() const {
+  switch (kind) {
+    case kFound:
+      return "found";
+    case kCutByFieldOfView:
+      return "cut by the field of view";
+    default:
+      return "absent";
+  }
+}
+
+bool Plausibility::partial() const {
+  for (int l = kLV; l <= kPA; ++l) {
+    const auto k = status[static_cast<size_t>(l)].kind;
+    if (k == CompartmentStatus::kAbsent || (is_chamber(l) && k == CompartmentStatus::kCutByFieldOfView)) return true;
+  }
+  return false;
+}
+
+std::vector<std::string> Plausibility::warnings() const {
+  std::vector<std::string> w;
+  for (int l = kLV; l <= kPA; ++l) {
+    const CompartmentStatus& s = status[static_cast<size_t>(l)];
+    const std::string name(label_name(l));
+    if (s.kind == CompartmentStatus::kAbsent)
+      w.push_back(name +
+                  " is absent: not found in the scan (not enhanced, outside the field of view, or not in the "
+                  "anatomy)");
+    if (s.kind == CompartmentStatus::kCutByFieldOfView && is_chamber(l)) {
+      std::string b;
+      for (const auto& x : s.borders) {
+        if (!b.empty()) b += ", ";
+        b += x;
+      }
+      std::string line = name;
+      line += " is cut by the field of view (";
+      line += b;
+      line += " border): the model holds part of it";
+      w.push_back(line);
+    }
+  }
+  for (const auto& f : implausible) w.push_back(f.message);
+  return w;
+}
+
+nlohmann::json Plausibility::to_json() const {
+  nlohmann::json comps = nlohmann::json::object();
+  for (int l = kLV; l <= kPA; ++l) {
+    const CompartmentStatus& s = status[static_cast<size_t>(l)];
+    comps[std::string(label_name(l))] = {{"status", s.name()}, {"borders", s.borders}, {"volume_ml", s.volume_ml}};
+  }
+  nlohmann::json found = nlohmann::json::array();
+  for (const auto& f : implausible) found.push_back({{"check", f.check}, {"message", f.message}});
+  return {{"compartments", comps},
+          {"partial", partial()},
+          {"implausible", found},
+          {"plausible", implausible.empty()},
+          {"warnings", warnings()}};
+}
+
+Plausibility check_plausibility(const LabelMap& labels) {
+  const Grid& g = labels.grid;
+  std::array<int64_t, 7> count{};
+  std::array<Vec3, 7> sum{};
+  std::array<std::array<bool, 6>, 7> touches{};
+  Vec3 lo{1e300, 1e300, 1e300}, hi{-1e300, -1e300, -1e300};  // the chambers' box
+  for (int64_t k = 0; k < g.size[2]; ++k)
+    for (int64_t j = 0; j < g.size[1]; ++j)
+      for (int64_t i = 0; i < g.size[0]; ++i) {
+        const int16_t l = labels.at(i, j, k);
+        if (!is_compartment(l)) continue;
+        const size_t li = static_cast<size_t>(l);
+        const Vec3 p = g.to_physical({double(i), double(j), double(k)});
+        ++count[li];
+        sum[li] += p;
+        const std::array<int64_t, 3> v{i, j, k};
+        for (size_t a = 0; a < 3; ++a) {
+          if (v[a] == 0) touches[li][2 * a] = true;
+          if (v[a] == g.size[a] - 1) touches[li][2 * a + 1] = true;
+        }
+        if (is_chamber(l)) {
+          lo = {std::min(lo.x, p.x), std::min(lo.y, p.y), std::min(lo.z, p.z)};
+          hi = {std::max(hi.x, p.x), std::max(hi.y, p.y), std::max(hi.z, p.z)};
+        }
+      }
+  Plausibility out;
+  for (int l = kLV; l <= kPA; ++l) {
+    const size_t li = static_cast<size_t>(l);
+    CompartmentStatus& s = out.status[li];
+    if (count[li] == 0) continue;
+    s.volume_ml = double(count[li]) * g.voxel_volume() / 1000.0;
+    s.centroid = sum[li] / double(count[li]);
+    s.kind = CompartmentStatus::kFound;
+    for (int f = 0; f < 6; ++f)
+      if (touches[li][static_cast<size_t>(f)]) {
+        s.kind = CompartmentStatus::kCutByFieldOfView;
+        s.borders.push_back(border_name(g, f / 2, f % 2 == 1));
+      }
+  }
+  const auto found = [&](int16_t l) { return out.status[static_cast<size_t>(l)].kind != CompartmentStatus::kAbsent; };
+  const auto vol = [&](int16_t l) { return out.status[static_cast<size_t>(l)].volume_ml; };
+  const auto c = [&](int16_t l) { return out.status[static_cast<size_t>(l)].centroid; };
+  const auto name = [](int16_t l) { return std::string(label_name(l)); };
+  for (int16_t l : {kLV, kRV, kLA, kRA}) {
+    const Range r = kVolumeMl[static_cast<size_t>(l)];
+    if (found(l) && (vol(l) < r.lo || vol(l) > r.hi))
+      out.implausible.push_back({"volume", name(l) + " holds " + fmt(vol(l)) + " mL, outside the plausible " +
+                                               fmt(r.lo) + "-" + fmt(r.hi) + " mL"});
+  }
+  for (const Ratio& q : kRatios) {
+    if (!found(q.a) || !found(q.b)) continue;
+    const double x = vol(q.a) / vol(q.b);
+    if (x < q.lo || x > q.hi)
+      out.implausible.push_back({"ratio", name(q.a) + " / " + name(q.b) + " volume ratio " + fmt(x) +
+                                              " lies outside the plausible " + fmt(q.lo) + "-" + fmt(q.hi)});
+  }
+  if (hi.x >= lo.x) {
+    const double extent = std::max({hi.x - lo.x, hi.y - lo.y, hi.z - lo.z});
+    if (extent > kMaxChamberExtentMm)
+      out.implausible.push_back({"extent", "the chambers span " + fmt(extent) + " mm, more than a heart's " +
+                                               fmt(kMaxChamberExtentMm) + " mm"});
+  }
+  // Layout in patient axes (LPS: +x left, +y posterior): the left chambers lie left of the right
+  // ones, and the LA is the most posterior chamber, behind the RV, the most anterior.
+  const auto layout = [&](int16_t a, int16_t b, bool ok, const char* what) {
+    if (found(a) && found(b) && !ok)
+      out.implausible.push_back({"layout", name(a) + " does not lie " + what + " " + name(b) + " in patient axes"});
+  };
+  layout(kLV, kRV, c(kLV).x > c(kRV).x, "left of");
+  layout(kLA, kRA, c(kLA).x > c(kRA).x, "left of");
+  layout(kLA, kRV, c(kLA).y > c(kRV).y, "posterior of");
+  return out;
+}
+
+}  // namespace heartmesh

@@ -1,0 +1,104 @@
+// The plausibility check (src/check/plausibility.cpp) on the phantom's truth and on label maps
+// changed in one known way each.
+#include <gtest/gtest.h>
+
+#include "heartmesh/phantom.h"
+#include "heartmesh/plausibility.h"
+#include "helpers.h"
+
+using namespace heartmesh;
+
+namespace {
+
+/// The phantom's truth, compartments only (myocardium and clutter cleared).
+LabelMap phantom_compartments() {
+  PhantomParams p;
+  p.size = phantom_size("small");
+  LabelMap m = make_phantom(p).labels;
+  for (auto& l : m.data)
+    if (!is_compartment(l)) l = 0;
+  return m;
+}
+
+bool has_finding(const Plausibility& p, const std::string& check) {
+  for (const auto& f : p.implausible)
+    if (f.check == check) return true;
+  return false;
+}
+
+}  // namespace
+
+TEST(Plausibility, ThePhantomsTruthIsWholeAndPlausible) {
+  const Plausibility p = check_plausibility(phantom_compartments());
+  for (int l = kLV; l <= kPA; ++l) EXPECT_NE(p.status[static_cast<size_t>(l)].kind, CompartmentStatus::kAbsent);
+  EXPECT_FALSE(p.partial());
+  EXPECT_TRUE(p.implausible.empty()) << (p.implausible.empty() ? "" : p.implausible[0].message);
+  EXPECT_TRUE(p.warnings().empty());
+  EXPECT_EQ(p.to_json()["compartments"]["LV"]["status"], "found");
+}
+
+TEST(Plausibility, AnAbsentCompartmentMakesThePartialModelSaySo) {
+  LabelMap m = phantom_compartments();
+  for (auto& l : m.data)
+    if (l == kAO) l = 0;
+  const Plausibility p = check_plausibility(m);
+  EXPECT_EQ(p.status[kAO].kind, CompartmentStatus::kAbsent);
+  EXPECT_TRUE(p.partial());
+  ASSERT_EQ(p.warnings().size(), 1u);
+  EXPECT_EQ(p.warnings()[0].rfind("AO is absent", 0), 0u) << p.warnings()[0];
+}
+
+TEST(Plausibility, AChamberCutByTheScansBorderIsNamedWithThatBorder) {
+  // Crop the phantom just above the LV's lowest slice: the LV, and whatever else reaches that
+  // far down, touch the grid's first or last slice, whichever is inferior in patient axes.
+  const LabelMap full = phantom_compartments();
+  int64_t k_lv_low = -1, k_lv_high = -1;
+  for (int64_t k = 0; k < full.grid.size[2]; ++k)
+    for (int64_t j = 0; j < full.grid.size[1]; ++j)
+      for (int64_t i = 0; i < full.grid.size[0]; ++i)
+        if (full.at(i, j, k) == kLV) {
+          if (k_lv_low < 0) k_lv_low = k;
+          k_lv_high = k;
+        }
+  ASSERT_GT(k_lv_high, k_lv_low + 10);
+  const bool k_up = full.grid.direction(2, 2) > 0;  // slices run towards the head
+  const int64_t cut = k_up ? k_lv_low + 8 : k_lv_high - 8;
+  Grid g = full.grid;
+  const int64_t k0 = k_up ? cut : 0, k1 = k_up ? full.grid.size[2] : cut + 1;
+  g.size[2] = k1 - k0;
+  g.origin = full.grid.to_physical({0, 0, double(k0)});
+  LabelMap m(g);
+  for (int64_t k = 0; k < g.size[2]; ++k)
+    for (int64_t j = 0; j < g.size[1]; ++j)
+      for (int64_t i = 0; i < g.size[0]; ++i) m.at(i, j, k) = full.at(i, j, k + k0);
+  const Plausibility p = check_plausibility(m);
+  ASSERT_EQ(p.status[kLV].kind, CompartmentStatus::kCutByFieldOfView);
+  EXPECT_EQ(p.status[kLV].borders, std::vector<std::string>{"inferior"});
+  EXPECT_TRUE(p.partial());
+  bool said = false;
+  for (const auto& w : p.warnings())
+    said |= w == "LV is cut by the field of view (inferior border): the model holds part of it";
+  EXPECT_TRUE(said);
+}
+
+TEST(Plausibility, SwappedNamesAndClutterInAChamberAreImplausible) {
+  // LV and RV swapped: the layout check sees the "LV" right of the "RV".
+  LabelMap m = phantom_compartments();
+  for (auto& l : m.data) l = l == kLV ? int16_t(kRV) : (l == kRV ? int16_t(kLV) : l);
+  EXPECT_TRUE(has_finding(check_plausibility(m), "layout"));
+  // A slab of "LV" 250 mm away (bone taken for blood): the chambers' extent, and the LV's volume
+  // against the RV's, are no heart's.
+  LabelMap c = phantom_compartments();
+  Grid g = c.grid;
+  g.size[0] += static_cast<int64_t>(250 / g.spacing.x);
+  LabelMap wide(g);
+  for (int64_t k = 0; k < c.grid.size[2]; ++k)
+    for (int64_t j = 0; j < c.grid.size[1]; ++j) {
+      for (int64_t i = 0; i < c.grid.size[0]; ++i) wide.at(i, j, k) = c.at(i, j, k);
+      for (int64_t i = g.size[0] - 60; i < g.size[0] - 1; ++i) wide.at(i, j, k) = kLV;
+    }
+  const Plausibility p = check_plausibility(wide);
+  EXPECT_TRUE(has_finding(p, "extent"));
+  EXPECT_TRUE(has_finding(p, "ratio"));
+  EXPECT_FALSE(p.warnings().empty());
+}

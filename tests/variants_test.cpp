@@ -1,0 +1,138 @@
+// The pipeline on scans of other kinds (tools/variants.h), in their quick versions: each variant
+// made from ../shared/data, run to its segmentation, judged against its exact truth with
+// heartmesh::evaluate and checked by the plausibility check. bench/variants.sh runs the full-size
+// versions and prints the table.
+#include <gtest/gtest.h>
+
+#include <optional>
+#include <set>
+
+#include "heartmesh/error.h"
+#include "heartmesh/evaluate.h"
+#include "heartmesh/pipeline.h"
+#include "heartmesh/plausibility.h"
+#include "helpers.h"
+#include "variants.h"
+
+using namespace heartmesh;
+using heartmesh::test::TempDir;
+
+namespace {
+
+struct Outcome {
+  Evaluation eval;
+  Plausibility plausibility;
+};
+
+Outcome run_variant(const variants::VariantDef& v, const std::filesystem::path& data, const TempDir& dir) {
+  const variants::Scan s = variants::make(v, data, /*small=*/true);
+  run_pipeline(s.ct, Recipe{}, dir / "run", "segment");
+  const LabelMap ours = read_label_map(dir / "run/labels.nii.gz");
+  Outcome o;
+  if (s.ref_aorta) {
+    EvaluateOptions opt;
+    opt.ct = &*s.ref_ct;
+    opt.min_hu = 250;  // the contrast-bright part of the references
+    evaluate_mask(ours, *s.ref_aorta, kAO, opt, o.eval);
+    evaluate_mask(ours, *s.ref_pa, kPA, opt, o.eval);
+  } else {
+    evaluate_against(ours, s.truth, reference_mapping("heartmesh"), {}, o.eval);
+  }
+  o.plausibility = check_plausibility(ours);
+  return o;
+}
+
+std::string describe(const Outcome& o) {
+  std::string s;
+  for (int l = kLV; l <= kPA; ++l) {
+    const auto& a = o.eval.compartments[static_cast<size_t>(l)];
+    char b[64];
+    std::snprintf(b, sizeof b, " %s %.3f", std::string(label_name(l)).c_str(), a.dice());
+    s += b;
+  }
+  for (const auto& w : o.plausibility.warnings()) s += "; " + w;
+  return s;
+}
+
+/// The variant run and judged, printed on one line; unset (with the reason) when its source is
+/// absent.
+std::optional<Outcome> run_named(const std::string& name, const TempDir& dir, std::string& skipped) {
+  const std::filesystem::path data = test::shared_data("");
+  const variants::VariantDef& v = variants::find(name);
+  if (data.empty() || !variants::source_present(v, data)) {
+    skipped = "the shared data for " + name + " is absent (expected in ../shared/data): skipped";
+    return std::nullopt;
+  }
+  Outcome o = run_variant(v, data, dir);
+  std::printf("%s:%s\n", name.c_str(), describe(o).c_str());
+  return o;
+}
+
+std::string test_name(const ::testing::TestParamInfo<std::string>& info) {
+  std::string n = info.param;
+  std::replace(n.begin(), n.end(), '-', '_');
+  return n;
+}
+
+class Variant : public ::testing::TestWithParam<std::string> {};
+
+}  // namespace
+
+// Variants the pipeline handles: every truth compartment at the variant's Dice, none named wrongly,
+// every compartment the variant removed reported absent, and the model plausible.
+TEST_P(Variant, EveryCompartmentIsFoundAndNamedRightOrReportedAbsent) {
+  const variants::VariantDef& v = variants::find(GetParam());
+  TempDir dir;
+  std::string skipped;
+  const auto run = run_named(v.name, dir, skipped);
+  if (!run) GTEST_SKIP() << skipped;
+  const Outcome& o = *run;
+  EXPECT_TRUE(o.eval.misnamed().empty()) << describe(o);
+  for (int l = kLV; l <= kPA; ++l) {
+    const auto& a = o.eval.compartments[static_cast<size_t>(l)];
+    const bool removed = std::find(v.absent.begin(), v.absent.end(), l) != v.absent.end();
+    if (removed) {
+      EXPECT_EQ(a.ours, 0) << label_name(l) << " was removed by the variant but named";
+      EXPECT_EQ(o.plausibility.status[static_cast<size_t>(l)].kind, CompartmentStatus::kAbsent);
+    } else if (a.in_reference) {
+      EXPECT_GE(a.dice(), v.min_dice) << label_name(l);
+    }
+  }
+  EXPECT_TRUE(o.plausibility.implausible.empty()) << describe(o);
+}
+
+INSTANTIATE_TEST_SUITE_P(Variants, Variant,
+                         ::testing::Values("A-base", "A-separate-pools", "A-anisotropic", "A-cardiac-fov",
+                                           "A-z-gradient", "A-dilated", "A-small-heart", "A-flipped", "A-oblique",
+                                           "A-padded", "R-base", "R-flipped", "R-padded", "R-cardiac-fov",
+                                           "R-venous-phase"),
+                         test_name);
+
+class VariantNotYetHandled : public ::testing::TestWithParam<std::string> {};
+
+// Variants the pipeline does not yet name right (issue 19): the model must not be a confident
+// wrong one. The plausibility check marks it (partial or implausible), so the CLI exits with
+// kExitPartialOrImplausible and the summary says why.
+TEST_P(VariantNotYetHandled, AWrongModelIsMarkedByThePlausibilityCheck) {
+  TempDir dir;
+  std::string skipped;
+  const auto run = run_named(GetParam(), dir, skipped);
+  if (!run) GTEST_SKIP() << skipped;
+  EXPECT_FALSE(run->plausibility.warnings().empty()) << describe(*run);
+}
+
+INSTANTIATE_TEST_SUITE_P(Variants, VariantNotYetHandled,
+                         ::testing::Values("A-thick-slices", "A-apex-cut", "A-left-only", "A-right-phase", "A-no-aorta",
+                                           "R-thick-slices"),
+                         test_name);
+
+TEST(Variants, EveryVariantHasADistinctNameAndASourceInTheData) {
+  std::set<std::string> names;
+  for (const auto& v : variants::all()) {
+    EXPECT_TRUE(names.insert(v.name).second) << v.name;
+    EXPECT_NE(std::string("ABCR").find(v.name[0]), std::string::npos) << v.name;
+    EXPECT_FALSE(v.description.empty());
+  }
+  EXPECT_GE(names.size(), 12u);
+  EXPECT_THROW(variants::find("no-such-variant"), InvalidParameter);
+}

@@ -1,0 +1,456 @@
+#include "variants.h"
+
+#include <algorithm>
+#include <array>
+#include <cmath>
+#include <functional>
+#include <numbers>
+
+#include "../src/phantom/noise.h"
+#include "heartmesh/error.h"
+#include "heartmesh/evaluate.h"
+
+namespace heartmesh::variants {
+
+namespace fs = std::filesystem;
+
+namespace {
+
+constexpr double kBloodHu = 380, kMyocardiumHu = 110, kSoftHu = 40;  // the project's MM-WHS CT
+constexpr double kBlurMm = 0.6, kNoiseHu = 25;
+constexpr double kUnenhancedHu = 150;  // blood without contrast mixed with a little: 100-200 HU
+constexpr double kPadding = -2048;     // outside the reconstruction circle
+
+// ---- the sources ----
+
+/// The MM-WHS challenge's numbering (SOURCE.md) in ours.
+LabelMap from_mmwhs_numbering(const LabelMap& m) {
+  LabelMap out(m.grid);
+  const ReferenceMapping map = reference_mapping("mmwhs");
+  for (size_t v = 0; v < m.data.size(); ++v) {
+    const int l = m.data[v];
+    if (l == 205) out.data[v] = kMyocardium;
+    const auto it = map.find(l);
+    if (it != map.end()) out.data[v] = it->second;
+  }
+  return out;
+}
+
+LabelMap from_template_numbering(const LabelMap& m) {
+  LabelMap out(m.grid);
+  for (size_t v = 0; v < m.data.size(); ++v)
+    out.data[v] = m.data[v] >= 1 && m.data[v] <= 7 ? from_totalsegmentator(m.data[v]) : int16_t{0};
+  return out;
+}
+
+fs::path source_file(char anatomy, const fs::path& data) {
+  switch (anatomy) {
+    case 'A':
+      return data / "mmwhs-labels/mmwhs.nii.gz";
+    case 'B':
+      return data / "mmwhs-labels/ct_train_1012_label.nii.gz";
+    case 'C':
+      return data / "mmwhs-labels/ct_test_1_predicted.nii.gz";
+    default:
+      return data / "cta-chest/ct.nii.gz";
+  }
+}
+
+/// Every second voxel along each axis (the same voxel centres, twice the spacing).
+template <class T>
+Image<T> every_second(const Image<T>& m) {
+  Grid g = m.grid;
+  for (int a = 0; a < 3; ++a) g.size[static_cast<size_t>(a)] = (m.grid.size[static_cast<size_t>(a)] + 1) / 2;
+  g.spacing = g.spacing * 2.0;
+  Image<T> out(g);
+  for (int64_t k = 0; k < g.size[2]; ++k)
+    for (int64_t j = 0; j < g.size[1]; ++j)
+      for (int64_t i = 0; i < g.size[0]; ++i) out.at(i, j, k) = m.at(2 * i, 2 * j, 2 * k);
+  return out;
+}
+
+// ---- intensities ----
+
+/// Blood HU of a compartment at a point (the variant's contrast).
+using BloodHu = std::function<double(int16_t label, const Vec3& p)>;
+
+Volume synthesise(const LabelMap& truth, const BloodHu& blood, uint64_t seed = 1) {
+  Volume ct(truth.grid);
+  for (int64_t k = 0; k < truth.grid.size[2]; ++k)
+    for (int64_t j = 0; j < truth.grid.size[1]; ++j)
+      for (int64_t i = 0; i < truth.grid.size[0]; ++i) {
+        const int16_t l = truth.at(i, j, k);
+        float& v = ct.at(i, j, k);
+        if (is_compartment(l))
+          v = static_cast<float>(blood(l, truth.grid.to_physical({double(i), double(j), double(k)})));
+        else
+          v = static_cast<float>(l == kMyocardium ? kMyocardiumHu : kSoftHu);
+      }
+  phantom::blur_and_noise(ct, kBlurMm, kNoiseHu, seed);
+  return ct;
+}
+
+double uniform_blood(int16_t, const Vec3&) { return kBloodHu; }
+
+// ---- grids ----
+
+template <class T>
+Image<T> crop(const Image<T>& m, const std::array<int64_t, 6>& r) {
+  Grid g = m.grid;
+  g.size = {r[1] - r[0], r[3] - r[2], r[5] - r[4]};
+  g.origin = m.grid.to_physical({double(r[0]), double(r[2]), double(r[4])});
+  Image<T> out(g);
+  for (int64_t k = 0; k < g.size[2]; ++k)
+    for (int64_t j = 0; j < g.size[1]; ++j)
+      for (int64_t i = 0; i < g.size[0]; ++i) out.at(i, j, k) = m.at(i + r[0], j + r[2], k + r[4]);
+  return out;
+}
+
+/// The slice range [k0, k1) whose centres lie between z_lo and z_hi (patient z, superior).
+std::array<int64_t, 6> z_range(const Grid& g, double z_lo, double z_hi) {
+  int64_t k0 = g.size[2], k1 = 0;
+  for (int64_t k = 0; k < g.size[2]; ++k) {
+    const double z = g.to_physical({0, 0, double(k)}).z;
+    if (z >= z_lo && z <= z_hi) k0 = std::min(k0, k), k1 = std::max(k1, k + 1);
+  }
+  if (k1 <= k0) throw InvalidParameter("variant: the field of view would hold no slice");
+  return {0, g.size[0], 0, g.size[1], k0, k1};
+}
+
+/// Extent (patient z) of the voxels holding one of `labels`.
+std::pair<double, double> z_extent(const LabelMap& m, const std::vector<int16_t>& labels) {
+  double lo = 1e300, hi = -1e300;
+  for (int64_t k = 0; k < m.grid.size[2]; ++k)
+    for (int64_t j = 0; j < m.grid.size[1]; ++j)
+      for (int64_t i = 0; i < m.grid.size[0]; ++i)
+        if (std::find(labels.begin(), labels.end(), m.at(i, j, k)) != labels.end()) {
+          const double z = m.grid.to_physical({double(i), double(j), double(k)}).z;
+          lo = std::min(lo, z), hi = std::max(hi, z);
+        }
+  return {lo, hi};
+}
+
+/// The mean of every n voxels along `axis`: thicker slices (a scanner's voxel integrates).
+Volume average_along(const Volume& v, int axis, int n) {
+  Grid g = v.grid;
+  const size_t a = static_cast<size_t>(axis);
+  g.size[a] = v.grid.size[a] / n;
+  std::array<double, 3> shift{0, 0, 0};
+  shift[a] = 0.5 * (n - 1);
+  g.origin = v.grid.to_physical({shift[0], shift[1], shift[2]});
+  if (a == 0) g.spacing.x *= n;
+  if (a == 1) g.spacing.y *= n;
+  if (a == 2) g.spacing.z *= n;
+  Volume out(g);
+  for (int64_t k = 0; k < g.size[2]; ++k)
+    for (int64_t j = 0; j < g.size[1]; ++j)
+      for (int64_t i = 0; i < g.size[0]; ++i) {
+        double s = 0;
+        for (int q = 0; q < n; ++q) {
+          std::array<int64_t, 3> o{i, j, k};
+          o[a] = o[a] * n + q;
+          s += v.at(o[0], o[1], o[2]);
+        }
+        out.at(i, j, k) = static_cast<float>(s / n);
+      }
+  return out;
+}
+
+/// The same voxels in another axis order: new axis a is old axis perm[a], reversed where flip[a].
+template <class T>
+Image<T> permute(const Image<T>& m, const std::array<int, 3>& perm, const std::array<bool, 3>& flip) {
+  Grid g = m.grid;
+  const std::array<double, 3> sp{m.grid.spacing.x, m.grid.spacing.y, m.grid.spacing.z};
+  std::array<double, 3> nsp{};
+  std::array<int64_t, 3> o0{};
+  for (size_t a = 0; a < 3; ++a) {
+    const size_t p = static_cast<size_t>(perm[a]);
+    g.size[a] = m.grid.size[p];
+    nsp[a] = sp[p];
+    for (int r = 0; r < 3; ++r)
+      g.direction(r, static_cast<int>(a)) = m.grid.direction(r, static_cast<int>(p)) * (flip[a] ? -1.0 : 1.0);
+    o0[p] = flip[a] ? m.grid.size[p] - 1 : 0;
+  }
+  g.spacing = {nsp[0], nsp[1], nsp[2]};
+  g.origin = m.grid.to_physical({double(o0[0]), double(o0[1]), double(o0[2])});
+  Image<T> out(g);
+  for (int64_t k = 0; k < g.size[2]; ++k)
+    for (int64_t j = 0; j < g.size[1]; ++j)
+      for (int64_t i = 0; i < g.size[0]; ++i) {
+        const std::array<int64_t, 3> n{i, j, k};
+        std::array<int64_t, 3> o{};
+        for (size_t a = 0; a < 3; ++a) {
+          const size_t p = static_cast<size_t>(perm[a]);
+          o[p] = flip[a] ? m.grid.size[p] - 1 - n[a] : n[a];
+        }
+        out.at(i, j, k) = m.at(o[0], o[1], o[2]);
+      }
+  return out;
+}
+
+/// Trilinear resampling onto `target` (points outside the source get `outside`).
+Volume resample_onto(const Volume& v, const Grid& target, float outside) {
+  Volume out(target);
+  for (int64_t k = 0; k < target.size[2]; ++k)
+    for (int64_t j = 0; j < target.size[1]; ++j)
+      for (int64_t i = 0; i < target.size[0]; ++i) {
+        const Vec3 q = v.grid.to_index(target.to_physical({double(i), double(j), double(k)}));
+        const double x0 = std::floor(q.x), y0 = std::floor(q.y), z0 = std::floor(q.z);
+        const int64_t a = static_cast<int64_t>(x0), b = static_cast<int64_t>(y0), c = static_cast<int64_t>(z0);
+        if (a < 0 || b < 0 || c < 0 || a + 1 >= v.grid.size[0] || b + 1 >= v.grid.size[1] || c + 1 >= v.grid.size[2]) {
+          out.at(i, j, k) = outside;
+          continue;
+        }
+        const double fx = q.x - x0, fy = q.y - y0, fz = q.z - z0;
+        double s = 0;
+        for (int dz = 0; dz < 2; ++dz)
+          for (int dy = 0; dy < 2; ++dy)
+            for (int dx = 0; dx < 2; ++dx)
+              s += (dx ? fx : 1 - fx) * (dy ? fy : 1 - fy) * (dz ? fz : 1 - fz) * v.at(a + dx, b + dy, c + dz);
+        out.at(i, j, k) = static_cast<float>(s);
+      }
+  return out;
+}
+
+Mat3 rotation(const Vec3& axis, double degrees) {
+  const double t = degrees * std::numbers::pi / 180, c = std::cos(t), s = std::sin(t);
+  const Vec3 u = axis / norm(axis);
+  Mat3 r{};
+  const double uu[3] = {u.x, u.y, u.z};
+  for (int i = 0; i < 3; ++i)
+    for (int j = 0; j < 3; ++j) {
+      double v = (1 - c) * uu[i] * uu[j] + (i == j ? c : 0);
+      if (i != j) {
+        const int k = 3 - i - j;
+        const double sign = ((i + 1) % 3 == j) ? -1 : 1;
+        v += sign * s * uu[k];
+      }
+      r(i, j) = v;
+    }
+  return r;
+}
+
+/// A grid of the same spacing whose axes are turned by `r` (in patient space), covering v's box.
+Grid turned_grid(const Grid& g, const Mat3& r) {
+  Grid t = g;
+  t.direction = r * g.direction;
+  t.origin = {0, 0, 0};
+  Vec3 lo{1e300, 1e300, 1e300}, hi{-1e300, -1e300, -1e300};
+  for (int c = 0; c < 8; ++c) {
+    const Vec3 corner = g.to_physical({(c & 1) ? double(g.size[0] - 1) : 0.0, (c & 2) ? double(g.size[1] - 1) : 0.0,
+                                       (c & 4) ? double(g.size[2] - 1) : 0.0});
+    const Vec3 q = t.to_index(corner);
+    lo = {std::min(lo.x, q.x), std::min(lo.y, q.y), std::min(lo.z, q.z)};
+    hi = {std::max(hi.x, q.x), std::max(hi.y, q.y), std::max(hi.z, q.z)};
+  }
+  t.size = {static_cast<int64_t>(std::ceil(hi.x - lo.x)) + 1, static_cast<int64_t>(std::ceil(hi.y - lo.y)) + 1,
+            static_cast<int64_t>(std::ceil(hi.z - lo.z)) + 1};
+  t.origin = t.to_physical(lo);
+  return t;
+}
+
+/// The grid widened by `pad` voxels on each side in i and j, `value` there and outside the
+/// circle inscribed in the original i-j extent of every slice (a reconstruction circle).
+Volume pad_with_circle(const Volume& v, int64_t pad, float value) {
+  Grid g = v.grid;
+  g.size[0] += 2 * pad, g.size[1] += 2 * pad;
+  g.origin = v.grid.to_physical({double(-pad), double(-pad), 0});
+  Volume out(g);
+  const double cx = 0.5 * double(v.grid.size[0] - 1), cy = 0.5 * double(v.grid.size[1] - 1);
+  const double rx = 0.5 * double(v.grid.size[0]), ry = 0.5 * double(v.grid.size[1]);
+  for (int64_t k = 0; k < g.size[2]; ++k)
+    for (int64_t j = 0; j < g.size[1]; ++j)
+      for (int64_t i = 0; i < g.size[0]; ++i) {
+        const int64_t si = i - pad, sj = j - pad;
+        const double dx = (double(si) - cx) / rx, dy = (double(sj) - cy) / ry;
+        const bool inside = si >= 0 && sj >= 0 && si < v.grid.size[0] && sj < v.grid.size[1] && dx * dx + dy * dy <= 1;
+        out.at(i, j, k) = inside ? v.at(si, sj, k) : value;
+      }
+  return out;
+}
+
+/// Dilation of a mask by a box of radius r[a] voxels along each axis (three 1-D passes).
+std::vector<char> dilate(const Grid& g, std::vector<char> m, const std::array<int64_t, 3>& r) {
+  const std::array<int64_t, 3> stride{1, g.size[0], g.size[0] * g.size[1]};
+  for (size_t a = 0; a < 3; ++a) {
+    std::vector<char> next(m.size(), 0);
+    for (int64_t k = 0; k < g.size[2]; ++k)
+      for (int64_t j = 0; j < g.size[1]; ++j)
+        for (int64_t i = 0; i < g.size[0]; ++i) {
+          const int64_t v = g.index(i, j, k);
+          if (!m[static_cast<size_t>(v)]) continue;
+          const int64_t pos = a == 0 ? i : (a == 1 ? j : k);
+          for (int64_t d = std::max<int64_t>(-r[a], -pos); d <= r[a] && pos + d < g.size[a]; ++d)
+            next[static_cast<size_t>(v + d * stride[a])] = 1;
+        }
+    m.swap(next);
+  }
+  return m;
+}
+
+std::array<int64_t, 3> radius_voxels(const Grid& g, double mm) {
+  return {static_cast<int64_t>(std::ceil(mm / g.spacing.x)), static_cast<int64_t>(std::ceil(mm / g.spacing.y)),
+          static_cast<int64_t>(std::ceil(mm / g.spacing.z))};
+}
+
+/// Zeroes the mask's voxels outside the CT's field of view.
+void clip_to(LabelMap& m, const Grid& ct) {
+  for (int64_t k = 0; k < m.grid.size[2]; ++k)
+    for (int64_t j = 0; j < m.grid.size[1]; ++j)
+      for (int64_t i = 0; i < m.grid.size[0]; ++i)
+        if (!ct.contains(ct.nearest_voxel(m.grid.to_physical({double(i), double(j), double(k)})))) m.at(i, j, k) = 0;
+}
+
+// ---- the variants ----
+
+Scan label_map_variant(const VariantDef& v, LabelMap truth) {
+  const std::string& n = v.name;
+  const auto suffix = [&](const std::string& s) { return n.size() >= s.size() && n.substr(n.size() - s.size()) == s; };
+  BloodHu blood = uniform_blood;
+  if (suffix("separate-pools")) {
+    // The septa resolved: the left pool's voxels within 1.2 mm of the right pool become wall.
+    std::vector<char> right(truth.data.size(), 0);
+    for (size_t x = 0; x < truth.data.size(); ++x) right[x] = is_compartment(truth.data[x]) && !is_left(truth.data[x]);
+    const std::vector<char> near = dilate(truth.grid, right, radius_voxels(truth.grid, 1.2));
+    for (size_t x = 0; x < truth.data.size(); ++x)
+      if (near[x] && is_compartment(truth.data[x]) && is_left(truth.data[x])) truth.data[x] = kMyocardium;
+  } else if (suffix("cardiac-fov")) {
+    const double top = z_extent(truth, {kLA, kRA}).second + 15;
+    truth = crop(truth, z_range(truth.grid, -1e300, top));
+  } else if (suffix("apex-cut")) {
+    const double bottom = z_extent(truth, {kLV}).first + 20;
+    truth = crop(truth, z_range(truth.grid, bottom, 1e300));
+  } else if (suffix("left-only")) {
+    blood = [](int16_t l, const Vec3&) { return is_left(l) ? kBloodHu : kUnenhancedHu; };
+  } else if (suffix("right-phase")) {
+    blood = [](int16_t l, const Vec3&) { return is_left(l) ? kUnenhancedHu : kBloodHu; };
+  } else if (suffix("saline-chaser")) {
+    blood = [](int16_t l, const Vec3&) { return is_left(l) ? kBloodHu : 0.5 * kBloodHu; };
+  } else if (suffix("z-gradient")) {
+    const auto [lo, hi] = z_extent(truth, {kLV, kRV, kLA, kRA, kAO, kPA});
+    blood = [lo = lo, hi = hi](int16_t, const Vec3& p) {
+      return 280 + 200 * std::clamp((p.z - lo) / (hi - lo), 0.0, 1.0);
+    };
+  } else if (suffix("dilated") || suffix("small-heart")) {
+    const double s = suffix("dilated") ? 1.3 : 0.5;
+    truth.grid.spacing = truth.grid.spacing * s;
+    truth.grid.origin = truth.grid.origin * s;
+  } else if (suffix("no-aorta")) {
+    for (auto& l : truth.data)
+      if (l == kAO) l = 0;
+  }
+  Scan scan;
+  scan.ct = synthesise(truth, blood);
+  if (suffix("left-only") || suffix("right-phase"))
+    for (auto& l : truth.data)
+      if (std::find(v.absent.begin(), v.absent.end(), l) != v.absent.end()) l = 0;
+  // Thick slices of 2.5 mm, voxels of 1.46 mm along x: the mean of as many voxels as make them.
+  const auto voxels_for = [](double mm, double spacing) {
+    return std::max(1, static_cast<int>(std::lround(mm / spacing)));
+  };
+  if (suffix("thick-slices")) scan.ct = average_along(scan.ct, 2, voxels_for(2.5, scan.ct.grid.spacing.z));
+  if (suffix("anisotropic")) scan.ct = average_along(scan.ct, 0, voxels_for(1.46, scan.ct.grid.spacing.x));
+  if (suffix("flipped")) scan.ct = permute(scan.ct, {2, 0, 1}, {true, false, false});
+  if (suffix("oblique"))
+    scan.ct = resample_onto(scan.ct, turned_grid(scan.ct.grid, rotation({1, 0, 0}, 20) * rotation({0, 0, 1}, 15)),
+                            static_cast<float>(kSoftHu));
+  if (suffix("padded")) scan.ct = pad_with_circle(scan.ct, scan.ct.grid.size[0] / 5, static_cast<float>(kPadding));
+  scan.truth = std::move(truth);
+  return scan;
+}
+
+Scan real_ct_variant(const VariantDef& v, const fs::path& data, bool small) {
+  const fs::path d = data / "cta-chest";
+  Scan scan;
+  scan.ct = read_volume(d / "ct.nii.gz");
+  scan.ref_ct = scan.ct;
+  scan.ref_aorta = read_label_map(d / "ref_aorta.nii.gz");
+  scan.ref_pa = read_label_map(d / "ref_pulmonary_artery.nii.gz");
+  scan.ref_heart = read_label_map(d / "ref_heart.nii.gz");
+  (void)small;  // the real CT is small already (120 x 126 x 164)
+  const std::string& n = v.name;
+  if (n == "R-flipped") {
+    scan.ct = permute(scan.ct, {1, 2, 0}, {false, true, true});
+  } else if (n == "R-padded") {
+    scan.ct = pad_with_circle(scan.ct, scan.ct.grid.size[0] / 5, -3024.0f);
+  } else if (n == "R-thick-slices") {
+    scan.ct = average_along(scan.ct, 2, 2);
+  } else if (n == "R-cardiac-fov") {
+    const double top = z_extent(*scan.ref_heart, {1}).second + 15;
+    scan.ct = crop(scan.ct, z_range(scan.ct.grid, -1e300, top));
+  } else if (n == "R-venous-phase") {
+    // Half the enhancement in the heart and great vessels (bone keeps its HU): blood 200-300 HU,
+    // darker than the cortex of the ribs and spine.
+    std::vector<char> vessel(scan.ct.data.size(), 0);
+    const Grid& g = scan.ct.grid;
+    for (int64_t k = 0; k < g.size[2]; ++k)
+      for (int64_t j = 0; j < g.size[1]; ++j)
+        for (int64_t i = 0; i < g.size[0]; ++i) {
+          const Vec3 p = g.to_physical({double(i), double(j), double(k)});
+          vessel[static_cast<size_t>(g.index(i, j, k))] = scan.ref_heart->at_point_or(p, int16_t{0}) ||
+                                                          scan.ref_aorta->at_point_or(p, int16_t{0}) ||
+                                                          scan.ref_pa->at_point_or(p, int16_t{0});
+        }
+    vessel = dilate(g, vessel, radius_voxels(g, 3.0));
+    for (size_t x = 0; x < vessel.size(); ++x)
+      if (vessel[x] && scan.ct.data[x] > kSoftHu)
+        scan.ct.data[x] = static_cast<float>(kSoftHu + 0.5 * (scan.ct.data[x] - kSoftHu));
+  }
+  for (LabelMap* m : {&*scan.ref_aorta, &*scan.ref_pa, &*scan.ref_heart}) clip_to(*m, scan.ct.grid);
+  return scan;
+}
+
+}  // namespace
+
+const std::vector<VariantDef>& all() {
+  static const std::vector<VariantDef> v = {
+      {"A-base", "resolution", "the MM-WHS template as the project's MM-WHS CT (0.49 x 0.49 x 0.625 mm)", {}},
+      {"B-base", "resolution", "MM-WHS training case 1012, another patient (0.49 x 0.49 x 0.625 mm)", {}},
+      {"C-fine", "resolution", "MM-WHS test case 1 at 0.355 x 0.355 x 0.45 mm", {}},
+      {"A-separate-pools", "resolution", "septa resolved: the left pool 1.2 mm away from the right everywhere", {}},
+      {"A-thick-slices", "resolution", "2.5 mm slices (the mean of as many)", {}, 0.85},
+      {"A-anisotropic", "resolution", "voxels 1.46 mm along x (the mean of as many)", {}},
+      {"A-cardiac-fov", "field of view", "the scan ends 15 mm above the atria (no arch)", {}},
+      {"A-apex-cut", "field of view", "the scan starts 20 mm above the LV's lowest point", {}},
+      {"A-left-only", "contrast", "left heart enhanced only: RV, RA, PA at 150 HU", {kRV, kRA, kPA}},
+      {"A-right-phase", "contrast", "right heart and PA enhanced only: LV, LA, AO at 150 HU", {kLV, kLA, kAO}},
+      {"A-saline-chaser", "contrast", "right heart and PA half as bright as the left (190 HU)", {}},
+      {"A-z-gradient", "contrast", "enhancement from 480 HU at the top to 280 HU at the bottom", {}},
+      {"A-dilated", "anatomy", "the whole anatomy 1.3 times larger (2.2 times the volume)", {}},
+      {"A-small-heart", "anatomy", "the whole anatomy half the size (an eighth of the volume)", {}, 0.85},
+      {"A-no-aorta", "anatomy", "no aorta (its voxels soft tissue)", {kAO}},
+      {"A-flipped", "orientation", "voxel axes permuted (k, i, j) and the first reversed", {}},
+      {"A-oblique", "orientation", "resampled onto axes turned 20 degrees about x and 15 about z", {}},
+      {"A-padded", "orientation", "-2048 outside the reconstruction circle, the grid 40 % wider", {}},
+      {"R-base", "chest CT", "the real CT angiogram as it is", {}, 0.85},
+      {"R-flipped", "orientation", "the real CT with its voxel axes permuted (j, k, i), two reversed", {}, 0.85},
+      {"R-padded", "orientation", "the real CT with -3024 outside the reconstruction circle", {}, 0.85},
+      {"R-thick-slices", "resolution", "the real CT with 3 mm slices (the mean of two)", {}, 0.85},
+      {"R-cardiac-fov", "field of view", "the real CT ending 15 mm above the heart (no arch)", {}, 0.85},
+      {"R-venous-phase",
+       "chest CT",
+       "the real CT with half the enhancement in the heart and vessels (bone brighter)",
+       {},
+       0.85},
+  };
+  return v;
+}
+
+const VariantDef& find(const std::string& name) {
+  for (const auto& v : all())
+    if (v.name == name) return v;
+  throw InvalidParameter("unknown variant '" + name + "'");
+}
+
+bool source_present(const VariantDef& v, const fs::path& data) { return fs::exists(source_file(v.name[0], data)); }
+
+Scan make(const VariantDef& v, const fs::path& data, bool small) {
+  const fs::path src = source_file(v.name[0], data);
+  if (!fs::exists(src)) throw IoError("variant " + v.name + ": " + src.string() + " is absent");
+  if (v.name[0] == 'R') return real_ct_variant(v, data, small);
+  LabelMap raw = read_label_map(src);
+  if (small) raw = every_second(raw);
+  return label_map_variant(v, v.name[0] == 'A' ? from_template_numbering(raw) : from_mmwhs_numbering(raw));
+}
+
+}  // namespace heartmesh::variants
