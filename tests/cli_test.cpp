@@ -8,6 +8,7 @@
 #include "heartmesh/labels.h"
 #include "heartmesh/phantom.h"
 #include "heartmesh/plausibility.h"
+#include "heartmesh/preprocess.h"
 #include "heartmesh/volume.h"
 #include "helpers.h"
 
@@ -115,13 +116,7 @@ TEST(Cli, APartialModelIsWrittenWithOneWarningPerFindingAndItsOwnExitCode) {
         if (ph.labels.at(i, j, k) == kLV) low = std::min(low, k), high = std::max(high, k);
   const bool k_up = g.direction(2, 2) > 0;  // slices run towards the head
   const int64_t k0 = k_up ? low + 8 : 0, k1 = k_up ? g.size[2] : high - 7;
-  Grid c = g;
-  c.size[2] = k1 - k0;
-  c.origin = g.to_physical({0, 0, double(k0)});
-  Volume ct(c);
-  for (int64_t k = 0; k < c.size[2]; ++k)
-    for (int64_t j = 0; j < c.size[1]; ++j)
-      for (int64_t i = 0; i < c.size[0]; ++i) ct.at(i, j, k) = ph.ct.at(i, j, k + k0);
+  const Volume ct = crop(ph.ct, {0, g.size[0], 0, g.size[1], k0, k1});
   write_ct_int16(ct, dir / "ct.nii.gz");
   const CliResult r = run_cli("segment " + (dir / "ct.nii.gz").string() + " -o " + (dir / "out").string());
   EXPECT_EQ(r.exit_code, kExitPartialOrImplausible) << r.output;

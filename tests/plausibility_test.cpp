@@ -4,6 +4,7 @@
 
 #include "heartmesh/phantom.h"
 #include "heartmesh/plausibility.h"
+#include "heartmesh/preprocess.h"
 #include "helpers.h"
 
 using namespace heartmesh;
@@ -63,14 +64,8 @@ TEST(Plausibility, AChamberCutByTheScansBorderIsNamedWithThatBorder) {
   ASSERT_GT(k_lv_high, k_lv_low + 10);
   const bool k_up = full.grid.direction(2, 2) > 0;  // slices run towards the head
   const int64_t cut = k_up ? k_lv_low + 8 : k_lv_high - 8;
-  Grid g = full.grid;
   const int64_t k0 = k_up ? cut : 0, k1 = k_up ? full.grid.size[2] : cut + 1;
-  g.size[2] = k1 - k0;
-  g.origin = full.grid.to_physical({0, 0, double(k0)});
-  LabelMap m(g);
-  for (int64_t k = 0; k < g.size[2]; ++k)
-    for (int64_t j = 0; j < g.size[1]; ++j)
-      for (int64_t i = 0; i < g.size[0]; ++i) m.at(i, j, k) = full.at(i, j, k + k0);
+  const LabelMap m = crop(full, {0, full.grid.size[0], 0, full.grid.size[1], k0, k1});
   const Plausibility p = check_plausibility(m);
   ASSERT_EQ(p.status[kLV].kind, CompartmentStatus::kCutByFieldOfView);
   EXPECT_EQ(p.status[kLV].borders, std::vector<std::string>{"inferior"});

@@ -9,6 +9,7 @@
 #include "../src/phantom/noise.h"
 #include "heartmesh/error.h"
 #include "heartmesh/evaluate.h"
+#include "heartmesh/preprocess.h"
 
 namespace heartmesh::variants {
 
@@ -94,18 +95,6 @@ double uniform_blood(int16_t, const Vec3&) { return kBloodHu; }
 
 // ---- grids ----
 
-template <class T>
-Image<T> crop(const Image<T>& m, const std::array<int64_t, 6>& r) {
-  Grid g = m.grid;
-  g.size = {r[1] - r[0], r[3] - r[2], r[5] - r[4]};
-  g.origin = m.grid.to_physical({double(r[0]), double(r[2]), double(r[4])});
-  Image<T> out(g);
-  for (int64_t k = 0; k < g.size[2]; ++k)
-    for (int64_t j = 0; j < g.size[1]; ++j)
-      for (int64_t i = 0; i < g.size[0]; ++i) out.at(i, j, k) = m.at(i + r[0], j + r[2], k + r[4]);
-  return out;
-}
-
 /// The slice range [k0, k1) whose centres lie between z_lo and z_hi (patient z, superior).
 std::array<int64_t, 6> z_range(const Grid& g, double z_lo, double z_hi) {
   int64_t k0 = g.size[2], k1 = 0;
@@ -184,30 +173,6 @@ Image<T> permute(const Image<T>& m, const std::array<int, 3>& perm, const std::a
           o[p] = flip[a] ? m.grid.size[p] - 1 - n[a] : n[a];
         }
         out.at(i, j, k) = m.at(o[0], o[1], o[2]);
-      }
-  return out;
-}
-
-/// Trilinear resampling onto `target` (points outside the source get `outside`).
-Volume resample_onto(const Volume& v, const Grid& target, float outside) {
-  Volume out(target);
-  for (int64_t k = 0; k < target.size[2]; ++k)
-    for (int64_t j = 0; j < target.size[1]; ++j)
-      for (int64_t i = 0; i < target.size[0]; ++i) {
-        const Vec3 q = v.grid.to_index(target.to_physical({double(i), double(j), double(k)}));
-        const double x0 = std::floor(q.x), y0 = std::floor(q.y), z0 = std::floor(q.z);
-        const int64_t a = static_cast<int64_t>(x0), b = static_cast<int64_t>(y0), c = static_cast<int64_t>(z0);
-        if (a < 0 || b < 0 || c < 0 || a + 1 >= v.grid.size[0] || b + 1 >= v.grid.size[1] || c + 1 >= v.grid.size[2]) {
-          out.at(i, j, k) = outside;
-          continue;
-        }
-        const double fx = q.x - x0, fy = q.y - y0, fz = q.z - z0;
-        double s = 0;
-        for (int dz = 0; dz < 2; ++dz)
-          for (int dy = 0; dy < 2; ++dy)
-            for (int dx = 0; dx < 2; ++dx)
-              s += (dx ? fx : 1 - fx) * (dy ? fy : 1 - fy) * (dz ? fz : 1 - fz) * v.at(a + dx, b + dy, c + dz);
-        out.at(i, j, k) = static_cast<float>(s);
       }
   return out;
 }

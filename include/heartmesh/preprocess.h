@@ -20,10 +20,14 @@ struct PreprocessParams {
   int diffusion_iterations = 0;
 };
 
-/// Crop to [lo, hi) voxel ranges; throws InvalidParameter for an empty or out-of-range region.
-Volume crop(const Volume& v, const std::array<int64_t, 6>& range);
+/// Crop to [lo, hi) voxel ranges (a CT or a label map); throws InvalidParameter for an empty or
+/// out-of-range region.
+template <class T>
+Image<T> crop(const Image<T>& v, const std::array<int64_t, 6>& r);
 /// Resample onto an isotropic grid of the given spacing covering the same physical box.
 Volume resample(const Volume& v, double spacing_mm);
+/// Resample onto any grid (linear interpolation, ITK); points outside v get `outside`.
+Volume resample_onto(const Volume& v, const Grid& target, float outside);
 /// Gaussian smoothing (sigma in mm).
 Volume gaussian_smooth(const Volume& v, double sigma_mm);
 /// Curvature anisotropic diffusion (edge-preserving), ITK's default conductance.

@@ -15,7 +15,8 @@ namespace heartmesh {
 
 using ItkF = itk::Image<float, 3>;
 
-Volume crop(const Volume& v, const std::array<int64_t, 6>& r) {
+template <class T>
+Image<T> crop(const Image<T>& v, const std::array<int64_t, 6>& r) {
   const auto& g = v.grid;
   for (int a = 0; a < 3; ++a) {
     const int64_t lo = r[static_cast<size_t>(2 * a)], hi = r[static_cast<size_t>(2 * a + 1)];
@@ -27,12 +28,14 @@ Volume crop(const Volume& v, const std::array<int64_t, 6>& r) {
   Grid out = g;
   out.size = {r[1] - r[0], r[3] - r[2], r[5] - r[4]};
   out.origin = g.to_physical({static_cast<double>(r[0]), static_cast<double>(r[2]), static_cast<double>(r[4])});
-  Volume c(out);
+  Image<T> c(out);
   for (int64_t k = 0; k < out.size[2]; ++k)
     for (int64_t j = 0; j < out.size[1]; ++j)
       for (int64_t i = 0; i < out.size[0]; ++i) c.at(i, j, k) = v.at(i + r[0], j + r[2], k + r[4]);
   return c;
 }
+template Volume crop(const Volume&, const std::array<int64_t, 6>&);
+template LabelMap crop(const LabelMap&, const std::array<int64_t, 6>&);
 
 Volume resample(const Volume& v, double spacing_mm) {
   if (!(spacing_mm > 0)) throw InvalidParameter("resampling spacing must be > 0 mm");
@@ -48,14 +51,18 @@ Volume resample(const Volume& v, double spacing_mm) {
   for (int a = 0; a < 3; ++a) shift[a] = 0.5 * (spacing_mm - g.spacing[a]);
   out.origin = g.origin + g.direction * shift;
   if (out.voxel_count() > (int64_t(1) << 31)) throw ResourceError("resampled volume would exceed 2^31 voxels");
+  return resample_onto(v, out, value_range(v).first);
+}
+
+Volume resample_onto(const Volume& v, const Grid& target, float outside) {
   auto f = itk::ResampleImageFilter<ItkF, ItkF>::New();
   f->SetInput(itkconv::to_itk(v));
   auto ref = ItkF::New();
-  itkconv::set_geometry<float>(ref.GetPointer(), out);
+  itkconv::set_geometry<float>(ref.GetPointer(), target);
   f->SetUseReferenceImage(true);
   f->SetReferenceImage(ref);
   f->SetInterpolator(itk::LinearInterpolateImageFunction<ItkF, double>::New());
-  f->SetDefaultPixelValue(value_range(v).first);
+  f->SetDefaultPixelValue(outside);
   f->Update();
   return itkconv::from_itk<float, float>(f->GetOutput());
 }
