@@ -97,3 +97,37 @@ TEST(Plausibility, SwappedNamesAndClutterInAChamberAreImplausible) {
   EXPECT_TRUE(has_finding(p, "ratio"));
   EXPECT_FALSE(p.warnings().empty());
 }
+
+TEST(Plausibility, AnAtriumThatDoesNotOpenIntoItsVentricleIsImplausible) {
+  // A gap of two voxels between the LA and the LV (the LA's voxels next to the LV cleared): both
+  // are still found, but no atrioventricular valve joins them.
+  const LabelMap full = phantom_compartments();
+  LabelMap m = full;
+  const Grid& g = full.grid;
+  const auto lv_near = [&](int64_t i, int64_t j, int64_t k) {
+    for (int64_t dk = -2; dk <= 2; ++dk)
+      for (int64_t dj = -2; dj <= 2; ++dj)
+        for (int64_t di = -2; di <= 2; ++di) {
+          const int64_t a = i + di, b = j + dj, c = k + dk;
+          if (a >= 0 && b >= 0 && c >= 0 && a < g.size[0] && b < g.size[1] && c < g.size[2] && full.at(a, b, c) == kLV)
+            return true;
+        }
+    return false;
+  };
+  int64_t cleared = 0;
+  for (int64_t k = 0; k < g.size[2]; ++k)
+    for (int64_t j = 0; j < g.size[1]; ++j)
+      for (int64_t i = 0; i < g.size[0]; ++i)
+        if (full.at(i, j, k) == kLA && lv_near(i, j, k)) {
+          m.at(i, j, k) = 0;
+          ++cleared;
+        }
+  ASSERT_GT(cleared, 0);
+  const Plausibility p = check_plausibility(m);
+  EXPECT_EQ(p.status[kLA].kind, CompartmentStatus::kFound);
+  ASSERT_TRUE(has_finding(p, "connection"));
+  bool said = false;
+  for (const auto& w : p.warnings()) said |= w.rfind("LA does not touch LV", 0) == 0;
+  EXPECT_TRUE(said);
+  EXPECT_FALSE(has_finding(check_plausibility(full), "connection"));
+}

@@ -104,8 +104,8 @@ TEST_P(Variant, EveryCompartmentIsFoundAndNamedRightOrReportedAbsent) {
 INSTANTIATE_TEST_SUITE_P(Variants, Variant,
                          ::testing::Values("A-base", "A-separate-pools", "A-anisotropic", "A-cardiac-fov",
                                            "A-z-gradient", "A-dilated", "A-small-heart", "A-flipped", "A-oblique",
-                                           "A-padded", "R-base", "R-flipped", "R-padded", "R-cardiac-fov",
-                                           "R-venous-phase"),
+                                           "A-padded", "A-pacing-lead", "R-base", "R-flipped", "R-padded",
+                                           "R-cardiac-fov", "R-venous-phase"),
                          test_name);
 
 class VariantNotYetHandled : public ::testing::TestWithParam<std::string> {};

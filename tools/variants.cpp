@@ -75,7 +75,10 @@ Image<T> every_second(const Image<T>& m) {
 /// Blood HU of a compartment at a point (the variant's contrast).
 using BloodHu = std::function<double(int16_t label, const Vec3& p)>;
 
-Volume synthesise(const LabelMap& truth, const BloodHu& blood, uint64_t seed = 1) {
+/// A change to the synthesised intensities before the blur and noise (a device, its artefacts).
+using BeforeBlur = std::function<void(Volume&)>;
+
+Volume synthesise(const LabelMap& truth, const BloodHu& blood, const BeforeBlur& before_blur = {}, uint64_t seed = 1) {
   Volume ct(truth.grid);
   for (int64_t k = 0; k < truth.grid.size[2]; ++k)
     for (int64_t j = 0; j < truth.grid.size[1]; ++j)
@@ -87,8 +90,86 @@ Volume synthesise(const LabelMap& truth, const BloodHu& blood, uint64_t seed = 1
         else
           v = static_cast<float>(l == kMyocardium ? kMyocardiumHu : kSoftHu);
       }
+  if (before_blur) before_blur(ct);
   phantom::blur_and_noise(ct, kBlurMm, kNoiseHu, seed);
   return ct;
+}
+
+// ---- a device ----
+
+constexpr double kLeadHu = 2500, kLeadRadiusMm = 1.0;  // a pacing lead's conductor
+// Metal streaks: bands alternating around the lead in each slice, +-kStreakHu at kStreakRefMm and
+// falling as 1 / r out to kStreakMaxMm (the photon starvation and beam hardening of metal).
+constexpr double kStreakHu = 250, kStreakRefMm = 3, kStreakMaxMm = 40;
+constexpr int kStreakBands = 6;
+
+Vec3 centroid_of(const LabelMap& m, int16_t label) {
+  Vec3 c{};
+  double n = 0;
+  for (int64_t k = 0; k < m.grid.size[2]; ++k)
+    for (int64_t j = 0; j < m.grid.size[1]; ++j)
+      for (int64_t i = 0; i < m.grid.size[0]; ++i)
+        if (m.at(i, j, k) == label) c += m.grid.to_physical({double(i), double(j), double(k)}), n += 1;
+  if (n == 0) throw InvalidParameter("variant: the anatomy has no " + std::string(label_name(label)));
+  return c / n;
+}
+
+/// The voxel of `label` farthest from p.
+Vec3 farthest_of(const LabelMap& m, int16_t label, const Vec3& p) {
+  Vec3 best = p;
+  double d = -1;
+  for (int64_t k = 0; k < m.grid.size[2]; ++k)
+    for (int64_t j = 0; j < m.grid.size[1]; ++j)
+      for (int64_t i = 0; i < m.grid.size[0]; ++i)
+        if (m.at(i, j, k) == label) {
+          const Vec3 q = m.grid.to_physical({double(i), double(j), double(k)});
+          if (norm(q - p) > d) d = norm(q - p), best = q;
+        }
+  return best;
+}
+
+double distance_to_segment(const Vec3& p, const Vec3& a, const Vec3& b) {
+  const Vec3 ab = b - a;
+  const double t = std::clamp(dot(p - a, ab) / std::max(dot(ab, ab), 1e-12), 0.0, 1.0);
+  return norm(p - (a + ab * t));
+}
+
+/// A pacing lead as a transvenous one runs: down the superior vena cava (40 mm above the RA's
+/// top), through the RA and the tricuspid valve to the RV's apex; metal streaks in every slice
+/// it crosses.
+BeforeBlur pacing_lead(const LabelMap& truth) {
+  const Vec3 ra = centroid_of(truth, kRA), rv = centroid_of(truth, kRV);
+  const Vec3 apex = farthest_of(truth, kRV, ra);
+  Vec3 top = farthest_of(truth, kRA, rv);
+  top.z += 40;
+  const std::array<Vec3, 4> path{top, ra, rv, apex};
+  return [path](Volume& ct) {
+    const Grid& g = ct.grid;
+    for (int64_t k = 0; k < g.size[2]; ++k) {
+      Vec3 c{};
+      double n = 0;
+      for (int64_t j = 0; j < g.size[1]; ++j)
+        for (int64_t i = 0; i < g.size[0]; ++i) {
+          const Vec3 p = g.to_physical({double(i), double(j), double(k)});
+          double d = 1e300;
+          for (size_t s = 0; s + 1 < path.size(); ++s) d = std::min(d, distance_to_segment(p, path[s], path[s + 1]));
+          if (d <= kLeadRadiusMm) ct.at(i, j, k) = static_cast<float>(kLeadHu), c += p, n += 1;
+        }
+      if (n == 0) continue;
+      c = c / n;
+      const Vec3 u = g.direction.column(0), w = g.direction.column(1);  // the slice's axes
+      for (int64_t j = 0; j < g.size[1]; ++j)
+        for (int64_t i = 0; i < g.size[0]; ++i) {
+          const Vec3 d = g.to_physical({double(i), double(j), double(k)}) - c;
+          const double r = norm(d);
+          if (r <= 2 * kLeadRadiusMm || r > kStreakMaxMm) continue;
+          float& v = ct.at(i, j, k);
+          if (v >= kLeadHu) continue;
+          const double theta = std::atan2(dot(d, w), dot(d, u));
+          v += static_cast<float>(kStreakHu * std::cos(kStreakBands * theta) * kStreakRefMm / r);
+        }
+    }
+  };
 }
 
 double uniform_blood(int16_t, const Vec3&) { return kBloodHu; }
@@ -305,7 +386,7 @@ Scan label_map_variant(const VariantDef& v, LabelMap truth) {
       if (l == kAO) l = 0;
   }
   Scan scan;
-  scan.ct = synthesise(truth, blood);
+  scan.ct = synthesise(truth, blood, suffix("pacing-lead") ? pacing_lead(truth) : BeforeBlur{});
   if (suffix("left-only") || suffix("right-phase"))
     for (auto& l : truth.data)
       if (std::find(v.absent.begin(), v.absent.end(), l) != v.absent.end()) l = 0;
@@ -384,6 +465,10 @@ const std::vector<VariantDef>& all() {
       {"A-dilated", "anatomy", "the whole anatomy 1.3 times larger (2.2 times the volume)", {}},
       {"A-small-heart", "anatomy", "the whole anatomy half the size (an eighth of the volume)", {}, 0.85},
       {"A-no-aorta", "anatomy", "no aorta (its voxels soft tissue)", {kAO}},
+      {"A-pacing-lead",
+       "anatomy",
+       "a pacing lead (2500 HU, 2 mm) from the SVC through RA and RV to the apex, metal streaks",
+       {}},
       {"A-flipped", "orientation", "voxel axes permuted (k, i, j) and the first reversed", {}},
       {"A-oblique", "orientation", "resampled onto axes turned 20 degrees about x and 15 about z", {}},
       {"A-padded", "orientation", "-2048 outside the reconstruction circle, the grid 40 % wider", {}},

@@ -32,7 +32,7 @@ struct CompartmentStatus {
 };
 
 struct PlausibilityFinding {
-  std::string check;    ///< "volume", "ratio", "extent", "layout"
+  std::string check;    ///< "volume", "ratio", "extent", "connection", "layout"
   std::string message;  ///< one line
 };
 

@@ -113,6 +113,7 @@ Plausibility check_plausibility(const LabelMap& labels) {
   std::array<int64_t, 7> count{};
   std::array<Vec3, 7> sum{};
   std::array<std::array<bool, 6>, 7> touches{};
+  std::array<std::array<bool, 7>, 7> touch{};                // two compartments share a voxel face
   Vec3 lo{1e300, 1e300, 1e300}, hi{-1e300, -1e300, -1e300};  // the chambers' box
   for (int64_t k = 0; k < g.size[2]; ++k)
     for (int64_t j = 0; j < g.size[1]; ++j)
@@ -127,6 +128,12 @@ Plausibility check_plausibility(const LabelMap& labels) {
         for (size_t a = 0; a < 3; ++a) {
           if (v[a] == 0) touches[li][2 * a] = true;
           if (v[a] == g.size[a] - 1) touches[li][2 * a + 1] = true;
+        }
+        for (size_t a = 0; a < 3; ++a) {
+          std::array<int64_t, 3> u = v;
+          if (++u[a] == g.size[a]) continue;
+          const int16_t m = labels.at(u[0], u[1], u[2]);
+          if (m != l && is_compartment(m)) touch[li][static_cast<size_t>(m)] = touch[static_cast<size_t>(m)][li] = true;
         }
         if (is_chamber(l)) {
           lo = {std::min(lo.x, p.x), std::min(lo.y, p.y), std::min(lo.z, p.z)};
@@ -176,6 +183,13 @@ Plausibility check_plausibility(const LabelMap& labels) {
     if (found(a) && found(b) && !ok)
       out.implausible.push_back({"layout", name(a) + " does not lie " + what + " " + name(b) + " in patient axes"});
   };
+  // Connections: an atrium opens into its ventricle through the atrioventricular valve, so the
+  // two share a boundary wherever both are found. (The arterial valves are not checked yet: on
+  // 1 mm grids an atrium's atom can hold the ventricle's outflow tract, docs/plausibility.md.)
+  for (const auto& [a, v] : {std::pair<int16_t, int16_t>{kLA, kLV}, {kRA, kRV}})
+    if (found(a) && found(v) && !touch[static_cast<size_t>(a)][static_cast<size_t>(v)])
+      out.implausible.push_back({"connection", name(a) + " does not touch " + name(v) +
+                                                   ": an atrium opens into its ventricle through its valve"});
   layout(kLV, kRV, c(kLV).x > c(kRV).x, "left of");
   layout(kLA, kRA, c(kLA).x > c(kRA).x, "left of");
   layout(kLA, kRV, c(kLA).y > c(kRV).y, "posterior of");
