@@ -70,6 +70,16 @@ Image<T> every_second(const Image<T>& m) {
   return out;
 }
 
+/// Calls f(p) with the physical point of every voxel of `m` holding one of `labels`.
+template <class F>
+void for_each_point_of(const LabelMap& m, const std::vector<int16_t>& labels, F&& f) {
+  for (int64_t k = 0; k < m.grid.size[2]; ++k)
+    for (int64_t j = 0; j < m.grid.size[1]; ++j)
+      for (int64_t i = 0; i < m.grid.size[0]; ++i)
+        if (std::find(labels.begin(), labels.end(), m.at(i, j, k)) != labels.end())
+          f(m.grid.to_physical({double(i), double(j), double(k)}));
+}
+
 // ---- intensities ----
 
 /// Blood HU of a compartment at a point (the variant's contrast).
@@ -106,10 +116,7 @@ constexpr int kStreakBands = 6;
 Vec3 centroid_of(const LabelMap& m, int16_t label) {
   Vec3 c{};
   double n = 0;
-  for (int64_t k = 0; k < m.grid.size[2]; ++k)
-    for (int64_t j = 0; j < m.grid.size[1]; ++j)
-      for (int64_t i = 0; i < m.grid.size[0]; ++i)
-        if (m.at(i, j, k) == label) c += m.grid.to_physical({double(i), double(j), double(k)}), n += 1;
+  for_each_point_of(m, {label}, [&](const Vec3& p) { c += p, n += 1; });
   if (n == 0) throw InvalidParameter("variant: the anatomy has no " + std::string(label_name(label)));
   return c / n;
 }
@@ -118,13 +125,9 @@ Vec3 centroid_of(const LabelMap& m, int16_t label) {
 Vec3 farthest_of(const LabelMap& m, int16_t label, const Vec3& p) {
   Vec3 best = p;
   double d = -1;
-  for (int64_t k = 0; k < m.grid.size[2]; ++k)
-    for (int64_t j = 0; j < m.grid.size[1]; ++j)
-      for (int64_t i = 0; i < m.grid.size[0]; ++i)
-        if (m.at(i, j, k) == label) {
-          const Vec3 q = m.grid.to_physical({double(i), double(j), double(k)});
-          if (norm(q - p) > d) d = norm(q - p), best = q;
-        }
+  for_each_point_of(m, {label}, [&](const Vec3& q) {
+    if (norm(q - p) > d) d = norm(q - p), best = q;
+  });
   return best;
 }
 
@@ -190,13 +193,7 @@ std::array<int64_t, 6> z_range(const Grid& g, double z_lo, double z_hi) {
 /// Extent (patient z) of the voxels holding one of `labels`.
 std::pair<double, double> z_extent(const LabelMap& m, const std::vector<int16_t>& labels) {
   double lo = 1e300, hi = -1e300;
-  for (int64_t k = 0; k < m.grid.size[2]; ++k)
-    for (int64_t j = 0; j < m.grid.size[1]; ++j)
-      for (int64_t i = 0; i < m.grid.size[0]; ++i)
-        if (std::find(labels.begin(), labels.end(), m.at(i, j, k)) != labels.end()) {
-          const double z = m.grid.to_physical({double(i), double(j), double(k)}).z;
-          lo = std::min(lo, z), hi = std::max(hi, z);
-        }
+  for_each_point_of(m, labels, [&](const Vec3& p) { lo = std::min(lo, p.z), hi = std::max(hi, p.z); });
   return {lo, hi};
 }
 
