@@ -15,7 +15,7 @@ option(HEARTMESH_BUILD_BENCH "Build the benchmarks (needs VTK for the comparison
 
 find_package(ITK 5.2 REQUIRED COMPONENTS
   ITKIOImageBase ITKIONIFTI ITKIONRRD ITKIOMeta ITKIOGDCM ITKSmoothing ITKImageGrid
-  ITKAnisotropicSmoothing ITKImageIntensity)
+  ITKAnisotropicSmoothing ITKImageIntensity ITKDistanceMap)
 include(${ITK_USE_FILE})
 find_package(TBB REQUIRED)
 find_package(CGAL REQUIRED)
@@ -53,6 +53,7 @@ add_library(heartmesh STATIC
   src/segment/vessels.cpp
   src/segment/vein_stubs.cpp
   src/segment/wall_probe.cpp
+  src/segment/enhancement.cpp
   src/offset/offset.cpp
   src/offset/offset_params.cpp
   src/stuff/stuff.cpp

@@ -75,7 +75,7 @@ int main(int argc, char** argv) {
   if (!pipeline_dir.empty()) {
     run_pipeline(in, Recipe{}, pipeline_dir, "segment");
     const LabelMap lab = read_label_map(pipeline_dir + "/labels.nii.gz");
-    const std::vector<double> dh = test::distance_to_mask(heart);
+    const std::vector<double> dh = test::distances_to(heart);
     std::printf("pipeline: Dice AO %.3f PA %.3f (within 60 mm of the heart); chambers inside ref_heart %.1f %%\n",
                 test::dice_on_reference_grid(lab, kAO, aorta, test::within_of(aorta.grid, heart, dh, 60.0)),
                 test::dice_on_reference_grid(lab, kPA, pa, test::within_of(pa.grid, heart, dh, 60.0)),
@@ -325,7 +325,7 @@ int main(int argc, char** argv) {
                 in_pa_l[l] / std::max(vol_l[l], 1e-9));
   {
     const LabelMap lab = rasterize_tets(fc, in.grid, seg.label_of_tet(fc));
-    const std::vector<double> dh = test::distance_to_mask(heart);
+    const std::vector<double> dh = test::distances_to(heart);
     const double dao = test::dice_on_reference_grid(lab, kAO, aorta, test::within_of(aorta.grid, heart, dh, 60.0));
     const double dpa = test::dice_on_reference_grid(lab, kPA, pa, test::within_of(pa.grid, heart, dh, 60.0));
     std::printf("Dice AO %.3f PA %.3f (within 60 mm of the heart); chambers inside ref_heart %.1f %%\n", dao, dpa,

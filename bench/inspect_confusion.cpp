@@ -29,7 +29,7 @@ int main(int argc, char** argv) {
   const Volume ct = read_volume(ct_path);
   const LabelMap lab = read_label_map(labels_path);
   const LabelMap heart = read_label_map(heart_path), aorta = read_label_map(aorta_path), pa = read_label_map(pa_path);
-  const std::vector<double> dh = test::distance_to_mask(heart);
+  const std::vector<double> dh = test::distances_to(heart);
   const auto hu_at = [&](const Vec3& p) { return ct.at_point_or(p, -1000.0f); };
   for (const auto& [name, ref, want] :
        {std::tuple{"aorta", &aorta, int16_t(kAO)}, std::tuple{"pulmonary artery", &pa, int16_t(kPA)}}) {

@@ -1,7 +1,8 @@
 #!/usr/bin/env python3
 """One row of bench/variants.sh's table: a variant's per-compartment Dice against its truth.
 
-Cells: the Dice; "absent" where the variant removed the compartment and the model has none;
+Cells: the Dice; "absent" where the variant removed the compartment and the model has none
+("unenh" where the model reports it not enhanced);
 "FOUND" where it removed it and the model named one anyway; "-" where the truth does not judge it
 (the real CT's references hold AO and PA only). A trailing "!" marks a compartment named wrongly
 (less than half of it inside its true counterpart), "*" a Dice below the variant's bound.
@@ -27,6 +28,8 @@ def main():
     variant = load(variant_path) or {}
     ev = load(eval_path)
     summary = load(summary_path) or {}
+    status = {n: c.get("status") for n, c in
+              summary.get("plausibility", {}).get("compartments", {}).items()}
     cells = []
     failed = 0
     for n in NAMES:
@@ -37,7 +40,7 @@ def main():
         mark = "!" if n in ev["misnamed"] else ""
         if n in variant.get("absent", []):
             ours = c["ours_voxels"] if c else 0
-            cell = "absent" if ours == 0 else "FOUND"
+            cell = ("unenh" if status.get(n) == "not enhanced" else "absent") if ours == 0 else "FOUND"
         elif c is None or not c["in_reference"]:
             cell = "-" if not c or c["ours_voxels"] == 0 else "extra"
         else:

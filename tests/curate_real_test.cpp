@@ -21,7 +21,7 @@ TEST(CurateRealCt, DiscardsClutterAndKeepsTheHeartBloodPool) {
   const Grid& g = ct.grid;
   // Union of the references on the CT grid, dilated by 3 mm.
   const LabelMap ref = union_on_grid(g, {&heart, &aorta, &pa});
-  const std::vector<double> to_ref = distance_to_mask(ref);
+  const std::vector<double> to_ref = distances_to(ref);
   std::vector<char> dil(to_ref.size());
   for (size_t i = 0; i < dil.size(); ++i) dil[i] = to_ref[i] <= 3.0 + 1e-9;
   int64_t kept_n = 0, kept_inside = 0;

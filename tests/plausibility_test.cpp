@@ -49,6 +49,32 @@ TEST(Plausibility, AnAbsentCompartmentMakesThePartialModelSaySo) {
   EXPECT_EQ(p.warnings()[0].rfind("AO is absent", 0), 0u) << p.warnings()[0];
 }
 
+TEST(Plausibility, TheSideNotEnhancedIsReportedSoInOneLine) {
+  LabelMap m = phantom_compartments();
+  for (auto& l : m.data)
+    if (is_compartment(l) && !is_left(l)) l = 0;
+  const Plausibility p = check_plausibility(m, EnhancedSides::kLeft, 150.0);
+  for (int16_t l : {kRV, kRA, kPA}) EXPECT_EQ(p.status[static_cast<size_t>(l)].kind, CompartmentStatus::kNotEnhanced);
+  for (int16_t l : {kLV, kLA, kAO}) {
+    EXPECT_NE(p.status[static_cast<size_t>(l)].kind, CompartmentStatus::kAbsent);
+    EXPECT_NE(p.status[static_cast<size_t>(l)].kind, CompartmentStatus::kNotEnhanced);
+  }
+  EXPECT_TRUE(p.partial());
+  EXPECT_TRUE(p.implausible.empty()) << p.implausible[0].message;
+  ASSERT_EQ(p.warnings().size(), 1u);
+  EXPECT_EQ(p.warnings()[0],
+            "RV, RA, PA not enhanced: the model holds the left heart only; the right heart's blood (about 150.0 HU) "
+            "is dimmer than the blood-pool isovalue");
+  const auto j = p.to_json();
+  EXPECT_EQ(j["enhanced"], "left");
+  EXPECT_EQ(j["compartments"]["RA"]["status"], "not enhanced");
+  // Read as both sides enhanced, the same map lacks its right heart: absent, and the left
+  // heart's side of the layout checks has nothing to compare with.
+  const Plausibility both = check_plausibility(m);
+  EXPECT_EQ(both.status[kRV].kind, CompartmentStatus::kAbsent);
+  EXPECT_EQ(both.warnings().size(), 3u);
+}
+
 TEST(Plausibility, AChamberCutByTheScansBorderIsNamedWithThatBorder) {
   // Crop the phantom just above the LV's lowest slice: the LV, and whatever else reaches that
   // far down, touch the grid's first or last slice, whichever is inferior in patient axes.

@@ -8,6 +8,7 @@
 #include <limits>
 #include <vector>
 
+#include "heartmesh/preprocess.h"
 #include "heartmesh/volume.h"
 
 namespace heartmesh::test {
@@ -54,60 +55,12 @@ inline LabelMap union_on_grid(const Grid& g, const std::vector<const LabelMap*>&
 }
 
 /// Exact Euclidean distance (mm) from every voxel centre of `mask`'s grid to the nearest
-/// nonzero voxel centre (separable squared-distance transform of Felzenszwalb and Huttenlocher,
-/// axis-aligned grids with any spacing). Infinity when the mask is empty.
-inline std::vector<double> distance_to_mask(const LabelMap& mask) {
-  const auto& n = mask.grid.size;
-  const double inf = std::numeric_limits<double>::infinity();
-  std::vector<double> d(mask.data.size());
-  for (size_t i = 0; i < d.size(); ++i) d[i] = mask.data[i] ? 0.0 : inf;
-  const double sp[3] = {mask.grid.spacing.x, mask.grid.spacing.y, mask.grid.spacing.z};
-  for (int axis = 0; axis < 3; ++axis) {
-    const int64_t len = n[static_cast<size_t>(axis)];
-    const int64_t stride = axis == 0 ? 1 : (axis == 1 ? n[0] : n[0] * n[1]);
-    const double s2 = sp[axis] * sp[axis];
-    std::vector<double> f(static_cast<size_t>(len)), out(static_cast<size_t>(len)), z(static_cast<size_t>(len + 1));
-    std::vector<int64_t> v(static_cast<size_t>(len));
-    for (int64_t base = 0; base < static_cast<int64_t>(d.size()); ++base) {
-      // visit each line once: base must have index 0 along `axis`
-      if ((base / stride) % len != 0) continue;
-      for (int64_t q = 0; q < len; ++q) f[static_cast<size_t>(q)] = d[static_cast<size_t>(base + q * stride)];
-      int64_t k = -1;
-      for (int64_t q = 0; q < len; ++q) {
-        if (!std::isfinite(f[static_cast<size_t>(q)])) continue;
-        while (k >= 0) {
-          const int64_t p = v[static_cast<size_t>(k)];
-          const double s =
-              ((f[static_cast<size_t>(q)] + s2 * double(q * q)) - (f[static_cast<size_t>(p)] + s2 * double(p * p))) /
-              (2 * s2 * double(q - p));
-          if (s <= z[static_cast<size_t>(k)]) {
-            --k;
-            continue;
-          }
-          break;
-        }
-        ++k;
-        v[static_cast<size_t>(k)] = q;
-        z[static_cast<size_t>(k)] =
-            k == 0 ? -inf
-                   : ((f[static_cast<size_t>(q)] + s2 * double(q * q)) -
-                      (f[static_cast<size_t>(v[static_cast<size_t>(k - 1)])] +
-                       s2 * double(v[static_cast<size_t>(k - 1)] * v[static_cast<size_t>(k - 1)]))) /
-                         (2 * s2 * double(q - v[static_cast<size_t>(k - 1)]));
-        z[static_cast<size_t>(k + 1)] = inf;
-      }
-      if (k < 0) continue;  // no finite value on this line
-      int64_t j = 0;
-      for (int64_t q = 0; q < len; ++q) {
-        while (z[static_cast<size_t>(j + 1)] < double(q)) ++j;
-        const int64_t p = v[static_cast<size_t>(j)];
-        out[static_cast<size_t>(q)] = s2 * double((q - p) * (q - p)) + f[static_cast<size_t>(p)];
-      }
-      for (int64_t q = 0; q < len; ++q) d[static_cast<size_t>(base + q * stride)] = out[static_cast<size_t>(q)];
-    }
-  }
-  for (double& x : d) x = std::sqrt(x);
-  return d;
+/// nonzero voxel centre (the library's ITK distance map). Infinity when the mask is empty.
+inline std::vector<double> distances_to(const LabelMap& mask) {
+  const bool empty = std::none_of(mask.data.begin(), mask.data.end(), [](int16_t l) { return l != 0; });
+  if (empty) return std::vector<double>(mask.data.size(), std::numeric_limits<double>::infinity());
+  const Volume d = heartmesh::distance_to_mask(mask);
+  return std::vector<double>(d.data.begin(), d.data.end());
 }
 
 /// Dice of (labels == label) against the nonzero voxels of `ref`, evaluated on ref's own grid
@@ -187,7 +140,7 @@ inline double share_inside(const LabelMap& labels, int16_t lo, int16_t hi, const
 /// of the union of the references: issue 3's purity measure, for any set of labels.
 inline double share_near(const LabelMap& labels, int16_t lo, int16_t hi, const std::vector<const LabelMap*>& refs,
                          double mm = 3.0) {
-  const std::vector<double> d = distance_to_mask(union_on_grid(labels.grid, refs));
+  const std::vector<double> d = distances_to(union_on_grid(labels.grid, refs));
   int64_t n = 0, in = 0;
   for (size_t i = 0; i < labels.data.size(); ++i) {
     if (labels.data[i] < lo || labels.data[i] > hi) continue;

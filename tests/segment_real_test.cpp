@@ -38,7 +38,7 @@ TEST_F(SegmentRealCt, GreatVesselsMatchTheReferencesAndChambersLieInTheHeart) {
   for (int l = kLV; l <= kPA; ++l) present += std::count(labels.data.begin(), labels.data.end(), l) > 0;
   EXPECT_EQ(present, 6) << "six compartments";
 
-  const std::vector<double> to_heart = distance_to_mask(heart);
+  const std::vector<double> to_heart = distances_to(heart);
   const double dice_ao = dice_on_reference_grid(labels, kAO, aorta, within_of(aorta.grid, heart, to_heart, 60.0));
   const double dice_pa = dice_on_reference_grid(labels, kPA, pa, within_of(pa.grid, heart, to_heart, 60.0));
   const double chambers_inside = share_inside(labels, kLV, kRA, heart);
@@ -112,7 +112,7 @@ TEST_F(SegmentRealCt, NoiseOrAnotherVoxelSizeGivesTheSameCompartments) {
   run_pipeline(resample(ct, 1.25), Recipe{}, dir / "fine", "segment");
   const LabelMap f = read_label_map(dir / "fine/labels.nii.gz");
   for (int16_t l : {kLV, kRV, kLA, kRA}) EXPECT_GE(agreement(f, clean, l), 0.85) << "1.25 mm: " << label_name(l);
-  const std::vector<double> to_heart = distance_to_mask(heart);
+  const std::vector<double> to_heart = distances_to(heart);
   const double dice_ao = dice_on_reference_grid(f, kAO, aorta, within_of(aorta.grid, heart, to_heart, 60.0));
   const double dice_pa = dice_on_reference_grid(f, kPA, pa, within_of(pa.grid, heart, to_heart, 60.0));
   const double chambers_inside = share_inside(f, kLV, kRA, heart);

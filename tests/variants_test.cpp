@@ -38,7 +38,9 @@ Outcome run_variant(const variants::VariantDef& v, const std::filesystem::path& 
   } else {
     evaluate_against(ours, s.truth, reference_mapping("heartmesh"), {}, o.eval);
   }
-  o.plausibility = check_plausibility(ours);
+  // The run's reading of the contrast (which sides it found enhanced) is in its recipe.
+  const Recipe r = Recipe::load(dir / "run/recipe.json");
+  o.plausibility = check_plausibility(ours, r.segment.enhanced.value_or(EnhancedSides::kBoth));
   return o;
 }
 
@@ -79,7 +81,8 @@ class Variant : public ::testing::TestWithParam<std::string> {};
 }  // namespace
 
 // Variants the pipeline handles: every truth compartment at the variant's Dice, none named wrongly,
-// every compartment the variant removed reported absent, and the model plausible.
+// every compartment the variant removed reported absent (not enhanced, where the variant left its
+// blood dim), and the model plausible.
 TEST_P(Variant, EveryCompartmentIsFoundAndNamedRightOrReportedAbsent) {
   const variants::VariantDef& v = variants::find(GetParam());
   TempDir dir;
@@ -93,7 +96,9 @@ TEST_P(Variant, EveryCompartmentIsFoundAndNamedRightOrReportedAbsent) {
     const bool removed = std::find(v.absent.begin(), v.absent.end(), l) != v.absent.end();
     if (removed) {
       EXPECT_EQ(a.ours, 0) << label_name(l) << " was removed by the variant but named";
-      EXPECT_EQ(o.plausibility.status[static_cast<size_t>(l)].kind, CompartmentStatus::kAbsent);
+      EXPECT_EQ(o.plausibility.status[static_cast<size_t>(l)].kind,
+                v.kind == "contrast" ? CompartmentStatus::kNotEnhanced : CompartmentStatus::kAbsent)
+          << label_name(l);
     } else if (a.in_reference) {
       EXPECT_GE(a.dice(), v.min_dice) << label_name(l);
     }
@@ -104,8 +109,8 @@ TEST_P(Variant, EveryCompartmentIsFoundAndNamedRightOrReportedAbsent) {
 INSTANTIATE_TEST_SUITE_P(Variants, Variant,
                          ::testing::Values("A-base", "A-separate-pools", "A-anisotropic", "A-cardiac-fov",
                                            "A-z-gradient", "A-dilated", "A-small-heart", "A-flipped", "A-oblique",
-                                           "A-padded", "A-pacing-lead", "R-base", "R-flipped", "R-padded",
-                                           "R-cardiac-fov", "R-venous-phase"),
+                                           "A-padded", "A-pacing-lead", "A-left-only", "A-right-phase", "R-base",
+                                           "R-flipped", "R-padded", "R-cardiac-fov", "R-venous-phase"),
                          test_name);
 
 class VariantNotYetHandled : public ::testing::TestWithParam<std::string> {};
@@ -122,9 +127,7 @@ TEST_P(VariantNotYetHandled, AWrongModelIsMarkedByThePlausibilityCheck) {
 }
 
 INSTANTIATE_TEST_SUITE_P(Variants, VariantNotYetHandled,
-                         ::testing::Values("A-thick-slices", "A-apex-cut", "A-left-only", "A-right-phase", "A-no-aorta",
-                                           "R-thick-slices"),
-                         test_name);
+                         ::testing::Values("A-thick-slices", "A-apex-cut", "A-no-aorta", "R-thick-slices"), test_name);
 
 TEST(Variants, EveryVariantHasADistinctNameAndASourceInTheData) {
   std::set<std::string> names;

@@ -112,6 +112,7 @@ struct Curation {
   Clustering clean;       ///< clusters at rho_clean
   int kept_clusters = 1;  ///< the most voluminous clusters kept
   double kept_ml = 0, left_ml = 0, right_ml = 0, discarded_ml = 0;
+  double bone_ml = 0;  ///< of discarded_ml: clusters set aside as bone (curate()'s `excluded`)
 };
 
 /// Clusters at rho_clean, keeps the largest cluster (and, unless keep_clusters says otherwise, the
@@ -119,8 +120,14 @@ struct Curation {
 /// right pools do not touch; kept when it holds at least 20 % of the two together and its widest
 /// lumen is at least half as wide as the first's, as a heart half's chambers are), re-clusters them at rho_split and
 /// takes the two largest as left and right heart (left = the one further towards patient left + posterior, LPS +x +y).
+/// `excluded` (per maximum, optional): in-manifolds curation must discard (bone the caller found).
 /// Throws EmptyResult when no in-manifold exists or the split finds one part.
-Curation curate(const FlowComplex& fc, const CurateParams& params);
+Curation curate(const FlowComplex& fc, const CurateParams& params, const std::vector<char>& excluded = {});
+
+/// Whether cluster `b` could be a heart half beside cluster `a` (a separate pool of the heart):
+/// it holds at least kSeparatePoolShare of the two together and its widest lumen is at least half
+/// as wide as a's, as a heart half's chambers are; clutter and vessels are narrower.
+bool could_be_heart_half(const Clustering::Cluster& a, const Clustering::Cluster& b);
 
 /// Outputs of curation as surfaces: the kept inner wall (faces between kept tetrahedra and the
 /// rest, oriented out of the kept region, label 1 left / 2 right / 3 other), and the discarded

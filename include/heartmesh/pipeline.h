@@ -13,6 +13,7 @@
 #include <nlohmann/json.hpp>
 
 #include "heartmesh/curate.h"
+#include "heartmesh/enhancement.h"
 #include "heartmesh/offset.h"
 #include "heartmesh/segment.h"
 #include "heartmesh/stuff.h"
@@ -28,6 +29,10 @@ struct SegmentStageParams {
   std::optional<std::vector<PieceAssignment>> assignments;
   bool whole_heart = false;              ///< segment.h SegmentParams::whole_heart
   bool totalsegmentator_labels = false;  ///< also write the label map in TotalSegmentator numbering
+  /// The heart sides the contrast enhanced (enhancement.h): with one, every kept atom is of that
+  /// side and the other side's compartments are "not enhanced". Unset: both, or one where the
+  /// two-sided model fails its check and a side not enhanced lies beside the heart.
+  std::optional<EnhancedSides> enhanced;
 
   nlohmann::json to_json() const;
   static SegmentStageParams from_json(const nlohmann::json& j);

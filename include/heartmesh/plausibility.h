@@ -8,11 +8,13 @@
 #pragma once
 
 #include <array>
+#include <optional>
 #include <string>
 #include <vector>
 
 #include <nlohmann/json.hpp>
 
+#include "heartmesh/enhancement.h"
 #include "heartmesh/labels.h"
 #include "heartmesh/volume.h"
 
@@ -23,12 +25,12 @@ namespace heartmesh {
 inline constexpr int kExitPartialOrImplausible = 8;
 
 struct CompartmentStatus {
-  enum Kind { kFound, kAbsent, kCutByFieldOfView };
+  enum Kind { kFound, kAbsent, kCutByFieldOfView, kNotEnhanced };
   Kind kind = kAbsent;
   std::vector<std::string> borders;  ///< for kCutByFieldOfView: "superior", "left", ...
   double volume_ml = 0;
   Vec3 centroid{};           ///< mm, LPS
-  std::string name() const;  ///< "found", "absent", "cut by the field of view"
+  std::string name() const;  ///< "found", "absent", "cut by the field of view", "not enhanced"
 };
 
 struct PlausibilityFinding {
@@ -38,15 +40,21 @@ struct PlausibilityFinding {
 
 struct Plausibility {
   std::array<CompartmentStatus, 7> status{};  ///< index = label (kLV .. kPA used)
+  EnhancedSides enhanced = EnhancedSides::kBoth;
+  std::optional<double> dim_level_hu;  ///< the side not enhanced: its blood's histogram peak
   std::vector<PlausibilityFinding> implausible;
-  /// A chamber absent or cut by the field of view, or a great vessel absent.
+  /// A chamber absent, not enhanced or cut by the field of view, or a great vessel absent or not
+  /// enhanced.
   bool partial() const;
   /// One line per absent or cut compartment that makes the model partial, then per finding.
   std::vector<std::string> warnings() const;
   nlohmann::json to_json() const;
 };
 
-/// Checks the compartments of a label map on the CT's grid (the run's labels.nii.gz).
-Plausibility check_plausibility(const LabelMap& labels);
+/// Checks the compartments of a label map on the CT's grid (the run's labels.nii.gz). With one
+/// side enhanced (enhancement.h), the other side's compartments that the map lacks are "not
+/// enhanced" rather than absent; `dim_level_hu` (optional) is their blood's intensity.
+Plausibility check_plausibility(const LabelMap& labels, EnhancedSides enhanced = EnhancedSides::kBoth,
+                                std::optional<double> dim_level_hu = std::nullopt);
 
 }  // namespace heartmesh

@@ -32,6 +32,9 @@ Volume resample_onto(const Volume& v, const Grid& target, float outside);
 Volume gaussian_smooth(const Volume& v, double sigma_mm);
 /// Curvature anisotropic diffusion (edge-preserving), ITK's default conductance.
 Volume anisotropic_diffusion(const Volume& v, int iterations);
+/// For every voxel outside the mask (nonzero voxels), the Euclidean distance in mm to the nearest
+/// mask voxel's centre; 0 in the mask (ITK's signed Maurer distance map, exact).
+Volume distance_to_mask(const LabelMap& mask);
 /// All of the above in the order crop, resample, denoise.
 Volume preprocess(const Volume& v, const PreprocessParams& p);
 

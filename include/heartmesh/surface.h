@@ -48,6 +48,9 @@ struct IsovalueChoice {
   double isovalue = 0;     ///< HU
   double tissue_mode = 0;  ///< HU of the soft-tissue / myocardium histogram peak
   double blood_mode = 0;   ///< HU of the contrast-blood histogram peak
+  /// HU of a peak between the two, more than 25 HU from both (10 HU smoothing): enhanced
+  /// myocardium, or blood that the contrast reached less (a side not enhanced, a saline chaser).
+  std::optional<double> dim_mode;
 };
 
 /// Chooses the blood-pool isovalue from the histogram: the midpoint between the contrast-blood

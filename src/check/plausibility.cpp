@@ -54,6 +54,8 @@ std::string CompartmentStatus::name() const {
       return "found";
     case kCutByFieldOfView:
       return "cut by the field of view";
+    case kNotEnhanced:
+      return "not enhanced";
     default:
       return "absent";
   }
@@ -62,7 +64,9 @@ std::string CompartmentStatus::name() const {
 bool Plausibility::partial() const {
   for (int l = kLV; l <= kPA; ++l) {
     const auto k = status[static_cast<size_t>(l)].kind;
-    if (k == CompartmentStatus::kAbsent || (is_chamber(l) && k == CompartmentStatus::kCutByFieldOfView)) return true;
+    if (k == CompartmentStatus::kAbsent || k == CompartmentStatus::kNotEnhanced ||
+        (is_chamber(l) && k == CompartmentStatus::kCutByFieldOfView))
+      return true;
   }
   return false;
 }
@@ -89,6 +93,18 @@ std::vector<std::string> Plausibility::warnings() const {
       w.push_back(line);
     }
   }
+  // The side not enhanced: one line for its compartments.
+  std::string dim;
+  for (int l = kLV; l <= kPA; ++l)
+    if (status[static_cast<size_t>(l)].kind == CompartmentStatus::kNotEnhanced)
+      dim += (dim.empty() ? "" : ", ") + std::string(label_name(l));
+  if (!dim.empty()) {
+    const bool left = enhanced == EnhancedSides::kLeft;
+    w.push_back(dim + " not enhanced: the model holds the " + (left ? "left" : "right") + " heart only; the " +
+                (left ? "right" : "left") + " heart's blood" +
+                (dim_level_hu ? " (about " + fmt(*dim_level_hu) + " HU)" : std::string()) +
+                " is dimmer than the blood-pool isovalue");
+  }
   for (const auto& f : implausible) w.push_back(f.message);
   return w;
 }
@@ -101,14 +117,11 @@ nlohmann::json Plausibility::to_json() const {
   }
   nlohmann::json found = nlohmann::json::array();
   for (const auto& f : implausible) found.push_back({{"check", f.check}, {"message", f.message}});
-  return {{"compartments", comps},
-          {"partial", partial()},
-          {"implausible", found},
-          {"plausible", implausible.empty()},
-          {"warnings", warnings()}};
+  return {{"compartments", comps}, {"enhanced", to_string(enhanced)},  {"partial", partial()},
+          {"implausible", found},  {"plausible", implausible.empty()}, {"warnings", warnings()}};
 }
 
-Plausibility check_plausibility(const LabelMap& labels) {
+Plausibility check_plausibility(const LabelMap& labels, EnhancedSides enhanced, std::optional<double> dim_level_hu) {
   const Grid& g = labels.grid;
   std::array<int64_t, 7> count{};
   std::array<Vec3, 7> sum{};
@@ -141,9 +154,13 @@ Plausibility check_plausibility(const LabelMap& labels) {
         }
       }
   Plausibility out;
+  out.enhanced = enhanced;
+  out.dim_level_hu = dim_level_hu;
   for (int l = kLV; l <= kPA; ++l) {
     const size_t li = static_cast<size_t>(l);
     CompartmentStatus& s = out.status[li];
+    const bool enhanced_side = enhanced == EnhancedSides::kBoth || is_left(l) == (enhanced == EnhancedSides::kLeft);
+    if (count[li] == 0 && !enhanced_side) s.kind = CompartmentStatus::kNotEnhanced;
     if (count[li] == 0) continue;
     s.volume_ml = double(count[li]) * g.voxel_volume() / 1000.0;
     s.centroid = sum[li] / double(count[li]);
@@ -154,7 +171,10 @@ Plausibility check_plausibility(const LabelMap& labels) {
         s.borders.push_back(border_name(g, f / 2, f % 2 == 1));
       }
   }
-  const auto found = [&](int16_t l) { return out.status[static_cast<size_t>(l)].kind != CompartmentStatus::kAbsent; };
+  const auto found = [&](int16_t l) {
+    const auto k = out.status[static_cast<size_t>(l)].kind;
+    return k == CompartmentStatus::kFound || k == CompartmentStatus::kCutByFieldOfView;
+  };
   const auto vol = [&](int16_t l) { return out.status[static_cast<size_t>(l)].volume_ml; };
   const auto c = [&](int16_t l) { return out.status[static_cast<size_t>(l)].centroid; };
   const auto name = [](int16_t l) { return std::string(label_name(l)); };

@@ -100,22 +100,26 @@ namespace {
 /// the first's (a lumen core, as in segmentation step 1: a heart half holds chambers as wide as
 /// the other's; clutter and vessels are narrower).
 int separate_pools(const Clustering& c) {
-  constexpr double kCoreWidth = 0.5;
-  if (c.clusters.size() < 2) return 1;
-  const auto& a = c.clusters[0];
-  const auto& b = c.clusters[1];
-  return b.volume >= kSeparatePoolShare * (a.volume + b.volume) && b.hmax >= kCoreWidth * a.hmax ? 2 : 1;
+  return c.clusters.size() >= 2 && could_be_heart_half(c.clusters[0], c.clusters[1]) ? 2 : 1;
 }
 
 }  // namespace
 
-Curation curate(const FlowComplex& fc, const CurateParams& params) {
+bool could_be_heart_half(const Clustering::Cluster& a, const Clustering::Cluster& b) {
+  constexpr double kCoreWidth = 0.5;
+  return b.volume >= kSeparatePoolShare * (a.volume + b.volume) && b.hmax >= kCoreWidth * a.hmax;
+}
+
+Curation curate(const FlowComplex& fc, const CurateParams& params, const std::vector<char>& excluded) {
   Curation cur;
+  std::vector<char> subset(fc.maxima.size());
   double in_volume = 0;
-  for (const auto& m : fc.maxima)
-    if (m.in) in_volume += m.volume;
+  for (size_t m = 0; m < fc.maxima.size(); ++m) {
+    subset[m] = fc.maxima[m].in && (excluded.empty() || !excluded[m]);
+    if (subset[m]) in_volume += fc.maxima[m].volume;
+  }
   if (in_volume <= 0) throw EmptyResult("no inside stable manifold: the surface encloses no blood pool");
-  const ManifoldHierarchy all(fc);
+  const ManifoldHierarchy all(fc, subset);
   cur.clean_sweep = sweep(all, in_volume);
   // rho_clean: the start of the final plateau of the largest cluster — the smallest rho from which
   // the largest cluster grows by less than 5 % up to rho = 40 (twice the seed's 20). Below it the
@@ -172,6 +176,7 @@ Curation curate(const FlowComplex& fc, const CurateParams& params) {
   for (size_t m = 0; m < kept.size(); ++m) {
     if (!kept[m]) {
       if (fc.maxima[m].in) cur.discarded_ml += fc.maxima[m].volume / 1000.0;
+      if (fc.maxima[m].in && !subset[m]) cur.bone_ml += fc.maxima[m].volume / 1000.0;
       continue;
     }
     const int32_t c = split.cluster_of[m];

@@ -11,14 +11,20 @@ using nlohmann::json;
 json SegmentStageParams::to_json() const {
   return {{"totalsegmentator_labels", totalsegmentator_labels},
           {"whole_heart", whole_heart},
+          {"enhanced", enhanced ? json(to_string(*enhanced)) : json(nullptr)},
           {"assignments", assignments ? assignments_to_json(*assignments) : json(nullptr)}};
 }
 
 SegmentStageParams SegmentStageParams::from_json(const json& j) {
-  const JsonSection s(j, "segment", {"totalsegmentator_labels", "whole_heart", "assignments"});
+  const JsonSection s(j, "segment", {"totalsegmentator_labels", "whole_heart", "enhanced", "assignments"});
   SegmentStageParams p;
   p.totalsegmentator_labels = s.boolean("totalsegmentator_labels", false);
   p.whole_heart = s.boolean("whole_heart", false);
+  if (s.has("enhanced")) {
+    if (!s["enhanced"].is_string())
+      throw InvalidInput("recipe key 'segment.enhanced' must be \"both\", \"left\", \"right\" or null");
+    p.enhanced = enhanced_sides_from_string(s["enhanced"].get<std::string>());
+  }
   if (s.has("assignments")) p.assignments = assignments_from_json(s["assignments"]);
   return p;
 }

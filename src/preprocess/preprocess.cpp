@@ -3,6 +3,7 @@
 #include <itkCurvatureAnisotropicDiffusionImageFilter.h>
 #include <itkLinearInterpolateImageFunction.h>
 #include <itkResampleImageFilter.h>
+#include <itkSignedMaurerDistanceMapImageFilter.h>
 
 #include <algorithm>
 #include <cmath>
@@ -150,6 +151,21 @@ Volume anisotropic_diffusion(const Volume& v, int iterations) {
   f->SetConductanceParameter(3.0);
   f->Update();
   return itkconv::from_itk<float, float>(f->GetOutput());
+}
+
+Volume distance_to_mask(const LabelMap& mask) {
+  // Outside, the signed map is the distance to the mask's boundary voxels: its nearest voxels.
+  using Filter = itk::SignedMaurerDistanceMapImageFilter<itkconv::ItkImage<int16_t>, ItkF>;
+  auto f = Filter::New();
+  f->SetInput(itkconv::to_itk(mask));
+  f->SetInsideIsPositive(false);
+  f->SetSquaredDistance(false);
+  f->SetUseImageSpacing(true);
+  f->SetBackgroundValue(0);
+  f->Update();
+  Volume d = itkconv::from_itk<float, float>(f->GetOutput());
+  for (size_t x = 0; x < d.data.size(); ++x) d.data[x] = mask.data[x] != 0 ? 0.0f : std::max(0.0f, d.data[x]);
+  return d;
 }
 
 Volume preprocess(const Volume& v, const PreprocessParams& p) {

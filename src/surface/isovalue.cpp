@@ -32,20 +32,24 @@ IsovalueChoice auto_isovalue(const Volume& ct) {
   std::vector<double> h(static_cast<size_t>(n), 0.0);
   for (const auto& c : part)
     for (int b = 0; b < n; ++b) h[static_cast<size_t>(b)] += static_cast<double>(c[static_cast<size_t>(b)]);
-  const int radius = 15;
-  const double sigma = 5;
-  std::vector<double> s(h.size(), 0.0);
-  for (int i = 0; i < n; ++i) {
-    double acc = 0, wsum = 0;
-    for (int d = -radius; d <= radius; ++d) {
-      const int j = i + d;
-      if (j < 0 || j >= n) continue;
-      const double w = std::exp(-0.5 * d * d / (sigma * sigma));
-      acc += w * h[static_cast<size_t>(j)];
-      wsum += w;
+  // Smoothed with a Gaussian of `sigma` bins (truncated at 15 bins).
+  const auto smoothed = [&](double sigma) {
+    const int radius = 15;
+    std::vector<double> out(h.size(), 0.0);
+    for (int i = 0; i < n; ++i) {
+      double acc = 0, wsum = 0;
+      for (int d = -radius; d <= radius; ++d) {
+        const int j = i + d;
+        if (j < 0 || j >= n) continue;
+        const double w = std::exp(-0.5 * d * d / (sigma * sigma));
+        acc += w * h[static_cast<size_t>(j)];
+        wsum += w;
+      }
+      out[static_cast<size_t>(i)] = acc / wsum;
     }
-    s[static_cast<size_t>(i)] = acc / wsum;
-  }
+    return out;
+  };
+  std::vector<double> s = smoothed(5);
   const auto bin_of = [&](double hu) { return std::clamp(static_cast<int>((hu - kLo) / kBin), 0, n - 1); };
   const auto center = [&](int b) { return kLo + (b + 0.5) * kBin; };
   // A peak: a local maximum of the smoothed histogram. The highest one in a window wins.
@@ -78,6 +82,11 @@ IsovalueChoice auto_isovalue(const Volume& ct) {
   c.blood_mode = center(blood);
   c.tissue_mode = center(tissue);
   c.isovalue = 0.5 * (c.blood_mode + c.tissue_mode);
+  // Dim blood: with 10 HU smoothing, the largest peak between the tissue peak and the isovalue
+  // that the 25 HU smoothing merges into neither (more than 25 HU from both).
+  s = smoothed(2);
+  const int dim = best_peak(c.tissue_mode + 5 * kBin, c.isovalue - 5 * kBin);
+  if (dim >= 0) c.dim_mode = center(dim);
   return c;
 }
 

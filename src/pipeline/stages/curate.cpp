@@ -99,15 +99,27 @@ double cluster_hu(const Model& m, const std::vector<int32_t>& members) {
   return percentile95(std::move(v));
 }
 
-/// A second pool kept automatically must be blood, not bone (as in add_separate_pools: a bone's
-/// cortex is far brighter than contrast blood); otherwise curation keeps one cluster.
+/// The heart's pools must be blood, not bone (as in add_separate_pools: a bone's cortex is far
+/// brighter than contrast blood). A second pool kept automatically that is bone: curation keeps
+/// one cluster. The largest cluster brighter than a second that could be a heart half beside it
+/// (curate.h, could_be_heart_half; the spine is larger than a heart whose other side is not
+/// enhanced): it is bone, and curation runs again without it.
 Curation without_bone_pool(const Model& m, const CurateParams& p, Curation cur) {
-  if (p.keep_clusters || cur.kept_clusters < 2) return cur;
-  if (cluster_hu(m, cur.clean.clusters[1].members) <= kBrighterThanBlood * cluster_hu(m, cur.clean.clusters[0].members))
-    return cur;
-  CurateParams one = p;
-  one.keep_clusters = 1;
-  return curate(m.flow, one);
+  std::vector<char> bone;
+  for (int round = 0; round < 3 && cur.clean.clusters.size() >= 2; ++round) {
+    const auto& c = cur.clean.clusters;
+    const double first = cluster_hu(m, c[0].members), second = cluster_hu(m, c[1].members);
+    if (!p.keep_clusters && cur.kept_clusters >= 2 && second > kBrighterThanBlood * first) {
+      CurateParams one = p;
+      one.keep_clusters = 1;
+      return curate(m.flow, one, bone);
+    }
+    if (!could_be_heart_half(c[0], c[1]) || first <= kBrighterThanBlood * second) break;
+    bone.resize(m.flow.maxima.size(), 0);
+    for (int32_t x : c[0].members) bone[static_cast<size_t>(x)] = 1;
+    cur = curate(m.flow, p, bone);
+  }
+  return cur;
 }
 
 /// Curates, triangulating more components while one left out could hold a cluster as large as
@@ -168,6 +180,7 @@ nlohmann::json curation_json(const Model& m) {
           {"left_ml", cur.left_ml},
           {"right_ml", cur.right_ml},
           {"discarded_ml", cur.discarded_ml},
+          {"bone_ml", cur.bone_ml},
           {"clusters", clusters},
           {kCleanSweepKey, sweep_json(cur.clean_sweep)},
           {kSplitSweepKey, sweep_json(cur.split_sweep)},

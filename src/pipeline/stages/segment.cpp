@@ -1,6 +1,7 @@
 // Stage "segment": the kept heart's atoms named as six compartments (segment.h), veins and the
 // aorta's branches cut off; the model's blood pool as label maps and surfaces.
 #include "heartmesh/segment.h"
+#include "heartmesh/enhancement.h"
 #include "heartmesh/labels.h"
 #include "heartmesh/offset.h"
 #include "heartmesh/parallel.h"
@@ -51,11 +52,10 @@ std::string inner_wall_file(int label) {
   return std::string(files::kInnerWallOfPrefix) + std::string(label_name(label)) + files::kInnerWallOfSuffix;
 }
 
-/// The compartments as label maps (with their tables) and as surfaces.
+/// The compartments as label maps (with their tables) and as surfaces (m.labels is the label map).
 void write_compartments(Model& m, StageContext& c) {
   parallel_invoke(
       [&] {
-        m.labels = rasterize_tets(m.flow, c.input.grid, m.tet_label);
         write_label_map(m.labels, c.file(files::kLabels));
         write_json(label_table_json(false), c.file(files::kLabelTable));
         if (c.recipe.segment.totalsegmentator_labels) {
@@ -92,22 +92,91 @@ nlohmann::json segmentation_json(const Segmentation& seg) {
           {"warnings", seg.warnings}};
 }
 
+/// The curation with every kept atom on the enhanced side `sides` (unchanged for both sides).
+Curation on_sides(Curation cur, EnhancedSides sides) {
+  if (sides == EnhancedSides::kBoth) return cur;
+  const int8_t part = sides == EnhancedSides::kLeft ? kLeftPart : kRightPart;
+  for (auto& p : cur.part)
+    if (p != kDiscardedPart) p = part;
+  (sides == EnhancedSides::kLeft ? cur.left_ml : cur.right_ml) = cur.kept_ml;
+  (sides == EnhancedSides::kLeft ? cur.right_ml : cur.left_ml) = 0;
+  return cur;
+}
+
+/// One reading of the kept heart: its sides, the compartments named on them, and the check.
+struct Reading {
+  EnhancedSides sides = EnhancedSides::kBoth;
+  Curation curation;
+  Segmentation segmentation;
+  std::vector<int16_t> tet_label;
+  LabelMap labels;
+  Plausibility check;
+};
+
+Reading read_heart(const Model& m, const StageContext& c, const SegmentParams& sp, EnhancedSides sides,
+                   std::optional<double> dim_level_hu = std::nullopt) {
+  Reading r;
+  r.sides = sides;
+  r.curation = on_sides(m.curation, sides);
+  r.segmentation = segment(m.flow, r.curation, sp);
+  r.tet_label = r.segmentation.label_of_tet(m.flow);
+  r.labels = rasterize_tets(m.flow, c.input.grid, r.tet_label);
+  r.check = check_plausibility(r.labels, sides, dim_level_hu);
+  return r;
+}
+
+/// The widest lumen of the kept heart (the largest kept maximum's h, mm).
+double widest_kept(const Model& m) {
+  double h = 0;
+  for (size_t x = 0; x < m.flow.maxima.size(); ++x)
+    if (m.curation.part[x] != kDiscardedPart) h = std::max(h, m.flow.maxima[x].h);
+  return h;
+}
+
+/// The heart read on both sides; where that model is partial or implausible and named
+/// automatically, a side not enhanced beside it (find_dim_side, with lumen cores half as wide as
+/// the heart's widest lumen, as a heart half's chambers are) makes it one side, kept when that
+/// model passes every check. `dim` receives the search's record (null when none was made).
+Reading read_automatically(const Model& m, const StageContext& c, const SegmentParams& sp, nlohmann::json& dim) {
+  Reading both = read_heart(m, c, sp, EnhancedSides::kBoth);
+  dim = nullptr;
+  if (!both.check.partial() && both.check.implausible.empty()) return both;
+  const DimSide d = find_dim_side(m.ct, both.labels, *c.recipe.surface.isovalue, 0.5 * widest_kept(m));
+  dim = d.to_json();
+  if (!d.found) return both;
+  Reading one = read_heart(m, c, sp, d.enhanced, d.level_hu);
+  // Why the one-sided reading was not kept, where it was not.
+  dim["one_side_findings"] = nlohmann::json::array();
+  for (const auto& f : one.check.implausible) dim["one_side_findings"].push_back(f.message);
+  return one.check.implausible.empty() ? std::move(one) : std::move(both);
+}
+
 void run_segment(Model& m, StageContext& c) {
   SegmentParams sp;
   sp.assignments = c.recipe.segment.assignments;
   sp.whole_heart = c.recipe.segment.whole_heart;
   sp.ct = &m.ct;
   sp.isovalue = *c.recipe.surface.isovalue;
-  m.segmentation = segment(m.flow, m.curation, sp);
+  nlohmann::json dim = nullptr;
+  Reading r = c.recipe.segment.enhanced || sp.assignments
+                  ? read_heart(m, c, sp, c.recipe.segment.enhanced.value_or(EnhancedSides::kBoth))
+                  : read_automatically(m, c, sp, dim);
+  c.recipe.segment.enhanced = r.sides;
+  m.curation = std::move(r.curation);
+  m.segmentation = std::move(r.segmentation);
+  m.tet_label = std::move(r.tet_label);
+  m.labels = std::move(r.labels);
   c.recipe.segment.assignments = m.segmentation.assignments;
-  m.tet_label = m.segmentation.label_of_tet(m.flow);
   write_curated(m, c);
   // Curation's record, completed with what the compartments leave out of the kept clusters.
   c.summary["curation"]["cut_vessels_ml"] = m.segmentation.cut_vessels_ml;
+  c.summary["curation"]["left_ml"] = m.curation.left_ml;
+  c.summary["curation"]["right_ml"] = m.curation.right_ml;
   write_json(c.summary["curation"], c.file(files::kClusters));
   write_compartments(m, c);
   c.summary["segmentation"] = segmentation_json(m.segmentation);
-  c.summary["plausibility"] = check_plausibility(m.labels).to_json();
+  c.summary["plausibility"] = r.check.to_json();
+  if (!dim.is_null()) c.summary["plausibility"]["dim_side"] = dim;
 }
 
 void load_segment(Model& m, StageContext& c) {
