@@ -1,5 +1,7 @@
 #include <gtest/gtest.h>
 
+#include <optional>
+
 #include <deque>
 
 #include "heartmesh/error.h"
@@ -124,6 +126,64 @@ TEST(Extract, PhantomAutomaticIsovalueLiesBetweenTissueAndBlood) {
   EXPECT_NEAR(c.blood_mode, p.hu_blood_left, 50);  // left or right blood peak
   EXPECT_GT(c.isovalue, p.hu_myocardium + 50);
   EXPECT_LT(c.isovalue, p.hu_blood_right - 50);
+}
+
+namespace {
+/// Soft tissue (40 HU) with a bright ball (380 HU) in a myocardium-like shell (110 HU) and, when
+/// `dim` is set, a ball of dim blood at that level: the histogram's levels for the isovalue.
+Volume two_level_volume(std::optional<float> dim) {
+  const Grid g = cube_grid(80, 1.0);
+  Volume v(g);
+  for (int64_t k = 0; k < 80; ++k)
+    for (int64_t j = 0; j < 80; ++j)
+      for (int64_t i = 0; i < 80; ++i) {
+        const Vec3 p{double(i), double(j), double(k)};
+        const double r = norm(p - Vec3{25, 40, 40});
+        float x = r < 14 ? 380.0f : r < 22 ? 110.0f : 40.0f;
+        if (dim && norm(p - Vec3{62, 40, 40}) < 14) x = *dim;
+        v.at(i, j, k) = x;
+      }
+  return v;
+}
+}  // namespace
+
+TEST(Extract, BloodOfTwoLevelsGetsAnIsovalueForEach) {
+  // One level: the midpoint of tissue and blood, clear of the shell.
+  const IsovalueChoice one = auto_isovalue(two_level_volume(std::nullopt));
+  EXPECT_NEAR(one.isovalue, 210, 5);
+  EXPECT_FALSE(one.dim_isovalue.has_value());
+  // Dim blood at 190 HU: the bright lumens keep their midpoint; the dim ones get the midpoint of
+  // tissue and dim blood (115 HU), raised to 25 HU above the shell it would cut in half.
+  const Volume v = two_level_volume(190.0f);
+  const IsovalueChoice two = auto_isovalue(v);
+  EXPECT_NEAR(two.isovalue, 210, 5);
+  ASSERT_TRUE(two.dim_isovalue.has_value());
+  EXPECT_NEAR(*two.dim_blood_mode, 190, 5);
+  ASSERT_TRUE(two.wall_mode.has_value());
+  EXPECT_NEAR(*two.wall_mode, 110, 5);
+  EXPECT_NEAR(*two.dim_isovalue, 135, 5);
+  EXPECT_NEAR(*two.bright_blood_hu, 285, 5);
+  // Levelled: the dim ball reads above the isovalue, the shell next to the bright ball does not,
+  // nor does the shell beyond the bright ball's rim; one surface bounds both balls.
+  const Volume l = levelled(v, two.isovalue, *two.dim_isovalue, *two.bright_blood_hu);
+  EXPECT_GT(l.at(62, 40, 40), two.isovalue);
+  EXPECT_LT(l.at(25 + 15, 40, 40), two.isovalue);  // the shell, one voxel beyond the bright ball
+  EXPECT_LT(l.at(25 + 20, 40, 40), two.isovalue);  // the shell, farther out
+  EXPECT_EQ(l.at(25, 40, 40), v.at(25, 40, 40));
+  const SurfaceMesh m = extract_surface(l, two.isovalue);
+  int32_t count = 0;
+  triangle_components(m, &count);
+  EXPECT_EQ(count, 2);
+  const double expected = 2 * 4.0 / 3.0 * M_PI * 14 * 14 * 14;
+  EXPECT_NEAR(enclosed_volume(m), expected, 0.05 * expected);
+}
+
+TEST(SurfaceParams, TheDimIsovalueAndTheBrightLevelGoTogether) {
+  const nlohmann::json j = {{"isovalue", 210}, {"dim_isovalue", 132.5}, {"bright_blood_hu", 282.5}};
+  const SurfaceParams p = SurfaceParams::from_json(j);
+  EXPECT_EQ(p.dim_isovalue, 132.5);
+  EXPECT_EQ(SurfaceParams::from_json(p.to_json()).bright_blood_hu, 282.5);
+  EXPECT_THROW(SurfaceParams::from_json({{"dim_isovalue", 132.5}}), InvalidInput);
 }
 
 TEST(Extract, NoContrastIsAClearError) {

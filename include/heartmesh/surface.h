@@ -34,6 +34,10 @@ struct SurfaceMesh {
 struct SurfaceParams {
   double smooth_mm = -1;           ///< Gaussian denoising sigma (mm); < 0: half the largest spacing
   std::optional<double> isovalue;  ///< HU; unset: auto_isovalue()
+  /// Blood of two levels (a saline chaser): the isovalue of the dim blood's lumens, used away from
+  /// the bright blood (CT >= bright_blood_hu within two voxels); see levelled(). Unset: one level.
+  /// Chosen with the isovalue when that is automatic.
+  std::optional<double> dim_isovalue, bright_blood_hu;
   /// Close the blood pool where the scan's border cuts it (closed_at_border), so that a chamber or
   /// vessel the field of view cuts is a closed lumen like any other.
   bool close_at_border = true;
@@ -48,6 +52,12 @@ struct IsovalueChoice {
   double isovalue = 0;     ///< HU
   double tissue_mode = 0;  ///< HU of the soft-tissue / myocardium histogram peak
   double blood_mode = 0;   ///< HU of the contrast-blood histogram peak
+  /// A second blood level (a second peak, 25 HU smoothing, 100 HU or more from the first, within
+  /// contrast blood's 150-650 HU, holding 0.1 % of the voxels): blood_mode is the brighter one and the isovalue is
+  /// taken against it; the dim lumens get dim_isovalue, the midpoint of soft tissue and the dim blood, kept 25 HU above
+  /// a tissue peak it would cut in half (wall_mode: the myocardium), and the bright blood is what lies above the
+  /// midpoint of the two levels (bright_blood_hu).
+  std::optional<double> dim_blood_mode, dim_isovalue, bright_blood_hu, wall_mode;
   /// HU of a peak between the two, more than 25 HU from both (10 HU smoothing): enhanced
   /// myocardium, or blood that the contrast reached less (a side not enhanced, a saline chaser).
   std::optional<double> dim_mode;
@@ -56,8 +66,15 @@ struct IsovalueChoice {
 /// Chooses the blood-pool isovalue from the histogram: the midpoint between the contrast-blood
 /// peak (the highest peak in [150, 1000] HU) and the soft-tissue/myocardium peak (the highest peak
 /// in [-100, min(200, blood - 100)] HU: soft tissue and enhanced myocardium). The midpoint of the two intensities is
-/// where partial-volume blurring puts the true boundary. Throws InvalidInput when no contrast peak exists.
+/// where partial-volume blurring puts the true boundary. Blood of two levels: see
+/// IsovalueChoice::dim_blood_mode. Throws InvalidInput when no contrast peak exists.
 IsovalueChoice auto_isovalue(const Volume& ct);
+
+/// The CT for marching cubes where the blood has two levels: shifted by isovalue - dim_isovalue
+/// wherever no voxel within two voxels (a 5 x 5 x 5 box: the bright lumen's partial-volume rim)
+/// reaches bright_blood_hu, so that one isosurface at `isovalue` bounds the bright lumens at their
+/// midpoint and the dim ones at theirs.
+Volume levelled(const Volume& ct, double isovalue, double dim_isovalue, double bright_blood_hu);
 
 /// Isosurface {value = isovalue} by marching cubes with a consistent face rule (the surface is a
 /// closed 2-manifold wherever it does not reach the volume's border; there it is open). Vertices

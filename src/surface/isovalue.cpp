@@ -65,29 +65,89 @@ IsovalueChoice auto_isovalue(const Volume& ct) {
   };
   const int blood = best_peak(150, 1000);
   const double total = static_cast<double>(ct.data.size());
-  // The contrast peak must hold a meaningful share of voxels (0.1 %), otherwise it is noise.
-  double blood_mass = 0;
-  if (blood >= 0)
-    for (int d = -8; d <= 8; ++d) {
-      const int j = blood + d;
-      if (j >= 0 && j < n) blood_mass += h[static_cast<size_t>(j)];
-    }
-  if (blood < 0 || blood_mass < 1e-3 * total)
+  // A peak must hold a meaningful share of voxels (0.1 %), otherwise it is noise.
+  const auto mass = [&](int b) {
+    double m = 0;
+    for (int d = -8; d <= 8; ++d)
+      if (b + d >= 0 && b + d < n) m += h[static_cast<size_t>(b + d)];
+    return m;
+  };
+  if (blood < 0 || mass(blood) < 1e-3 * total)
     throw InvalidInput("no contrast-enhanced blood pool: the histogram has no peak between 150 and 1000 HU");
-  const int tissue = best_peak(-100, std::min(200.0, center(blood) - 100));
+  // A second blood level: the highest other peak 100 HU or more away, within contrast blood's
+  // range (150-650 HU; a bone cortex's blurred shell makes peaks above it).
+  int other = -1;
+  for (int b = std::max(1, bin_of(150)); b <= std::min(n - 2, bin_of(650)); ++b) {
+    const double x = s[static_cast<size_t>(b)];
+    if (x > 0 && x >= s[static_cast<size_t>(b - 1)] && x >= s[static_cast<size_t>(b + 1)] &&
+        std::abs(b - blood) * kBin >= 100 && mass(b) >= 1e-3 * total &&
+        (other < 0 || x > s[static_cast<size_t>(other)]))
+      other = b;
+  }
+  const int bright = other >= 0 ? std::max(blood, other) : blood;
+  const int tissue = best_peak(-100, std::min(200.0, center(std::min(blood, bright)) - 100));
   if (tissue < 0)
     throw InvalidInput(
         "no soft-tissue or myocardium peak between -100 and 200 HU: cannot place the blood-pool boundary");
   IsovalueChoice c;
-  c.blood_mode = center(blood);
+  c.blood_mode = center(bright);
   c.tissue_mode = center(tissue);
   c.isovalue = 0.5 * (c.blood_mode + c.tissue_mode);
-  // Dim blood: with 10 HU smoothing, the largest peak between the tissue peak and the isovalue
-  // that the 25 HU smoothing merges into neither (more than 25 HU from both).
+  // The finer histogram (10 HU smoothing) shows the levels the 25 HU one merges.
   s = smoothed(2);
+  if (other >= 0) {
+    // The dim lumens' midpoint with soft tissue; kept the coarse smoothing's width (25 HU, the
+    // level separation the histogram resolves) above a tissue peak it would cut in half (where
+    // the blood is dim, the midpoint falls on the myocardium).
+    const double dim = center(std::min(blood, other));
+    double iso = 0.5 * (dim + c.tissue_mode);
+    const int wall = best_peak(iso - 5 * kBin, iso);
+    if (wall >= 0 && center(wall) > c.tissue_mode + 5 * kBin) {
+      c.wall_mode = center(wall);
+      iso = *c.wall_mode + 5 * kBin;
+    }
+    if (iso < c.isovalue - 5 * kBin) {  // otherwise the isovalue serves both levels
+      c.dim_blood_mode = dim;
+      c.dim_isovalue = iso;
+      c.bright_blood_hu = 0.5 * (dim + c.blood_mode);
+    }
+  }
+  // Dim blood: the largest peak between the tissue peak and the isovalue, more than 25 HU from
+  // both (the coarse smoothing merges it into neither).
   const int dim = best_peak(c.tissue_mode + 5 * kBin, c.isovalue - 5 * kBin);
   if (dim >= 0) c.dim_mode = center(dim);
   return c;
+}
+
+Volume levelled(const Volume& ct, double isovalue, double dim_isovalue, double bright_blood_hu) {
+  // Near the bright blood: a box maximum of radius 2 voxels, separable (exact for a box).
+  const Grid& g = ct.grid;
+  std::vector<char> near(ct.data.size());
+  for (size_t x = 0; x < near.size(); ++x) near[x] = ct.data[x] >= bright_blood_hu;
+  for (int a = 0; a < 3; ++a) {
+    const int64_t stride = a == 0 ? 1 : a == 1 ? g.size[0] : g.size[0] * g.size[1];
+    const int64_t len = g.size[static_cast<size_t>(a)];
+    std::vector<char> next(near.size(), 0);
+    parallel_for(g.voxel_count() / len, 1024, [&](long l0, long l1) {
+      for (long line = l0; line < l1; ++line) {
+        // The line's first voxel: index with coordinate 0 along axis a.
+        const int64_t lo = line % stride, hi = line / stride;
+        const int64_t base = lo + hi * stride * len;
+        for (int64_t q = 0; q < len; ++q) {
+          char v = 0;
+          for (int64_t d = std::max<int64_t>(0, q - 2); d <= std::min(len - 1, q + 2) && !v; ++d)
+            v = near[static_cast<size_t>(base + d * stride)];
+          next[static_cast<size_t>(base + q * stride)] = v;
+        }
+      }
+    });
+    near.swap(next);
+  }
+  Volume out = ct;
+  const auto shift = static_cast<float>(isovalue - dim_isovalue);
+  for (size_t x = 0; x < out.data.size(); ++x)
+    if (!near[x]) out.data[x] += shift;
+  return out;
 }
 
 }  // namespace heartmesh

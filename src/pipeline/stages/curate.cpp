@@ -4,6 +4,7 @@
 
 #include "heartmesh/curate.h"
 #include "heartmesh/error.h"
+#include "heartmesh/surface.h"
 #include "pipeline/files.h"
 #include "pipeline/stage.h"
 #include "pipeline/stages/curation_summary.h"
@@ -64,7 +65,7 @@ double inside_rim_hu(const Model& m, int32_t component) {
 /// kSeparatePoolShare): at least a quarter of the kept cluster, and blood rather than bone. A
 /// bone's cortical shell (1000-1900 HU) makes the CT just inside its surface far brighter than
 /// contrast blood (250-650 HU) just inside the heart's. Returns whether `chosen` grew.
-bool add_separate_pools(Model& m) {
+bool add_separate_pools(Model& m, double blood_hu) {
   const auto& clusters = m.curation.clean.clusters;
   if (clusters.empty()) return false;
   const double least = kSeparatePoolShare / (1 - kSeparatePoolShare) * clusters[0].volume / 1.05;
@@ -73,11 +74,10 @@ bool add_separate_pools(Model& m) {
     if (m.chosen[k] && (heart < 0 || m.components[k].volume_mm3 > m.components[static_cast<size_t>(heart)].volume_mm3))
       heart = static_cast<int32_t>(k);
   if (heart < 0) return false;
-  const double blood = inside_rim_hu(m, heart);
   bool grew = false;
   for (size_t k = 0; k < m.components.size(); ++k)
     if (!m.chosen[k] && m.components[k].volume_mm3 >= least &&
-        inside_rim_hu(m, static_cast<int32_t>(k)) <= kBrighterThanBlood * blood) {
+        inside_rim_hu(m, static_cast<int32_t>(k)) <= kBrighterThanBlood * blood_hu) {
       m.chosen[k] = 1;
       grew = true;
     }
@@ -100,24 +100,25 @@ double cluster_hu(const Model& m, const std::vector<int32_t>& members) {
 }
 
 /// The heart's pools must be blood, not bone (as in add_separate_pools: a bone's cortex is far
-/// brighter than contrast blood). A second pool kept automatically that is bone: curation keeps
-/// one cluster. The largest cluster brighter than a second that could be a heart half beside it
-/// (curate.h, could_be_heart_half; the spine is larger than a heart whose other side is not
-/// enhanced): it is bone, and curation runs again without it.
-Curation without_bone_pool(const Model& m, const CurateParams& p, Curation cur) {
-  std::vector<char> bone;
+/// brighter than contrast blood; `blood_hu` is the brightest blood level of the histogram, so
+/// blood of two levels, a saline chaser, is not taken for bone). A second pool kept automatically
+/// that is bone: curation keeps one cluster. The largest cluster, where it is bone and a second
+/// could be a heart half beside it (curate.h, could_be_heart_half; the spine is larger than a
+/// heart whose other side is not enhanced): it is set aside, and curation runs again without it.
+Curation without_bone_pool(const Model& m, const CurateParams& p, double blood_hu, Curation cur) {
+  const double bone = kBrighterThanBlood * blood_hu;
+  std::vector<char> excluded;
   for (int round = 0; round < 3 && cur.clean.clusters.size() >= 2; ++round) {
     const auto& c = cur.clean.clusters;
-    const double first = cluster_hu(m, c[0].members), second = cluster_hu(m, c[1].members);
-    if (!p.keep_clusters && cur.kept_clusters >= 2 && second > kBrighterThanBlood * first) {
+    if (!p.keep_clusters && cur.kept_clusters >= 2 && cluster_hu(m, c[1].members) > bone) {
       CurateParams one = p;
       one.keep_clusters = 1;
-      return curate(m.flow, one, bone);
+      return curate(m.flow, one, excluded);
     }
-    if (!could_be_heart_half(c[0], c[1]) || first <= kBrighterThanBlood * second) break;
-    bone.resize(m.flow.maxima.size(), 0);
-    for (int32_t x : c[0].members) bone[static_cast<size_t>(x)] = 1;
-    cur = curate(m.flow, p, bone);
+    if (!could_be_heart_half(c[0], c[1]) || cluster_hu(m, c[0].members) <= bone) break;
+    excluded.resize(m.flow.maxima.size(), 0);
+    for (int32_t x : c[0].members) excluded[static_cast<size_t>(x)] = 1;
+    cur = curate(m.flow, p, excluded);
   }
   return cur;
 }
@@ -125,19 +126,20 @@ Curation without_bone_pool(const Model& m, const CurateParams& p, Curation cur) 
 /// Curates, triangulating more components while one left out could hold a cluster as large as
 /// a kept one, or (with the number of clusters automatic) a separate pool of the heart.
 void curate_widening(Model& m, const CurateParams& p, nlohmann::json& summary) {
-  m.curation = without_bone_pool(m, p, curate_chosen(m, p, summary));
+  const double blood = auto_isovalue(m.ct).blood_mode;
+  m.curation = without_bone_pool(m, p, blood, curate_chosen(m, p, summary));
   const auto smallest_kept = [&] {
     const auto& clusters = m.curation.clean.clusters;
     const size_t k = std::min<size_t>(static_cast<size_t>(m.curation.kept_clusters), clusters.size());
     return k > 0 ? clusters[k - 1].volume : 0.0;
   };
-  if (!p.keep_clusters && add_separate_pools(m)) {
+  if (!p.keep_clusters && add_separate_pools(m, blood)) {
     build_chosen_flow(m, summary);
-    m.curation = without_bone_pool(m, p, curate_chosen(m, p, summary));
+    m.curation = without_bone_pool(m, p, blood, curate_chosen(m, p, summary));
   }
   while (widen_components(m.components, smallest_kept(), m.chosen)) {
     build_chosen_flow(m, summary);
-    m.curation = without_bone_pool(m, p, curate_chosen(m, p, summary));
+    m.curation = without_bone_pool(m, p, blood, curate_chosen(m, p, summary));
   }
 }
 

@@ -141,7 +141,10 @@ Reading read_automatically(const Model& m, const StageContext& c, const SegmentP
   Reading both = read_heart(m, c, sp, EnhancedSides::kBoth);
   dim = nullptr;
   if (!both.check.partial() && both.check.implausible.empty()) return both;
-  const DimSide d = find_dim_side(m.ct, both.labels, *c.recipe.surface.isovalue, 0.5 * widest_kept(m));
+  // The lowest level taken as blood: the dim lumens' isovalue where the blood has two levels.
+  const SurfaceParams& sp_surface = c.recipe.surface;
+  const DimSide d =
+      find_dim_side(m.ct, both.labels, sp_surface.dim_isovalue.value_or(*sp_surface.isovalue), 0.5 * widest_kept(m));
   dim = d.to_json();
   if (!d.found) return both;
   Reading one = read_heart(m, c, sp, d.enhanced, d.level_hu);

@@ -19,12 +19,21 @@ void run_surface(Model& m, StageContext& c) {
   if (!p.isovalue) {
     const IsovalueChoice choice = auto_isovalue(m.ct);
     p.isovalue = choice.isovalue;
+    p.dim_isovalue = choice.dim_isovalue;
+    p.bright_blood_hu = choice.bright_blood_hu;
     c.summary["isovalue"] = {
         {"value", choice.isovalue}, {"tissue_peak", choice.tissue_mode}, {"blood_peak", choice.blood_mode}};
+    if (choice.dim_isovalue)
+      c.summary["isovalue"].update({{"dim_blood_peak", *choice.dim_blood_mode},
+                                    {"dim_value", *choice.dim_isovalue},
+                                    {"bright_blood_from", *choice.bright_blood_hu},
+                                    {"wall_peak", choice.wall_mode ? nlohmann::json(*choice.wall_mode) : nullptr}});
   } else {
     c.summary["isovalue"] = {{"value", *p.isovalue}};
   }
-  m.initial = extract_surface(p.close_at_border ? closed_at_border(m.ct, *p.isovalue) : m.ct, *p.isovalue);
+  // Blood of two levels: one isosurface of the levelled CT bounds each lumen at its own midpoint.
+  const Volume& source = p.dim_isovalue ? levelled(m.ct, *p.isovalue, *p.dim_isovalue, *p.bright_blood_hu) : m.ct;
+  m.initial = extract_surface(p.close_at_border ? closed_at_border(source, *p.isovalue) : source, *p.isovalue);
   write_surface(m.initial, c.file(files::kInitialSurface));
   c.summary["surface"] = {{"vertices", m.initial.vertices.size()}, {"triangles", m.initial.triangles.size()}};
 }
