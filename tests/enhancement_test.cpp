@@ -8,6 +8,7 @@
 #include "heartmesh/enhancement.h"
 #include "heartmesh/error.h"
 #include "heartmesh/labels.h"
+#include "heartmesh/parallel.h"
 #include "heartmesh/phantom.h"
 #include "heartmesh/pipeline.h"
 #include "heartmesh/plausibility.h"
@@ -122,6 +123,12 @@ TEST_P(EnhancementPhantom, OneSideEnhancedGivesThatSideAndReportsTheOther) {
   EXPECT_TRUE(summary["plausibility"]["dim_side"]["found"].get<bool>());
   run_pipeline(ph.ct, recipe, dir / "replay", "segment");
   EXPECT_EQ(read_label_map(dir / "replay/labels.nii.gz").data, ours.data);
+  // The same model on one thread (the dim-side search, the bone exclusion and both readings).
+  set_thread_count(1);
+  run_pipeline(ph.ct, Recipe{}, dir / "one_thread", "segment");
+  set_thread_count(0);
+  EXPECT_EQ(read_label_map(dir / "one_thread/labels.nii.gz").data, ours.data);
+  EXPECT_EQ(Recipe::load(dir / "one_thread/recipe.json").to_json(), recipe.to_json());
 }
 
 INSTANTIATE_TEST_SUITE_P(LeftOrRight, EnhancementPhantom, ::testing::Values(true, false),

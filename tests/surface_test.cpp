@@ -1,8 +1,7 @@
 #include <gtest/gtest.h>
 
-#include <optional>
-
 #include <deque>
+#include <optional>
 
 #include "heartmesh/error.h"
 #include "heartmesh/parallel.h"
@@ -166,6 +165,9 @@ TEST(Extract, BloodOfTwoLevelsGetsAnIsovalueForEach) {
   // Levelled: the dim ball reads above the isovalue, the shell next to the bright ball does not,
   // nor does the shell beyond the bright ball's rim; one surface bounds both balls.
   const Volume l = levelled(v, two.isovalue, *two.dim_isovalue, *two.bright_blood_hu);
+  set_thread_count(1);
+  EXPECT_EQ(levelled(v, two.isovalue, *two.dim_isovalue, *two.bright_blood_hu).data, l.data);
+  set_thread_count(0);
   EXPECT_GT(l.at(62, 40, 40), two.isovalue);
   EXPECT_LT(l.at(25 + 15, 40, 40), two.isovalue);  // the shell, one voxel beyond the bright ball
   EXPECT_LT(l.at(25 + 20, 40, 40), two.isovalue);  // the shell, farther out
