@@ -102,6 +102,28 @@ TEST(Cli, PhantomThenExtractWritesEveryFormat) {
   EXPECT_TRUE(dir_has_no_files(dir.path, "") == false);
 }
 
+TEST(Cli, OneSideEnhancedSaysWhichSideIsNotInOneWarningLineAndExits8) {
+  // The phantom with the right heart's blood at 150 HU: the model holds the left heart, and the
+  // CLI prints the side not enhanced as one warning line.
+  TempDir dir;
+  PhantomParams p;
+  p.size = phantom_size("small");
+  p.hu_blood_right = 150;
+  write_ct_int16(make_phantom(p).ct, dir / "ct.nii.gz");
+  const CliResult r = run_cli("segment " + (dir / "ct.nii.gz").string() + " -o " + (dir / "out").string());
+  EXPECT_EQ(r.exit_code, kExitPartialOrImplausible) << r.output;
+  size_t lines = 0;
+  for (size_t at = r.output.find("heartmesh: warning:"); at != std::string::npos;
+       at = r.output.find("heartmesh: warning:", at + 1))
+    ++lines;
+  EXPECT_EQ(lines, 1u) << r.output;
+  EXPECT_NE(r.output.find("heartmesh: warning: RV, RA, PA not enhanced: the model holds the left heart only"),
+            std::string::npos)
+      << r.output;
+  const nlohmann::json recipe = nlohmann::json::parse(std::ifstream(dir / "out/recipe.json"));
+  EXPECT_EQ(recipe["segment"]["enhanced"], "left");
+}
+
 TEST(Cli, APartialModelIsWrittenWithOneWarningPerFindingAndItsOwnExitCode) {
   // The phantom with the scan starting 8 slices above the LV's lowest: the LV is cut by the
   // field of view, so the model is written, the CLI says so and exits with
