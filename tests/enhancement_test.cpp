@@ -49,14 +49,14 @@ TEST(Enhancement, ADimLumenBesideTheHeartIsTheSideNotEnhanced) {
   // the left side; left-posterior of it: the right side.
   const Vec3 left_posterior{55, 55, 45}, right_anterior{31.7, 31.7, 45};  // 4 mm apart: a septum
   const Balls l = balls(left_posterior, right_anterior);
-  const DimSide a = find_dim_side(l.ct, l.heart, 220, 7.5);
+  const DimSide a = find_dim_side(l.ct, l.heart, auto_isovalue(l.ct), 220, 7.5);
   ASSERT_TRUE(a.found) << a.to_json().dump();
   EXPECT_EQ(a.enhanced, EnhancedSides::kLeft);
   EXPECT_GE(a.level_hu, 110);
   EXPECT_LE(a.level_hu, 160);
   EXPECT_GT(a.core_ml, 0.2 * (a.core_ml + a.heart_core_ml));
   const Balls r = balls(right_anterior, left_posterior);
-  const DimSide b = find_dim_side(r.ct, r.heart, 220, 7.5);
+  const DimSide b = find_dim_side(r.ct, r.heart, auto_isovalue(r.ct), 220, 7.5);
   ASSERT_TRUE(b.found) << b.to_json().dump();
   EXPECT_EQ(b.enhanced, EnhancedSides::kRight);
 }
@@ -64,7 +64,7 @@ TEST(Enhancement, ADimLumenBesideTheHeartIsTheSideNotEnhanced) {
 TEST(Enhancement, TheMuscleShellAloneIsNoSide) {
   // The 120 HU shell is a dim histogram peak too, but 4 mm thick: it has no lumen core.
   const Balls b = balls({45, 45, 45}, std::nullopt);
-  const DimSide d = find_dim_side(b.ct, b.heart, 220, 7.5);
+  const DimSide d = find_dim_side(b.ct, b.heart, auto_isovalue(b.ct), 220, 7.5);
   EXPECT_FALSE(d.found) << d.to_json().dump();
   EXPECT_EQ(d.core_ml, 0);
   EXPECT_EQ(d.enhanced, EnhancedSides::kBoth);

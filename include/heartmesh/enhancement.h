@@ -10,6 +10,7 @@
 #include <nlohmann/json.hpp>
 
 #include "heartmesh/geometry.h"
+#include "heartmesh/surface.h"
 #include "heartmesh/volume.h"
 
 namespace heartmesh {
@@ -42,6 +43,8 @@ struct DimSide {
 /// least kSeparatePoolShare of the two cores together (a heart half holds chambers as wide as the other's; the
 /// myocardium, a shell, has no core). The enhanced side is the one the heart lies on as seen from the dim core: the
 /// left heart lies left-posterior of the right (LPS +x +y).
-DimSide find_dim_side(const Volume& ct, const LabelMap& heart, double isovalue, double core_radius_mm);
+/// `levels` is the CT's auto_isovalue(): its tissue and dim peaks.
+DimSide find_dim_side(const Volume& ct, const LabelMap& heart, const IsovalueChoice& levels, double isovalue,
+                      double core_radius_mm);
 
 }  // namespace heartmesh

@@ -28,7 +28,11 @@ namespace heartmesh::pipeline {
 struct Model {
   const Volume* input = nullptr;  ///< the CT as read (the report's slices)
   // surface
-  Volume ct;            ///< the CT as smoothed for extraction (segmentation reads its walls)
+  Volume ct;  ///< the CT as smoothed for extraction (segmentation reads its walls)
+  /// The smoothed CT's histogram levels (auto_isovalue), also where the recipe gives the isovalue;
+  /// unset where the histogram has no contrast peak. Curation's bone bound and the dim-side search
+  /// read them.
+  std::optional<IsovalueChoice> levels;
   SurfaceMesh initial;  ///< the isosurface at the blood-pool isovalue
   // flow
   std::vector<SurfaceComponent> components;  ///< the initial surface's connected components

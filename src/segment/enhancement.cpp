@@ -151,17 +151,12 @@ std::pair<double, Vec3> volume_and_centroid(const Grid& g, const std::vector<cha
 
 }  // namespace
 
-DimSide find_dim_side(const Volume& ct, const LabelMap& heart, double isovalue, double core_radius_mm) {
+DimSide find_dim_side(const Volume& ct, const LabelMap& heart, const IsovalueChoice& choice, double isovalue,
+                      double core_radius_mm) {
   DimSide d;
   d.core_radius_mm = core_radius_mm;
   if (!ct.grid.same_geometry(heart.grid))
     throw std::logic_error("find_dim_side: the label map is not on the CT's grid");
-  IsovalueChoice choice;
-  try {
-    choice = auto_isovalue(ct);
-  } catch (const InvalidInput&) {
-    return d;  // no contrast peak at all
-  }
   if (!choice.dim_mode || *choice.dim_mode >= isovalue || !(core_radius_mm > 0)) return d;
   d.level_hu = *choice.dim_mode;
   d.band_lo_hu = 0.5 * (choice.tissue_mode + d.level_hu);

@@ -52,18 +52,20 @@ IsovalueChoice auto_isovalue(const Volume& ct) {
   std::vector<double> s = smoothed(5);
   const auto bin_of = [&](double hu) { return std::clamp(static_cast<int>((hu - kLo) / kBin), 0, n - 1); };
   const auto center = [&](int b) { return kLo + (b + 0.5) * kBin; };
-  // A peak: a local maximum of the smoothed histogram. The highest one in a window wins.
-  const auto best_peak = [&](double from, double to) {
+  // A peak: a local maximum of the smoothed histogram. The highest one in a window (of those
+  // `accept` takes) wins.
+  const auto any = [](int) { return true; };
+  const auto best_peak = [&](double from, double to, const auto& accept) {
     int best = -1;
     for (int b = std::max(1, bin_of(from)); b <= std::min(n - 2, bin_of(to)); ++b) {
       const double x = s[static_cast<size_t>(b)];
-      if (x > 0 && x >= s[static_cast<size_t>(b - 1)] && x >= s[static_cast<size_t>(b + 1)] &&
+      if (x > 0 && x >= s[static_cast<size_t>(b - 1)] && x >= s[static_cast<size_t>(b + 1)] && accept(b) &&
           (best < 0 || x > s[static_cast<size_t>(best)]))
         best = b;
     }
     return best;
   };
-  const int blood = best_peak(150, 1000);
+  const int blood = best_peak(150, 1000, any);
   const double total = static_cast<double>(ct.data.size());
   // A peak must hold a meaningful share of voxels (0.1 %), otherwise it is noise.
   const auto mass = [&](int b) {
@@ -76,16 +78,10 @@ IsovalueChoice auto_isovalue(const Volume& ct) {
     throw InvalidInput("no contrast-enhanced blood pool: the histogram has no peak between 150 and 1000 HU");
   // A second blood level: the highest other peak 100 HU or more away, within contrast blood's
   // range (150-650 HU; a bone cortex's blurred shell makes peaks above it).
-  int other = -1;
-  for (int b = std::max(1, bin_of(150)); b <= std::min(n - 2, bin_of(650)); ++b) {
-    const double x = s[static_cast<size_t>(b)];
-    if (x > 0 && x >= s[static_cast<size_t>(b - 1)] && x >= s[static_cast<size_t>(b + 1)] &&
-        std::abs(b - blood) * kBin >= 100 && mass(b) >= 1e-3 * total &&
-        (other < 0 || x > s[static_cast<size_t>(other)]))
-      other = b;
-  }
+  const int other =
+      best_peak(150, 650, [&](int b) { return std::abs(b - blood) * kBin >= 100 && mass(b) >= 1e-3 * total; });
   const int bright = other >= 0 ? std::max(blood, other) : blood;
-  const int tissue = best_peak(-100, std::min(200.0, center(std::min(blood, bright)) - 100));
+  const int tissue = best_peak(-100, std::min(200.0, center(std::min(blood, bright)) - 100), any);
   if (tissue < 0)
     throw InvalidInput(
         "no soft-tissue or myocardium peak between -100 and 200 HU: cannot place the blood-pool boundary");
@@ -101,7 +97,7 @@ IsovalueChoice auto_isovalue(const Volume& ct) {
     // the blood is dim, the midpoint falls on the myocardium).
     const double dim = center(std::min(blood, other));
     double iso = 0.5 * (dim + c.tissue_mode);
-    const int wall = best_peak(iso - 5 * kBin, iso);
+    const int wall = best_peak(iso - 5 * kBin, iso, any);
     if (wall >= 0 && center(wall) > c.tissue_mode + 5 * kBin) {
       c.wall_mode = center(wall);
       iso = *c.wall_mode + 5 * kBin;
@@ -114,7 +110,7 @@ IsovalueChoice auto_isovalue(const Volume& ct) {
   }
   // Dim blood: the largest peak between the tissue peak and the isovalue, more than 25 HU from
   // both (the coarse smoothing merges it into neither).
-  const int dim = best_peak(c.tissue_mode + 5 * kBin, c.isovalue - 5 * kBin);
+  const int dim = best_peak(c.tissue_mode + 5 * kBin, c.isovalue - 5 * kBin, any);
   if (dim >= 0) c.dim_mode = center(dim);
   return c;
 }

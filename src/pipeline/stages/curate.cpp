@@ -1,10 +1,10 @@
 // Stage "curate": clusters of stable manifolds by the merge rule; the heart kept, the clutter
 // discarded, the heart split into its left and right parts (curate.h).
 #include <algorithm>
+#include <limits>
 
 #include "heartmesh/curate.h"
 #include "heartmesh/error.h"
-#include "heartmesh/surface.h"
 #include "pipeline/files.h"
 #include "pipeline/stage.h"
 #include "pipeline/stages/curation_summary.h"
@@ -126,7 +126,8 @@ Curation without_bone_pool(const Model& m, const CurateParams& p, double blood_h
 /// Curates, triangulating more components while one left out could hold a cluster as large as
 /// a kept one, or (with the number of clusters automatic) a separate pool of the heart.
 void curate_widening(Model& m, const CurateParams& p, nlohmann::json& summary) {
-  const double blood = auto_isovalue(m.ct).blood_mode;
+  // Without a contrast peak (an isovalue given for such a scan) nothing is taken for bone.
+  const double blood = m.levels ? m.levels->blood_mode : std::numeric_limits<double>::infinity();
   m.curation = without_bone_pool(m, p, blood, curate_chosen(m, p, summary));
   const auto smallest_kept = [&] {
     const auto& clusters = m.curation.clean.clusters;

@@ -143,8 +143,9 @@ Reading read_automatically(const Model& m, const StageContext& c, const SegmentP
   if (!both.check.partial() && both.check.implausible.empty()) return both;
   // The lowest level taken as blood: the dim lumens' isovalue where the blood has two levels.
   const SurfaceParams& sp_surface = c.recipe.surface;
-  const DimSide d =
-      find_dim_side(m.ct, both.labels, sp_surface.dim_isovalue.value_or(*sp_surface.isovalue), 0.5 * widest_kept(m));
+  if (!m.levels) return both;  // no histogram levels to tell dim blood by
+  const DimSide d = find_dim_side(m.ct, both.labels, *m.levels, sp_surface.dim_isovalue.value_or(*sp_surface.isovalue),
+                                  0.5 * widest_kept(m));
   dim = d.to_json();
   if (!d.found) return both;
   Reading one = read_heart(m, c, sp, d.enhanced, d.level_hu);

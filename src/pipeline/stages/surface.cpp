@@ -1,6 +1,7 @@
 // Stage "surface": the CT smoothed by half a voxel, the blood-pool isovalue, marching cubes.
 #include <algorithm>
 
+#include "heartmesh/error.h"
 #include "heartmesh/preprocess.h"
 #include "heartmesh/surface.h"
 #include "pipeline/files.h"
@@ -16,8 +17,13 @@ void run_surface(Model& m, StageContext& c) {
   const double max_spacing = std::max({grid.spacing.x, grid.spacing.y, grid.spacing.z});
   if (p.smooth_mm < 0) p.smooth_mm = 0.5 * max_spacing;  // half a voxel: noise down, anatomy kept
   m.ct = p.smooth_mm > 0 ? gaussian_smooth(c.input, p.smooth_mm) : c.input;
+  try {
+    m.levels = auto_isovalue(m.ct);
+  } catch (const InvalidInput&) {
+    if (!p.isovalue) throw;  // no contrast peak, and no isovalue given
+  }
   if (!p.isovalue) {
-    const IsovalueChoice choice = auto_isovalue(m.ct);
+    const IsovalueChoice& choice = *m.levels;
     p.isovalue = choice.isovalue;
     p.dim_isovalue = choice.dim_isovalue;
     p.bright_blood_hu = choice.bright_blood_hu;
