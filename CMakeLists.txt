@@ -32,6 +32,7 @@ add_library(heartmesh STATIC
   src/core/parallel.cpp
   src/core/atomic_file.cpp
   src/io/volume_io.cpp
+  src/io/slice_stack.cpp
   src/io/dicom_io.cpp
   src/io/rawiv.cpp
   src/io/completeness.cpp
@@ -74,10 +75,14 @@ add_library(heartmesh STATIC
   src/check/plausibility.cpp
 )
 target_include_directories(heartmesh PUBLIC include PRIVATE src)
+# GDCM (under ITK's DICOM reader), for silencing its messages: Debian's libgdcm-dev.
+find_path(GDCM_INCLUDE_DIR gdcmTrace.h PATH_SUFFIXES gdcm-3.0 REQUIRED)
+find_library(GDCM_COMMON_LIBRARY gdcmCommon REQUIRED)
+target_include_directories(heartmesh SYSTEM PRIVATE ${GDCM_INCLUDE_DIR})
 target_compile_options(heartmesh PRIVATE -Wall -Wextra)
 target_link_libraries(heartmesh
   PUBLIC nlohmann_json::nlohmann_json
-  PRIVATE ${ITK_LIBRARIES} CGAL::CGAL CGAL::TBB_support TBB::tbb PNG::PNG ZLIB::ZLIB)
+  PRIVATE ${ITK_LIBRARIES} ${GDCM_COMMON_LIBRARY} CGAL::CGAL CGAL::TBB_support TBB::tbb PNG::PNG ZLIB::ZLIB)
 
 add_executable(heartmesh_cli apps/heartmesh/main.cpp apps/heartmesh/huge_pages.cpp)
 set_target_properties(heartmesh_cli PROPERTIES OUTPUT_NAME heartmesh)

@@ -32,11 +32,13 @@ for n in "${names[@]}"; do
   if ! build/heartmesh-variant "$n" "$d/scan" $small --data "$data" 2>"$d.err"; then
     printf '%-18s %s\n' "$n" "$(head -1 "$d.err")"; continue
   fi
-  /usr/bin/time -f "%e %M" -o "$d/time" "$bin" -q $cmd "$d/scan/ct.nii.gz" -o "$d/run" 2>"$d/run.err"
+  input=$(python3 -c 'import json,sys; print(json.load(open(sys.argv[1])).get("input", "ct.nii.gz"))' "$d/scan/variant.json")
+  /usr/bin/time -f "%e %M" -o "$d/time" "$bin" -q $cmd "$d/scan/$input" -o "$d/run" 2>"$d/run.err"
   rc=$?
   ev=$(python3 -c 'import json,sys; print(json.load(open(sys.argv[1]))["evaluate"])' "$d/scan/variant.json")
   # shellcheck disable=SC2086  # the evaluation's arguments, relative to the scan's directory
   (cd "$d/scan" && "$bin" -q evaluate "$d/run" $ev --json "$d/eval.json" >/dev/null 2>>"$d/run.err")
-  python3 scripts/variant_row.py "$n" "$d/scan/variant.json" "$d/eval.json" "$d/run/summary.json" "$d/time" "$rc"
+  python3 scripts/variant_row.py "$n" "$d/scan/variant.json" "$d/eval.json" "$d/run/summary.json" "$d/time" "$rc" \
+    "$d/run.err"
   rm -rf "$d/run" "$d/scan"
 done

@@ -5,7 +5,7 @@ set -euo pipefail
 
 packages=(
   build-essential cmake ninja-build pkg-config git time
-  libinsighttoolkit5-dev libgdcm-tools      # volumes, DICOM (GDCM), image filters
+  libinsighttoolkit5-dev libgdcm-dev libgdcm-tools  # volumes, DICOM (GDCM), image filters
   libcgal-dev libgmp-dev libmpfr-dev         # Delaunay, exact predicates, AABB, heat method
   libtbb-dev libeigen3-dev                   # threads; linear algebra for CGAL's heat method
   libcli11-dev nlohmann-json3-dev            # CLI, recipe/summary JSON

@@ -6,7 +6,9 @@ Cells: the Dice; "absent" where the variant removed the compartment and the mode
 "FOUND" where it removed it and the model named one anyway; "-" where the truth does not judge it
 (the real CT's references hold AO and PA only). A trailing "!" marks a compartment named wrongly
 (less than half of it inside its true counterpart), "*" a Dice below the variant's bound.
-Usage: variant_row.py NAME VARIANT_JSON EVAL_JSON SUMMARY_JSON TIME_FILE EXIT_CODE
+A variant that must be refused (variant.json "refused") passes when the run failed with an
+error line holding that text.
+Usage: variant_row.py NAME VARIANT_JSON EVAL_JSON SUMMARY_JSON TIME_FILE EXIT_CODE [STDERR_FILE]
 """
 import json
 import os
@@ -25,7 +27,17 @@ def load(path):
 
 def main():
     name, variant_path, eval_path, summary_path, time_path, rc = sys.argv[1:7]
+    stderr_path = sys.argv[7] if len(sys.argv) > 7 else ""
     variant = load(variant_path) or {}
+    if variant.get("refused"):
+        err = ""
+        if stderr_path and os.path.exists(stderr_path):
+            with open(stderr_path) as f:
+                lines = f.read().strip().splitlines()
+            err = lines[0] if lines else ""
+        ok = rc != "0" and variant["refused"] in err
+        print("%-18s %s exit %s: %s" % (name, "refused" if ok else "FAIL not refused;", rc, err))
+        return
     ev = load(eval_path)
     summary = load(summary_path) or {}
     status = {n: c.get("status") for n, c in
@@ -56,7 +68,8 @@ def main():
             parts = f.read().split()
         if len(parts) >= 2:
             seconds, gb = parts[-2], "%.2f" % (int(parts[-1]) / 1024 / 1024)
-    warnings = list(summary.get("warnings", []))
+    warnings = list(summary.get("input", {}).get("notes", []))
+    warnings += summary.get("warnings", [])
     for section in summary.values():
         if isinstance(section, dict):
             warnings += section.get("warnings", [])

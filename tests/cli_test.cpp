@@ -11,6 +11,7 @@
 #include "heartmesh/preprocess.h"
 #include "heartmesh/volume.h"
 #include "helpers.h"
+#include "variants.h"
 
 using namespace heartmesh;
 using namespace heartmesh::test;
@@ -148,4 +149,29 @@ TEST(Cli, APartialModelIsWrittenWithOneWarningPerFindingAndItsOwnExitCode) {
   const nlohmann::json s = nlohmann::json::parse(std::ifstream(dir / "out/summary.json"));
   EXPECT_EQ(s["plausibility"]["compartments"]["LV"]["status"], "cut by the field of view");
   EXPECT_TRUE(s["plausibility"]["partial"].get<bool>());
+}
+
+TEST(Cli, ATiltedDicomSeriesIsResampledWithOneNoteAndAMissingSliceIsRefusedInOneLine) {
+  TempDir dir;
+  PhantomParams p;
+  p.size = phantom_size("small");
+  const Volume ct = make_phantom(p).ct;
+  const auto series = variants::dicom_series(ct, "dicom-tilt");
+  write_dicom_series(series.slices, dir / "tilted", {}, series.positions);
+  const CliResult r = run_cli("segment " + (dir / "tilted").string() + " -o " + (dir / "out").string());
+  EXPECT_EQ(r.exit_code, 0) << r.output;
+  EXPECT_NE(r.output.find("heartmesh: note: DICOM series in " + (dir / "tilted").string() +
+                          ": slices offset along their plane"),
+            std::string::npos)
+      << r.output;
+  EXPECT_NE(r.output.find("(gantry tilt 20 deg); resampled onto"), std::string::npos) << r.output;
+  const nlohmann::json s = nlohmann::json::parse(std::ifstream(dir / "out/summary.json"));
+  ASSERT_EQ(s["input"]["notes"].size(), 1u);
+  EXPECT_NE(s["input"]["notes"][0].get<std::string>().find("gantry tilt"), std::string::npos);
+
+  const auto cut = variants::dicom_series(ct, "dicom-missing-slice");
+  write_dicom_series(cut.slices, dir / "cut", {}, cut.positions);
+  expect_one_line_error(run_cli("segment " + (dir / "cut").string() + " -o " + (dir / "out2").string()),
+                        "misses slices: 1 gap(s)");
+  EXPECT_FALSE(std::filesystem::exists(dir / "out2"));
 }

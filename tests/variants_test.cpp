@@ -22,13 +22,21 @@ namespace {
 struct Outcome {
   Evaluation eval;
   Plausibility plausibility;
+  std::vector<std::string> notes;  ///< what reading the scan changed (a DICOM series resampled)
 };
+
+/// The variant's CT; a DICOM variant's series is written and read back through the reader.
+Volume read_scan(const variants::Scan& s, const TempDir& dir, std::vector<std::string>& notes) {
+  if (!s.dicom) return s.ct;
+  write_dicom_series(s.dicom->slices, dir / "dicom", {}, s.dicom->positions);
+  return read_volume(dir / "dicom", &notes);
+}
 
 Outcome run_variant(const variants::VariantDef& v, const std::filesystem::path& data, const TempDir& dir) {
   const variants::Scan s = variants::make(v, data, /*small=*/true);
-  run_pipeline(s.ct, Recipe{}, dir / "run", "segment");
-  const LabelMap ours = read_label_map(dir / "run/labels.nii.gz");
   Outcome o;
+  run_pipeline(read_scan(s, dir, o.notes), Recipe{}, dir / "run", "segment");
+  const LabelMap ours = read_label_map(dir / "run/labels.nii.gz");
   if (s.ref_aorta) {
     EvaluateOptions opt;
     opt.ct = &*s.ref_ct;
@@ -52,6 +60,7 @@ std::string describe(const Outcome& o) {
     std::snprintf(b, sizeof b, " %s %.3f", std::string(label_name(l)).c_str(), a.dice());
     s += b;
   }
+  for (const auto& w : o.notes) s += "; " + w;
   for (const auto& w : o.plausibility.warnings()) s += "; " + w;
   return s;
 }
@@ -104,14 +113,16 @@ TEST_P(Variant, EveryCompartmentIsFoundAndNamedRightOrReportedAbsent) {
     }
   }
   EXPECT_TRUE(o.plausibility.implausible.empty()) << describe(o);
+  // A DICOM series that is not a regular stack is resampled, and the reader says so.
+  EXPECT_EQ(o.notes.size(), v.name.find("dicom") != std::string::npos ? 1u : 0u) << describe(o);
 }
 
 INSTANTIATE_TEST_SUITE_P(Variants, Variant,
                          ::testing::Values("A-base", "A-separate-pools", "A-anisotropic", "A-cardiac-fov",
                                            "A-z-gradient", "A-dilated", "A-small-heart", "A-flipped", "A-oblique",
-                                           "A-padded", "A-pacing-lead", "A-left-only", "A-right-phase",
-                                           "A-saline-chaser", "R-base", "R-flipped", "R-padded", "R-cardiac-fov",
-                                           "R-venous-phase"),
+                                           "A-padded", "A-dicom-tilt", "A-dicom-uneven", "A-pacing-lead", "A-left-only",
+                                           "A-right-phase", "A-saline-chaser", "R-base", "R-flipped", "R-padded",
+                                           "R-cardiac-fov", "R-venous-phase"),
                          test_name);
 
 class VariantNotYetHandled : public ::testing::TestWithParam<std::string> {};
@@ -129,6 +140,26 @@ TEST_P(VariantNotYetHandled, AWrongModelIsMarkedByThePlausibilityCheck) {
 
 INSTANTIATE_TEST_SUITE_P(Variants, VariantNotYetHandled,
                          ::testing::Values("A-thick-slices", "A-apex-cut", "A-no-aorta", "R-thick-slices"), test_name);
+
+// A series the reader cannot place right (a missing slice) is refused with one line naming it,
+// before anything is computed.
+TEST(Variants, ADicomSeriesWithAMissingSliceIsRefused) {
+  const std::filesystem::path data = test::shared_data("");
+  const variants::VariantDef& v = variants::find("A-dicom-missing-slice");
+  if (data.empty() || !variants::source_present(v, data)) GTEST_SKIP() << "the shared data is absent: skipped";
+  ASSERT_FALSE(v.refused.empty());
+  TempDir dir;
+  const variants::Scan s = variants::make(v, data, /*small=*/true);
+  std::vector<std::string> notes;
+  try {
+    read_scan(s, dir, notes);
+    ADD_FAILURE() << "the series was read";
+  } catch (const InvalidInput& e) {
+    const std::string what = e.what();
+    EXPECT_NE(what.find(v.refused), std::string::npos) << what;
+    EXPECT_EQ(what.find('\n'), std::string::npos) << what;
+  }
+}
 
 TEST(Variants, EveryVariantHasADistinctNameAndASourceInTheData) {
   std::set<std::string> names;

@@ -91,6 +91,111 @@ TEST(VolumeIo, DicomSeriesIsSortedByPositionNotFileName) {
   expect_same(v, r, 0.0, 1e-4);
 }
 
+namespace {
+
+/// A linear ramp of HU over patient space: bilinear and linear resampling reproduce it exactly,
+/// so a series resampled onto the wrong geometry shows as a wrong value.
+double ramp(const Vec3& p) { return 8 * p.x - 5 * p.y + 11 * p.z; }
+
+/// Slices of the ramp in the plane of `row` and `col` through each of `positions`.
+Volume ramp_slices(const Vec3& row, const Vec3& col, const std::vector<Vec3>& positions) {
+  Grid g;
+  g.size = {12, 10, static_cast<int64_t>(positions.size())};
+  g.spacing = {0.8, 0.7, 1};
+  const Vec3 n = cross(row, col);
+  for (int r = 0; r < 3; ++r) g.direction(r, 0) = row[r], g.direction(r, 1) = col[r], g.direction(r, 2) = n[r];
+  Volume v(g);
+  for (int64_t k = 0; k < g.size[2]; ++k)
+    for (int64_t j = 0; j < g.size[1]; ++j)
+      for (int64_t i = 0; i < g.size[0]; ++i)
+        v.at(i, j, k) = static_cast<float>(
+            std::round(ramp(positions[static_cast<size_t>(k)] + row * (0.8 * double(i)) + col * (0.7 * double(j)))));
+  return v;
+}
+
+/// Every voxel that a slice covers holds the ramp at its centre (within the int16 rounding);
+/// returns how many did.
+int64_t expect_ramp(const Volume& v) {
+  const float outside = *std::min_element(v.data.begin(), v.data.end());
+  int64_t covered = 0;
+  for (int64_t k = 0; k < v.grid.size[2]; ++k)
+    for (int64_t j = 0; j < v.grid.size[1]; ++j)
+      for (int64_t i = 0; i < v.grid.size[0]; ++i) {
+        if (v.at(i, j, k) == outside) continue;
+        ++covered;
+        const Vec3 p = v.grid.to_physical({double(i), double(j), double(k)});
+        EXPECT_NEAR(v.at(i, j, k), ramp(p), 1.01) << i << " " << j << " " << k;
+      }
+  return covered;
+}
+
+const Vec3 kX{1, 0, 0}, kY{0, 1, 0}, kZ{0, 0, 1};
+
+}  // namespace
+
+TEST(VolumeIo, DicomSeriesWithAGantryTiltIsResampledOntoItsTrueGeometry) {
+  TempDir dir;
+  // Slice planes turned 20 degrees about x, stacked along the table (z) 1.25 mm apart.
+  const double t = 20 * M_PI / 180;
+  const Vec3 col = kY * std::cos(t) + kZ * std::sin(t);
+  std::vector<Vec3> pos;
+  for (int k = 0; k < 9; ++k) pos.push_back(Vec3{-4, 3, 10} + kZ * (1.25 * k));
+  write_dicom_series(ramp_slices(kX, col, pos), dir / "dicom", {}, pos);
+  std::vector<std::string> notes;
+  const Volume v = read_volume(dir / "dicom", &notes);
+  ASSERT_EQ(notes.size(), 1u);
+  EXPECT_NE(notes[0].find("gantry tilt 20 deg"), std::string::npos) << notes[0];
+  // Along the slices' normal the table step shrinks to 1.25 cos(20 deg).
+  EXPECT_NEAR(v.grid.spacing.z, 1.25 * std::cos(t), 1e-3);
+  EXPECT_NEAR(v.grid.direction(2, 1), std::sin(t), 1e-6);
+  EXPECT_GT(expect_ramp(v), v.grid.voxel_count() / 2);
+}
+
+TEST(VolumeIo, UnevenlySpacedDicomSlicesAreResampledOntoTheirMedianSpacing) {
+  TempDir dir;
+  std::vector<Vec3> pos;
+  double d = 0;
+  for (int k = 0; k < 10; ++k, d += (k % 3 == 0 ? 0.9 : (k % 3 == 1 ? 1.0 : 1.2)))
+    pos.push_back(Vec3{2, -1, 5} + kZ * d);
+  write_dicom_series(ramp_slices(kX, kY, pos), dir / "dicom", {}, pos);
+  std::vector<std::string> notes;
+  const Volume v = read_volume(dir / "dicom", &notes);
+  ASSERT_EQ(notes.size(), 1u);
+  EXPECT_NE(notes[0].find("resampled onto 1 mm slices"), std::string::npos) << notes[0];
+  EXPECT_NEAR(v.grid.spacing.z, 1.0, 1e-6);
+  EXPECT_GE(expect_ramp(v), v.grid.voxel_count() - 1);  // the lowest voxel reads as "outside"
+}
+
+TEST(VolumeIo, EvenDicomSlicesAreReadAsTheyAreWithinTheTolerance) {
+  TempDir dir;
+  std::vector<Vec3> pos;
+  for (int k = 0; k < 6; ++k) pos.push_back(Vec3{0, 0, 1.0 * k + (k % 2 ? 0.004 : 0.0)});  // rounding jitter
+  write_dicom_series(ramp_slices(kX, kY, pos), dir / "dicom", {}, pos);
+  std::vector<std::string> notes;
+  const Volume v = read_volume(dir / "dicom", &notes);
+  EXPECT_TRUE(notes.empty());
+  EXPECT_EQ(v.grid.size[2], 6);
+}
+
+TEST(VolumeIo, DicomSeriesWithAMissingSliceOrTwoSlicesAtOnePositionIsRefused) {
+  TempDir dir;
+  const auto refused = [&](const std::vector<Vec3>& pos, const std::string& name, const std::string& says) {
+    write_dicom_series(ramp_slices(kX, kY, pos), dir / name, {}, pos);
+    try {
+      read_volume(dir / name);
+      ADD_FAILURE() << name << " was read";
+    } catch (const InvalidInput& e) {
+      EXPECT_NE(std::string(e.what()).find(says), std::string::npos) << e.what();
+    }
+  };
+  std::vector<Vec3> gap, twice;
+  for (int k = 0; k < 8; ++k)
+    if (k != 4) gap.push_back(kZ * (0.5 * k));
+  refused(gap, "gap", "misses slices: 1 gap(s) up to 1 mm where the slices are 0.5 mm apart");
+  for (int k = 0; k < 8; ++k) twice.push_back(kZ * (0.5 * (k / 2)));  // two phases, one series
+  refused(twice, "twice", "slices at one position");
+}
+
 TEST(VolumeIo, PhysicalCoordinatesFollowDirection) {
   const Volume v = test_volume();
   const Vec3 p = v.grid.to_physical({1, 2, 3});

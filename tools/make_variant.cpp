@@ -1,7 +1,7 @@
 // Writes one scan variant (tools/variants.h) into a directory: ct.nii.gz (int16 HU, as scanners
-// write), truth.nii.gz (heartmesh numbering) or, for the real CT, the reference masks clipped to the
-// variant's field of view, and variant.json (what it is, what it removed, the Dice it must reach,
-// and how to evaluate a model against it).
+// write) or, for the DICOM variants, the series in ct/, truth.nii.gz (heartmesh numbering) or, for the real CT, the
+// reference masks clipped to the variant's field of view, and variant.json (what it is, what it removed, the Dice it
+// must reach, and how to evaluate a model against it).
 //   build/heartmesh-variant NAME OUTDIR [--small] [--data ../shared/data]
 //   build/heartmesh-variant --list
 #include <cstdio>
@@ -36,9 +36,16 @@ int main(int argc, char** argv) {
     const variants::Scan s = variants::make(v, data, small);
     std::filesystem::create_directories(out);
     const std::filesystem::path dir(out);
-    write_ct_int16(s.ct, dir / "ct.nii.gz");
     nlohmann::json j = {
         {"name", v.name}, {"kind", v.kind}, {"description", v.description}, {"min_dice", v.min_dice}, {"small", small}};
+    if (s.dicom) {
+      write_dicom_series(s.dicom->slices, dir / "ct", {}, s.dicom->positions);
+      j["input"] = "ct";
+    } else {
+      write_ct_int16(s.ct, dir / "ct.nii.gz");
+      j["input"] = "ct.nii.gz";
+    }
+    if (!v.refused.empty()) j["refused"] = v.refused;
     nlohmann::json absent = nlohmann::json::array();
     for (int16_t l : v.absent) absent.push_back(std::string(label_name(l)));
     j["absent"] = absent;

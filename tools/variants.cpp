@@ -10,6 +10,7 @@
 #include "heartmesh/error.h"
 #include "heartmesh/evaluate.h"
 #include "heartmesh/preprocess.h"
+#include "heartmesh/stuff.h"
 
 namespace heartmesh::variants {
 
@@ -346,6 +347,27 @@ void clip_to(LabelMap& m, const Grid& ct) {
 
 // ---- the variants ----
 
+// ---- DICOM series ----
+
+/// Slices of `ct` (trilinear, clamped to its edge) in the plane of `row` and `col` through each
+/// of `positions`, with ct's pixel spacing, nx by ny pixels.
+Scan::DicomSeries slices_of(const Volume& ct, const Vec3& row, const Vec3& col, int64_t nx, int64_t ny,
+                            std::vector<Vec3> positions) {
+  Grid g = ct.grid;
+  g.size = {nx, ny, static_cast<int64_t>(positions.size())};
+  g.spacing = {ct.grid.spacing.x, ct.grid.spacing.y, 1};
+  const Vec3 n = cross(row, col);
+  for (int r = 0; r < 3; ++r) g.direction(r, 0) = row[r], g.direction(r, 1) = col[r], g.direction(r, 2) = n[r];
+  Scan::DicomSeries s{Volume(g), std::move(positions)};
+  const Field at = grid_field(ct);
+  for (int64_t k = 0; k < g.size[2]; ++k)
+    for (int64_t j = 0; j < ny; ++j)
+      for (int64_t i = 0; i < nx; ++i)
+        s.slices.at(i, j, k) = static_cast<float>(at.f(
+            s.positions[static_cast<size_t>(k)] + row * (double(i) * g.spacing.x) + col * (double(j) * g.spacing.y)));
+  return s;
+}
+
 Scan label_map_variant(const VariantDef& v, LabelMap truth) {
   const std::string& n = v.name;
   const auto suffix = [&](const std::string& s) { return n.size() >= s.size() && n.substr(n.size() - s.size()) == s; };
@@ -398,6 +420,11 @@ Scan label_map_variant(const VariantDef& v, LabelMap truth) {
     scan.ct = resample_onto(scan.ct, turned_grid(scan.ct.grid, rotation({1, 0, 0}, 20) * rotation({0, 0, 1}, 15)),
                             static_cast<float>(kSoftHu));
   if (suffix("padded")) scan.ct = pad_with_circle(scan.ct, scan.ct.grid.size[0] / 5, static_cast<float>(kPadding));
+  for (const char* kind : {"dicom-tilt", "dicom-uneven", "dicom-missing-slice"})
+    if (suffix(kind)) {
+      scan.dicom = dicom_series(scan.ct, kind);
+      scan.ct = Volume();
+    }
   scan.truth = std::move(truth);
   return scan;
 }
@@ -443,7 +470,36 @@ Scan real_ct_variant(const VariantDef& v, const fs::path& data, bool small) {
   return scan;
 }
 
+constexpr double kTiltDeg = 20;  // a gantry tilt as used to spare the eyes in head CT: up to 30
+
 }  // namespace
+
+Scan::DicomSeries dicom_series(const Volume& ct, const std::string& kind) {
+  const Grid& g = ct.grid;
+  const Vec3 x = g.direction.column(0), y = g.direction.column(1), z = g.direction.column(2);
+  const double dz = g.spacing.z;
+  std::vector<Vec3> pos;
+  if (kind == "dicom-tilt") {
+    const double t = kTiltDeg * std::numbers::pi / 180;
+    const Vec3 col = y * std::cos(t) + z * std::sin(t);
+    const auto ny = static_cast<int64_t>(std::ceil(static_cast<double>(g.size[1]) / std::cos(t)));
+    // Table positions from where the plane's far edge reaches the CT's first slice to its last.
+    const double rise = static_cast<double>(ny - 1) * g.spacing.y * std::sin(t);
+    const auto before = static_cast<int64_t>(std::ceil(rise / dz));
+    for (int64_t k = -before; k < g.size[2]; ++k) pos.push_back(g.origin + z * (static_cast<double>(k) * dz));
+    return slices_of(ct, x, col, g.size[0], ny, std::move(pos));
+  }
+  if (kind == "dicom-uneven") {
+    const double gaps[3] = {0.9, 1.0, 1.1};
+    for (double d = 0; d <= static_cast<double>(g.size[2] - 1) * dz; d += gaps[pos.size() % 3] * dz)
+      pos.push_back(g.origin + z * d);
+    return slices_of(ct, x, y, g.size[0], g.size[1], std::move(pos));
+  }
+  if (kind != "dicom-missing-slice") throw InvalidParameter("unknown DICOM series kind '" + kind + "'");
+  for (int64_t k = 0; k < g.size[2]; ++k)
+    if (k != g.size[2] / 2) pos.push_back(g.origin + z * (static_cast<double>(k) * dz));
+  return slices_of(ct, x, y, g.size[0], g.size[1], std::move(pos));
+}
 
 const std::vector<VariantDef>& all() {
   static const std::vector<VariantDef> v = {
@@ -469,6 +525,14 @@ const std::vector<VariantDef>& all() {
       {"A-flipped", "orientation", "voxel axes permuted (k, i, j) and the first reversed", {}},
       {"A-oblique", "orientation", "resampled onto axes turned 20 degrees about x and 15 about z", {}},
       {"A-padded", "orientation", "-2048 outside the reconstruction circle, the grid 40 % wider", {}},
+      {"A-dicom-tilt", "orientation", "a DICOM series with a gantry tilt of 20 degrees", {}},
+      {"A-dicom-uneven", "orientation", "a DICOM series with slices 0.9, 1.0 and 1.1 spacings apart in turn", {}},
+      {"A-dicom-missing-slice",
+       "orientation",
+       "a DICOM series without its middle slice (refused)",
+       {},
+       0.90,
+       "misses slices"},
       {"R-base", "chest CT", "the real CT angiogram as it is", {}, 0.85},
       {"R-flipped", "orientation", "the real CT with its voxel axes permuted (j, k, i), two reversed", {}, 0.85},
       {"R-padded", "orientation", "the real CT with -3024 outside the reconstruction circle", {}, 0.85},

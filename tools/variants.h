@@ -30,6 +30,9 @@ struct VariantDef {
   /// Every other truth compartment (0.85 for small hearts and thick slices; for the real CT, AO
   /// and PA against the references' voxels >= 250 HU).
   double min_dice = 0.90;
+  /// Non-empty: the scan must be refused, with an error line holding this text (a DICOM series
+  /// with a missing slice).
+  std::string refused;
 };
 
 /// Every variant, in a fixed order.
@@ -45,12 +48,27 @@ struct Scan {
   /// chambers must lie in it), and the CT they are judged on (the unmodified scan).
   std::optional<LabelMap> ref_aorta, ref_pa, ref_heart;
   std::optional<Volume> ref_ct;
+  /// The scan as a DICOM series, to be written and read back through the series reader (`ct` is
+  /// then unset): the slices' pixels (the grid's first two axes are their rows and columns) and
+  /// each slice's image position.
+  struct DicomSeries {
+    Volume slices;
+    std::vector<Vec3> positions;
+  };
+  std::optional<DicomSeries> dicom;
 };
 
 /// The variant made from the data in `data` (../shared/data). `small`: the source's label map
 /// sampled at twice its spacing first (a quick version for the test suite). Throws IoError when
 /// the source is absent.
 Scan make(const VariantDef& v, const std::filesystem::path& data, bool small);
+
+/// A CT as a DICOM series of one kind: "dicom-tilt" a gantry tilted by 20 degrees (slice planes
+/// turned about the CT's first axis, stacked along its third, as the table moves),
+/// "dicom-uneven" slices 0.9, 1.0 and 1.1 times the CT's spacing apart in turn,
+/// "dicom-missing-slice" the CT's slices without the middle one. Values are sampled trilinearly
+/// (clamped to the CT's edge).
+Scan::DicomSeries dicom_series(const Volume& ct, const std::string& kind);
 
 /// Whether the source of the variant is in `data`.
 bool source_present(const VariantDef& v, const std::filesystem::path& data);

@@ -77,6 +77,9 @@ void cmd_phantom(CLI::App& app) {
   });
 }
 
+/// Reads a CT, printing read_volume's notes (defined below, beside the verbosity).
+Volume read_ct(const std::string& path, std::vector<std::string>* notes = nullptr);
+
 void cmd_extract(CLI::App& app) {
   auto* sub = app.add_subcommand("extract", "blood-pool isosurface (initial model) of a CT");
   static std::string in, out;
@@ -89,7 +92,7 @@ void cmd_extract(CLI::App& app) {
   sub->add_option("--smooth", smooth, "Gaussian denoising sigma in mm before extraction");
   sub->add_flag("--largest", largest, "keep only the largest connected component");
   on_run(sub, [&] {
-    Volume ct = read_volume(in);
+    Volume ct = read_ct(in);
     if (smooth > 0) ct = gaussian_smooth(ct, smooth);
     double isovalue = iso;
     if (std::isnan(isovalue)) {
@@ -132,6 +135,15 @@ StageLog progress() {
 int g_exit_code = 0;
 
 /// One warning line per plausibility finding of a run (plausibility.h), and its exit code.
+/// Reads a CT; what reading changed (a resampled DICOM series) is printed as one note line each.
+Volume read_ct(const std::string& path, std::vector<std::string>* notes) {
+  std::vector<std::string> own;
+  Volume v = read_volume(path, notes ? notes : &own);
+  for (const std::string& line : notes ? *notes : own)
+    if (g_verbosity >= 0) std::fprintf(stderr, "heartmesh: note: %s\n", line.c_str());
+  return v;
+}
+
 void report_plausibility(const nlohmann::json& summary) {
   if (!summary.contains("plausibility")) return;
   const auto& w = summary["plausibility"]["warnings"];
@@ -210,7 +222,7 @@ void cmd_run(CLI::App& app, const char* name, const std::string& until, const ch
     if (o.totalseg) r.segment.totalsegmentator_labels = true;
     if (o.combined) r.mesh.combined_mesh = true;
     const auto t0 = std::chrono::steady_clock::now();
-    const Volume ct = read_volume(o.in);
+    const Volume ct = read_ct(o.in, &ro.input_notes);
     ro.log("read", 1.0, std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count());
     const PipelineResult res = run_pipeline(ct, r, o.out, ro);
     if (g_verbosity >= 0)
@@ -259,7 +271,7 @@ void cmd_evaluate(CLI::App& app) {
     Volume ct;
     EvaluateOptions eo;
     if (!ct_path.empty()) {
-      ct = read_volume(ct_path);
+      ct = read_ct(ct_path);
       eo.ct = &ct;
       eo.min_hu = std::isnan(min_hu) ? -std::numeric_limits<double>::infinity() : min_hu;
     }

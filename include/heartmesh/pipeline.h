@@ -90,6 +90,8 @@ struct RunOptions {
   std::string from = "surface";
   std::string until = "report";  ///< the last stage run
   StageLog log;
+  /// What reading the CT changed (read_volume's notes), kept as summary.json's input.notes.
+  std::vector<std::string> input_notes;
 };
 
 /// Runs the stages on a CT and writes their outputs into out_dir. Outputs are written under

@@ -78,8 +78,11 @@ using LabelMap = Image<int16_t>;  ///< 0 = background; meaning of other labels d
 
 /// Reads a 3-D volume: .nii, .nii.gz, .nrrd, .nhdr, .mha, .mhd, or a directory holding one DICOM
 /// series (slices ordered by image position, not by file name). Throws IoError on a missing,
-/// unknown, corrupt or truncated file and InvalidInput on an image that is not 3-D.
-Volume read_volume(const std::filesystem::path& path);
+/// unknown, corrupt or truncated file and InvalidInput on an image that is not 3-D. A DICOM series
+/// is checked slice by slice: slices at one position or a missing slice (a gap of 1.5 spacings)
+/// are refused (InvalidInput); unevenly spaced or tilted slices (gantry tilt) are resampled onto
+/// a regular grid along their normal, and a line saying so is appended to `notes`.
+Volume read_volume(const std::filesystem::path& path, std::vector<std::string>* notes = nullptr);
 LabelMap read_label_map(const std::filesystem::path& path);
 
 /// Writes by extension: .nii, .nii.gz, .nrrd, .mha, .mhd, and VolRover's .rawiv (float).
@@ -92,8 +95,11 @@ void write_ct_int16(const Volume& v, const std::filesystem::path& path);
 
 /// Writes a DICOM series (one int16 CT file per slice) into a new directory. `file_order[k]` is
 /// the number in the file name of slice k (default: k), so a test can name files out of order
-/// and check that reading sorts slices by position.
-void write_dicom_series(const Volume& v, const std::filesystem::path& dir, const std::vector<int>& file_order = {});
+/// and check that reading sorts slices by position. `positions[k]`, when given, is slice k's image
+/// position in place of the grid's (a tilted or unevenly spaced series; the orientation stays the
+/// grid's first two axes).
+void write_dicom_series(const Volume& v, const std::filesystem::path& dir, const std::vector<int>& file_order = {},
+                        const std::vector<Vec3>& positions = {});
 
 /// Values at the minimum and maximum.
 std::pair<float, float> value_range(const Volume& v);

@@ -13,11 +13,14 @@
 namespace heartmesh {
 namespace fs = std::filesystem;
 
-void write_dicom_series(const Volume& v, const fs::path& dir, const std::vector<int>& file_order) {
+void write_dicom_series(const Volume& v, const fs::path& dir, const std::vector<int>& file_order,
+                        const std::vector<Vec3>& positions) {
   const auto& g = v.grid;
   if (fs::exists(dir) && !fs::is_empty(dir)) throw IoError("DICOM output directory is not empty: " + dir.string());
   if (!file_order.empty() && static_cast<int64_t>(file_order.size()) != g.size[2])
     throw InvalidParameter("file_order must have one entry per slice");
+  if (!positions.empty() && static_cast<int64_t>(positions.size()) != g.size[2])
+    throw InvalidParameter("positions must have one entry per slice");
   fs::create_directories(dir);
   using Slice = itk::Image<int16_t, 3>;
   const std::string study_uid = "1.2.826.0.1.3680043.2.1125.1.7001";
@@ -37,7 +40,8 @@ void write_dicom_series(const Volume& v, const fs::path& dir, const std::vector<
       sp[1] = g.spacing.y;
       sp[2] = g.spacing.z;
       img->SetSpacing(sp);
-      const Vec3 o = g.to_physical({0, 0, static_cast<double>(k)});
+      const Vec3 o =
+          positions.empty() ? g.to_physical({0, 0, static_cast<double>(k)}) : positions[static_cast<size_t>(k)];
       Slice::PointType origin;
       origin[0] = o.x;
       origin[1] = o.y;
@@ -70,6 +74,7 @@ void write_dicom_series(const Volume& v, const fs::path& dir, const std::vector<
       itk::EncapsulateMetaData<std::string>(dict, "0020|0032", ipp.str());
       itk::EncapsulateMetaData<std::string>(dict, "0020|0037", iop.str());
       itk::EncapsulateMetaData<std::string>(dict, "0018|0050", std::to_string(g.spacing.z));
+      itk::EncapsulateMetaData<std::string>(dict, "0028|0004", "MONOCHROME2");
       itk::EncapsulateMetaData<std::string>(dict, "0028|1052", "0");
       itk::EncapsulateMetaData<std::string>(dict, "0028|1053", "1");
       auto writer = itk::ImageFileWriter<Slice>::New();

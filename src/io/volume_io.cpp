@@ -1,4 +1,5 @@
 // Volume reading and writing through ITK's ImageIO factories (NIfTI, NRRD, MetaImage, DICOM).
+#include <gdcmTrace.h>
 #include <itkGDCMImageIO.h>
 #include <itkGDCMSeriesFileNames.h>
 #include <itkImageFileReader.h>
@@ -12,6 +13,8 @@
 #include <fstream>
 #include <limits>
 #include <set>
+#include <sstream>
+#include <type_traits>
 
 #include "core/atomic_file.h"
 #include "heartmesh/error.h"
@@ -20,6 +23,7 @@
 #include "io/completeness.h"
 #include "io/itk_convert.h"
 #include "io/rawiv.h"
+#include "io/slice_stack.h"
 
 namespace heartmesh {
 namespace fs = std::filesystem;
@@ -111,9 +115,48 @@ void check_3d(const itk::ImageIOBase* io, const fs::path& path) {
                        " components per voxel");
 }
 
+/// "a\\b\\c" (a DICOM multi-valued decimal string) as numbers.
+std::vector<double> decimals(const itk::MetaDataDictionary& d, const std::string& tag) {
+  std::string text;
+  std::vector<double> out;
+  if (!itk::ExposeMetaData<std::string>(d, tag, text)) return out;
+  std::replace(text.begin(), text.end(), '\\', ' ');
+  std::istringstream is(text);
+  for (double x; is >> x;) out.push_back(x);
+  return out;
+}
+
+/// The series' slice geometry from each file's image position and orientation.
+io_detail::SliceStack slice_stack(const itk::ImageSeriesReader<itk::Image<float, 3>>& reader, const std::string& what) {
+  io_detail::SliceStack s;
+  const auto* dicts = reader.GetMetaDataDictionaryArray();
+  const auto* img = reader.GetOutput();
+  s.nx = static_cast<int64_t>(img->GetLargestPossibleRegion().GetSize()[0]);
+  s.ny = static_cast<int64_t>(img->GetLargestPossibleRegion().GetSize()[1]);
+  s.row_mm = img->GetSpacing()[0];
+  s.col_mm = img->GetSpacing()[1];
+  std::vector<double> first_iop;
+  for (const auto* d : *dicts) {
+    const std::vector<double> ipp = decimals(*d, "0020|0032"), iop = decimals(*d, "0020|0037");
+    if (ipp.size() != 3 || iop.size() != 6)
+      throw InvalidInput(what + " has a slice without image position or orientation");
+    if (first_iop.empty()) first_iop = iop;
+    for (size_t c = 0; c < 6; ++c)
+      if (std::abs(iop[c] - first_iop[c]) > 1e-4)
+        throw InvalidInput(what + " holds slices of different orientations: export one volume");
+    s.positions.push_back({ipp[0], ipp[1], ipp[2]});
+  }
+  s.row = normalized(Vec3{first_iop[0], first_iop[1], first_iop[2]});
+  s.col = normalized(Vec3{first_iop[3], first_iop[4], first_iop[5]});
+  return s;
+}
+
 template <class T>
-Image<T> read_dicom_dir(const fs::path& dir) {
+Image<T> read_dicom_dir(const fs::path& dir, std::vector<std::string>* notes) {
   using ItkT = itk::Image<float, 3>;
+  // GDCM's own messages (a position that is not unique, ...) would add lines to ours below.
+  gdcm::Trace::ErrorOff();
+  gdcm::Trace::WarningOff();
   auto names = itk::GDCMSeriesFileNames::New();
   names->SetUseSeriesDetails(true);
   names->SetDirectory(dir.string());
@@ -124,22 +167,37 @@ Image<T> read_dicom_dir(const fs::path& dir) {
                        " DICOM series; point to a directory with one");
   // GDCMSeriesFileNames orders the files by image position along the slice normal.
   const auto files = names->GetFileNames(uids.front());
-  if (files.size() < 2) throw InvalidInput("not a 3-D volume: DICOM series in " + dir.string() + " has one slice");
+  const std::string what = "DICOM series in " + dir.string();
+  if (files.size() < 2) throw InvalidInput("not a 3-D volume: " + what + " has one slice");
   auto reader = itk::ImageSeriesReader<ItkT>::New();
   reader->SetImageIO(itk::GDCMImageIO::New());
   reader->SetFileNames(files);
+  reader->GlobalWarningDisplayOff();  // uneven slices are reported below, in one line
   try {
     reader->Update();
   } catch (const itk::ExceptionObject& e) {
-    throw IoError("cannot read DICOM series in " + dir.string() + ": " + one_line(e));
+    throw IoError("cannot read " + what + ": " + one_line(e));
   }
-  return itkconv::from_itk<T, float>(reader->GetOutput());
+  const io_detail::SliceStack stack = slice_stack(*reader, what);
+  const io_detail::StackPlan plan = io_detail::plan_stack(stack, what);
+  if (plan.regular) return itkconv::from_itk<T, float>(reader->GetOutput());
+  if constexpr (!std::is_floating_point_v<T>)
+    throw InvalidInput(what + ": a label map must be evenly spaced without tilt (" + plan.note + ")");
+  const float* px = reader->GetOutput()->GetBufferPointer();
+  const size_t count = reader->GetOutput()->GetLargestPossibleRegion().GetNumberOfPixels();
+  const float lowest = count ? *std::min_element(px, px + count) : 0.f;
+  if (notes) notes->push_back(plan.note);
+  Volume v = io_detail::resample_stack(stack, plan, px, lowest);
+  if constexpr (std::is_same_v<T, float>) return v;
+  Image<T> out(v.grid);
+  std::transform(v.data.begin(), v.data.end(), out.data.begin(), [](float x) { return static_cast<T>(x); });
+  return out;
 }
 
 template <class T>
-Image<T> read_any(const fs::path& path) {
+Image<T> read_any(const fs::path& path, std::vector<std::string>* notes = nullptr) {
   if (!fs::exists(path)) throw IoError("file not found: " + path.string());
-  if (fs::is_directory(path)) return read_dicom_dir<T>(path);
+  if (fs::is_directory(path)) return read_dicom_dir<T>(path, notes);
   if (full_extension(path) == ".rawiv") {
     Volume f = read_rawiv(path);
     Image<T> out(f.grid);
@@ -291,7 +349,7 @@ void write_any(const Image<T>& v, const fs::path& path) {
 
 }  // namespace
 
-Volume read_volume(const fs::path& path) { return read_any<float>(path); }
+Volume read_volume(const fs::path& path, std::vector<std::string>* notes) { return read_any<float>(path, notes); }
 LabelMap read_label_map(const fs::path& path) { return read_any<int16_t>(path); }
 void write_volume(const Volume& v, const fs::path& path) { write_any(v, path); }
 void write_label_map(const LabelMap& v, const fs::path& path) { write_any(v, path); }

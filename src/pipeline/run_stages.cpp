@@ -79,6 +79,7 @@ PipelineResult run_stages(const std::vector<StageDef>& stages, const Volume& inp
   fs::remove(out / files::kSummary, ec);
   fs::remove(out / files::kReport, ec);
   if (from > 0) summary = earlier_summary(stages, from, out);
+  if (!opt.input_notes.empty()) summary["input"]["notes"] = opt.input_notes;
   Model model;
   model.input = &input;
   StageContext ctx{input, res.recipe, summary, out, {}};
