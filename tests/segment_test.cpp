@@ -426,6 +426,36 @@ TEST(SegmentWalls, TheArteryTakesTheVentricleAtomsWalledLikeItUpToTheMuscle) {
   EXPECT_EQ(role, start);
 }
 
+// Step 7 the other way, for the pulmonary trunk (free-standing in the pericardial fat): the
+// clustering gave the artery the ventricle's outflow tract (atoms 1, 2: muscle-walled, wider than
+// the artery's seed 3) and the unprobed atom 6 inside it. They go back to the ventricle; atom 5,
+// muscle-walled but narrower than the artery (its root beside the aorta), stays, and so does all
+// of it for the aorta (not free-standing).
+TEST(SegmentWalls, AFreeStandingArteryGivesBackTheOutflowTractItsMuscleWalls) {
+  using namespace segment_detail;
+  AtomGraph g = atom_graph({14, 12, 11.5, 10, 9.5, 9.8, 11},
+                           {{0, 1, 11.5}, {1, 2, 11}, {2, 3, 9.5}, {3, 4, 9}, {0, 5, 8}, {1, 6, 10.5}, {6, 3, 7}});
+  const std::vector<double> share{0.02, 0.05, 0.05, 0.6, 0.6, 0.05, -1};
+  for (double f : share) {
+    const double area = f < 0 ? 0.0 : 100.0;
+    g.wall_outer.push_back(area);
+    g.wall_fat.push_back(f < 0 ? 0.0 : f * area);
+  }
+  g.wall_outer[0] = 1000;  // the body's wall: the ventricle's share 0.02, the artery's 0.27
+  g.wall_fat[0] = 20;
+  std::vector<int8_t> start(7, kVesselRole);
+  start[0] = kVentricleRole;
+  std::vector<int8_t> role = start;
+  EXPECT_DOUBLE_EQ(artery_beyond_muscle(g, role, 3, /*free_standing=*/true),
+                   -(g.volume[1] + g.volume[2] + g.volume[6]));
+  std::vector<int8_t> want = start;
+  want[1] = want[2] = want[6] = kVentricleRole;
+  EXPECT_EQ(role, want);
+  role = start;
+  EXPECT_DOUBLE_EQ(artery_beyond_muscle(g, role, 3, /*free_standing=*/false), 0.0);
+  EXPECT_EQ(role, start);
+}
+
 // The wall probes on an analytic CT: a blood tube (r = 6 mm, 400 HU) whose lower half is
 // sleeved in 5 mm of muscle (120 HU) and whose upper half has a 1.5 mm wall with fat (-100 HU)
 // beyond; a second tube runs beside the upper half, 1.5 mm of wall away (probes that land in it

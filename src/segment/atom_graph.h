@@ -82,8 +82,15 @@ void split_artery_branches(const AtomGraph& g, std::vector<int8_t>& role, std::v
 /// ventricle's share and the vessel's get role kVesselRole; then so does every unprobed
 /// ventricle atom (no outer wall: inside the lumen) whose widest passage leads to one of them.
 /// Nothing moves without wall probes, or when the vessel's share is not above the ventricle's.
-/// Returns the volume moved (mm³).
-double artery_beyond_muscle(const AtomGraph& g, std::vector<int8_t>& role);
+/// A `free_standing` artery (the pulmonary trunk, which leaves the heart in the pericardial fat,
+/// where the aortic root is wrapped by the atria and the outflow tract) is also cut back: its
+/// atoms wider than `artery_seed`'s lumen (the outflow tract is the ventricle's funnel into the
+/// artery) walled by less than that share of fat, connected to the ventricle through such atoms,
+/// get role kVentricleRole, and so do its unprobed atoms whose widest passage then leads into the
+/// ventricle. Returns the volume given to the artery
+/// less the volume given back (mm³).
+double artery_beyond_muscle(const AtomGraph& g, std::vector<int8_t>& role, int32_t artery_seed = -1,
+                            bool free_standing = false);
 /// A part off the aorta's trunk is a branch when it reaches beyond the trunk's wall by more than
 /// this many times its widest lumen's h (one and a half of its own diameters): a bulge of the
 /// wall (aortic sinus) or a second lumen lying beside the trunk (a dissection's) reaches about

@@ -235,7 +235,9 @@ void cut_vessel_veins(SideLabelling& s) { split_vein(s.g, s.role); }
 void cut_atrial_veins(SideLabelling& s) { split_atrial_vein(s.g, s.role); }
 
 /// Step 7: the artery's root by the walls (artery_beyond_muscle).
-void artery_root_by_walls(SideLabelling& s) { s.by_walls_ml = artery_beyond_muscle(s.g, s.role) / 1000.0; }
+void artery_root_by_walls(SideLabelling& s) {
+  s.by_walls_ml = artery_beyond_muscle(s.g, s.role, s.seeds[2], /*free_standing=*/!s.left) / 1000.0;
+}
 
 /// Step 8 (the left side): the aorta's branches are cut off (split_artery_branches).
 void cut_aortic_branches(SideLabelling& s) {

@@ -2,6 +2,7 @@
 // regions, the aorta's branches, the artery's root by the walls (atom_graph.h).
 #include <algorithm>
 #include <cmath>
+#include <functional>
 #include <limits>
 #include <numeric>
 #include <set>
@@ -211,7 +212,50 @@ void segment_detail::split_artery_branches(const AtomGraph& g, std::vector<int8_
   }
 }
 
-double segment_detail::artery_beyond_muscle(const AtomGraph& g, std::vector<int8_t>& role) {
+namespace {
+
+/// Breadth first from the atoms of role `from` into atoms of role `to` that `walled` accepts:
+/// they take role `from`. Then every unprobed atom of role `to` (no outer wall: inside the lumen)
+/// whose widest passage leads into role `from` follows. `keep` never moves. Returns the volume
+/// moved (mm³).
+double move_by_walls(const AtomGraph& g, std::vector<int8_t>& role, int8_t from, int8_t to,
+                     const std::function<bool(size_t)>& walled, int32_t keep) {
+  const size_t n = g.atoms.size();
+  double moved = 0;
+  std::vector<int32_t> queue;
+  for (size_t a = 0; a < n; ++a)
+    if (role[a] == from) queue.push_back(static_cast<int32_t>(a));
+  for (size_t i = 0; i < queue.size(); ++i)
+    for (const auto& [b, w] : g.adj[static_cast<size_t>(queue[i])]) {
+      const auto x = static_cast<size_t>(b);
+      if (role[x] == to && b != keep && walled(x)) {
+        role[x] = from;
+        moved += g.volume[x];
+        queue.push_back(b);
+      }
+    }
+  for (bool changed = true; changed;) {
+    changed = false;
+    for (size_t a = 0; a < n; ++a) {
+      if (role[a] != to || g.wall_outer[a] > 0 || static_cast<int32_t>(a) == keep) continue;
+      double best = -1;
+      int32_t into = -1;
+      for (const auto& [b, w] : g.adj[a])
+        if (w > best || (w == best && b < into)) best = w, into = b;
+      if (into >= 0 && role[static_cast<size_t>(into)] == from) {
+        role[a] = from;
+        moved += g.volume[a];
+        changed = true;
+      }
+    }
+  }
+  return moved;
+}
+
+}  // namespace
+
+double segment_detail::artery_beyond_muscle(const AtomGraph& g, std::vector<int8_t>& role, int32_t artery_seed,
+                                            bool free_standing) {
   const size_t n = g.atoms.size();
   if (g.wall_outer.size() != n || n == 0) return 0;
   double outer[3] = {0, 0, 0}, fat[3] = {0, 0, 0};
@@ -224,36 +268,15 @@ double segment_detail::artery_beyond_muscle(const AtomGraph& g, std::vector<int8
   const double f_v = fat[kVentricleRole] / outer[kVentricleRole], f_g = fat[kVesselRole] / outer[kVesselRole];
   if (!(f_g > f_v)) return 0;
   const double cut = 0.5 * (f_v + f_g);
-  const auto artery_walled = [&](size_t a) { return g.wall_outer[a] > 0 && g.wall_fat[a] > cut * g.wall_outer[a]; };
-  // Breadth first from the vessel into the ventricle through artery-walled atoms.
-  double moved = 0;
-  std::vector<int32_t> queue;
-  for (size_t a = 0; a < n; ++a)
-    if (role[a] == kVesselRole) queue.push_back(static_cast<int32_t>(a));
-  for (size_t i = 0; i < queue.size(); ++i)
-    for (const auto& [b, w] : g.adj[static_cast<size_t>(queue[i])])
-      if (role[static_cast<size_t>(b)] == kVentricleRole && artery_walled(static_cast<size_t>(b))) {
-        role[static_cast<size_t>(b)] = kVesselRole;
-        moved += g.volume[static_cast<size_t>(b)];
-        queue.push_back(b);
-      }
-  // Unprobed ventricle atoms follow their widest passage when it leads into the vessel now.
-  for (bool changed = true; changed;) {
-    changed = false;
-    for (size_t a = 0; a < n; ++a) {
-      if (role[a] != kVentricleRole || g.wall_outer[a] > 0) continue;
-      double best = -1;
-      int32_t to = -1;
-      for (const auto& [b, w] : g.adj[a])
-        if (w > best || (w == best && b < to)) best = w, to = b;
-      if (to >= 0 && role[static_cast<size_t>(to)] == kVesselRole) {
-        role[a] = kVesselRole;
-        moved += g.volume[a];
-        changed = true;
-      }
-    }
-  }
-  return moved;
+  const auto share = [&](size_t a) { return g.wall_fat[a] / g.wall_outer[a]; };
+  const auto artery_walled = [&](size_t a) { return g.wall_outer[a] > 0 && share(a) > cut; };
+  // The outflow tract is the ventricle's funnel into the artery: wider than the artery's lumen.
+  const double artery_h = artery_seed >= 0 ? g.h[static_cast<size_t>(artery_seed)] : 0;
+  const auto muscle_walled = [&](size_t a) { return g.wall_outer[a] > 0 && share(a) < cut && g.h[a] > artery_h; };
+  // A free-standing artery's root: its atoms walled by muscle are the ventricle's outflow tract.
+  const double back =
+      free_standing ? move_by_walls(g, role, kVentricleRole, kVesselRole, muscle_walled, artery_seed) : 0;
+  return move_by_walls(g, role, kVesselRole, kVentricleRole, artery_walled, -1) - back;
 }
 
 }  // namespace heartmesh
