@@ -70,6 +70,18 @@ TEST(Enhancement, TheMuscleShellAloneIsNoSide) {
   EXPECT_EQ(d.enhanced, EnhancedSides::kBoth);
 }
 
+TEST(Enhancement, AnOrganDwarfingTheHeartIsNoSide) {
+  // An organ at a dim blood's intensity (150 HU, the volume's lower 44 mm) against the heart's
+  // muscle: its core is far more than the heart's, so it is no half of the heart.
+  Balls b = balls({45, 45, 62}, std::nullopt);
+  for (int64_t k = 0; k < 44; ++k)
+    for (int64_t j = 0; j < 90; ++j)
+      for (int64_t i = 0; i < 90; ++i) b.ct.at(i, j, k) = 150.0f;
+  const DimSide d = find_dim_side(b.ct, b.heart, auto_isovalue(b.ct), 220, 7.5);
+  EXPECT_FALSE(d.found) << d.to_json().dump();
+  EXPECT_GT(d.core_ml, 4 * d.heart_core_ml) << d.to_json().dump();
+}
+
 TEST(Enhancement, RecipeNamesTheSidesAndRefusesOthers) {
   const nlohmann::json j = {{"enhanced", "right"}};
   EXPECT_EQ(SegmentStageParams::from_json(j).enhanced, EnhancedSides::kRight);

@@ -180,6 +180,23 @@ TEST(Extract, BloodOfTwoLevelsGetsAnIsovalueForEach) {
   EXPECT_NEAR(enclosed_volume(m), expected, 0.05 * expected);
 }
 
+TEST(Extract, CancellousBoneAtABloodLikeLevelIsNoSecondBloodLevel) {
+  // Beside the bright lumen, a bone: cancellous bone at 220 HU (a second peak 160 HU below the
+  // blood's) inside a 1.5 mm cortex at 1000 HU. Bone, not blood: one isovalue.
+  Volume v = two_level_volume(std::nullopt);
+  for (int64_t k = 0; k < 80; ++k)
+    for (int64_t j = 0; j < 80; ++j)
+      for (int64_t i = 0; i < 80; ++i) {
+        const double r = norm(Vec3{double(i), double(j), double(k)} - Vec3{62, 40, 40});
+        if (r < 14) v.at(i, j, k) = r < 12.5 ? 220.0f : 1000.0f;
+      }
+  const IsovalueChoice c = auto_isovalue(v);
+  EXPECT_NEAR(c.isovalue, 210, 5);
+  EXPECT_FALSE(c.dim_isovalue.has_value());
+  // The same level without the cortex is dim blood.
+  EXPECT_TRUE(auto_isovalue(two_level_volume(220.0f)).dim_isovalue.has_value());
+}
+
 TEST(SurfaceParams, TheDimIsovalueAndTheBrightLevelGoTogether) {
   const nlohmann::json j = {{"isovalue", 210}, {"dim_isovalue", 132.5}, {"bright_blood_hu", 282.5}};
   const SurfaceParams p = SurfaceParams::from_json(j);

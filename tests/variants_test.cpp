@@ -120,9 +120,10 @@ TEST_P(Variant, EveryCompartmentIsFoundAndNamedRightOrReportedAbsent) {
 INSTANTIATE_TEST_SUITE_P(Variants, Variant,
                          ::testing::Values("A-base", "A-separate-pools", "A-anisotropic", "A-cardiac-fov",
                                            "A-z-gradient", "A-dilated", "A-small-heart", "A-flipped", "A-oblique",
-                                           "A-padded", "A-dicom-tilt", "A-dicom-uneven", "A-pacing-lead", "A-left-only",
-                                           "A-right-phase", "A-saline-chaser", "R-base", "R-flipped", "R-padded",
-                                           "R-cardiac-fov", "R-venous-phase"),
+                                           "A-padded", "A-dicom-tilt", "A-dicom-uneven", "A-pacing-lead",
+                                           "A-valve-prosthesis", "A-chest-bone", "A-left-only", "A-right-phase",
+                                           "A-saline-chaser", "R-base", "R-flipped", "R-padded", "R-cardiac-fov",
+                                           "R-venous-phase"),
                          test_name);
 
 class VariantNotYetHandled : public ::testing::TestWithParam<std::string> {};

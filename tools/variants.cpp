@@ -138,16 +138,10 @@ double distance_to_segment(const Vec3& p, const Vec3& a, const Vec3& b) {
   return norm(p - (a + ab * t));
 }
 
-/// A pacing lead as a transvenous one runs: down the superior vena cava (40 mm above the RA's
-/// top), through the RA and the tricuspid valve to the RV's apex; metal streaks in every slice
-/// it crosses.
-BeforeBlur pacing_lead(const LabelMap& truth) {
-  const Vec3 ra = centroid_of(truth, kRA), rv = centroid_of(truth, kRV);
-  const Vec3 apex = farthest_of(truth, kRV, ra);
-  Vec3 top = farthest_of(truth, kRA, rv);
-  top.z += 40;
-  const std::array<Vec3, 4> path{top, ra, rv, apex};
-  return [path](Volume& ct) {
+/// Metal (kLeadHu) where `inside` holds, with streaks in every slice it crosses, radiating from
+/// the slice's metal centroid.
+BeforeBlur metal(std::function<bool(const Vec3&)> inside) {
+  return [inside = std::move(inside)](Volume& ct) {
     const Grid& g = ct.grid;
     for (int64_t k = 0; k < g.size[2]; ++k) {
       Vec3 c{};
@@ -155,9 +149,7 @@ BeforeBlur pacing_lead(const LabelMap& truth) {
       for (int64_t j = 0; j < g.size[1]; ++j)
         for (int64_t i = 0; i < g.size[0]; ++i) {
           const Vec3 p = g.to_physical({double(i), double(j), double(k)});
-          double d = 1e300;
-          for (size_t s = 0; s + 1 < path.size(); ++s) d = std::min(d, distance_to_segment(p, path[s], path[s + 1]));
-          if (d <= kLeadRadiusMm) ct.at(i, j, k) = static_cast<float>(kLeadHu), c += p, n += 1;
+          if (inside(p)) ct.at(i, j, k) = static_cast<float>(kLeadHu), c += p, n += 1;
         }
       if (n == 0) continue;
       c = c / n;
@@ -173,6 +165,112 @@ BeforeBlur pacing_lead(const LabelMap& truth) {
           v += static_cast<float>(kStreakHu * std::cos(kStreakBands * theta) * kStreakRefMm / r);
         }
     }
+  };
+}
+
+/// A pacing lead as a transvenous one runs: down the superior vena cava (40 mm above the RA's
+/// top), through the RA and the tricuspid valve to the RV's apex.
+BeforeBlur pacing_lead(const LabelMap& truth) {
+  const Vec3 ra = centroid_of(truth, kRA), rv = centroid_of(truth, kRV);
+  const Vec3 apex = farthest_of(truth, kRV, ra);
+  Vec3 top = farthest_of(truth, kRA, rv);
+  top.z += 40;
+  const std::array<Vec3, 4> path{top, ra, rv, apex};
+  return metal([path](const Vec3& p) {
+    double d = 1e300;
+    for (size_t s = 0; s + 1 < path.size(); ++s) d = std::min(d, distance_to_segment(p, path[s], path[s + 1]));
+    return d <= kLeadRadiusMm;
+  });
+}
+
+/// The voxels of label `a` with a 6-neighbour of label `b`: where the two meet.
+std::vector<Vec3> interface_points(const LabelMap& m, int16_t a, int16_t b) {
+  std::vector<Vec3> out;
+  const Grid& g = m.grid;
+  for (int64_t k = 1; k + 1 < g.size[2]; ++k)
+    for (int64_t j = 1; j + 1 < g.size[1]; ++j)
+      for (int64_t i = 1; i + 1 < g.size[0]; ++i)
+        if (m.at(i, j, k) == a && (m.at(i - 1, j, k) == b || m.at(i + 1, j, k) == b || m.at(i, j - 1, k) == b ||
+                                   m.at(i, j + 1, k) == b || m.at(i, j, k - 1) == b || m.at(i, j, k + 1) == b))
+          out.push_back(g.to_physical({double(i), double(j), double(k)}));
+  return out;
+}
+
+// A prosthetic aortic valve's sewing ring and frame: a metal band kRingHeightMm high and
+// kRingThickMm thick around the annulus (the LV|AO interface's rim).
+constexpr double kRingHeightMm = 4, kRingThickMm = 1.5;
+
+BeforeBlur aortic_valve_prosthesis(const LabelMap& truth) {
+  const std::vector<Vec3> rim = interface_points(truth, kLV, kAO);
+  if (rim.empty()) throw InvalidParameter("variant: the anatomy's LV does not meet its aorta");
+  Vec3 c{};
+  for (const Vec3& p : rim) c += p;
+  c = c / static_cast<double>(rim.size());
+  // The valve's axis: from the annulus into the aortic root (the AO within 25 mm of it).
+  Vec3 root{};
+  double n = 0;
+  for_each_point_of(truth, {kAO}, [&](const Vec3& p) {
+    if (norm(p - c) < 25) root += p, n += 1;
+  });
+  const Vec3 axis = normalized(root / n - c);
+  double radius = 0;
+  for (const Vec3& p : rim) radius = std::max(radius, norm((p - c) - axis * dot(p - c, axis)));
+  return metal([c, axis, radius](const Vec3& p) {
+    const double h = dot(p - c, axis), r = norm((p - c) - axis * h);
+    return std::abs(h) <= 0.5 * kRingHeightMm && r >= radius - kRingThickMm && r <= radius;
+  });
+}
+
+// Bone and an organ beside the heart, as a chest CT holds them (the label maps hold the heart
+// only): vertebral bodies (radius 16 mm, 25 mm high with 5 mm discs between, right of and behind
+// the descending aorta, touching it) and the sternum (a plate 10 mm thick and 30 mm wide, 10 mm
+// in front of the heart, as long as the heart), each a 1.5 mm cortex at kCortexHu around
+// cancellous bone at kCancellousHu (150-250 HU in adults: nearly blood's level); the liver
+// (kLiverHu, arterial phase) under the heart's right half.
+constexpr double kCortexHu = 1000, kCancellousHu = 220, kLiverHu = 90, kDiscHu = 80, kCortexMm = 1.5;
+
+std::pair<double, double> z_extent(const LabelMap& m, const std::vector<int16_t>& labels);
+
+BeforeBlur chest_bones_and_liver(const LabelMap& truth) {
+  const auto [lo, hi] = z_extent(truth, {kAO});
+  Vec3 desc{};
+  double n = 0;
+  for_each_point_of(truth, {kAO}, [&](const Vec3& p) {
+    if (p.z < lo + (hi - lo) / 3) desc += p, n += 1;
+  });
+  desc = desc / n;
+  const Vec3 heart = centroid_of(truth, kRV) * 0.5 + centroid_of(truth, kLV) * 0.5;
+  double front = 1e300, bottom = 1e300, top = -1e300;
+  for_each_point_of(truth, {kLV, kRV, kLA, kRA}, [&](const Vec3& p) {
+    front = std::min(front, p.y), bottom = std::min(bottom, p.z), top = std::max(top, p.z);
+  });
+  const Vec3 spine{desc.x - 22, desc.y + 12, 0};
+  constexpr double kSpineMm = 16, kBodyMm = 25, kDiscMm = 5, kSternumHalfWidthMm = 15, kSternumMm = 10;
+  const double sternum_back = front - 10, sternum_front = sternum_back - kSternumMm;
+  const LabelMap* t = &truth;
+  return [=](Volume& ct) {
+    const Grid& g = ct.grid;
+    for (int64_t k = 0; k < g.size[2]; ++k)
+      for (int64_t j = 0; j < g.size[1]; ++j)
+        for (int64_t i = 0; i < g.size[0]; ++i) {
+          if (t->at(i, j, k) != 0) continue;
+          const Vec3 p = g.to_physical({double(i), double(j), double(k)});
+          float& v = ct.at(i, j, k);
+          // A bone's depth inside its outer surface: cortex within kCortexMm of it.
+          const double in_body = std::fmod(p.z - bottom + 1000 * (kBodyMm + kDiscMm), kBodyMm + kDiscMm);
+          const double spine_depth =
+              std::min(kSpineMm - std::hypot(p.x - spine.x, p.y - spine.y), std::min(in_body, kBodyMm - in_body));
+          const double sternum_depth = std::min({kSternumHalfWidthMm - std::abs(p.x - heart.x), p.y - sternum_front,
+                                                 sternum_back - p.y, p.z - bottom, top - p.z});
+          if (std::hypot(p.x - spine.x, p.y - spine.y) <= kSpineMm && in_body >= kBodyMm)
+            v = static_cast<float>(kDiscHu);
+          else if (spine_depth >= 0)
+            v = static_cast<float>(spine_depth < kCortexMm ? kCortexHu : kCancellousHu);
+          else if (sternum_depth >= 0)
+            v = static_cast<float>(sternum_depth < kCortexMm ? kCortexHu : kCancellousHu);
+          else if (p.z < bottom + 10 && p.x < heart.x)
+            v = static_cast<float>(kLiverHu);
+        }
   };
 }
 
@@ -405,7 +503,11 @@ Scan label_map_variant(const VariantDef& v, LabelMap truth) {
       if (l == kAO) l = 0;
   }
   Scan scan;
-  scan.ct = synthesise(truth, blood, suffix("pacing-lead") ? pacing_lead(truth) : BeforeBlur{});
+  BeforeBlur extra;
+  if (suffix("pacing-lead")) extra = pacing_lead(truth);
+  if (suffix("valve-prosthesis")) extra = aortic_valve_prosthesis(truth);
+  if (suffix("chest-bone")) extra = chest_bones_and_liver(truth);
+  scan.ct = synthesise(truth, blood, extra);
   if (suffix("left-only") || suffix("right-phase"))
     for (auto& l : truth.data)
       if (std::find(v.absent.begin(), v.absent.end(), l) != v.absent.end()) l = 0;
@@ -521,6 +623,14 @@ const std::vector<VariantDef>& all() {
       {"A-pacing-lead",
        "anatomy",
        "a pacing lead (2500 HU, 2 mm) from the SVC through RA and RV to the apex, metal streaks",
+       {}},
+      {"A-valve-prosthesis",
+       "anatomy",
+       "a prosthetic aortic valve: a 2500 HU ring (4 mm high, 1.5 mm thick) at the annulus, metal streaks",
+       {}},
+      {"A-chest-bone",
+       "chest CT",
+       "vertebrae and sternum (1.5 mm cortex at 1000 HU, cancellous bone at 220 HU) and liver (90 HU) beside the heart",
        {}},
       {"A-flipped", "orientation", "voxel axes permuted (k, i, j) and the first reversed", {}},
       {"A-oblique", "orientation", "resampled onto axes turned 20 degrees about x and 15 about z", {}},

@@ -39,9 +39,10 @@ struct DimSide {
 /// tissue peak and the dim peak (the boundary of a lumen at the dim level, as the isovalue is for
 /// the bright one) and the isovalue, on blocks of about a quarter of `core_radius_mm` (block
 /// means). Its lumen core (points at least `core_radius_mm` inside it: the connected parts of it
-/// that come within two core radii of the heart, as a chamber beyond a septum does) is a heart side when it holds at
-/// least kSeparatePoolShare of the two cores together (a heart half holds chambers as wide as the other's; the
-/// myocardium, a shell, has no core). The enhanced side is the one the heart lies on as seen from the dim core: the
+/// that come within two core radii of the heart, as a chamber beyond a septum does) is a heart side when each of the
+/// two cores holds at least kSeparatePoolShare of them together (the two halves of a heart hold chambers of
+/// comparable size; the myocardium, a shell, has no core; an organ beside the heart, such as the liver at the
+/// dim blood's intensity, dwarfs the heart's core). The enhanced side is the one the heart lies on as seen from the dim core: the
 /// left heart lies left-posterior of the right (LPS +x +y).
 /// `levels` is the CT's auto_isovalue(): its tissue and dim peaks.
 DimSide find_dim_side(const Volume& ct, const LabelMap& heart, const IsovalueChoice& levels, double isovalue,

@@ -181,7 +181,8 @@ DimSide find_dim_side(const Volume& ct, const LabelMap& heart, const IsovalueCho
   dim_core = components_near(b.grid, dim_core, [&](size_t x) { return to_heart[x] <= 2 * r; });
   std::tie(d.core_ml, d.centroid) = volume_and_centroid(b.grid, dim_core);
   std::tie(d.heart_core_ml, d.heart_centroid) = volume_and_centroid(b.grid, heart_core);
-  d.found = d.core_ml > 0 && d.core_ml >= kSeparatePoolShare * (d.core_ml + d.heart_core_ml);
+  const double both = d.core_ml + d.heart_core_ml;
+  d.found = d.core_ml > 0 && d.core_ml >= kSeparatePoolShare * both && d.heart_core_ml >= kSeparatePoolShare * both;
   if (d.found) {
     const Vec3 away = d.heart_centroid - d.centroid;
     d.enhanced = away.x + away.y > 0 ? EnhancedSides::kLeft : EnhancedSides::kRight;

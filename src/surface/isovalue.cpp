@@ -9,6 +9,91 @@
 
 namespace heartmesh {
 
+namespace {
+
+/// The mask's box maximum: every voxel within r[a] voxels along each axis a of a set voxel
+/// (separable, exact for a box).
+std::vector<char> box_dilate(const Grid& g, std::vector<char> near, const std::array<int64_t, 3>& r) {
+  for (int a = 0; a < 3; ++a) {
+    const int64_t stride = a == 0 ? 1 : a == 1 ? g.size[0] : g.size[0] * g.size[1];
+    const int64_t len = g.size[static_cast<size_t>(a)], ra = r[static_cast<size_t>(a)];
+    std::vector<char> next(near.size(), 0);
+    parallel_for(g.voxel_count() / len, 1024, [&](long l0, long l1) {
+      for (long line = l0; line < l1; ++line) {
+        // The line's first voxel: index with coordinate 0 along axis a.
+        const int64_t lo = line % stride, hi = line / stride;
+        const int64_t base = lo + hi * stride * len;
+        for (int64_t q = 0; q < len; ++q) {
+          char v = 0;
+          for (int64_t d = std::max<int64_t>(0, q - ra); d <= std::min(len - 1, q + ra) && !v; ++d)
+            v = near[static_cast<size_t>(base + d * stride)];
+          next[static_cast<size_t>(base + q * stride)] = v;
+        }
+      }
+    });
+    near.swap(next);
+  }
+  return near;
+}
+
+// Cancellous bone (150-250 HU in adults) reaches blood's intensities inside a cortical shell about
+// 1.5 mm thick; a voxel within twice that of the cortex (blur included) lies at the shell.
+constexpr double kCortexReachMm = 3.0;
+
+/// The share of the voxels with values in [lo, hi] that lie in bone: connected regions of them
+/// (6-neighbours) whose surface voxels lie mostly within kCortexReachMm of a voxel above
+/// cortex_hu. A lumen of blood is bounded by soft tissue, cancellous bone by its cortex.
+double share_in_bone(const Volume& ct, double lo, double hi, double cortex_hu) {
+  const Grid& g = ct.grid;
+  const size_t n = ct.data.size();
+  std::vector<char> band(n), cortex(n);
+  for (size_t x = 0; x < n; ++x) {
+    band[x] = ct.data[x] >= lo && ct.data[x] <= hi;
+    cortex[x] = ct.data[x] > cortex_hu;
+  }
+  std::array<int64_t, 3> r{};
+  for (int a = 0; a < 3; ++a)
+    r[static_cast<size_t>(a)] = static_cast<int64_t>(std::ceil(kCortexReachMm / g.spacing[a]));
+  const std::vector<char> near = box_dilate(g, std::move(cortex), r);
+  // Each region by a breadth-first walk: its voxels, surface voxels and surface voxels near cortex.
+  const int64_t step[3] = {1, g.size[0], g.size[0] * g.size[1]};
+  std::vector<char> seen(n, 0);
+  std::vector<int64_t> queue;
+  int64_t total = 0, in_bone = 0;
+  for (size_t start = 0; start < n; ++start) {
+    if (!band[start] || seen[start]) continue;
+    queue.assign(1, static_cast<int64_t>(start));
+    seen[start] = 1;
+    int64_t surface = 0, at_cortex = 0;
+    for (size_t q = 0; q < queue.size(); ++q) {
+      const int64_t x = queue[q];
+      const int64_t c[3] = {x % g.size[0], (x / g.size[0]) % g.size[1], x / step[2]};
+      bool edge = false;
+      for (int a = 0; a < 3; ++a)
+        for (const int64_t d : {-1, 1}) {
+          const int64_t ca = c[a] + d;
+          if (ca < 0 || ca >= g.size[static_cast<size_t>(a)]) {
+            edge = true;
+            continue;
+          }
+          const auto y = static_cast<size_t>(x + d * step[a]);
+          if (!band[y]) {
+            edge = true;
+          } else if (!seen[y]) {
+            seen[y] = 1;
+            queue.push_back(static_cast<int64_t>(y));
+          }
+        }
+      if (edge) ++surface, at_cortex += near[static_cast<size_t>(x)];
+    }
+    total += static_cast<int64_t>(queue.size());
+    if (2 * at_cortex > surface) in_bone += static_cast<int64_t>(queue.size());
+  }
+  return total == 0 ? 0.0 : static_cast<double>(in_bone) / static_cast<double>(total);
+}
+
+}  // namespace
+
 IsovalueChoice auto_isovalue(const Volume& ct) {
   // 5 HU bins over [-200, 1200), smoothed with a 25 HU (sigma) Gaussian to find peaks robustly
   // under noise.
@@ -78,8 +163,13 @@ IsovalueChoice auto_isovalue(const Volume& ct) {
     throw InvalidInput("no contrast-enhanced blood pool: the histogram has no peak between 150 and 1000 HU");
   // A second blood level: the highest other peak 100 HU or more away, within contrast blood's
   // range (150-650 HU; a bone cortex's blurred shell makes peaks above it).
-  const int other =
-      best_peak(150, 650, [&](int b) { return std::abs(b - blood) * kBin >= 100 && mass(b) >= 1e-3 * total; });
+  int other = best_peak(150, 650, [&](int b) { return std::abs(b - blood) * kBin >= 100 && mass(b) >= 1e-3 * total; });
+  // The dimmer level must be blood, not cancellous bone inside its cortex (cortex: brighter than
+  // 1.5 times the brighter level, curation's bone bound): most of its voxels outside bone.
+  if (other >= 0) {
+    const double dimmer = center(std::min(blood, other)), brighter = center(std::max(blood, other));
+    if (share_in_bone(ct, dimmer - 5 * kBin, dimmer + 5 * kBin, 1.5 * brighter) >= 0.5) other = -1;
+  }
   const int bright = other >= 0 ? std::max(blood, other) : blood;
   const int tissue = best_peak(-100, std::min(200.0, center(std::min(blood, bright)) - 100), any);
   if (tissue < 0)
@@ -116,29 +206,10 @@ IsovalueChoice auto_isovalue(const Volume& ct) {
 }
 
 Volume levelled(const Volume& ct, double isovalue, double dim_isovalue, double bright_blood_hu) {
-  // Near the bright blood: a box maximum of radius 2 voxels, separable (exact for a box).
-  const Grid& g = ct.grid;
-  std::vector<char> near(ct.data.size());
-  for (size_t x = 0; x < near.size(); ++x) near[x] = ct.data[x] >= bright_blood_hu;
-  for (int a = 0; a < 3; ++a) {
-    const int64_t stride = a == 0 ? 1 : a == 1 ? g.size[0] : g.size[0] * g.size[1];
-    const int64_t len = g.size[static_cast<size_t>(a)];
-    std::vector<char> next(near.size(), 0);
-    parallel_for(g.voxel_count() / len, 1024, [&](long l0, long l1) {
-      for (long line = l0; line < l1; ++line) {
-        // The line's first voxel: index with coordinate 0 along axis a.
-        const int64_t lo = line % stride, hi = line / stride;
-        const int64_t base = lo + hi * stride * len;
-        for (int64_t q = 0; q < len; ++q) {
-          char v = 0;
-          for (int64_t d = std::max<int64_t>(0, q - 2); d <= std::min(len - 1, q + 2) && !v; ++d)
-            v = near[static_cast<size_t>(base + d * stride)];
-          next[static_cast<size_t>(base + q * stride)] = v;
-        }
-      }
-    });
-    near.swap(next);
-  }
+  // Near the bright blood: a box maximum of radius 2 voxels.
+  std::vector<char> bright(ct.data.size());
+  for (size_t x = 0; x < bright.size(); ++x) bright[x] = ct.data[x] >= bright_blood_hu;
+  const std::vector<char> near = box_dilate(ct.grid, std::move(bright), {2, 2, 2});
   Volume out = ct;
   const auto shift = static_cast<float>(isovalue - dim_isovalue);
   for (size_t x = 0; x < out.data.size(); ++x)
