@@ -42,9 +42,9 @@ struct DimSide {
 /// that come within two core radii of the heart, as a chamber beyond a septum does) is a heart side when each of the
 /// two cores holds at least kSeparatePoolShare of them together (the two halves of a heart hold chambers of
 /// comparable size; the myocardium, a shell, has no core; an organ beside the heart, such as the liver at the
-/// dim blood's intensity, dwarfs the heart's core). The enhanced side is the one the heart lies on as seen from the dim core: the
-/// left heart lies left-posterior of the right (LPS +x +y).
-/// `levels` is the CT's auto_isovalue(): its tissue and dim peaks.
+/// dim blood's intensity, dwarfs the heart's core). The enhanced side is the one the heart lies on as seen from the dim
+/// core: the left heart lies left-posterior of the right (LPS +x +y). `levels` is the CT's auto_isovalue(): its tissue
+/// and dim peaks.
 DimSide find_dim_side(const Volume& ct, const LabelMap& heart, const IsovalueChoice& levels, double isovalue,
                       double core_radius_mm);
 
