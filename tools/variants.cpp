@@ -139,28 +139,32 @@ double distance_to_segment(const Vec3& p, const Vec3& a, const Vec3& b) {
 }
 
 /// Metal (kLeadHu) where `inside` holds, with streaks in every slice it crosses, radiating from
-/// the slice's metal centroid.
+/// the slice's metal: each voxel's streak is taken from its nearest metal voxel (its distance
+/// plus the lead's radius, as from a conductor's centre, and the direction from it), so a ring's
+/// streaks start at the ring, not at its empty centre.
 BeforeBlur metal(std::function<bool(const Vec3&)> inside) {
   return [inside = std::move(inside)](Volume& ct) {
     const Grid& g = ct.grid;
+    const Vec3 u = g.direction.column(0), w = g.direction.column(1);  // the slice's axes
     for (int64_t k = 0; k < g.size[2]; ++k) {
-      Vec3 c{};
-      double n = 0;
+      std::vector<Vec3> at;
       for (int64_t j = 0; j < g.size[1]; ++j)
         for (int64_t i = 0; i < g.size[0]; ++i) {
           const Vec3 p = g.to_physical({double(i), double(j), double(k)});
-          if (inside(p)) ct.at(i, j, k) = static_cast<float>(kLeadHu), c += p, n += 1;
+          if (inside(p)) ct.at(i, j, k) = static_cast<float>(kLeadHu), at.push_back(p);
         }
-      if (n == 0) continue;
-      c = c / n;
-      const Vec3 u = g.direction.column(0), w = g.direction.column(1);  // the slice's axes
+      if (at.empty()) continue;
       for (int64_t j = 0; j < g.size[1]; ++j)
         for (int64_t i = 0; i < g.size[0]; ++i) {
-          const Vec3 d = g.to_physical({double(i), double(j), double(k)}) - c;
-          const double r = norm(d);
-          if (r <= 2 * kLeadRadiusMm || r > kStreakMaxMm) continue;
           float& v = ct.at(i, j, k);
           if (v >= kLeadHu) continue;
+          const Vec3 p = g.to_physical({double(i), double(j), double(k)});
+          Vec3 d{};
+          double r = 1e300;
+          for (const Vec3& m : at)
+            if (norm(p - m) < r) r = norm(p - m), d = p - m;
+          r += kLeadRadiusMm;
+          if (r <= 2 * kLeadRadiusMm || r > kStreakMaxMm) continue;
           const double theta = std::atan2(dot(d, w), dot(d, u));
           v += static_cast<float>(kStreakHu * std::cos(kStreakBands * theta) * kStreakRefMm / r);
         }
