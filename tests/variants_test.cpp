@@ -121,8 +121,9 @@ INSTANTIATE_TEST_SUITE_P(Variants, Variant,
                          ::testing::Values("A-base", "A-separate-pools", "A-anisotropic", "A-cardiac-fov",
                                            "A-z-gradient", "A-dilated", "A-small-heart", "A-flipped", "A-oblique",
                                            "A-padded", "A-dicom-tilt", "A-dicom-uneven", "A-pacing-lead",
-                                           "A-chest-bone", "A-left-only", "A-right-phase", "A-saline-chaser", "R-base",
-                                           "R-flipped", "R-padded", "R-cardiac-fov", "R-venous-phase"),
+                                           "A-chest-bone", "A-left-svc", "A-left-only", "A-right-phase",
+                                           "A-saline-chaser", "R-base", "R-flipped", "R-padded", "R-cardiac-fov",
+                                           "R-venous-phase"),
                          test_name);
 
 class VariantNotYetHandled : public ::testing::TestWithParam<std::string> {};

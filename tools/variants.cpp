@@ -278,6 +278,53 @@ BeforeBlur chest_bones_and_liver(const LabelMap& truth) {
   };
 }
 
+// A persistent left superior vena cava (0.3-0.5 % of people, 10 % with congenital heart disease):
+// a vein of kLeftSvcRadiusMm from the top of the scan down the left of the heart, lateral to the
+// LA, behind it along the posterior atrioventricular groove as the coronary sinus (through the
+// myocardium where the groove's line crosses it) and into the RA, as bright as the blood
+// (contrast injected into the left arm reaches it first). Its voxels are in no compartment.
+constexpr double kLeftSvcRadiusMm = 5;
+
+BeforeBlur left_svc(const LabelMap& truth) {
+  const Vec3 la = centroid_of(truth, kLA), lv = centroid_of(truth, kLV), ra = centroid_of(truth, kRA);
+  double left_edge = -1e300, back = -1e300;
+  for_each_point_of(truth, {kLA}, [&](const Vec3& p) { left_edge = std::max(left_edge, p.x); });
+  for_each_point_of(truth, {kLA, kLV}, [&](const Vec3& p) {
+    if (std::abs(p.z - 0.5 * (la.z + lv.z)) < 5) back = std::max(back, p.y);
+  });
+  double top = -1e300;
+  const Grid& g = truth.grid;
+  for (int c = 0; c < 8; ++c)
+    top = std::max(top, g.to_physical({(c & 1) ? double(g.size[0] - 1) : 0.0, (c & 2) ? double(g.size[1] - 1) : 0.0,
+                                       (c & 4) ? double(g.size[2] - 1) : 0.0})
+                            .z);
+  // Down the left, then behind the heart at the LA-LV junction's height, into the RA's back wall.
+  const double groove_z = 0.5 * (la.z + lv.z);
+  const Vec3 behind{0.5 * (la.x + ra.x), back + kLeftSvcRadiusMm, groove_z};
+  Vec3 entry = ra;
+  double best = 1e300;
+  for_each_point_of(truth, {kRA}, [&](const Vec3& p) {
+    if (norm(p - behind) < best) best = norm(p - behind), entry = p;
+  });
+  const std::array<Vec3, 5> path{Vec3{left_edge + kLeftSvcRadiusMm, la.y, top + 10},
+                                 Vec3{left_edge + kLeftSvcRadiusMm, la.y, groove_z},
+                                 Vec3{la.x, back + kLeftSvcRadiusMm, groove_z}, behind, entry};
+  const LabelMap* t = &truth;
+  return [path, t](Volume& ct) {
+    const Grid& cg = ct.grid;
+    for (int64_t k = 0; k < cg.size[2]; ++k)
+      for (int64_t j = 0; j < cg.size[1]; ++j)
+        for (int64_t i = 0; i < cg.size[0]; ++i) {
+          const int16_t l = t->at(i, j, k);
+          if (l != 0 && l != kMyocardium) continue;
+          const Vec3 p = cg.to_physical({double(i), double(j), double(k)});
+          double d = 1e300;
+          for (size_t s = 0; s + 1 < path.size(); ++s) d = std::min(d, distance_to_segment(p, path[s], path[s + 1]));
+          if (d <= kLeftSvcRadiusMm) ct.at(i, j, k) = static_cast<float>(kBloodHu);
+        }
+  };
+}
+
 double uniform_blood(int16_t, const Vec3&) { return kBloodHu; }
 
 // ---- grids ----
@@ -511,6 +558,7 @@ Scan label_map_variant(const VariantDef& v, LabelMap truth) {
   if (suffix("pacing-lead")) extra = pacing_lead(truth);
   if (suffix("valve-prosthesis")) extra = aortic_valve_prosthesis(truth);
   if (suffix("chest-bone")) extra = chest_bones_and_liver(truth);
+  if (suffix("left-svc")) extra = left_svc(truth);
   scan.ct = synthesise(truth, blood, extra);
   if (suffix("left-only") || suffix("right-phase"))
     for (auto& l : truth.data)
@@ -631,6 +679,10 @@ const std::vector<VariantDef>& all() {
       {"A-valve-prosthesis",
        "anatomy",
        "a prosthetic aortic valve: a 2500 HU ring (4 mm high, 1.5 mm thick) at the annulus, metal streaks",
+       {}},
+      {"A-left-svc",
+       "anatomy",
+       "a persistent left superior vena cava (10 mm, bright) down the heart's left and behind it into the RA",
        {}},
       {"A-chest-bone",
        "chest CT",
