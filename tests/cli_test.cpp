@@ -46,6 +46,14 @@ class ExtractBadInput : public ::testing::Test {
 
 TEST_F(ExtractBadInput, MissingFile) { expect_one_line_error(extract((dir / "nope.nii.gz").string()), "nope.nii.gz"); }
 
+TEST_F(ExtractBadInput, ADirectoryWithoutADicomSeries) {
+  std::filesystem::create_directories(dir / "empty");
+  expect_one_line_error(extract((dir / "empty").string()), "no DICOM series in directory");
+  std::filesystem::create_directories(dir / "junk");
+  std::ofstream(dir / "junk/a.dcm") << "not a DICOM file";
+  expect_one_line_error(extract((dir / "junk").string()), "no DICOM series in directory");
+}
+
 TEST_F(ExtractBadInput, UnknownExtension) {
   std::ofstream(dir / "ct.bmp") << "BM";
   expect_one_line_error(extract((dir / "ct.bmp").string()), "unknown volume format");
@@ -54,6 +62,9 @@ TEST_F(ExtractBadInput, UnknownExtension) {
 TEST_F(ExtractBadInput, CorruptHeader) {
   std::ofstream(dir / "ct.nii", std::ios::binary) << std::string(348, '\x7f');
   expect_one_line_error(extract((dir / "ct.nii").string()), "corrupt");
+  // MetaIO prints its own parse errors; they must not add lines.
+  std::ofstream(dir / "ct.mha") << "ObjectType = Image\nNDims = banana\n";
+  expect_one_line_error(extract((dir / "ct.mha").string()), "corrupt header");
 }
 
 TEST_F(ExtractBadInput, TruncatedNiiGz) {

@@ -11,6 +11,7 @@
 #include <atomic>
 #include <cmath>
 #include <fstream>
+#include <iostream>
 #include <limits>
 #include <set>
 #include <sstream>
@@ -83,6 +84,22 @@ std::string one_line(const itk::ExceptionObject& e) {
   return s;
 }
 
+/// Silences std::cerr while it lives: MetaIO (under ITK's .mha/.mhd reader) prints its parse
+/// errors there, which would add lines to our one-line error.
+class QuietCerr {
+ public:
+  QuietCerr() : old_(std::cerr.rdbuf(nullptr)) {}
+  ~QuietCerr() {
+    std::cerr.rdbuf(old_);
+    std::cerr.clear();
+  }
+  QuietCerr(const QuietCerr&) = delete;
+  QuietCerr& operator=(const QuietCerr&) = delete;
+
+ private:
+  std::streambuf* old_;
+};
+
 /// Checks a file before ITK sees it: exists, known extension, plausible size. Returns the ImageIO.
 itk::ImageIOBase::Pointer open_io(const fs::path& path) {
   const std::string ext = full_extension(path);
@@ -90,6 +107,7 @@ itk::ImageIOBase::Pointer open_io(const fs::path& path) {
     throw IoError("unknown volume format '" + ext + "' for " + path.string() +
                   " (expected .nii, .nii.gz, .nrrd, .nhdr, .mha, .mhd or a DICOM directory)");
   if (fs::file_size(path) == 0) throw IoError("empty file: " + path.string());
+  const QuietCerr quiet;
   auto io = itk::ImageIOFactory::CreateImageIO(path.c_str(), itk::ImageIOFactory::IOFileModeEnum::ReadMode);
   if (!io) throw IoError("cannot read " + path.string() + ": not a valid " + ext + " file (corrupt header)");
   try {
@@ -157,10 +175,14 @@ Image<T> read_dicom_dir(const fs::path& dir, std::vector<std::string>* notes) {
   // GDCM's own messages (a position that is not unique, ...) would add lines to ours below.
   gdcm::Trace::ErrorOff();
   gdcm::Trace::WarningOff();
+  // ITK's "No Series were found" warning, likewise (restored after the lookup).
+  const bool itk_warnings = itk::Object::GetGlobalWarningDisplay();
+  itk::Object::SetGlobalWarningDisplay(false);
   auto names = itk::GDCMSeriesFileNames::New();
   names->SetUseSeriesDetails(true);
   names->SetDirectory(dir.string());
-  const auto& uids = names->GetSeriesUIDs();
+  const auto uids = names->GetSeriesUIDs();
+  itk::Object::SetGlobalWarningDisplay(itk_warnings);
   if (uids.empty()) throw IoError("no DICOM series in directory " + dir.string());
   if (uids.size() > 1)
     throw InvalidInput("directory " + dir.string() + " holds " + std::to_string(uids.size()) +
