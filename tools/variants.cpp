@@ -138,6 +138,14 @@ double distance_to_segment(const Vec3& p, const Vec3& a, const Vec3& b) {
   return norm(p - (a + ab * t));
 }
 
+/// Distance from p to a polyline through `path`.
+template <size_t N>
+double distance_to_path(const Vec3& p, const std::array<Vec3, N>& path) {
+  double d = 1e300;
+  for (size_t s = 0; s + 1 < N; ++s) d = std::min(d, distance_to_segment(p, path[s], path[s + 1]));
+  return d;
+}
+
 /// Metal (kLeadHu) where `inside` holds, with streaks in every slice it crosses, radiating from
 /// the slice's metal: each voxel's streak is taken from its nearest metal voxel (its distance
 /// plus the lead's radius, as from a conductor's centre, and the direction from it), so a ring's
@@ -180,11 +188,7 @@ BeforeBlur pacing_lead(const LabelMap& truth) {
   Vec3 top = farthest_of(truth, kRA, rv);
   top.z += 40;
   const std::array<Vec3, 4> path{top, ra, rv, apex};
-  return metal([path](const Vec3& p) {
-    double d = 1e300;
-    for (size_t s = 0; s + 1 < path.size(); ++s) d = std::min(d, distance_to_segment(p, path[s], path[s + 1]));
-    return d <= kLeadRadiusMm;
-  });
+  return metal([path](const Vec3& p) { return distance_to_path(p, path) <= kLeadRadiusMm; });
 }
 
 /// The voxels of label `a` with a 6-neighbour of label `b`: where the two meet.
@@ -318,9 +322,7 @@ BeforeBlur left_svc(const LabelMap& truth) {
           const int16_t l = t->at(i, j, k);
           if (l != 0 && l != kMyocardium) continue;
           const Vec3 p = cg.to_physical({double(i), double(j), double(k)});
-          double d = 1e300;
-          for (size_t s = 0; s + 1 < path.size(); ++s) d = std::min(d, distance_to_segment(p, path[s], path[s + 1]));
-          if (d <= kLeftSvcRadiusMm) ct.at(i, j, k) = static_cast<float>(kBloodHu);
+          if (distance_to_path(p, path) <= kLeftSvcRadiusMm) ct.at(i, j, k) = static_cast<float>(kBloodHu);
         }
   };
 }

@@ -134,7 +134,6 @@ StageLog progress() {
 /// model was written but is partial or implausible).
 int g_exit_code = 0;
 
-/// One warning line per plausibility finding of a run (plausibility.h), and its exit code.
 /// Reads a CT; what reading changed (a resampled DICOM series) is printed as one note line each.
 Volume read_ct(const std::string& path, std::vector<std::string>* notes) {
   std::vector<std::string> own;
@@ -144,6 +143,7 @@ Volume read_ct(const std::string& path, std::vector<std::string>* notes) {
   return v;
 }
 
+/// One warning line per plausibility finding of a run (plausibility.h), and its exit code.
 void report_plausibility(const nlohmann::json& summary) {
   if (!summary.contains("plausibility")) return;
   const auto& w = summary["plausibility"]["warnings"];

@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
+#include <numbers>
 #include <numeric>
 
 #include "heartmesh/error.h"
@@ -31,6 +32,7 @@ StackPlan plan_stack(const SliceStack& s, const std::string& what) {
   StackPlan plan;
   const size_t n = s.positions.size();
   if (n < 2) throw InvalidInput("not a 3-D volume: " + what + " has one slice");
+  if (s.nx < 2 || s.ny < 2) throw InvalidInput("not a 3-D volume: " + what + " has slices one pixel wide");
   const Vec3 normal = normalized(cross(s.row, s.col));
   plan.order.resize(n);
   std::iota(plan.order.begin(), plan.order.end(), size_t{0});
@@ -89,7 +91,7 @@ StackPlan plan_stack(const SliceStack& s, const std::string& what) {
     why = "slices spaced " + mm(*std::min_element(gaps.begin(), gaps.end())) + " to " +
           mm(*std::max_element(gaps.begin(), gaps.end())) + " apart";
   if (tilted) {
-    const double deg = std::atan2(shift, span) * 180.0 / 3.14159265358979323846;
+    const double deg = std::atan2(shift, span) * 180.0 / std::numbers::pi;
     char b[96];
     std::snprintf(b, sizeof b, "slices offset along their plane by up to %.3g mm (gantry tilt %.2g deg)", shift, deg);
     why += (why.empty() ? "" : ", ") + std::string(b);
@@ -104,10 +106,16 @@ Volume resample_stack(const SliceStack& s, const StackPlan& plan, const float* p
   const Vec3 p0 = s.positions[plan.order[0]];
   const size_t slice_px = static_cast<size_t>(s.nx * s.ny);
   // Slice k's pixel (u, v) lies at positions[k] + u row_mm row + v col_mm col; the output voxel
-  // (i, j) of a plane at depth z lies at p0 + i row_mm row + j col_mm col + z normal.
-  const auto sample = [&](size_t k, double i, double j) -> double {
+  // (i, j) of a plane at depth z lies at p0 + i row_mm row + j col_mm col + z normal. Each
+  // slice's in-plane offset from p0, in pixels:
+  std::vector<double> du(plan.order.size()), dv(plan.order.size());
+  for (size_t k = 0; k < plan.order.size(); ++k) {
     const Vec3 d = s.positions[plan.order[k]] - p0;
-    const double u = i - dot(d, s.row) / s.row_mm, v = j - dot(d, s.col) / s.col_mm;
+    du[k] = dot(d, s.row) / s.row_mm;
+    dv[k] = dot(d, s.col) / s.col_mm;
+  }
+  const auto sample = [&](size_t k, double i, double j) -> double {
+    const double u = i - du[k], v = j - dv[k];
     if (!(u >= 0 && v >= 0 && u <= static_cast<double>(s.nx - 1) && v <= static_cast<double>(s.ny - 1))) return outside;
     const auto u0 = std::min(static_cast<int64_t>(u), s.nx - 2), v0 = std::min(static_cast<int64_t>(v), s.ny - 2);
     const double fu = u - static_cast<double>(u0), fv = v - static_cast<double>(v0);

@@ -203,17 +203,15 @@ Image<T> read_dicom_dir(const fs::path& dir, std::vector<std::string>* notes) {
   const io_detail::SliceStack stack = slice_stack(*reader, what);
   const io_detail::StackPlan plan = io_detail::plan_stack(stack, what);
   if (plan.regular) return itkconv::from_itk<T, float>(reader->GetOutput());
-  if constexpr (!std::is_floating_point_v<T>)
+  if constexpr (std::is_same_v<T, float>) {
+    const float* px = reader->GetOutput()->GetBufferPointer();
+    const size_t count = reader->GetOutput()->GetLargestPossibleRegion().GetNumberOfPixels();
+    const float lowest = count ? *std::min_element(px, px + count) : 0.f;
+    if (notes) notes->push_back(plan.note);
+    return io_detail::resample_stack(stack, plan, px, lowest);
+  } else {
     throw InvalidInput(what + ": a label map must be evenly spaced without tilt (" + plan.note + ")");
-  const float* px = reader->GetOutput()->GetBufferPointer();
-  const size_t count = reader->GetOutput()->GetLargestPossibleRegion().GetNumberOfPixels();
-  const float lowest = count ? *std::min_element(px, px + count) : 0.f;
-  if (notes) notes->push_back(plan.note);
-  Volume v = io_detail::resample_stack(stack, plan, px, lowest);
-  if constexpr (std::is_same_v<T, float>) return v;
-  Image<T> out(v.grid);
-  std::transform(v.data.begin(), v.data.end(), out.data.begin(), [](float x) { return static_cast<T>(x); });
-  return out;
+  }
 }
 
 template <class T>
