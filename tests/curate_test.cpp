@@ -1,6 +1,7 @@
 #include <gtest/gtest.h>
 
 #include <fstream>
+#include <tuple>
 
 #include <nlohmann/json.hpp>
 
@@ -186,4 +187,55 @@ TEST(CuratePhantom, TriangulatingTheChosenComponentsGivesTheWholeSurfacesResult)
   EXPECT_NEAR(summary["rho_split"].get<double>(), cur.rho_split, 1e-9);
   EXPECT_NEAR(summary["kept_ml"].get<double>(), cur.kept_ml, 0.005 * cur.kept_ml);
   EXPECT_NEAR(summary["left_ml"].get<double>(), cur.left_ml, 0.005 * cur.left_ml);
+}
+
+namespace {
+/// A flow complex of atoms only (curation reads the maxima and the saddles): each atom's h,
+/// volume (mm³) and centroid; saddles (a, b, h), listed widest first.
+FlowComplex atoms(const std::vector<std::tuple<double, double, Vec3>>& maxima,
+                  const std::vector<std::tuple<int32_t, int32_t, double>>& saddles) {
+  FlowComplex fc;
+  for (const auto& [h, volume, centroid] : maxima) {
+    FlowComplex::Maximum m{};
+    m.h = h, m.in = true, m.volume = volume, m.centroid = centroid, m.tet_count = 1;
+    fc.maxima.push_back(m);
+  }
+  for (const auto& [a, b, h] : saddles) fc.saddles.push_back({a, b, h, {}});
+  return fc;
+}
+}  // namespace
+
+// A great vessel leaving the heart through an opening too narrow for the merge rule at rho_clean
+// (which compares it with the heart's widest chamber) but at least half its own width is kept, on
+// the side of the atom it opens into; a vessel opening through less than half its width, and a
+// lumen narrower than a quarter of the heart's widest, are discarded as before.
+TEST(CurateGreatVessels, AVesselOpeningAtHalfItsWidthIsKeptOnTheSideItOpensInto) {
+  const Vec3 left{50, 50, 0}, right{-50, -50, 0};
+  // 0, 2: the left heart; 1, 3: the right; 4: a great vessel off atom 3 (opening 4 mm, half its
+  // 8 mm); 5: as wide, opening 3 mm; 6: a narrow lumen (3 mm) off atom 2 through 2 mm.
+  const FlowComplex fc = atoms({{20, 100000, left},
+                                {20, 100000, right},
+                                {18, 50000, left},
+                                {18, 50000, right},
+                                {8, 5000, right + Vec3{0, 0, 80}},
+                                {8, 5000, right + Vec3{0, 0, -80}},
+                                {3, 500, left + Vec3{0, 0, 80}}},
+                               {{0, 2, 15}, {1, 3, 15}, {0, 1, 8}, {3, 4, 4}, {3, 5, 3}, {2, 6, 2}});
+  const Curation cur = curate(fc, CurateParams{});
+  // The merge rule joins the vessel at rho = 20 / 4 = 5, past the plateau that starts at 2.5.
+  EXPECT_LT(cur.rho_clean, 5.0);
+  EXPECT_NE(cur.clean.cluster_of[4], cur.clean.cluster_of[0]);
+  EXPECT_EQ(cur.part[0], kLeftPart);
+  EXPECT_EQ(cur.part[1], kRightPart);
+  EXPECT_EQ(cur.part[4], kRightPart);
+  EXPECT_EQ(cur.opens_into[4], 3);
+  EXPECT_EQ(cur.part[5], kDiscardedPart);
+  EXPECT_EQ(cur.part[6], kDiscardedPart);
+  EXPECT_DOUBLE_EQ(cur.great_vessels_ml, 5.0);
+  EXPECT_DOUBLE_EQ(cur.kept_ml, 305.0);
+  EXPECT_DOUBLE_EQ(cur.discarded_ml, 5.5);
+  // A caller that reads the vessel as bone keeps it out.
+  const Curation no = curate(fc, CurateParams{}, {}, [](const std::vector<int32_t>&) { return false; });
+  EXPECT_EQ(no.part[4], kDiscardedPart);
+  EXPECT_DOUBLE_EQ(no.great_vessels_ml, 0.0);
 }

@@ -157,3 +157,32 @@ TEST(Plausibility, AnAtriumThatDoesNotOpenIntoItsVentricleIsImplausible) {
   EXPECT_TRUE(said);
   EXPECT_FALSE(has_finding(check_plausibility(full), "connection"));
 }
+
+// A great artery that does not rise above its ventricle: the aorta's voxels above the LV's
+// highest voxel cleared (what is left is the descending aorta beside the heart), as when the LV
+// of a heart without an aorta in view was named the aorta.
+TEST(Plausibility, AnArteryThatDoesNotRiseAboveItsVentricleIsImplausible) {
+  LabelMap m = phantom_compartments();
+  const Grid& g = m.grid;
+  double lv_top = -1e300;
+  for (int64_t k = 0; k < g.size[2]; ++k)
+    for (int64_t j = 0; j < g.size[1]; ++j)
+      for (int64_t i = 0; i < g.size[0]; ++i)
+        if (m.at(i, j, k) == kLV) lv_top = std::max(lv_top, g.to_physical({double(i), double(j), double(k)}).z);
+  int64_t left = 0;
+  for (int64_t k = 0; k < g.size[2]; ++k)
+    for (int64_t j = 0; j < g.size[1]; ++j)
+      for (int64_t i = 0; i < g.size[0]; ++i)
+        if (m.at(i, j, k) == kAO) {
+          if (g.to_physical({double(i), double(j), double(k)}).z >= lv_top)
+            m.at(i, j, k) = 0;
+          else
+            ++left;
+        }
+  ASSERT_GT(left, 0) << "the phantom's aorta should reach below the LV's top";
+  const Plausibility p = check_plausibility(m);
+  bool said = false;
+  for (const auto& f : p.implausible) said |= f.check == "layout" && f.message.find("AO does not reach above LV") == 0;
+  EXPECT_TRUE(said);
+  EXPECT_TRUE(check_plausibility(phantom_compartments()).implausible.empty());
+}

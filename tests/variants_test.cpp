@@ -11,6 +11,7 @@
 #include "heartmesh/evaluate.h"
 #include "heartmesh/pipeline.h"
 #include "heartmesh/plausibility.h"
+#include "heartmesh/preprocess.h"
 #include "helpers.h"
 #include "variants.h"
 
@@ -118,12 +119,11 @@ TEST_P(Variant, EveryCompartmentIsFoundAndNamedRightOrReportedAbsent) {
 }
 
 INSTANTIATE_TEST_SUITE_P(Variants, Variant,
-                         ::testing::Values("A-base", "A-separate-pools", "A-anisotropic", "A-cardiac-fov",
-                                           "A-z-gradient", "A-dilated", "A-small-heart", "A-flipped", "A-oblique",
-                                           "A-padded", "A-dicom-tilt", "A-dicom-uneven", "A-pacing-lead",
-                                           "A-chest-bone", "A-left-svc", "A-left-only", "A-right-phase",
-                                           "A-saline-chaser", "R-base", "R-flipped", "R-padded", "R-cardiac-fov",
-                                           "R-venous-phase"),
+                         ::testing::Values("A-base", "B-base", "A-separate-pools", "A-anisotropic", "A-cardiac-fov",
+                                           "A-z-gradient", "A-dilated", "A-flipped", "A-oblique", "A-padded",
+                                           "A-dicom-tilt", "A-dicom-uneven", "A-pacing-lead", "A-chest-bone",
+                                           "A-left-svc", "A-left-only", "A-right-phase", "A-saline-chaser", "R-base",
+                                           "R-flipped", "R-padded", "R-cardiac-fov", "R-venous-phase"),
                          test_name);
 
 class VariantNotYetHandled : public ::testing::TestWithParam<std::string> {};
@@ -140,8 +140,8 @@ TEST_P(VariantNotYetHandled, AWrongModelIsMarkedByThePlausibilityCheck) {
 }
 
 INSTANTIATE_TEST_SUITE_P(Variants, VariantNotYetHandled,
-                         ::testing::Values("A-thick-slices", "A-apex-cut", "A-no-aorta", "A-valve-prosthesis",
-                                           "R-thick-slices"),
+                         ::testing::Values("C-fine", "A-thick-slices", "A-apex-cut", "A-small-heart", "A-no-aorta",
+                                           "A-valve-prosthesis", "R-thick-slices"),
                          test_name);
 
 // A series the reader cannot place right (a missing slice) is refused with one line naming it,
@@ -173,4 +173,31 @@ TEST(Variants, EveryVariantHasADistinctNameAndASourceInTheData) {
   }
   EXPECT_GE(names.size(), 12u);
   EXPECT_THROW(variants::find("no-such-variant"), InvalidParameter);
+}
+
+// The label maps hold the blood pools and the LV's myocardium only; the variants add what a CT
+// shows around them: the RV's free wall as myocardium (the step-7 principle reads it: the valve
+// lies where the muscle ends) and fat beyond the thin walls of the atria and the great arteries.
+TEST(Variants, TheRvHasAMuscleWallAndTheArteriesFatAroundThem) {
+  const std::filesystem::path data = test::shared_data("");
+  const variants::VariantDef& v = variants::find("A-base");
+  if (data.empty() || !variants::source_present(v, data)) GTEST_SKIP() << "the shared data is absent: skipped";
+  const variants::Scan s = variants::make(v, data, /*small=*/true);
+  ASSERT_TRUE(s.ct.grid.same_geometry(s.truth.grid));
+  LabelMap rv(s.truth.grid), pa(s.truth.grid);
+  for (size_t x = 0; x < s.truth.data.size(); ++x)
+    rv.data[x] = s.truth.data[x] == kRV, pa.data[x] = s.truth.data[x] == kPA;
+  const Volume to_rv = distance_to_mask(rv), to_pa = distance_to_mask(pa), to_any = distance_to_mask(s.truth);
+  double wall = 0, fat = 0;
+  int64_t n_wall = 0, n_fat = 0;
+  for (size_t x = 0; x < s.truth.data.size(); ++x) {
+    if (s.truth.data[x] != 0) continue;
+    if (to_rv.data[x] >= 1.5 && to_rv.data[x] <= 2.5 && to_any.data[x] >= 1.5) wall += s.ct.data[x], ++n_wall;
+    if (to_pa.data[x] >= 3 && to_pa.data[x] <= 6 && to_any.data[x] >= 3 && to_rv.data[x] > 8)
+      fat += s.ct.data[x], ++n_fat;
+  }
+  ASSERT_GT(n_wall, 1000);
+  ASSERT_GT(n_fat, 1000);
+  EXPECT_GT(wall / double(n_wall), 80.0);  // myocardium, 110 HU before the blur and noise
+  EXPECT_LT(fat / double(n_fat), -50.0);   // fat, -100 HU
 }

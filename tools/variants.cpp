@@ -89,7 +89,26 @@ using BloodHu = std::function<double(int16_t label, const Vec3& p)>;
 /// A change to the synthesised intensities before the blur and noise (a device, its artefacts).
 using BeforeBlur = std::function<void(Volume&)>;
 
+// The tissue the label maps leave out (they hold the blood pools and the LV's myocardium), as a
+// contrast CT shows it around the heart: the RV's free wall, myocardium kRvWallMm thick (a normal
+// RV free wall is 3-5 mm); the thin wall of every other lumen, soft tissue kLumenWallMm thick (the
+// atria's and great arteries' walls are 1-2 mm); beyond the walls fat (epicardial and
+// mediastinal; the adipose window is -190 to -30 HU) out to kFatDepthMm from the structures;
+// further out, soft tissue.
+constexpr double kRvWallMm = 3.5, kLumenWallMm = 1.5, kFatDepthMm = 8, kFatHu = -100;
+
+/// The HU of a voxel outside every labelled structure, `to_rv` and `to_any` mm from the RV and
+/// from any labelled voxel.
+double surrounding_hu(double to_rv, double to_any) {
+  if (to_rv <= kRvWallMm) return kMyocardiumHu;
+  if (to_any <= kLumenWallMm || to_any > kFatDepthMm) return kSoftHu;
+  return kFatHu;
+}
+
 Volume synthesise(const LabelMap& truth, const BloodHu& blood, const BeforeBlur& before_blur = {}, uint64_t seed = 1) {
+  LabelMap rv(truth.grid);
+  for (size_t x = 0; x < truth.data.size(); ++x) rv.data[x] = truth.data[x] == kRV;
+  const Volume to_rv = distance_to_mask(rv), to_any = distance_to_mask(truth);
   Volume ct(truth.grid);
   for (int64_t k = 0; k < truth.grid.size[2]; ++k)
     for (int64_t j = 0; j < truth.grid.size[1]; ++j)
@@ -98,8 +117,10 @@ Volume synthesise(const LabelMap& truth, const BloodHu& blood, const BeforeBlur&
         float& v = ct.at(i, j, k);
         if (is_compartment(l))
           v = static_cast<float>(blood(l, truth.grid.to_physical({double(i), double(j), double(k)})));
+        else if (l == kMyocardium)
+          v = static_cast<float>(kMyocardiumHu);
         else
-          v = static_cast<float>(l == kMyocardium ? kMyocardiumHu : kSoftHu);
+          v = static_cast<float>(surrounding_hu(to_rv.at(i, j, k), to_any.at(i, j, k)));
       }
   if (before_blur) before_blur(ct);
   phantom::blur_and_noise(ct, kBlurMm, kNoiseHu, seed);

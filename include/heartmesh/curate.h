@@ -3,6 +3,7 @@
 #pragma once
 
 #include <cstdint>
+#include <functional>
 #include <optional>
 #include <vector>
 
@@ -113,6 +114,11 @@ struct Curation {
   int kept_clusters = 1;  ///< the most voluminous clusters kept
   double kept_ml = 0, left_ml = 0, right_ml = 0, discarded_ml = 0;
   double bone_ml = 0;  ///< of discarded_ml: clusters set aside as bone (curate()'s `excluded`)
+  /// Of kept_ml: great vessels beyond rho_clean kept with the heart (keep_great_vessels).
+  double great_vessels_ml = 0;
+  /// Per maximum of such a vessel: the kept atom it opens into (its side is that atom's, once
+  /// that atom has one); -1 for every other maximum.
+  std::vector<int32_t> opens_into;
 };
 
 /// Clusters at rho_clean, keeps the largest cluster (and, unless keep_clusters says otherwise, the
@@ -122,7 +128,11 @@ struct Curation {
 /// takes the two largest as left and right heart (left = the one further towards patient left + posterior, LPS +x +y).
 /// `excluded` (per maximum, optional): in-manifolds curation must discard (bone the caller found).
 /// Throws EmptyResult when no in-manifold exists or the split finds one part.
-Curation curate(const FlowComplex& fc, const CurateParams& params, const std::vector<char>& excluded = {});
+/// `vessel_admitted` (optional): whether a cluster (its maxima) may be kept as a great vessel
+/// beyond rho_clean (the caller tells bone from blood by the CT); all are admitted without it.
+using ClusterFilter = std::function<bool(const std::vector<int32_t>& members)>;
+Curation curate(const FlowComplex& fc, const CurateParams& params, const std::vector<char>& excluded = {},
+                const ClusterFilter& vessel_admitted = {});
 
 /// Whether cluster `b` could be a heart half beside cluster `a` (a separate pool of the heart):
 /// it holds at least kSeparatePoolShare of the two together and its widest lumen is at least half

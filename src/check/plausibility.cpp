@@ -125,6 +125,8 @@ Plausibility check_plausibility(const LabelMap& labels, EnhancedSides enhanced, 
   const Grid& g = labels.grid;
   std::array<int64_t, 7> count{};
   std::array<Vec3, 7> sum{};
+  std::array<double, 7> top{};  // the highest voxel centre (patient z, superior)
+  top.fill(-1e300);
   std::array<std::array<bool, 6>, 7> touches{};
   std::array<std::array<bool, 7>, 7> touch{};                // two compartments share a voxel face
   Vec3 lo{1e300, 1e300, 1e300}, hi{-1e300, -1e300, -1e300};  // the chambers' box
@@ -137,6 +139,7 @@ Plausibility check_plausibility(const LabelMap& labels, EnhancedSides enhanced, 
         const Vec3 p = g.to_physical({double(i), double(j), double(k)});
         ++count[li];
         sum[li] += p;
+        top[li] = std::max(top[li], p.z);
         const std::array<int64_t, 3> v{i, j, k};
         for (size_t a = 0; a < 3; ++a) {
           if (v[a] == 0) touches[li][2 * a] = true;
@@ -210,6 +213,12 @@ Plausibility check_plausibility(const LabelMap& labels, EnhancedSides enhanced, 
     if (found(a) && found(v) && !touch[static_cast<size_t>(a)][static_cast<size_t>(v)])
       out.implausible.push_back({"connection", name(a) + " does not touch " + name(v) +
                                                    ": an atrium opens into its ventricle through its valve"});
+  // The great arteries leave the ventricles' base upwards (the aortic root, the ascending aorta
+  // and the pulmonary trunk rise above the base): each artery reaches higher than its ventricle.
+  for (const auto& [artery, ventricle] : {std::pair<int16_t, int16_t>{kAO, kLV}, {kPA, kRV}})
+    if (found(artery) && found(ventricle) && top[static_cast<size_t>(artery)] <= top[static_cast<size_t>(ventricle)])
+      out.implausible.push_back({"layout", name(artery) + " does not reach above " + name(ventricle) +
+                                               ": a great artery leaves its ventricle's base upwards"});
   layout(kLV, kRV, c(kLV).x > c(kRV).x, "left of");
   layout(kLA, kRA, c(kLA).x > c(kRA).x, "left of");
   layout(kLA, kRV, c(kLA).y > c(kRV).y, "posterior of");

@@ -103,6 +103,49 @@ int separate_pools(const Clustering& c) {
   return c.clusters.size() >= 2 && could_be_heart_half(c.clusters[0], c.clusters[1]) ? 2 : 1;
 }
 
+/// Great vessels beyond rho_clean: the merge rule compares a passage with the wider of the two
+/// clusters' lumens, so a vessel leaving the heart through an opening narrower than the heart's
+/// widest chamber / rho_clean stays apart at rho_clean however broadly it opens for its own width
+/// (a pulmonary artery's branch past a long trunk). A cluster at rho_clean is kept with the heart
+/// when it is a great vessel (its widest lumen at least a quarter of the heart's widest: the
+/// pulmonary branches and the aorta are 10-15 mm across against chambers of 40-60) and opens
+/// into a kept atom directly through a passage at least half its own widest lumen (a tube's
+/// continuation; a neighbour touching the heart through partial volume is joined by a bridge far
+/// narrower than itself), and `admitted` does not refuse it (bone). It takes the side of the
+/// atom it opens into: it continues that lumen.
+void keep_great_vessels(const FlowComplex& fc, Curation& cur, std::vector<char>& kept, const ClusterFilter& admitted) {
+  constexpr double kGreatVessel = 0.25, kOpening = 0.5;
+  double heart_hmax = 0;
+  for (size_t m = 0; m < kept.size(); ++m)
+    if (kept[m]) heart_hmax = std::max(heart_hmax, fc.maxima[m].h);
+  const Clustering& c = cur.clean;
+  // Per cluster not kept: its widest direct opening into a kept atom (saddles run widest first).
+  std::vector<int32_t> opens_into(c.clusters.size(), -1);
+  for (const auto& s : fc.saddles) {
+    const size_t a = static_cast<size_t>(s.a), b = static_cast<size_t>(s.b);
+    if (kept[a] == kept[b]) continue;
+    const size_t out = kept[a] ? b : a;
+    const int32_t k = c.cluster_of[out];
+    if (k < 0 || opens_into[static_cast<size_t>(k)] >= 0) continue;
+    const auto& cl = c.clusters[static_cast<size_t>(k)];
+    if (cl.hmax >= kGreatVessel * heart_hmax && s.h >= kOpening * cl.hmax)
+      opens_into[static_cast<size_t>(k)] = kept[a] ? s.a : s.b;
+    else
+      opens_into[static_cast<size_t>(k)] = -2;  // its widest opening is too narrow
+  }
+  cur.opens_into.assign(fc.maxima.size(), -1);
+  for (size_t k = 0; k < c.clusters.size(); ++k) {
+    const int32_t into = opens_into[k];
+    if (into < 0 || (admitted && !admitted(c.clusters[k].members))) continue;
+    for (int32_t m : c.clusters[k].members) {
+      kept[static_cast<size_t>(m)] = 1;
+      cur.part[static_cast<size_t>(m)] = cur.part[static_cast<size_t>(into)];
+      cur.opens_into[static_cast<size_t>(m)] = into;
+    }
+    cur.great_vessels_ml += c.clusters[k].volume / 1000.0;
+  }
+}
+
 }  // namespace
 
 bool could_be_heart_half(const Clustering::Cluster& a, const Clustering::Cluster& b) {
@@ -110,7 +153,8 @@ bool could_be_heart_half(const Clustering::Cluster& a, const Clustering::Cluster
   return b.volume >= kSeparatePoolShare * (a.volume + b.volume) && b.hmax >= kCoreWidth * a.hmax;
 }
 
-Curation curate(const FlowComplex& fc, const CurateParams& params, const std::vector<char>& excluded) {
+Curation curate(const FlowComplex& fc, const CurateParams& params, const std::vector<char>& excluded,
+                const ClusterFilter& vessel_admitted) {
   Curation cur;
   std::vector<char> subset(fc.maxima.size());
   double in_volume = 0;
@@ -174,15 +218,19 @@ Curation curate(const FlowComplex& fc, const CurateParams& params, const std::ve
   const bool first_is_left = score(split.clusters[0].centroid) >= score(split.clusters[1].centroid);
   cur.part.assign(fc.maxima.size(), 0);
   for (size_t m = 0; m < kept.size(); ++m) {
+    if (!kept[m]) continue;
+    const int32_t c = split.cluster_of[m];
+    cur.part[m] = c == 0   ? (first_is_left ? kLeftPart : kRightPart)
+                  : c == 1 ? (first_is_left ? kRightPart : kLeftPart)
+                           : kNeitherPart;
+  }
+  keep_great_vessels(fc, cur, kept, vessel_admitted);
+  for (size_t m = 0; m < kept.size(); ++m) {
     if (!kept[m]) {
       if (fc.maxima[m].in) cur.discarded_ml += fc.maxima[m].volume / 1000.0;
       if (fc.maxima[m].in && !subset[m]) cur.bone_ml += fc.maxima[m].volume / 1000.0;
       continue;
     }
-    const int32_t c = split.cluster_of[m];
-    cur.part[m] = c == 0   ? (first_is_left ? kLeftPart : kRightPart)
-                  : c == 1 ? (first_is_left ? kRightPart : kLeftPart)
-                           : kNeitherPart;
     cur.kept_ml += fc.maxima[m].volume / 1000.0;
     if (cur.part[m] == kLeftPart) cur.left_ml += fc.maxima[m].volume / 1000.0;
     if (cur.part[m] == kRightPart) cur.right_ml += fc.maxima[m].volume / 1000.0;

@@ -562,6 +562,9 @@ std::vector<int8_t> sides(const FlowComplex& fc, const Curation& cur, const std:
     if (sd != kNeitherPart || (to_left[a] <= 0 && to_right[a] <= 0)) continue;
     sd = to_left[a] >= to_right[a] ? kLeftPart : kRightPart;
   }
+  // A great vessel kept beyond rho_clean continues the lumen it opens into (curate.h).
+  for (size_t m = 0; m < cur.opens_into.size(); ++m)
+    if (cur.opens_into[m] >= 0 && kept[m]) side[m] = side[static_cast<size_t>(cur.opens_into[m])];
   return side;
 }
 

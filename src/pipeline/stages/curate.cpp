@@ -17,19 +17,6 @@ namespace {
 /// At most this many clusters and untriangulated components are listed in the summary.
 constexpr size_t kListedClusters = 50, kListedComponents = 20;
 
-/// Curation of the chosen components; when they cannot be curated (no blood pool, no left /
-/// right split: the most voluminous component was not the heart's), of every component.
-Curation curate_chosen(Model& m, const CurateParams& p, nlohmann::json& summary) {
-  try {
-    return curate(m.flow, p);
-  } catch (const EmptyResult&) {
-    if (std::all_of(m.chosen.begin(), m.chosen.end(), [](char c) { return c != 0; })) throw;
-    std::fill(m.chosen.begin(), m.chosen.end(), 1);
-    build_chosen_flow(m, summary);
-    return curate(m.flow, p);
-  }
-}
-
 /// A bone's cortical shell (1000-1900 HU) is far brighter than contrast blood (250-650 HU): a pool
 /// whose brightest voxels exceed the heart's by half is bone.
 constexpr double kBrighterThanBlood = 1.5;
@@ -99,6 +86,27 @@ double cluster_hu(const Model& m, const std::vector<int32_t>& members) {
   return percentile95(std::move(v));
 }
 
+/// A great vessel kept beyond rho_clean must be blood, not bone (a vertebral body against the
+/// descending aorta): its CT at most kBrighterThanBlood times the blood level, as for a pool.
+ClusterFilter blood_not_bone(const Model& m, double blood_hu) {
+  return [&m, blood_hu](const std::vector<int32_t>& members) {
+    return cluster_hu(m, members) <= kBrighterThanBlood * blood_hu;
+  };
+}
+
+/// Curation of the chosen components; when they cannot be curated (no blood pool, no left /
+/// right split: the most voluminous component was not the heart's), of every component.
+Curation curate_chosen(Model& m, const CurateParams& p, double blood_hu, nlohmann::json& summary) {
+  try {
+    return curate(m.flow, p, {}, blood_not_bone(m, blood_hu));
+  } catch (const EmptyResult&) {
+    if (std::all_of(m.chosen.begin(), m.chosen.end(), [](char c) { return c != 0; })) throw;
+    std::fill(m.chosen.begin(), m.chosen.end(), 1);
+    build_chosen_flow(m, summary);
+    return curate(m.flow, p, {}, blood_not_bone(m, blood_hu));
+  }
+}
+
 /// The heart's pools must be blood, not bone (as in add_separate_pools: a bone's cortex is far
 /// brighter than contrast blood; `blood_hu` is the brightest blood level of the histogram, so
 /// blood of two levels, a saline chaser, is not taken for bone). A second pool kept automatically
@@ -113,12 +121,12 @@ Curation without_bone_pool(const Model& m, const CurateParams& p, double blood_h
     if (!p.keep_clusters && cur.kept_clusters >= 2 && cluster_hu(m, c[1].members) > bone) {
       CurateParams one = p;
       one.keep_clusters = 1;
-      return curate(m.flow, one, excluded);
+      return curate(m.flow, one, excluded, blood_not_bone(m, blood_hu));
     }
     if (!could_be_heart_half(c[0], c[1]) || cluster_hu(m, c[0].members) <= bone) break;
     excluded.resize(m.flow.maxima.size(), 0);
     for (int32_t x : c[0].members) excluded[static_cast<size_t>(x)] = 1;
-    cur = curate(m.flow, p, excluded);
+    cur = curate(m.flow, p, excluded, blood_not_bone(m, blood_hu));
   }
   return cur;
 }
@@ -128,7 +136,7 @@ Curation without_bone_pool(const Model& m, const CurateParams& p, double blood_h
 void curate_widening(Model& m, const CurateParams& p, nlohmann::json& summary) {
   // Without a contrast peak (an isovalue given for such a scan) nothing is taken for bone.
   const double blood = m.levels ? m.levels->blood_mode : std::numeric_limits<double>::infinity();
-  m.curation = without_bone_pool(m, p, blood, curate_chosen(m, p, summary));
+  m.curation = without_bone_pool(m, p, blood, curate_chosen(m, p, blood, summary));
   const auto smallest_kept = [&] {
     const auto& clusters = m.curation.clean.clusters;
     const size_t k = std::min<size_t>(static_cast<size_t>(m.curation.kept_clusters), clusters.size());
@@ -136,11 +144,11 @@ void curate_widening(Model& m, const CurateParams& p, nlohmann::json& summary) {
   };
   if (!p.keep_clusters && add_separate_pools(m, blood)) {
     build_chosen_flow(m, summary);
-    m.curation = without_bone_pool(m, p, blood, curate_chosen(m, p, summary));
+    m.curation = without_bone_pool(m, p, blood, curate_chosen(m, p, blood, summary));
   }
   while (widen_components(m.components, smallest_kept(), m.chosen)) {
     build_chosen_flow(m, summary);
-    m.curation = without_bone_pool(m, p, blood, curate_chosen(m, p, summary));
+    m.curation = without_bone_pool(m, p, blood, curate_chosen(m, p, blood, summary));
   }
 }
 
@@ -184,6 +192,7 @@ nlohmann::json curation_json(const Model& m) {
           {"right_ml", cur.right_ml},
           {"discarded_ml", cur.discarded_ml},
           {"bone_ml", cur.bone_ml},
+          {"great_vessels_ml", cur.great_vessels_ml},
           {"clusters", clusters},
           {kCleanSweepKey, sweep_json(cur.clean_sweep)},
           {kSplitSweepKey, sweep_json(cur.split_sweep)},
