@@ -59,6 +59,7 @@ add_library(heartmesh STATIC
   src/offset/offset_params.cpp
   src/stuff/stuff.cpp
   src/stuff/graded_lattice.cpp
+  src/mesh/valves.cpp
   src/pipeline/recipe.cpp
   src/pipeline/run_stages.cpp
   src/pipeline/stages.cpp

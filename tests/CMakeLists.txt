@@ -8,6 +8,7 @@ set(HEARTMESH_TEST_SOURCES
   cli_test.cpp
   flow_test.cpp
   curate_test.cpp
+  valves_test.cpp
   curate_real_test.cpp
   segment_real_test.cpp
   preprocess_test.cpp

@@ -52,13 +52,13 @@ CliResult* EndToEnd::result_ = nullptr;
 
 TEST_F(EndToEnd, RunSucceedsAndWritesEveryFile) {
   ASSERT_EQ(result_->exit_code, 0) << result_->output;
-  for (const char* f : {"labels.nii.gz",  "labels.json",     "inner_wall.ply", "compartments.vtp",
-                        "outer_wall.vtp", "distance.nii.gz", "distance.nrrd",  "distance.rawiv",
-                        "wall.vtu",       "wall.msh",        "wall.mesh",      "wall.elem",
-                        "wall.pts",       "blood.vtu",       "blood.msh",      "heart.vtu",
-                        "heart.msh",      "heart.mesh",      "heart.elem",     "heart.pts",
-                        "recipe.json",    "summary.json",    "report.html",    "initial_surface.ply",
-                        "curated.vtp",    "discarded.ply",   "cut_vessels.ply"})
+  for (const char* f : {"labels.nii.gz",  "labels.json",     "inner_wall.ply",  "compartments.vtp",
+                        "outer_wall.vtp", "distance.nii.gz", "distance.nrrd",   "distance.rawiv",
+                        "wall.vtu",       "wall.msh",        "wall.mesh",       "wall.elem",
+                        "wall.pts",       "blood.vtu",       "blood.msh",       "heart.vtu",
+                        "heart.msh",      "heart.mesh",      "heart.elem",      "heart.pts",
+                        "recipe.json",    "summary.json",    "report.html",     "initial_surface.ply",
+                        "curated.vtp",    "discarded.ply",   "cut_vessels.ply", "valves.vtp"})
     EXPECT_TRUE(std::filesystem::exists(out(f))) << f;
 }
 
@@ -79,6 +79,29 @@ TEST_F(EndToEnd, RealReadersAcceptTheOutputs) {
   EXPECT_GT(std::stoi(ply["cells"].empty() ? "0" : ply["cells"]), 1000) << ply["output"];
   auto dist = read_back("nii", out("distance.nii.gz"));
   EXPECT_FALSE(dist["dims"].empty()) << dist["output"];
+  // The valve planes: VTK reads their triangles with the valves' tags (31 mitral ... 34 pulmonary).
+  auto valves = read_back("vtp", out("valves.vtp"));
+  EXPECT_GT(std::stoi(valves["cells"].empty() ? "0" : valves["cells"]), 100) << valves["output"];
+  EXPECT_NE(valves["labels"].find("31"), std::string::npos) << valves["output"];
+}
+
+// The phantom's four valves are found in the blood mesh, each a disc of an annulus's size: the
+// adult annuli are 2-4 cm across (aortic and pulmonary about 2-2.5, mitral and tricuspid 3-4);
+// the phantom's chambers are adult-sized.
+TEST_F(EndToEnd, TheFourValvePlanesAreFoundWithDiscsOfAnAnnulussSize) {
+  ASSERT_EQ(result_->exit_code, 0) << result_->output;
+  nlohmann::json s;
+  std::ifstream(out("summary.json")) >> s;
+  for (const char* name : {"mitral", "tricuspid", "aortic", "pulmonary"}) {
+    const auto& v = s["valves"][name];
+    ASSERT_GT(v["faces"].get<int64_t>(), 0) << name;
+    const double d = v["equivalent_diameter_mm"].get<double>();
+    std::printf("%s: %s, disc %.0f mm2, %.1f mm across\n", name, v["between"].get<std::string>().c_str(),
+                v["disc_area_mm2"].get<double>(), d);
+    EXPECT_GT(d, 10.0) << name;
+    EXPECT_LT(d, 60.0) << name;
+    EXPECT_LE(v["disc_area_mm2"].get<double>(), v["area_mm2"].get<double>() + 1e-6) << name;
+  }
 }
 
 TEST_F(EndToEnd, WallAndBloodMeshesKeepTheAngleBoundsAndEveryTetIsLabelled) {

@@ -29,7 +29,10 @@ elif kind == "vtp":
     r.Update()
     g = r.GetOutput()
     print("cells=%d" % g.GetNumberOfCells())
-    print("label_array=%d" % (1 if g.GetCellData().GetArray("label") is not None else 0))
+    lab = g.GetCellData().GetArray("label")
+    print("label_array=%d" % (1 if lab is not None else 0))
+    if lab is not None:
+        print("labels=%s" % ",".join(str(int(v)) for v in sorted({lab.GetValue(i) for i in range(lab.GetNumberOfTuples())})))
 elif kind == "msh":
     import gmsh
     gmsh.initialize(["-v", "0"])

@@ -1,4 +1,4 @@
-// Every file a run writes into its output directory, by the stage that writes it. docs/outputs.md
+// Every file a run writes into its output directory, by the stage that writes it. docs/DESIGN.md ("Stage graph")
 // says what each holds; the report, the tests and the CLI name files through these constants.
 #pragma once
 
@@ -53,6 +53,8 @@ inline constexpr std::array<const char*, 5> kTetMeshFiles = {".vtu", ".msh", ".m
 inline constexpr const char* kWallVtu = "wall.vtu";
 inline constexpr const char* kWallBoundaryVtp = "wall_boundary.vtp";
 inline constexpr const char* kWallBoundaryStl = "wall_boundary.stl";
+/// The valve planes of the blood mesh (valves.h): triangles tagged 31-34 (cell array "label").
+inline constexpr const char* kValvesVtp = "valves.vtp";
 
 // report
 inline constexpr const char* kReport = "report.html";

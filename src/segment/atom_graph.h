@@ -25,6 +25,10 @@ struct AtomGraph {
   /// Probes of each atom's outer wall (wall_probe.h): probed area and its part with fat or lung
   /// beyond the wall (mm²). Empty when segmentation has no CT.
   std::vector<double> wall_outer, wall_fat;
+  /// Per atom: a great vessel curation kept beyond rho_clean (curate.h). It continues a lumen of
+  /// the heart and is named with it, but is never a seed. Empty: none.
+  std::vector<char> appended;
+  bool seedable(size_t a) const { return appended.empty() || !appended[a]; }
 };
 
 /// A passage between two atoms: the saddle's width (mm) and the atoms (a < b).

@@ -98,11 +98,12 @@ constexpr double kMinRegion = 0.08;
 // vessels' branches or recesses, whatever their prominence).
 constexpr double kCoreWidth = 0.5;
 
+/// The widest atom that may be a seed (AtomGraph::seedable).
 int32_t widest_atom(const AtomGraph& g) {
-  int32_t widest = 0;
-  for (size_t a = 1; a < g.atoms.size(); ++a)
-    if (g.h[a] > g.h[static_cast<size_t>(widest)]) widest = static_cast<int32_t>(a);
-  return widest;
+  int32_t widest = -1;
+  for (size_t a = 0; a < g.atoms.size(); ++a)
+    if (g.seedable(a) && (widest < 0 || g.h[a] > g.h[static_cast<size_t>(widest)])) widest = static_cast<int32_t>(a);
+  return std::max(widest, 0);
 }
 
 /// Lumen cores by decreasing prominence h / b relative to `so_far` (b: the narrowest passage on
@@ -113,7 +114,8 @@ std::vector<int32_t> by_prominence(const AtomGraph& g, const std::vector<int32_t
   const std::vector<double> b = bottleneck_to(g, so_far);
   std::vector<std::pair<double, int32_t>> r;
   for (size_t a = 0; a < g.atoms.size(); ++a)
-    if (g.h[a] >= core && b[a] > 0 && std::isfinite(b[a]) && (!allowed || allowed(static_cast<int32_t>(a))))
+    if (g.seedable(a) && g.h[a] >= core && b[a] > 0 && std::isfinite(b[a]) &&
+        (!allowed || allowed(static_cast<int32_t>(a))))
       r.push_back({-g.h[a] / b[a], static_cast<int32_t>(a)});
   std::sort(r.begin(), r.end());
   std::vector<int32_t> out;
@@ -141,7 +143,7 @@ std::vector<int32_t> seeds_by_plane(const AtomGraph& g, const AvPlane& plane) {
   const auto c = [&](int32_t a) { return g.centre[static_cast<size_t>(a)]; };
   int32_t seed_v = -1, seed_a = -1;
   for (size_t a = 0; a < g.atoms.size(); ++a) {
-    if (g.h[a] < core) continue;
+    if (g.h[a] < core || !g.seedable(a)) continue;
     int32_t& best = plane.beyond(c(static_cast<int32_t>(a))) > 0 ? seed_v : seed_a;
     if (best < 0 || g.h[a] > g.h[static_cast<size_t>(best)]) best = static_cast<int32_t>(a);
   }
@@ -588,8 +590,12 @@ void name_automatically(const FlowComplex& fc, const Curation& cur, const std::v
     const bool left = s == kLeftPart;
     std::vector<char> in_side(fc.maxima.size(), 0);
     for (size_t m = 0; m < fc.maxima.size(); ++m) in_side[m] = side[m] == s;
-    const AtomGraph g = side_graph(fc, in_side, walls ? &*walls : nullptr);
+    AtomGraph g = side_graph(fc, in_side, walls ? &*walls : nullptr);
     if (g.atoms.empty()) continue;
+    if (!cur.opens_into.empty()) {
+      g.appended.resize(g.atoms.size());
+      for (size_t a = 0; a < g.atoms.size(); ++a) g.appended[a] = cur.opens_into[static_cast<size_t>(g.atoms[a])] >= 0;
+    }
     double conf = 0, by_walls = 0;
     const auto roles = label_side(g, conf, by_walls, seg.warnings, left, left ? std::nullopt : left_plane);
     if (left) left_plane = av_plane(g, roles);

@@ -1,14 +1,17 @@
 // Stage "mesh": isosurface stuffing (stuff.h) of the wall {0 <= g <= iso} and of the blood
 // {g <= 0}, optionally both in one conforming mesh; labels from the nearest compartment.
 #include <algorithm>
+#include <cmath>
 #include <limits>
 #include <map>
+#include <numbers>
 
 #include "heartmesh/error.h"
 #include "heartmesh/labels.h"
 #include "heartmesh/mesh_io.h"
 #include "heartmesh/parallel.h"
 #include "heartmesh/stuff.h"
+#include "heartmesh/valves.h"
 #include "pipeline/files.h"
 #include "pipeline/stage.h"
 
@@ -142,9 +145,49 @@ nlohmann::json label_combined(TetMesh& m, const DistanceVolume& d) {
   return j;
 }
 
+/// The valve planes as one surface (the blood mesh's vertices they use, triangles tagged).
+SurfaceMesh valves_surface(const TetMesh& blood, const std::vector<ValvePlane>& valves) {
+  SurfaceMesh s;
+  std::vector<int32_t> index(blood.vertices.size(), -1);
+  for (const ValvePlane& v : valves)
+    for (const auto& f : v.faces) {
+      std::array<int32_t, 3> t{};
+      for (size_t i = 0; i < 3; ++i) {
+        int32_t& x = index[static_cast<size_t>(f[i])];
+        if (x < 0) {
+          x = static_cast<int32_t>(s.vertices.size());
+          s.vertices.push_back(blood.vertices[static_cast<size_t>(f[i])]);
+        }
+        t[i] = x;
+      }
+      s.triangles.push_back(t);
+      s.labels.push_back(v.tag);
+    }
+  return s;
+}
+
+nlohmann::json valves_json(const std::vector<ValvePlane>& valves) {
+  nlohmann::json j = nlohmann::json::object();
+  for (const ValvePlane& v : valves) {
+    nlohmann::json e = {{"tag", v.tag},
+                        {"between", std::string(label_name(v.from)) + "|" + std::string(label_name(v.to))},
+                        {"faces", v.faces.size()}};
+    if (!v.faces.empty()) {
+      e["disc_area_mm2"] = v.disc_area_mm2;
+      e["area_mm2"] = v.area_mm2;
+      e["equivalent_diameter_mm"] = 2.0 * std::sqrt(v.disc_area_mm2 / std::numbers::pi);
+      e["centroid_mm"] = {v.centroid.x, v.centroid.y, v.centroid.z};
+      e["normal"] = {v.normal.x, v.normal.y, v.normal.z};
+    }
+    j[v.name] = e;
+  }
+  return j;
+}
+
 /// Meshes this run does not make must not survive from an earlier run into the same folder.
 void remove_unmade_meshes(const MeshStageParams& p, const std::filesystem::path& out) {
   std::error_code ec;
+  if (!p.blood_mesh) std::filesystem::remove(out / files::kValvesVtp, ec);
   for (const auto& [made, stem] :
        {std::pair{p.blood_mesh, files::kBloodStem}, std::pair{p.combined_mesh, files::kHeartStem}})
     if (!made)
@@ -177,12 +220,16 @@ void run_mesh(Model& m, StageContext& c) {
   c.summary["mesh"]["wall"] = wall_quality;
   if (p.blood_mesh) {
     nlohmann::json blood_quality;
+    std::vector<ValvePlane> valves;
     parallel_invoke([&] { write_tet_mesh_formats(blood, c.file(files::kBloodStem)); },
                     [&] {
                       blood_quality = quality_json(
                           blood, interval_volume_per_label(dv, -std::numeric_limits<double>::infinity(), 0.0));
+                      valves = valve_planes(blood);
                     });
     c.summary["mesh"]["blood"] = blood_quality;
+    c.summary["valves"] = valves_json(valves);
+    write_surface(valves_surface(blood, valves), c.file(files::kValvesVtp));
   }
   remove_unmade_meshes(p, c.out);
   if (p.combined_mesh) {

@@ -1,0 +1,39 @@
+// The valve planes of a labelled blood mesh: where blood passes from one compartment into the
+// next, the faces shared by a tetrahedron of each (issue 21, anatomical surfaces). The four
+// valves, with the compartments they join (upstream first): mitral LA -> LV, tricuspid RA -> RV,
+// aortic LV -> AO, pulmonary RV -> PA.
+#pragma once
+
+#include <array>
+#include <cstdint>
+#include <string>
+#include <vector>
+
+#include "heartmesh/stuff.h"
+
+namespace heartmesh {
+
+/// Surface tags of the valve planes (the tag table, docs/outputs.md): clear of the endocardium
+/// (10 + compartment), the epicardium (20) and the blood labels of the combined mesh (20 + k).
+constexpr int16_t kMitralTag = 31, kTricuspidTag = 32, kAorticTag = 33, kPulmonaryTag = 34;
+
+struct ValvePlane {
+  const char* name = "";     ///< "mitral", "tricuspid", "aortic", "pulmonary"
+  int16_t tag = 0;           ///< kMitralTag ...
+  int16_t from = 0, to = 0;  ///< the compartments it joins, in the direction of flow
+  /// The faces between a `from` and a `to` tetrahedron, oriented from `from` into `to`.
+  std::vector<std::array<int32_t, 3>> faces;
+  double area_mm2 = 0;  ///< of the faces
+  /// The valve's opening: the magnitude of the faces' vector area (sum of area times unit
+  /// normal), which is the area of the flat disc spanning the faces' rim, however jagged the
+  /// faces between the tetrahedra are; 0 when no face.
+  double disc_area_mm2 = 0;
+  Vec3 centroid{};  ///< area-weighted, mm (patient LPS)
+  Vec3 normal{};    ///< unit, the vector area's direction: from `from` into `to`
+};
+
+/// The four valve planes of a mesh whose tet_labels are compartments (kLV .. kPA), in the order
+/// mitral, tricuspid, aortic, pulmonary; a valve whose compartments do not touch has no faces.
+std::vector<ValvePlane> valve_planes(const TetMesh& blood);
+
+}  // namespace heartmesh
