@@ -119,11 +119,12 @@ TEST_P(Variant, EveryCompartmentIsFoundAndNamedRightOrReportedAbsent) {
 }
 
 INSTANTIATE_TEST_SUITE_P(Variants, Variant,
-                         ::testing::Values("A-base", "B-base", "A-separate-pools", "A-anisotropic", "A-cardiac-fov",
-                                           "A-z-gradient", "A-dilated", "A-flipped", "A-oblique", "A-padded",
-                                           "A-dicom-tilt", "A-dicom-uneven", "A-pacing-lead", "A-chest-bone",
-                                           "A-left-svc", "A-left-only", "A-right-phase", "A-saline-chaser", "R-base",
-                                           "R-flipped", "R-padded", "R-cardiac-fov", "R-venous-phase"),
+                         ::testing::Values("A-base", "B-base", "A-separate-pools", "A-thick-slices", "A-anisotropic",
+                                           "A-cardiac-fov", "A-z-gradient", "A-dilated", "A-small-heart", "A-flipped",
+                                           "A-oblique", "A-padded", "A-dicom-tilt", "A-dicom-uneven", "A-pacing-lead",
+                                           "A-valve-prosthesis", "A-chest-bone", "A-left-svc", "A-left-only",
+                                           "A-right-phase", "A-saline-chaser", "R-base", "R-flipped", "R-padded",
+                                           "R-cardiac-fov", "R-venous-phase"),
                          test_name);
 
 class VariantNotYetHandled : public ::testing::TestWithParam<std::string> {};
@@ -140,9 +141,7 @@ TEST_P(VariantNotYetHandled, AWrongModelIsMarkedByThePlausibilityCheck) {
 }
 
 INSTANTIATE_TEST_SUITE_P(Variants, VariantNotYetHandled,
-                         ::testing::Values("C-fine", "A-thick-slices", "A-apex-cut", "A-small-heart", "A-no-aorta",
-                                           "A-valve-prosthesis", "R-thick-slices"),
-                         test_name);
+                         ::testing::Values("C-fine", "A-apex-cut", "A-no-aorta", "R-thick-slices"), test_name);
 
 // A series the reader cannot place right (a missing slice) is refused with one line naming it,
 // before anything is computed.

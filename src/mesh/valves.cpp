@@ -14,9 +14,9 @@ struct ValveDef {
   int16_t tag, from, to;
 };
 constexpr std::array<ValveDef, 4> kValves = {{{"mitral", kMitralTag, kLA, kLV},
-                                               {"tricuspid", kTricuspidTag, kRA, kRV},
-                                               {"aortic", kAorticTag, kLV, kAO},
-                                               {"pulmonary", kPulmonaryTag, kRV, kPA}}};
+                                              {"tricuspid", kTricuspidTag, kRA, kRV},
+                                              {"aortic", kAorticTag, kLV, kAO},
+                                              {"pulmonary", kPulmonaryTag, kRV, kPA}}};
 
 /// A face of a tetrahedron: its sorted vertex ids, the tetrahedron, the vertex opposite it.
 struct TetFace {

@@ -133,6 +133,34 @@ bool regions_large(const AtomGraph& g, const std::vector<int32_t>& r) {
   return std::min({vol[0], vol[1], vol[2]}) >= kMinRegion * side_volume;
 }
 
+/// Prominences within this factor of each other are ties: the resolution of the merge rule's
+/// sweeps (curation's rho grid steps by 5 %).
+constexpr double kProminenceTie = 1.05;
+
+/// Step 1's third seed by prominence relative to {s1, s2}: the most prominent lumen core whose
+/// three-seed regions all hold kMinRegion of the side, or, among the cores as prominent as it
+/// within kProminenceTie whose regions do, the one whose smallest region is largest: a chamber
+/// is a large lumen, and where the valves are as wide open as the chambers (a label map's scan
+/// has no leaflets) the LV is no more prominent than the aortic root beside it. -1: none.
+int32_t third_seed(const AtomGraph& g, int32_t s1, int32_t s2) {
+  const std::vector<double> b = bottleneck_to(g, {s1, s2});
+  const auto prominence = [&](int32_t a) { return g.h[static_cast<size_t>(a)] / b[static_cast<size_t>(a)]; };
+  int32_t best = -1;
+  double first = 0, best_min = -1;
+  for (int32_t x : by_prominence(g, {s1, s2})) {
+    if (best >= 0 && prominence(x) * kProminenceTie < first) break;
+    const std::vector<int32_t> r = watershed(g, {s1, s2, x});
+    if (!regions_large(g, r)) continue;
+    double vol[3] = {0, 0, 0};
+    for (size_t a = 0; a < r.size(); ++a)
+      if (r[a] >= 0) vol[r[a]] += g.volume[a];
+    const double smallest = std::min({vol[0], vol[1], vol[2]});
+    if (best < 0) first = prominence(x);
+    if (smallest > best_min) best_min = smallest, best = x;
+  }
+  return best;
+}
+
 /// Step 1 by the left heart's atrioventricular plane (the right side): the ventricle is the
 /// widest lumen core beyond it (towards the apex), the atrium the widest before it, the vessel
 /// the most prominent lumen core (relative to those two) before it, left of the atrium (the
@@ -169,12 +197,13 @@ void find_seeds(SideLabelling& s) {
     if (s.named) return;
   }
   const int32_t widest = widest_atom(s.g);
-  for (int32_t s2 : by_prominence(s.g, {widest}))
-    for (int32_t s3 : by_prominence(s.g, {widest, s2}))
-      if (regions_large(s.g, watershed(s.g, {widest, s2, s3}))) {
-        s.seeds = {widest, s2, s3};
-        return;
-      }
+  for (int32_t s2 : by_prominence(s.g, {widest})) {
+    const int32_t s3 = third_seed(s.g, widest, s2);
+    if (s3 >= 0) {
+      s.seeds = {widest, s2, s3};
+      return;
+    }
+  }
   s.warnings.push_back(std::string("the ") + (s.left ? "left" : "right") +
                        " heart does not show three separated lumens (ventricle, atrium, vessel)");
   s.failed = true;
