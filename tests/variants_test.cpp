@@ -200,3 +200,36 @@ TEST(Variants, TheRvHasAMuscleWallAndTheArteriesFatAroundThem) {
   EXPECT_GT(wall / double(n_wall), 80.0);  // myocardium, 110 HU before the blur and noise
   EXPECT_LT(fat / double(n_fat), -50.0);   // fat, -100 HU
 }
+
+// Two compartments' blood meets only at a valve: where the label map's LV and RV, or its aorta
+// and the RV's outflow tract, touch, the variant's CT shows a wall between them.
+TEST(Variants, PoolsMeetOnlyAtTheValves) {
+  const std::filesystem::path data = test::shared_data("");
+  const variants::VariantDef& v = variants::find("A-base");
+  if (data.empty() || !variants::source_present(v, data)) GTEST_SKIP() << "the shared data is absent: skipped";
+  const variants::Scan s = variants::make(v, data, /*small=*/true);
+  const Grid& g = s.truth.grid;
+  double at_valves = 0, elsewhere = 0;
+  int64_t n_valves = 0, n_elsewhere = 0;
+  const auto valve = [](int16_t a, int16_t b) {
+    const auto is = [&](int16_t x, int16_t y) { return (a == x && b == y) || (a == y && b == x); };
+    return is(kLA, kLV) || is(kRA, kRV) || is(kLV, kAO) || is(kRV, kPA);
+  };
+  for (int64_t k = 0; k + 1 < g.size[2]; ++k)
+    for (int64_t j = 0; j + 1 < g.size[1]; ++j)
+      for (int64_t i = 0; i + 1 < g.size[0]; ++i)
+        for (const auto& [di, dj, dk] : {std::array<int64_t, 3>{1, 0, 0}, {0, 1, 0}, {0, 0, 1}}) {
+          const int16_t a = s.truth.at(i, j, k), b = s.truth.at(i + di, j + dj, k + dk);
+          if (!is_compartment(a) || !is_compartment(b) || a == b) continue;
+          const double hu = 0.5 * (s.ct.at(i, j, k) + s.ct.at(i + di, j + dj, k + dk));
+          if (valve(a, b)) {
+            at_valves += hu, ++n_valves;
+          } else {
+            elsewhere += hu, ++n_elsewhere;
+          }
+        }
+  ASSERT_GT(n_valves, 100);
+  ASSERT_GT(n_elsewhere, 50);
+  EXPECT_GT(at_valves / double(n_valves), 300.0);     // blood (380 HU) on both sides
+  EXPECT_LT(elsewhere / double(n_elsewhere), 150.0);  // the wall (40 HU), blurred against blood
+}

@@ -105,7 +105,37 @@ double surrounding_hu(double to_rv, double to_any) {
   return kFatHu;
 }
 
+/// Whether blood passes between two compartments: only through the four valves (and within one).
+bool joined_by_a_valve(int16_t a, int16_t b) {
+  const auto pair = [&](int16_t x, int16_t y) { return (a == x && b == y) || (a == y && b == x); };
+  return a == b || pair(kLA, kLV) || pair(kRA, kRV) || pair(kLV, kAO) || pair(kRV, kPA);
+}
+
+/// A label map's compartments touch wherever the annotator's boundaries meet, but in a heart two
+/// pools meet only at a valve: elsewhere walls part them (the aortic root's against the outflow
+/// tract and the RA, the septa). The voxels of a compartment with a 6-neighbour in another that
+/// no valve joins it to are that wall (soft tissue), one voxel on each side.
+std::vector<char> walls_between_pools(const LabelMap& truth) {
+  const Grid& g = truth.grid;
+  std::vector<char> wall(truth.data.size(), 0);
+  for (int64_t k = 0; k < g.size[2]; ++k)
+    for (int64_t j = 0; j < g.size[1]; ++j)
+      for (int64_t i = 0; i < g.size[0]; ++i) {
+        const int16_t l = truth.at(i, j, k);
+        if (!is_compartment(l)) continue;
+        const std::array<std::array<int64_t, 3>, 6> n{
+            {{i - 1, j, k}, {i + 1, j, k}, {i, j - 1, k}, {i, j + 1, k}, {i, j, k - 1}, {i, j, k + 1}}};
+        for (const auto& q : n) {
+          if (q[0] < 0 || q[1] < 0 || q[2] < 0 || q[0] >= g.size[0] || q[1] >= g.size[1] || q[2] >= g.size[2]) continue;
+          const int16_t m = truth.at(q[0], q[1], q[2]);
+          if (is_compartment(m) && !joined_by_a_valve(l, m)) wall[static_cast<size_t>(g.index(i, j, k))] = 1;
+        }
+      }
+  return wall;
+}
+
 Volume synthesise(const LabelMap& truth, const BloodHu& blood, const BeforeBlur& before_blur = {}, uint64_t seed = 1) {
+  const std::vector<char> pool_wall = walls_between_pools(truth);
   LabelMap rv(truth.grid);
   for (size_t x = 0; x < truth.data.size(); ++x) rv.data[x] = truth.data[x] == kRV;
   const Volume to_rv = distance_to_mask(rv), to_any = distance_to_mask(truth);
@@ -115,7 +145,9 @@ Volume synthesise(const LabelMap& truth, const BloodHu& blood, const BeforeBlur&
       for (int64_t i = 0; i < truth.grid.size[0]; ++i) {
         const int16_t l = truth.at(i, j, k);
         float& v = ct.at(i, j, k);
-        if (is_compartment(l))
+        if (is_compartment(l) && pool_wall[static_cast<size_t>(truth.grid.index(i, j, k))])
+          v = static_cast<float>(kSoftHu);
+        else if (is_compartment(l))
           v = static_cast<float>(blood(l, truth.grid.to_physical({double(i), double(j), double(k)})));
         else if (l == kMyocardium)
           v = static_cast<float>(kMyocardiumHu);
