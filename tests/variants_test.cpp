@@ -12,6 +12,7 @@
 #include "heartmesh/pipeline.h"
 #include "heartmesh/plausibility.h"
 #include "heartmesh/preprocess.h"
+#include "heartmesh/valves.h"
 #include "helpers.h"
 #include "variants.h"
 
@@ -211,10 +212,6 @@ TEST(Variants, PoolsMeetOnlyAtTheValves) {
   const Grid& g = s.truth.grid;
   double at_valves = 0, elsewhere = 0;
   int64_t n_valves = 0, n_elsewhere = 0;
-  const auto valve = [](int16_t a, int16_t b) {
-    const auto is = [&](int16_t x, int16_t y) { return (a == x && b == y) || (a == y && b == x); };
-    return is(kLA, kLV) || is(kRA, kRV) || is(kLV, kAO) || is(kRV, kPA);
-  };
   for (int64_t k = 0; k + 1 < g.size[2]; ++k)
     for (int64_t j = 0; j + 1 < g.size[1]; ++j)
       for (int64_t i = 0; i + 1 < g.size[0]; ++i)
@@ -222,7 +219,7 @@ TEST(Variants, PoolsMeetOnlyAtTheValves) {
           const int16_t a = s.truth.at(i, j, k), b = s.truth.at(i + di, j + dj, k + dk);
           if (!is_compartment(a) || !is_compartment(b) || a == b) continue;
           const double hu = 0.5 * (s.ct.at(i, j, k) + s.ct.at(i + di, j + dj, k + dk));
-          if (valve(a, b)) {
+          if (joined_by_a_valve(a, b)) {
             at_valves += hu, ++n_valves;
           } else {
             elsewhere += hu, ++n_elsewhere;

@@ -11,6 +11,7 @@
 #include "heartmesh/evaluate.h"
 #include "heartmesh/preprocess.h"
 #include "heartmesh/stuff.h"
+#include "heartmesh/valves.h"
 
 namespace heartmesh::variants {
 
@@ -103,12 +104,6 @@ double surrounding_hu(double to_rv, double to_any) {
   if (to_rv <= kRvWallMm) return kMyocardiumHu;
   if (to_any <= kLumenWallMm || to_any > kFatDepthMm) return kSoftHu;
   return kFatHu;
-}
-
-/// Whether blood passes between two compartments: only through the four valves (and within one).
-bool joined_by_a_valve(int16_t a, int16_t b) {
-  const auto pair = [&](int16_t x, int16_t y) { return (a == x && b == y) || (a == y && b == x); };
-  return a == b || pair(kLA, kLV) || pair(kRA, kRV) || pair(kLV, kAO) || pair(kRV, kPA);
 }
 
 /// A label map's compartments touch wherever the annotator's boundaries meet, but in a heart two

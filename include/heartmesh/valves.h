@@ -32,6 +32,10 @@ struct ValvePlane {
   Vec3 normal{};    ///< unit, the vector area's direction: from `from` into `to`
 };
 
+/// Whether blood passes between compartments a and b in a heart: within one, or through one of
+/// the four valves (a pair in either order).
+bool joined_by_a_valve(int16_t a, int16_t b);
+
 /// The four valve planes of a mesh whose tet_labels are compartments (kLV .. kPA), in the order
 /// mitral, tricuspid, aortic, pulmonary; a valve whose compartments do not touch has no faces.
 std::vector<ValvePlane> valve_planes(const TetMesh& blood);

@@ -27,6 +27,12 @@ struct TetFace {
 
 }  // namespace
 
+bool joined_by_a_valve(int16_t a, int16_t b) {
+  return a == b || std::any_of(kValves.begin(), kValves.end(), [&](const ValveDef& d) {
+           return (a == d.from && b == d.to) || (a == d.to && b == d.from);
+         });
+}
+
 std::vector<ValvePlane> valve_planes(const TetMesh& m) {
   // Only faces whose three vertices each touch two compartments can lie between two: the
   // vertices' labels first, so the face list stays the size of the interfaces, not the mesh.
