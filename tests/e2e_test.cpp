@@ -221,7 +221,37 @@ TEST_F(EndToEnd, TheMeshCompleteFolderHasConsistentGlobalIds) {
   ASSERT_EQ(result_->exit_code, 0) << result_->output;
   auto mc = read_back("meshcomplete", out("ventricles-mesh-complete"));
   EXPECT_EQ(mc["problems"], "") << mc["output"];
-  EXPECT_EQ(mc["faces"], "8") << mc["output"];
+  EXPECT_EQ(mc["faces"], "9") << mc["output"];
+  EXPECT_EQ(mc["open_edges"], "0") << mc["output"];
+}
+
+// The blood's mesh-complete folder for flow (--blood-mesh-complete): one face per compartment's
+// wall and per cap, named by its anatomy, read back by VTK with consistent ids and a closed
+// exterior (walls and caps together bound the blood).
+TEST_F(EndToEnd, TheBloodMeshCompleteFolderHasAFacePerWallAndPerCap) {
+  ASSERT_EQ(result_->exit_code, 0) << result_->output;
+  auto mc = read_back("meshcomplete", out("blood-mesh-complete"));
+  EXPECT_EQ(mc["problems"], "") << mc["output"];
+  EXPECT_EQ(mc["open_edges"], "0") << mc["output"];
+  nlohmann::json s;
+  std::ifstream(out("summary.json")) >> s;
+  const size_t caps = s["caps"]["caps"].size();
+  ASSERT_GE(caps, 1u);
+  EXPECT_EQ(mc["faces"], std::to_string(6 + caps)) << mc["output"];  // the six compartments' walls
+  for (const char* wall : {"wall_LV", "wall_RV", "wall_LA", "wall_RA", "wall_AO", "wall_PA"})
+    EXPECT_TRUE(std::filesystem::exists(out(std::string("blood-mesh-complete/mesh-surfaces/") + wall + ".vtp")))
+        << wall;
+  // Each cap's face is named by its tag's name and its anatomy; the phantom's aorta is cut at the
+  // scan's top.
+  size_t cap_files = 0;
+  bool aorta = false;
+  for (const auto& e : std::filesystem::directory_iterator(out("blood-mesh-complete/mesh-surfaces"))) {
+    const std::string name = e.path().filename().string();
+    cap_files += name.rfind("cap_", 0) == 0;
+    aorta |= name.rfind("cap_", 0) == 0 && name.find("aorta_scan_border") != std::string::npos;
+  }
+  EXPECT_EQ(cap_files, caps);
+  EXPECT_TRUE(aorta);
 }
 
 // The blood mesh's caps: the phantom's aorta is cut by the scan's top, so a cap of the aorta at
@@ -249,21 +279,23 @@ TEST_F(EndToEnd, TheCapsAreTaggedInTheBloodMesh) {
   EXPECT_TRUE(aorta_at_border) << s["caps"].dump();
 }
 
-// The phantom's four valves are found in the blood mesh, each a disc of an annulus's size: the
-// adult annuli are 2-4 cm across (aortic and pulmonary about 2-2.5, mitral and tricuspid 3-4);
-// the phantom's chambers are adult-sized.
+// The phantom's four valves are found in the blood mesh, each a disc of its valve's tunnel
+// (src/phantom/phantom.cpp: cylinders of radius 10, 12, 10 and 9 mm join the chambers, narrower
+// than adult mitral and tricuspid annuli) within 10 %; the adult ranges (valves.h) are asserted
+// on the MM-WHS CT and the real CT (offset_test.cpp).
 TEST_F(EndToEnd, TheFourValvePlanesAreFoundWithDiscsOfAnAnnulussSize) {
   ASSERT_EQ(result_->exit_code, 0) << result_->output;
   nlohmann::json s;
   std::ifstream(out("summary.json")) >> s;
-  for (const char* name : {"mitral", "tricuspid", "aortic", "pulmonary"}) {
+  const std::map<std::string, double> tunnel_mm = {
+      {"mitral", 20}, {"tricuspid", 24}, {"aortic", 20}, {"pulmonary", 18}};
+  for (const auto& [name, want] : tunnel_mm) {
     const auto& v = s["valves"][name];
     ASSERT_GT(v["faces"].get<int64_t>(), 0) << name;
     const double d = v["equivalent_diameter_mm"].get<double>();
     std::printf("%s: %s, disc %.0f mm2, %.1f mm across\n", name, v["between"].get<std::string>().c_str(),
                 v["disc_area_mm2"].get<double>(), d);
-    EXPECT_GT(d, 10.0) << name;
-    EXPECT_LT(d, 60.0) << name;
+    EXPECT_NEAR(d, want, 0.1 * want) << name;
     EXPECT_LE(v["disc_area_mm2"].get<double>(), v["area_mm2"].get<double>() + 1e-6) << name;
   }
 }

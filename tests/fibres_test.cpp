@@ -60,7 +60,7 @@ struct Shape {
   /// The outward normal of the endocardium or epicardium at p (out of the cavity for the endocardia).
   Vec3 normal(const Vec3& p, int16_t tag) const {
     if (tag == kEndocardiumTag + kLV) return lv_cavity.normal(p);
-    if (tag == kEndocardiumTag + kRV)
+    if (tag == kEndocardiumTag + kRV || tag == kRvSeptumTag)
       return rv_cavity.f(p) > -lv_outer.f(p) ? rv_cavity.normal(p) : -lv_outer.normal(p);
     return two && rv_outer.f(p) < lv_outer.f(p) ? rv_outer.normal(p) : lv_outer.normal(p);
   }
@@ -184,7 +184,8 @@ void check_shape(const Shape& s, const FibreRules& rules = {}) {
     for (int32_t x : m.boundary[f]) {
       const int16_t tag = m.boundary_tags[f];
       if (tag == kEpicardiumTag) EXPECT_EQ(v.transmural[size_t(x)], 1.0);
-      if (tag == kEndocardiumTag + kLV || tag == kEndocardiumTag + kRV) EXPECT_EQ(v.transmural[size_t(x)], 0.0);
+      if (tag == kEndocardiumTag + kLV || tag == kEndocardiumTag + kRV || tag == kRvSeptumTag)
+        EXPECT_EQ(v.transmural[size_t(x)], 0.0);
     }
   // Apicobasal coordinate: 0 at the apex (the bottom of the LV's epicardium), 1 on the base,
   // its mean rising from slice to slice.
@@ -285,6 +286,28 @@ TEST(Fibres, TwoVentriclesWithASeptum) {
   Shape s;
   s.two = true;
   check_shape(s);
+}
+
+// The RV septum (kRvSeptumTag) is the RV endocardium against the LV's wall: on the two-ventricle
+// shape, where the RV's cavity is bounded by the LV's outer spheroid, not its own.
+TEST(Fibres, TheRvSeptumIsTheRvEndocardiumAgainstTheLvWall) {
+  Shape s;
+  s.two = true;
+  const Ventricles v = ventricles(wall_mesh(s));
+  std::array<std::array<int, 2>, 2> n{};  // [tagged septum][analytic septum]
+  for (size_t f = 0; f < v.mesh.boundary.size(); ++f) {
+    const int16_t tag = v.mesh.boundary_tags[f];
+    if (tag != kRvSeptumTag && tag != kEndocardiumTag + kRV) continue;
+    const Vec3 c = centroid(v.mesh, v.mesh.boundary[f]);
+    if (!away_from_edges(s, c)) continue;
+    ++n[tag == kRvSeptumTag][s.rv_cavity.f(c) <= -s.lv_outer.f(c)];
+  }
+  std::printf("RV endocardium faces (tagged, analytic): free wall %d / septum %d; septum %d / free wall %d\n", n[0][0],
+              n[0][1], n[1][1], n[1][0]);
+  EXPECT_GT(n[1][1], 500);
+  EXPECT_GT(n[0][0], 500);
+  EXPECT_LE(n[1][0], n[1][1] / 50) << "free wall tagged septum";
+  EXPECT_LE(n[0][1], n[0][0] / 50) << "septum left untagged";
 }
 
 // The annuli: an LV whose upper part (z > 5) is labelled LA meets it in a ring at z = 5; every

@@ -301,10 +301,24 @@ void check_with_gmsh(const std::filesystem::path& dir, const std::string& what) 
   }
 }
 
-void check_wall(const Volume& ct, const std::string& what, bool meshes = false) {
+/// The four valve planes are found, each a disc in its adult range (valves.h).
+void expect_valves_in_adult_range(const nlohmann::json& summary, const std::string& what) {
+  for (const char* name : {"mitral", "tricuspid", "aortic", "pulmonary"}) {
+    const auto& v = summary["valves"][name];
+    ASSERT_TRUE(v.contains("equivalent_diameter_mm")) << what << ": no " << name << " plane";
+    std::printf("%s %s valve: %.1f mm across (adult %s)\n", what.c_str(), name,
+                v["equivalent_diameter_mm"].get<double>(), v["adult_range_mm"].dump().c_str());
+    EXPECT_TRUE(v["in_adult_range"].get<bool>()) << what << " " << name;
+  }
+}
+
+/// `meshes`: run to the meshes and check them; `anatomical`: the scan is of a heart (not the
+/// phantom, whose valves are narrower tunnels), so its valve planes lie in the adult ranges.
+void check_wall(const Volume& ct, const std::string& what, bool meshes = false, bool anatomical = true) {
   TempDir dir;
   const auto res = run_pipeline(ct, Recipe{}, dir.path, meshes ? "fibres" : "offset");
   if (meshes) check_with_gmsh(dir.path, what);
+  if (meshes && anatomical) expect_valves_in_adult_range(res.summary, what);
   if (meshes)  // issue 6: the wall and blood meshes of real anatomy pass the analytic shapes' checks
     for (const char* mesh : {"wall", "blood"}) {
       const auto& q = res.summary["mesh"][mesh];
@@ -357,7 +371,7 @@ void check_wall(const Volume& ct, const std::string& what, bool meshes = false) 
 TEST(OffsetPhantom, MeasuredThicknessWithinTenPercentTheWallEnclosesTheBloodAndItsMeshesPassTheChecks) {
   PhantomParams pp;
   pp.size = phantom_size("small");
-  check_wall(make_phantom(pp).ct, "phantom 1.4 mm", true);
+  check_wall(make_phantom(pp).ct, "phantom 1.4 mm", true, false);
 }
 
 TEST(OffsetMmwhs, MeasuredThicknessWithinTenPercentTheWallEnclosesTheBloodAndItsMeshesPassTheChecks) {
@@ -372,6 +386,7 @@ TEST(MeshRealCt, GmshFindsNoErrorAndTheFibresHoldTheRulesAngles) {
   TempDir dir;
   const auto res = run_pipeline(read_volume(path), Recipe{}, dir.path, "fibres");
   check_with_gmsh(dir.path, "real CT");
+  expect_valves_in_adult_range(res.summary, "real CT");
   const auto& f = res.summary["fibres"];
   ASSERT_TRUE(f["made"].get<bool>()) << f.dump();
   for (const char* surface : {"lv_endocardium", "rv_endocardium", "epicardium"}) {

@@ -182,7 +182,23 @@ TEST(Plausibility, AnArteryThatDoesNotRiseAboveItsVentricleIsImplausible) {
   ASSERT_GT(left, 0) << "the phantom's aorta should reach below the LV's top";
   const Plausibility p = check_plausibility(m);
   bool said = false;
-  for (const auto& f : p.implausible) said |= f.check == "layout" && f.message.find("AO does not reach above LV") == 0;
+  for (const auto& f : p.implausible)
+    said |= f.check == "layout" && f.message.find("AO does not reach above LV") == 0 && f.subject == kAO;
   EXPECT_TRUE(said);
   EXPECT_TRUE(check_plausibility(phantom_compartments()).implausible.empty());
+}
+
+// The atria lie below the great arteries' highest parts. The phantom's aorta given to its LA (as
+// a heart read without its aorta whose arch went to the atrium): the LA reaches above the PA, the
+// one artery left, and the check says so.
+TEST(Plausibility, AnAtriumReachingAboveTheGreatArteriesIsImplausible) {
+  LabelMap m = phantom_compartments();
+  for (auto& v : m.data)
+    if (v == kAO) v = kLA;
+  const Plausibility p = check_plausibility(m);
+  bool said = false;
+  for (const auto& f : p.implausible)
+    said |= f.check == "layout" && f.message.find("LA reaches above the great arteries") == 0;
+  EXPECT_TRUE(said) << p.to_json().dump();
+  for (const auto& f : check_plausibility(phantom_compartments()).implausible) ADD_FAILURE() << f.message;
 }

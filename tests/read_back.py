@@ -55,7 +55,8 @@ elif kind == "check":
 elif kind == "meshcomplete":
     # An svMultiPhysics mesh-complete folder, read with VTK: ids from 1 and consistent (each face's
     # GlobalNodeID is the volume point at the same place, its GlobalElementID a tetrahedron that
-    # holds the triangle's three nodes, one ModelFaceID per face file, distinct across files).
+    # holds the triangle's three nodes, one ModelFaceID per face file, distinct across files), and
+    # the exterior's edges that are not in exactly two triangles counted.
     import glob, os
     import numpy as np
     import vtk
@@ -92,6 +93,12 @@ elif kind == "meshcomplete":
     ext = read(os.path.join(path, "mesh-complete.exterior.vtp"), vtk.vtkXMLPolyDataReader)
     if ext.GetNumberOfCells() != total: problems.append("exterior")
     if len(set(ids)) != len(ids): problems.append("ModelFaceIDs repeat")
+    # The exterior closed: every edge (by global node ids) in exactly two of its triangles.
+    et = vtk_to_numpy(ext.GetPointData().GetArray("GlobalNodeID"))[
+        vtk_to_numpy(ext.GetPolys().GetConnectivityArray()).reshape(-1, 3)]
+    edges = np.sort(np.concatenate([et[:, [0, 1]], et[:, [1, 2]], et[:, [2, 0]]]), axis=1)
+    _, uses = np.unique(edges, axis=0, return_counts=True)
+    print("open_edges=%d" % int((uses != 2).sum()))
     print("faces=%d" % len(ids))
     print("face_ids=%s" % ",".join(str(i) for i in sorted(ids)))
     print("problems=%s" % ";".join(problems))

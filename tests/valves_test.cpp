@@ -1,9 +1,11 @@
-// The valve planes of a labelled blood mesh (valves.h) on an analytic shape with known answers.
+// The anatomical surfaces of a labelled blood mesh on analytic shapes with known answers: the
+// valve planes (valves.h) and the caps' names (caps.h).
 #include <gtest/gtest.h>
 
 #include <cmath>
 #include <numbers>
 
+#include "heartmesh/caps.h"
 #include "heartmesh/labels.h"
 #include "heartmesh/stuff.h"
 #include "heartmesh/valves.h"
@@ -60,4 +62,69 @@ TEST(ValvePlanes, TheSectionsOfATubeCutIntoThreeCompartments) {
   EXPECT_TRUE(v[3].faces.empty());
   EXPECT_EQ(v[0].tag, kMitralTag);
   EXPECT_EQ(v[3].tag, kPulmonaryTag);
+}
+
+namespace {
+
+/// A blood "mesh" of one small tetrahedron per compartment, centred at `at[k]`: what name_caps
+/// reads of it (each compartment's centroid).
+TetMesh one_tet_per_compartment(const std::array<Vec3, 7>& at) {
+  TetMesh m;
+  for (int16_t l = kLV; l <= kPA; ++l) {
+    const auto v0 = static_cast<int32_t>(m.vertices.size());
+    const Vec3 c = at[static_cast<size_t>(l)];
+    for (const Vec3& d : {Vec3{3, -1, -1}, Vec3{-1, 3, -1}, Vec3{-1, -1, 3}, Vec3{-1, -1, -1}})
+      m.vertices.push_back(c + d);
+    m.tets.push_back({v0, v0 + 1, v0 + 2, v0 + 3});
+    m.tet_labels.push_back(l);
+  }
+  return m;
+}
+
+Cap cap_at(int16_t compartment, const Vec3& centroid, const Vec3& normal, double diameter, bool border = false) {
+  Cap c;
+  c.compartment = compartment;
+  c.border = border;
+  c.centroid = centroid;
+  c.normal = normalized(normal);
+  c.disc_area_mm2 = c.area_mm2 = std::numbers::pi * diameter * diameter / 4;
+  return c;
+}
+
+}  // namespace
+
+// The caps are named by where they lie and face (patient LPS: +x left, +z up), relative to
+// their compartment's blood: four pulmonary veins, the venae cavae and a smaller vein, a
+// cardiac field of view's two aortic limbs at its top with a branch, the PA's branches.
+TEST(Caps, AreNamedByWhereTheyLieAndFace) {
+  std::array<Vec3, 7> at{};
+  at[kLA] = {20, 40, 0};
+  at[kRA] = {-40, 0, 0};
+  at[kAO] = {0, 0, 40};
+  at[kPA] = {10, -20, 50};
+  const TetMesh blood = one_tet_per_compartment(at);
+  std::vector<Cap> caps = {
+      cap_at(kLA, {45, 40, 15}, {1, 0, 0.3}, 15),     cap_at(kLA, {45, 40, -10}, {1, 0, -0.3}, 14),
+      cap_at(kLA, {-5, 40, 12}, {-1, 0, 0.3}, 16),    cap_at(kLA, {-5, 40, -12}, {-1, 0, -0.3}, 15),
+      cap_at(kRA, {-40, 0, 30}, {0, 0, 1}, 20),       cap_at(kRA, {-40, 0, -30}, {0, 0, -1}, 24),
+      cap_at(kRA, {-30, 20, -20}, {0.5, 1, 0}, 8),    cap_at(kAO, {-10, -20, 90}, {0, 0, 1}, 28, true),
+      cap_at(kAO, {10, 30, 90}, {0, 0, 1}, 24, true), cap_at(kAO, {0, 0, 90}, {0, 0, 1}, 8, true),
+      cap_at(kPA, {40, -10, 55}, {1, 0, 0}, 18),      cap_at(kPA, {-30, -10, 55}, {-1, 0, 0.2}, 12),
+      cap_at(kPA, {-30, -10, 40}, {-1, 0, -0.2}, 9)};
+  name_caps(caps, blood);
+  const std::vector<std::string> want = {"left pulmonary vein (superior)",
+                                         "left pulmonary vein (inferior)",
+                                         "right pulmonary vein (superior)",
+                                         "right pulmonary vein (inferior)",
+                                         "superior vena cava",
+                                         "inferior vena cava",
+                                         "a vein into the RA",
+                                         "ascending aorta (scan border)",
+                                         "descending aorta (scan border)",
+                                         "arch branch 1 (right to left) (scan border)",
+                                         "left pulmonary artery",
+                                         "right pulmonary artery branch 1",
+                                         "right pulmonary artery branch 2"};
+  ASSERT_EQ(caps.size(), want.size());
+  for (size_t i = 0; i < caps.size(); ++i) EXPECT_EQ(caps[i].anatomy, want[i]) << i;
 }

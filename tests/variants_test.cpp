@@ -4,8 +4,11 @@
 // versions and prints the table.
 #include <gtest/gtest.h>
 
+#include <fstream>
 #include <optional>
 #include <set>
+
+#include <nlohmann/json.hpp>
 
 #include "heartmesh/error.h"
 #include "heartmesh/evaluate.h"
@@ -25,6 +28,7 @@ struct Outcome {
   Evaluation eval;
   Plausibility plausibility;
   std::vector<std::string> notes;  ///< what reading the scan changed (a DICOM series resampled)
+  nlohmann::json without_artery;   ///< the summary's segmentation.read_without_artery
 };
 
 /// The variant's CT; a DICOM variant's series is written and read back through the reader.
@@ -51,6 +55,9 @@ Outcome run_variant(const variants::VariantDef& v, const std::filesystem::path& 
   // The run's reading of the contrast (which sides it found enhanced) is in its recipe.
   const Recipe r = Recipe::load(dir / "run/recipe.json");
   o.plausibility = check_plausibility(ours, r.segment.enhanced.value_or(EnhancedSides::kBoth));
+  nlohmann::json summary;
+  std::ifstream(dir / "run/summary.json") >> summary;
+  o.without_artery = summary["segmentation"]["read_without_artery"];
   return o;
 }
 
@@ -115,6 +122,11 @@ TEST_P(Variant, EveryCompartmentIsFoundAndNamedRightOrReportedAbsent) {
     }
   }
   EXPECT_TRUE(o.plausibility.implausible.empty()) << describe(o);
+  // A side is read without its artery only where the variant removed the artery.
+  for (const auto& a : o.without_artery) {
+    const int16_t l = a.get<std::string>() == "AO" ? kAO : kPA;
+    EXPECT_NE(std::find(v.absent.begin(), v.absent.end(), l), v.absent.end()) << "read without " << a;
+  }
   // A DICOM series that is not a regular stack is resampled, and the reader says so.
   EXPECT_EQ(o.notes.size(), v.name.find("dicom") != std::string::npos ? 1u : 0u) << describe(o);
 }
@@ -124,8 +136,8 @@ INSTANTIATE_TEST_SUITE_P(Variants, Variant,
                                            "A-cardiac-fov", "A-z-gradient", "A-dilated", "A-small-heart", "A-flipped",
                                            "A-oblique", "A-padded", "A-dicom-tilt", "A-dicom-uneven", "A-pacing-lead",
                                            "A-valve-prosthesis", "A-chest-bone", "A-left-svc", "A-left-only",
-                                           "A-right-phase", "A-saline-chaser", "R-base", "R-flipped", "R-padded",
-                                           "R-cardiac-fov", "R-venous-phase"),
+                                           "A-right-phase", "A-saline-chaser", "A-no-aorta", "R-base", "R-flipped",
+                                           "R-padded", "R-cardiac-fov", "R-venous-phase"),
                          test_name);
 
 class VariantNotYetHandled : public ::testing::TestWithParam<std::string> {};
@@ -141,8 +153,8 @@ TEST_P(VariantNotYetHandled, AWrongModelIsMarkedByThePlausibilityCheck) {
   EXPECT_FALSE(run->plausibility.warnings().empty()) << describe(*run);
 }
 
-INSTANTIATE_TEST_SUITE_P(Variants, VariantNotYetHandled,
-                         ::testing::Values("C-fine", "A-apex-cut", "A-no-aorta", "R-thick-slices"), test_name);
+INSTANTIATE_TEST_SUITE_P(Variants, VariantNotYetHandled, ::testing::Values("C-fine", "A-apex-cut", "R-thick-slices"),
+                         test_name);
 
 // A series the reader cannot place right (a missing slice) is refused with one line naming it,
 // before anything is computed.

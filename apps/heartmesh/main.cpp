@@ -158,7 +158,7 @@ struct RunOpts {
   double iso = std::nan(""), rho_clean = std::nan(""), rho_split = std::nan(""), band = std::nan(""),
          lattice = std::nan("");
   int grid = 0, grading = -1;
-  bool totalseg = false, combined = false;
+  bool totalseg = false, combined = false, blood_mesh_complete = false;
 };
 
 void parse_thickness(const std::string& text, OffsetParams& p) {
@@ -195,6 +195,8 @@ void cmd_run(CLI::App& app, const char* name, const std::string& until, const ch
                   "graded lattice levels: cells up to 2^N lattice spacings inside (default 4; 0 = uniform)");
   sub->add_flag("--combined", o.combined,
                 "also write blood and wall in one conforming mesh (heart.vtu/.msh/.mesh/.elem)");
+  sub->add_flag("--blood-mesh-complete", o.blood_mesh_complete,
+                "also write the blood mesh as an svMultiPhysics mesh-complete folder (walls and caps as faces)");
   sub->add_flag("--totalsegmentator-labels", o.totalseg, "also write the label map in TotalSegmentator numbering");
   on_run(sub, [&o, until] {
     RunOptions ro;
@@ -221,6 +223,7 @@ void cmd_run(CLI::App& app, const char* name, const std::string& until, const ch
     }
     if (o.totalseg) r.segment.totalsegmentator_labels = true;
     if (o.combined) r.mesh.combined_mesh = true;
+    if (o.blood_mesh_complete) r.mesh.blood_mesh_complete = true;
     const auto t0 = std::chrono::steady_clock::now();
     const Volume ct = read_ct(o.in, &ro.input_notes);
     ro.log("read", 1.0, std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count());

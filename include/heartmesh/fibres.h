@@ -16,6 +16,10 @@ namespace heartmesh {
 /// wall of a compartment no valve of the ventricle opens to; clear of the endocardium (11-16),
 /// the epicardium (20) and the valve planes (31-34).
 constexpr int16_t kBaseTag = 35;
+/// Surface tag of the RV endocardium's septal part (the septum's face in the RV): RV endocardium
+/// nearer the LV endocardium than the epicardium. With the rest of the RV endocardium (11 + 1)
+/// it is the RV's endocardial boundary of the Laplace problems.
+constexpr int16_t kRvSeptumTag = 36;
 /// The base: kBaseTag and the annuli's tags 41-44.
 constexpr bool is_base_tag(int tag) { return tag == kBaseTag || (tag >= 41 && tag <= 44); }
 

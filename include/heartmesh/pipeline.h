@@ -51,6 +51,10 @@ struct MeshStageParams {
   int grading_levels = 4;
   /// Also mesh blood and wall in one conforming mesh (heart.*; stuff.h stuff_regions).
   bool combined_mesh = false;
+  /// Also write the blood mesh as an svMultiPhysics mesh-complete folder for flow
+  /// (blood-mesh-complete/: each compartment's wall and each cap a face). Off by default: on the
+  /// real CT it adds about 0.4 GB.
+  bool blood_mesh_complete = false;
 
   StuffParams stuff() const;
   nlohmann::json to_json() const;

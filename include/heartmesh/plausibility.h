@@ -36,6 +36,9 @@ struct CompartmentStatus {
 struct PlausibilityFinding {
   std::string check;    ///< "volume", "ratio", "extent", "connection", "layout"
   std::string message;  ///< one line
+  /// The compartment found wrong, where the check names one: the great artery of a "layout"
+  /// finding that it does not rise above its ventricle (kAO, kPA). 0: none.
+  int16_t subject = 0;
 };
 
 struct Plausibility {

@@ -69,6 +69,10 @@ struct SegmentParams {
   /// what lies beyond each atom's wall from it. Unset: step 7 is skipped.
   const Volume* ct = nullptr;
   double isovalue = 0;
+  /// Sides (left, right) read without a great artery: two seeds, the ventricle and the atrium,
+  /// and no vessel steps; the artery's compartment stays empty. Chosen by the segment stage when
+  /// the three-seed reading's artery does not rise above its ventricle (docs/segmentation.md).
+  std::array<bool, 2> no_artery{false, false};
 };
 
 struct CompartmentSummary {

@@ -90,6 +90,11 @@ std::array<double, 6> dihedral_angles(const Vec3& a, const Vec3& b, const Vec3& 
 /// one region of a stuff_regions mesh). Ordered by sorted vertex ids; `tet_of_face`, when given,
 /// receives each face's tetrahedron.
 std::vector<std::array<int32_t, 3>> boundary_faces(const TetMesh& m, std::vector<int32_t>* tet_of_face = nullptr);
+/// Makes a tetrahedral domain's boundary a 2-manifold without coincident nodes, as stuff() does
+/// for its meshes: the smaller groups of tetrahedra at a pinched vertex, then the smaller fans at
+/// a pinched edge, are removed until none is left; unused vertices are dropped and `boundary`
+/// set (untagged). `origin`, when given, receives each remaining tetrahedron's index before.
+void resolve_pinches(TetMesh& m, std::vector<int32_t>* origin = nullptr);
 /// The boundary as a surface (tags as labels).
 SurfaceMesh boundary_surface(const TetMesh& m);
 

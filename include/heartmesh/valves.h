@@ -27,6 +27,16 @@ int16_t annulus_tag(int16_t a, int16_t b);
 /// empty for any other tag.
 std::string valve_tag_name(int16_t tag);
 
+/// A range of diameters (mm).
+struct DiameterRange {
+  double lo = 0, hi = 0;
+  bool holds(double d) const { return d >= lo && d <= hi; }
+};
+/// The adult range of a valve's opening (31-34) as the diameter of a disc of its area, from a small
+/// adult's annulus to a dilated one (docs/stuffing.md gives the figures and their sources).
+/// Empty ({0, 0}) for any other tag.
+DiameterRange anatomical_diameter_mm(int16_t valve_tag);
+
 struct ValvePlane {
   const char* name = "";     ///< "mitral", "tricuspid", "aortic", "pulmonary"
   int16_t tag = 0;           ///< kMitralTag ...

@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cstdio>
+#include <limits>
 
 namespace heartmesh {
 
@@ -217,8 +218,22 @@ Plausibility check_plausibility(const LabelMap& labels, EnhancedSides enhanced, 
   // and the pulmonary trunk rise above the base): each artery reaches higher than its ventricle.
   for (const auto& [artery, ventricle] : {std::pair<int16_t, int16_t>{kAO, kLV}, {kPA, kRV}})
     if (found(artery) && found(ventricle) && top[static_cast<size_t>(artery)] <= top[static_cast<size_t>(ventricle)])
-      out.implausible.push_back({"layout", name(artery) + " does not reach above " + name(ventricle) +
-                                               ": a great artery leaves its ventricle's base upwards"});
+      out.implausible.push_back({"layout",
+                                 name(artery) + " does not reach above " + name(ventricle) +
+                                     ": a great artery leaves its ventricle's base upwards",
+                                 artery});
+  // The atria lie below the great arteries' highest parts (the aortic arch, the pulmonary
+  // trunk's bifurcation over the LA's roof): an atrium reaching above every artery found holds
+  // an artery's lumen.
+  double artery_top = -std::numeric_limits<double>::infinity();
+  for (int16_t artery : {kAO, kPA})
+    if (found(artery)) artery_top = std::max(artery_top, top[static_cast<size_t>(artery)]);
+  for (int16_t atrium : {kLA, kRA})
+    if (found(atrium) && top[static_cast<size_t>(atrium)] > artery_top &&
+        artery_top > -std::numeric_limits<double>::infinity())
+      out.implausible.push_back({"layout", name(atrium) +
+                                               " reaches above the great arteries: the atria lie below the aortic "
+                                               "arch and the pulmonary bifurcation"});
   layout(kLV, kRV, c(kLV).x > c(kRV).x, "left of");
   layout(kLA, kRA, c(kLA).x > c(kRA).x, "left of");
   layout(kLA, kRV, c(kLA).y > c(kRV).y, "posterior of");

@@ -31,6 +31,7 @@ std::string region_name(int l) {
 std::string tag_name(int t) {
   if (t == kEpicardiumTag) return "epicardium";
   if (t == kBaseTag) return "base";
+  if (t == kRvSeptumTag) return "rv_septum";
   if (t >= kFirstCapTag) return "cap_" + std::to_string(t - kFirstCapTag + 1);
   if (std::string v = valve_tag_name(static_cast<int16_t>(t)); !v.empty()) return v;
   if (t > kEndocardiumTag && t < kEndocardiumTag + 10)
@@ -250,14 +251,16 @@ nlohmann::json tag_table(const nlohmann::json& caps) {
                                              "the LV's wall against the aorta's",
                                              "the RV's wall against the pulmonary artery's"};
   for (size_t k = 0; k < 4; ++k) surface(planes[k] + 10, std::string("annulus: ") + annuli[k], {"ventricles"});
+  surface(kRvSeptumTag, "the RV endocardium's septal part (nearer the LV endocardium than the epicardium)",
+          {"ventricles"});
   surface(kBaseTag, "the ventricles' base elsewhere (a cut, or a wall no valve of the ventricle opens to)",
           {"ventricles"});
   if (caps.is_array())
     for (const auto& c : caps)
-      surface(
-          c["tag"].get<int>(),
-          "inlet or outlet of the " + c["compartment"].get<std::string>() + "'s blood: " + c["kind"].get<std::string>(),
-          {"blood", "caps.vtp"});
+      surface(c["tag"].get<int>(),
+              "inlet or outlet of the " + c["compartment"].get<std::string>() +
+                  "'s blood: " + c.value("anatomy", std::string()) + ", " + c["kind"].get<std::string>(),
+              {"blood", "caps.vtp"});
   return {{"volumes", volumes}, {"surfaces", surfaces}};
 }
 

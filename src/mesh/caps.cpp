@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cmath>
 #include <limits>
+#include <numbers>
 
 #include "core/union_find.h"
 #include "heartmesh/labels.h"
@@ -10,7 +11,7 @@
 
 namespace heartmesh {
 
-std::vector<Cap> blood_caps(const TetMesh& blood, const LabelMap& cut, double voxel_mm) {
+std::vector<Cap> blood_caps(const TetMesh& blood, const Grid& scan, const LabelMap* cut, double voxel_mm) {
   const double min_area_mm2 = 4 * voxel_mm * voxel_mm;
   // Each boundary triangle's kind: 0 none, 1 a vessel cut off, 2 the scan's border.
   const size_t nf = blood.boundary.size();
@@ -29,8 +30,13 @@ std::vector<Cap> blood_caps(const TetMesh& blood, const LabelMap& cut, double vo
     const int16_t compartment = static_cast<int16_t>(tag - kEndocardiumTag);
     if (compartment < kLA || compartment > kPA) continue;
     const Vec3 n = normalized(area_normal[f]);
-    const int16_t near = cut.at_point_or(centre[f] + 0.75 * voxel_mm * n, -1);
-    const int16_t far = cut.at_point_or(centre[f] + 1.5 * voxel_mm * n, -1);
+    // -1 outside the scan, else the cut vessels' value (0 without them).
+    const auto probe = [&](double at) -> int16_t {
+      const Vec3 p = centre[f] + at * voxel_mm * n;
+      if (!scan.contains(scan.nearest_voxel(p))) return -1;
+      return cut ? cut->at_point_or(p, 0) : int16_t{0};
+    };
+    const int16_t near = probe(0.75), far = probe(1.5);
     if (near < 0 || far < 0)
       kind[f] = 2;
     else if (near > 0 && far > 0)
@@ -86,6 +92,123 @@ std::vector<Cap> blood_caps(const TetMesh& blood, const LabelMap& cut, double vo
     return a.area_mm2 != b.area_mm2 ? a.area_mm2 > b.area_mm2 : a.faces.front() < b.faces.front();
   });
   return kept;
+}
+
+namespace {
+
+/// The blood's volume centroid per label (tetrahedra's centroids weighted by volume).
+std::array<Vec3, 7> blood_centroids(const TetMesh& blood) {
+  std::array<Vec3, 7> sum{};
+  std::array<double, 7> vol{};
+  for (size_t t = 0; t < blood.tets.size(); ++t) {
+    const int16_t l = blood.tet_labels[t];
+    if (l < kLV || l > kPA) continue;
+    const auto& q = blood.tets[t];
+    const Vec3 &a = blood.vertices[static_cast<size_t>(q[0])], &b = blood.vertices[static_cast<size_t>(q[1])],
+               &c = blood.vertices[static_cast<size_t>(q[2])], &d = blood.vertices[static_cast<size_t>(q[3])];
+    const double v = std::abs(dot(b - a, cross(c - a, d - a))) / 6.0;
+    sum[static_cast<size_t>(l)] += v * (a + b + c + d) / 4.0;
+    vol[static_cast<size_t>(l)] += v;
+  }
+  for (size_t l = 0; l < sum.size(); ++l)
+    if (vol[l] > 0) sum[l] = sum[l] / vol[l];
+  return sum;
+}
+
+/// Names the caps `ids` of one side (sorted from the top down): "superior" / "inferior",
+/// "superior" / "middle" / "inferior", or numbered from the top beyond three.
+void name_from_the_top(std::vector<Cap>& caps, std::vector<size_t> ids, const std::string& what) {
+  std::sort(ids.begin(), ids.end(), [&](size_t a, size_t b) { return caps[a].centroid.z > caps[b].centroid.z; });
+  static const std::vector<std::vector<const char*>> kOrder = {
+      {""}, {"superior", "inferior"}, {"superior", "middle", "inferior"}};
+  for (size_t k = 0; k < ids.size(); ++k) {
+    std::string n = what;
+    if (ids.size() <= kOrder.size()) {
+      const std::string pos = kOrder[ids.size() - 1][k];
+      if (!pos.empty()) n += " (" + pos + ")";
+    } else {
+      n += " " + std::to_string(k + 1) + " of " + std::to_string(ids.size()) + " from the top";
+    }
+    caps[ids[k]].anatomy = n;
+  }
+}
+
+double diameter(const Cap& c) { return 2.0 * std::sqrt(c.disc_area_mm2 / std::numbers::pi); }
+
+/// The largest cap of `ids` facing up (`sign` 1: outward normal z > 0.5) or down (-1: z < -0.5);
+/// -1 when none.
+int64_t largest_facing(const std::vector<Cap>& caps, const std::vector<size_t>& ids, double sign) {
+  int64_t best = -1;
+  for (size_t i : ids)
+    if (sign * caps[i].normal.z > 0.5 && (best < 0 || caps[i].area_mm2 > caps[static_cast<size_t>(best)].area_mm2))
+      best = static_cast<int64_t>(i);
+  return best;
+}
+
+void name_aortic_caps(std::vector<Cap>& caps, const std::vector<size_t>& ids, double root_mm) {
+  const int64_t descending = largest_facing(caps, ids, -1);
+  if (descending >= 0) caps[static_cast<size_t>(descending)].anatomy = "descending aorta";
+  if (!(root_mm > 0))
+    for (size_t i : ids) root_mm = std::max(root_mm, diameter(caps[i]));
+  // Facing up at the scan's top: the aorta's limbs where the field of view cuts below the arch
+  // (at least 3/4 as wide as the root; the arch's widest branch, the brachiocephalic trunk, is
+  // about half as wide), else branches.
+  std::vector<size_t> limbs, branches;
+  for (size_t i : ids)
+    if (caps[i].normal.z > 0.5 && static_cast<int64_t>(i) != descending)
+      (caps[i].border && diameter(caps[i]) >= 0.75 * root_mm ? limbs : branches).push_back(i);
+  std::sort(limbs.begin(), limbs.end(), [&](size_t a, size_t b) { return caps[a].centroid.y < caps[b].centroid.y; });
+  if (limbs.size() == 1) caps[limbs.front()].anatomy = "aorta";
+  if (limbs.size() > 1) {
+    caps[limbs.front()].anatomy = "ascending aorta";
+    caps[limbs.back()].anatomy = descending >= 0 ? "descending aorta (upper)" : "descending aorta";
+    for (size_t k = 1; k + 1 < limbs.size(); ++k) branches.push_back(limbs[k]);
+  }
+  std::sort(branches.begin(), branches.end(),
+            [&](size_t a, size_t b) { return caps[a].centroid.x < caps[b].centroid.x; });
+  for (size_t k = 0; k < branches.size(); ++k)
+    caps[branches[k]].anatomy = "arch branch " + std::to_string(k + 1) + " (right to left)";
+  for (size_t i : ids)
+    if (caps[i].anatomy.empty()) caps[i].anatomy = "aortic branch";
+}
+
+}  // namespace
+
+void name_caps(std::vector<Cap>& caps, const TetMesh& blood, double aortic_root_mm) {
+  const std::array<Vec3, 7> centre = blood_centroids(blood);
+  std::array<std::vector<size_t>, 7> of{};
+  for (size_t i = 0; i < caps.size(); ++i)
+    if (caps[i].compartment >= kLV && caps[i].compartment <= kPA)
+      of[static_cast<size_t>(caps[i].compartment)].push_back(i);
+  for (const int16_t l : {kLA, kPA}) {
+    std::vector<size_t> left, right;
+    for (size_t i : of[static_cast<size_t>(l)])
+      (caps[i].centroid.x > centre[static_cast<size_t>(l)].x ? left : right).push_back(i);
+    for (const bool on_left : {true, false}) {
+      std::vector<size_t>& side = on_left ? left : right;
+      const std::string what = std::string(on_left ? "left" : "right") + " pulmonary ";
+      if (l == kLA) {
+        name_from_the_top(caps, side, what + "vein");
+      } else if (side.size() == 1) {
+        caps[side.front()].anatomy = what + "artery";
+      } else {  // the branches of the left or right pulmonary artery, largest first
+        for (size_t k = 0; k < side.size(); ++k)
+          caps[side[k]].anatomy = what + "artery branch " + std::to_string(k + 1);
+      }
+    }
+  }
+  const std::vector<size_t>& ra = of[static_cast<size_t>(kRA)];
+  if (const int64_t svc = largest_facing(caps, ra, 1); svc >= 0)
+    caps[static_cast<size_t>(svc)].anatomy = "superior vena cava";
+  if (const int64_t ivc = largest_facing(caps, ra, -1); ivc >= 0)
+    caps[static_cast<size_t>(ivc)].anatomy = "inferior vena cava";
+  for (size_t i : ra)
+    if (caps[i].anatomy.empty()) caps[i].anatomy = "a vein into the RA";
+  name_aortic_caps(caps, of[static_cast<size_t>(kAO)], aortic_root_mm);
+  for (Cap& c : caps) {
+    if (c.anatomy.empty()) c.anatomy = std::string(label_name(c.compartment));
+    if (c.border) c.anatomy += " (scan border)";
+  }
 }
 
 }  // namespace heartmesh

@@ -1,5 +1,10 @@
 #include "heartmesh/fibres.h"
 
+#include <CGAL/AABB_traits.h>
+#include <CGAL/AABB_tree.h>
+#include <CGAL/AABB_triangle_primitive.h>
+#include <CGAL/Simple_cartesian.h>
+
 #include <Eigen/Geometry>
 #include <algorithm>
 #include <cmath>
@@ -172,10 +177,10 @@ Membership membership(const TetMesh& m) {
   for (size_t f = 0; f < m.boundary.size(); ++f)
     for (int32_t v : m.boundary[f]) {
       const int16_t t = m.boundary_tags[f];
-      (t == kEndocardiumTag + kLV   ? b.on_lv
-       : t == kEndocardiumTag + kRV ? b.on_rv
-       : t == kEpicardiumTag        ? b.on_epi
-                                    : b.on_base)[static_cast<size_t>(v)] = 1;
+      (t == kEndocardiumTag + kLV                        ? b.on_lv
+       : t == kEndocardiumTag + kRV || t == kRvSeptumTag ? b.on_rv
+       : t == kEpicardiumTag                             ? b.on_epi
+                                                         : b.on_base)[static_cast<size_t>(v)] = 1;
     }
   for (size_t t = 0; t < m.tets.size(); ++t)
     for (int32_t v : m.tets[t]) (m.tet_labels[t] == kLV ? b.in_lv : b.in_rv)[static_cast<size_t>(v)] = 1;
@@ -208,6 +213,30 @@ std::vector<char> largest_part(const TetMesh& wall, const std::vector<int32_t>& 
     if (!kept[i]) dropped += volume[i];
   }
   return kept;
+}
+
+/// The kept tetrahedra of vt without the pinches their selection makes (where an LV or RV
+/// region of the wall touches itself along an edge or at a vertex beside another compartment's
+/// tetrahedra): resolve_pinches on them; what it removes joins `dropped` (mm³).
+void drop_pinches(const TetMesh& wall, const std::vector<int32_t>& vt, std::vector<char>& kept, double& dropped) {
+  TetMesh part;
+  part.vertices = wall.vertices;
+  std::vector<size_t> index;  // part's tetrahedra -> vt's
+  for (size_t i = 0; i < vt.size(); ++i)
+    if (kept[i]) {
+      part.tets.push_back(wall.tets[static_cast<size_t>(vt[i])]);
+      part.tet_labels.push_back(wall.tet_labels[static_cast<size_t>(vt[i])]);
+      index.push_back(i);
+    }
+  std::vector<int32_t> origin;
+  resolve_pinches(part, &origin);
+  std::vector<char> still(index.size(), 0);
+  for (int32_t t : origin) still[static_cast<size_t>(t)] = 1;
+  for (size_t k = 0; k < index.size(); ++k)
+    if (!still[k]) {
+      kept[index[k]] = 0;
+      dropped += tet_volume(wall, wall.tets[static_cast<size_t>(vt[index[k]])]);
+    }
 }
 
 /// The ventricles' mesh: the kept tetrahedra of vt, vertices numbered in the wall's order.
@@ -470,6 +499,39 @@ void coordinates_of(const Membership& b, Ventricles& out) {
   }
 }
 
+/// The RV endocardium's septal part retagged kRvSeptumTag: faces from which a ray into the wall
+/// (against the face's outward normal) first meets the LV endocardium, not the epicardium (the
+/// septum is the wall between the two cavities; behind the free wall lies the epicardium).
+void tag_septum(TetMesh& m) {
+  using K = CGAL::Simple_cartesian<double>;
+  using Triangles = std::vector<K::Triangle_3>;
+  using Tree = CGAL::AABB_tree<CGAL::AABB_traits<K, CGAL::AABB_triangle_primitive<K, Triangles::const_iterator>>>;
+  const auto point = [&](int32_t v) {
+    const Vec3& p = m.vertices[static_cast<size_t>(v)];
+    return K::Point_3(p.x, p.y, p.z);
+  };
+  Triangles tris;
+  std::vector<char> is_lv;  // per triangle: the LV endocardium (else the epicardium)
+  for (size_t f = 0; f < m.boundary.size(); ++f) {
+    const int16_t t = m.boundary_tags[f];
+    if (t != kEndocardiumTag + kLV && t != kEpicardiumTag) continue;
+    const auto& q = m.boundary[f];
+    tris.emplace_back(point(q[0]), point(q[1]), point(q[2]));
+    is_lv.push_back(t == kEndocardiumTag + kLV);
+  }
+  if (tris.empty()) return;
+  const Tree tree(tris.cbegin(), tris.cend());
+  for (size_t f = 0; f < m.boundary.size(); ++f) {
+    if (m.boundary_tags[f] != kEndocardiumTag + kRV) continue;
+    const auto& q = m.boundary[f];
+    const Vec3 &a = m.vertices[static_cast<size_t>(q[0])], &b = m.vertices[static_cast<size_t>(q[1])],
+               &c = m.vertices[static_cast<size_t>(q[2])];
+    const Vec3 o = (a + b + c) / 3.0, in = -1.0 * cross(b - a, c - a);
+    const auto hit = tree.first_intersection(K::Ray_3(K::Point_3(o.x, o.y, o.z), K::Vector_3(in.x, in.y, in.z)));
+    if (hit && is_lv[static_cast<size_t>(hit->second - tris.cbegin())]) m.boundary_tags[f] = kRvSeptumTag;
+  }
+}
+
 }  // namespace
 
 Ventricles ventricles(const TetMesh& wall, const FibreRules& rules) {
@@ -485,9 +547,11 @@ Ventricles ventricles(const TetMesh& wall, const FibreRules& rules) {
     for (int k = 0; k < 4; ++k)
       faces.push_back(face_ref(wall.tets[static_cast<size_t>(vt[i])], k, static_cast<int32_t>(i)));
   parallel_sort(faces);
-  const std::vector<char> kept = largest_part(wall, vt, faces, out.dropped_mm3);
+  std::vector<char> kept = largest_part(wall, vt, faces, out.dropped_mm3);
+  drop_pinches(wall, vt, kept, out.dropped_mm3);
   const std::vector<int32_t> sub_tet = submesh(wall, vt, kept, out);
   tag_boundary(wall, vt, faces, kept, sub_tet, out);
+  tag_septum(out.mesh);
   faces = {};
 
   const Membership b = membership(out.mesh);

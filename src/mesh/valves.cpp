@@ -12,11 +12,14 @@ namespace {
 struct ValveDef {
   const char* name;
   int16_t tag, from, to;
+  DiameterRange adult_mm;  ///< anatomical_diameter_mm
 };
-constexpr std::array<ValveDef, 4> kValves = {{{"mitral", kMitralTag, kLA, kLV},
-                                              {"tricuspid", kTricuspidTag, kRA, kRV},
-                                              {"aortic", kAorticTag, kLV, kAO},
-                                              {"pulmonary", kPulmonaryTag, kRV, kPA}}};
+// Adult ranges of the opening's equivalent diameter, from a small adult's annulus to a dilated
+// one (the figures and their sources: docs/stuffing.md, "Valve planes").
+constexpr std::array<ValveDef, 4> kValves = {{{"mitral", kMitralTag, kLA, kLV, {24, 50}},
+                                              {"tricuspid", kTricuspidTag, kRA, kRV, {24, 55}},
+                                              {"aortic", kAorticTag, kLV, kAO, {17, 32}},
+                                              {"pulmonary", kPulmonaryTag, kRV, kPA, {15, 32}}}};
 
 /// A face of a tetrahedron: its sorted vertex ids, the tetrahedron, the vertex opposite it.
 struct TetFace {
@@ -37,6 +40,12 @@ int16_t annulus_tag(int16_t a, int16_t b) {
   for (const ValveDef& d : kValves)
     if ((a == d.from && b == d.to) || (a == d.to && b == d.from)) return static_cast<int16_t>(d.tag + 10);
   return 0;
+}
+
+DiameterRange anatomical_diameter_mm(int16_t valve_tag) {
+  for (const ValveDef& d : kValves)
+    if (valve_tag == d.tag) return d.adult_mm;
+  return {};
 }
 
 std::string valve_tag_name(int16_t tag) {

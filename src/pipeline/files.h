@@ -68,12 +68,14 @@ inline constexpr const char* kTagTable = "tags.json";
 inline constexpr const char* kVentriclesStem = "ventricles";
 inline constexpr const char* kVentriclesVtu = "ventricles.vtu";
 inline constexpr const char* kVentriclesLon = "ventricles.lon";
-inline constexpr std::array<const char*, 8> kVentricleSurfaces = {
-    "lv_endocardium",    "rv_endocardium", "epicardium",        "mitral_annulus",
+inline constexpr std::array<const char*, 9> kVentricleSurfaces = {
+    "lv_endocardium",    "rv_endocardium", "rv_septum",         "epicardium", "mitral_annulus",
     "tricuspid_annulus", "aortic_annulus", "pulmonary_annulus", "base"};
 inline constexpr std::array<const char*, 2> kCarpSurfaceExtensions = {".surf", ".vtx"};
 /// The ventricles' model as an svMultiPhysics mesh-complete folder (mesh_io.h write_mesh_complete).
 inline constexpr const char* kVentriclesMeshComplete = "ventricles-mesh-complete";
+/// The blood mesh as a mesh-complete folder (recipe mesh.blood_mesh_complete).
+inline constexpr const char* kBloodMeshComplete = "blood-mesh-complete";
 
 // report
 inline constexpr const char* kReport = "report.html";

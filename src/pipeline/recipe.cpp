@@ -41,15 +41,20 @@ StuffParams MeshStageParams::stuff() const {
 }
 
 json MeshStageParams::to_json() const {
-  return {{"lattice_mm", lattice_mm},      {"alpha_long", alpha_long}, {"alpha_short", alpha_short},
-          {"blood_mesh", blood_mesh},      {"graded", graded},         {"grading_levels", grading_levels},
-          {"combined_mesh", combined_mesh}};
+  return {{"lattice_mm", lattice_mm},
+          {"alpha_long", alpha_long},
+          {"alpha_short", alpha_short},
+          {"blood_mesh", blood_mesh},
+          {"graded", graded},
+          {"grading_levels", grading_levels},
+          {"combined_mesh", combined_mesh},
+          {"blood_mesh_complete", blood_mesh_complete}};
 }
 
 MeshStageParams MeshStageParams::from_json(const json& j) {
-  const JsonSection s(
-      j, "mesh",
-      {"lattice_mm", "alpha_long", "alpha_short", "blood_mesh", "graded", "grading_levels", "combined_mesh"});
+  const JsonSection s(j, "mesh",
+                      {"lattice_mm", "alpha_long", "alpha_short", "blood_mesh", "graded", "grading_levels",
+                       "combined_mesh", "blood_mesh_complete"});
   MeshStageParams p;
   s.read("lattice_mm", p.lattice_mm);
   s.read("alpha_long", p.alpha_long);
@@ -57,6 +62,7 @@ MeshStageParams MeshStageParams::from_json(const json& j) {
   p.blood_mesh = s.boolean("blood_mesh", true);
   p.graded = s.boolean("graded", true);
   p.combined_mesh = s.boolean("combined_mesh", false);
+  p.blood_mesh_complete = s.boolean("blood_mesh_complete", false);
   p.grading_levels = s.integer("grading_levels", p.grading_levels, 1, 6, "an integer in [1, 6]");
   return p;
 }

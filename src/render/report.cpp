@@ -550,16 +550,34 @@ void summary_section(std::ostringstream& body, const json& S) {
   body << "</table>";
   if (S.contains("caps") && S["caps"].contains("count")) {
     body << "<h3>Inlets and outlets (the blood mesh's caps)</h3><table><tr><th>compartment</th><th>caps</th>"
-            "<th>equivalent diameters (mm)</th></tr>";
+            "<th>each: what it opens to, equivalent diameter (mm)</th></tr>";
     for (const auto& [where, n] : S["caps"]["count"].items()) {
       std::string d;
       for (const auto& cap : S["caps"]["caps"]) {
         const std::string key = cap["compartment"].get<std::string>() +
                                 (cap["kind"].get<std::string>() == "scan border" ? " (scan border)" : "");
         if (key != where) continue;
-        d += (d.empty() ? "" : ", ") + std::to_string(std::lround(cap["equivalent_diameter_mm"].get<double>()));
+        d += (d.empty() ? "" : "; ") + cap.value("anatomy", std::string()) + " " +
+             std::to_string(std::lround(cap["equivalent_diameter_mm"].get<double>()));
       }
-      body << "<tr><td>" << esc(where) << "</td><td>" << n.get<int>() << "</td><td>" << d << "</td></tr>";
+      body << "<tr><td>" << esc(where) << "</td><td>" << n.get<int>() << "</td><td>" << esc(d) << "</td></tr>";
+    }
+    body << "</table>";
+  }
+  if (S.contains("valves") && !S["valves"].empty()) {
+    body << "<h3>Valve planes (the blood mesh's discs between compartments)</h3><table><tr><th>valve</th>"
+            "<th>between</th><th>disc area (cm²)</th><th>equivalent diameter (mm)</th><th>adult range (mm)</th></tr>";
+    for (const auto& [name, v] : S["valves"].items()) {
+      body << "<tr><td>" << esc(name) << "</td><td>" << esc(v["between"].get<std::string>()) << "</td>";
+      if (!v.contains("disc_area_mm2")) {
+        body << "<td colspan=\"3\">not found (the compartments do not touch)</td></tr>";
+        continue;
+      }
+      const auto& r = v["adult_range_mm"];
+      body << "<td>" << std::to_string(v["disc_area_mm2"].get<double>() / 100).substr(0, 4) << "</td><td>"
+           << std::lround(v["equivalent_diameter_mm"].get<double>())
+           << (v["in_adult_range"].get<bool>() ? "" : " (outside)") << "</td><td>" << std::lround(r[0].get<double>())
+           << "-" << std::lround(r[1].get<double>()) << "</td></tr>";
     }
     body << "</table>";
   }

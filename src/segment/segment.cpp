@@ -81,7 +81,8 @@ struct SideLabelling {
   bool left;                            ///< the left side (LV, LA, AO), or the right (RV, RA, PA)
   const std::optional<AvPlane>& plane;  ///< the left heart's atrioventricular plane (right side only)
   std::vector<std::string>& warnings;
-  /// Steps 1-2: the seeds (ventricle, atrium, vessel), named once `named`.
+  bool vessel = true;  ///< the side has a great artery (three seeds), or not (two: SegmentParams::no_artery)
+  /// Steps 1-2: the seeds (ventricle, atrium and, with `vessel`, the vessel), named once `named`.
   std::vector<int32_t> seeds;
   bool named = false;
   std::vector<int32_t> regions;  ///< step 3: each atom's seed (0-2), or -1 where no seed reaches it
@@ -123,14 +124,15 @@ std::vector<int32_t> by_prominence(const AtomGraph& g, const std::vector<int32_t
   return out;
 }
 
-/// Whether every region of a three-seed clustering holds kMinRegion of the side.
-bool regions_large(const AtomGraph& g, const std::vector<int32_t>& r) {
+/// Whether every region of a clustering with `seeds` seeds (two or three) holds kMinRegion of
+/// the side.
+bool regions_large(const AtomGraph& g, const std::vector<int32_t>& r, size_t seeds = 3) {
   double vol[3] = {0, 0, 0}, side_volume = 0;
   for (size_t a = 0; a < g.atoms.size(); ++a) {
     side_volume += g.volume[a];
     if (r[a] >= 0) vol[r[a]] += g.volume[a];
   }
-  return std::min({vol[0], vol[1], vol[2]}) >= kMinRegion * side_volume;
+  return *std::min_element(vol, vol + seeds) >= kMinRegion * side_volume;
 }
 
 /// Prominences within this factor of each other are ties: the resolution of the merge rule's
@@ -166,7 +168,7 @@ int32_t third_seed(const AtomGraph& g, int32_t s1, int32_t s2) {
 /// the most prominent lumen core (relative to those two) before it, left of the atrium (the
 /// pulmonary trunk runs left, the venae cavae lie right) and given to the ventricle by the
 /// two-seed clustering (the artery leaves the ventricle). Empty when no such set passes.
-std::vector<int32_t> seeds_by_plane(const AtomGraph& g, const AvPlane& plane) {
+std::vector<int32_t> seeds_by_plane(const AtomGraph& g, const AvPlane& plane, bool vessel) {
   const double core = kCoreWidth * g.h[static_cast<size_t>(widest_atom(g))];
   const auto c = [&](int32_t a) { return g.centre[static_cast<size_t>(a)]; };
   int32_t seed_v = -1, seed_a = -1;
@@ -177,6 +179,7 @@ std::vector<int32_t> seeds_by_plane(const AtomGraph& g, const AvPlane& plane) {
   }
   if (seed_v < 0 || seed_a < 0) return {};
   const std::vector<int32_t> two = watershed(g, {seed_v, seed_a});
+  if (!vessel) return regions_large(g, two, 2) ? std::vector<int32_t>{seed_v, seed_a} : std::vector<int32_t>{};
   const auto candidate = [&](int32_t a) {
     return two[static_cast<size_t>(a)] == 0 && plane.beyond(c(a)) < 0 && c(a).x > c(seed_a).x;
   };
@@ -189,23 +192,30 @@ std::vector<int32_t> seeds_by_plane(const AtomGraph& g, const AvPlane& plane) {
 /// (named as they are found); otherwise, or when the plane finds no set, by prominence: the
 /// side's widest atom, then twice the most prominent lumen core relative to the seeds so far
 /// (the lumen most separated from those found: a chamber behind a valve, however wide the
-/// valve), the first set whose regions all hold kMinRegion of the side.
+/// valve), the first set whose regions all hold kMinRegion of the side. A side without its
+/// artery takes two seeds (the ventricle and the atrium) by the same rules.
 void find_seeds(SideLabelling& s) {
   if (s.plane) {
-    s.seeds = seeds_by_plane(s.g, *s.plane);
+    s.seeds = seeds_by_plane(s.g, *s.plane, s.vessel);
     s.named = !s.seeds.empty();
     if (s.named) return;
   }
   const int32_t widest = widest_atom(s.g);
   for (int32_t s2 : by_prominence(s.g, {widest})) {
+    if (!s.vessel) {
+      if (!regions_large(s.g, watershed(s.g, {widest, s2}), 2)) continue;
+      s.seeds = {widest, s2};
+      return;
+    }
     const int32_t s3 = third_seed(s.g, widest, s2);
     if (s3 >= 0) {
       s.seeds = {widest, s2, s3};
       return;
     }
   }
-  s.warnings.push_back(std::string("the ") + (s.left ? "left" : "right") +
-                       " heart does not show three separated lumens (ventricle, atrium, vessel)");
+  s.warnings.push_back(
+      std::string("the ") + (s.left ? "left" : "right") + " heart does not show " +
+      (s.vessel ? "three separated lumens (ventricle, atrium, vessel)" : "two separated lumens (ventricle, atrium)"));
   s.failed = true;
 }
 
@@ -215,9 +225,11 @@ void name_seeds(SideLabelling& s) {
   if (s.named) return;
   const auto c = [&](int32_t a) { return s.g.centre[static_cast<size_t>(a)]; };
   std::vector<int32_t> q = s.seeds;
-  std::sort(q.begin(), q.end(), [&](int32_t x, int32_t y) { return c(x).z - c(x).y > c(y).z - c(y).y; });
-  const bool first_is_v = c(q[1]).z + c(q[1]).y <= c(q[2]).z + c(q[2]).y;
-  s.seeds = {first_is_v ? q[1] : q[2], first_is_v ? q[2] : q[1], q[0]};
+  if (s.vessel) std::sort(q.begin(), q.end(), [&](int32_t x, int32_t y) { return c(x).z - c(x).y > c(y).z - c(y).y; });
+  const size_t i = s.vessel ? 1 : 0;  // the ventricle and the atrium are q[i], q[i + 1]
+  const bool first_is_v = c(q[i]).z + c(q[i]).y <= c(q[i + 1]).z + c(q[i + 1]).y;
+  s.seeds = {first_is_v ? q[i] : q[i + 1], first_is_v ? q[i + 1] : q[i]};
+  if (s.vessel) s.seeds.push_back(q[0]);
   s.named = true;
 }
 
@@ -231,7 +243,7 @@ void cluster_regions(SideLabelling& s) {
     int32_t r = s.regions[a];
     if (r < 0) {
       double best = 1e300;
-      for (int k = 0; k < 3; ++k) {
+      for (int k = 0; k < static_cast<int>(s.seeds.size()); ++k) {
         const double d = norm(c(static_cast<int32_t>(a)) - c(s.seeds[static_cast<size_t>(k)]));
         if (d < best) {
           best = d;
@@ -267,6 +279,7 @@ void cut_atrial_veins(SideLabelling& s) { split_atrial_vein(s.g, s.role); }
 
 /// Step 7: the artery's root by the walls (artery_beyond_muscle).
 void artery_root_by_walls(SideLabelling& s) {
+  if (!s.vessel) return;
   s.by_walls_ml = artery_beyond_muscle(s.g, s.role, s.seeds[2], /*free_standing=*/!s.left) / 1000.0;
 }
 
@@ -282,8 +295,9 @@ constexpr SideStep kSideSteps[] = {find_seeds,       name_seeds,       cluster_r
 /// Labels one side (steps 1-8). Confidence: how narrow the separating passages are relative to
 /// the smaller seed's radius (1 = a thin neck, 0 = no neck).
 std::vector<int8_t> label_side(const AtomGraph& g, double& confidence, double& by_walls_ml,
-                               std::vector<std::string>& warnings, bool left, const std::optional<AvPlane>& plane) {
-  SideLabelling s{g, left, plane, warnings, {}, false, {}, std::vector<int8_t>(g.atoms.size(), kVentricleRole)};
+                               std::vector<std::string>& warnings, bool left, const std::optional<AvPlane>& plane,
+                               bool vessel) {
+  SideLabelling s{g, left, plane, warnings, vessel, {}, false, {}, std::vector<int8_t>(g.atoms.size(), kVentricleRole)};
   for (const SideStep step : kSideSteps) {
     step(s);
     if (s.failed) {
@@ -294,7 +308,7 @@ std::vector<int8_t> label_side(const AtomGraph& g, double& confidence, double& b
   by_walls_ml = s.by_walls_ml;
   const auto h_of = [&](size_t k) { return g.h[static_cast<size_t>(s.seeds[k])]; };
   const double va = boundary_width(g, s.regions, 0, 1) / std::min(h_of(0), h_of(1));
-  const double vg = boundary_width(g, s.regions, 0, 2) / std::min(h_of(0), h_of(2));
+  const double vg = vessel ? boundary_width(g, s.regions, 0, 2) / std::min(h_of(0), h_of(2)) : 0.0;
   confidence = std::clamp(1.0 - std::max(va, vg), 0.0, 1.0);
   return s.role;
 }
@@ -626,7 +640,8 @@ void name_automatically(const FlowComplex& fc, const Curation& cur, const std::v
       for (size_t a = 0; a < g.atoms.size(); ++a) g.appended[a] = cur.opens_into[static_cast<size_t>(g.atoms[a])] >= 0;
     }
     double conf = 0, by_walls = 0;
-    const auto roles = label_side(g, conf, by_walls, seg.warnings, left, left ? std::nullopt : left_plane);
+    const auto roles = label_side(g, conf, by_walls, seg.warnings, left, left ? std::nullopt : left_plane,
+                                  !params.no_artery[left ? 0 : 1]);
     if (left) left_plane = av_plane(g, roles);
     seg.artery_by_walls_ml[left ? 0 : 1] = by_walls;
     const int16_t names[3] = {static_cast<int16_t>(left ? kLV : kRV), static_cast<int16_t>(left ? kLA : kRA),

@@ -396,15 +396,21 @@ std::vector<int32_t> minor_fans_at_pinched_edges(const TetMesh& m,
   return out;
 }
 
+}  // namespace
+
 /// Makes the boundary a 2-manifold where the domain pinches, without coincident nodes: at
 /// pinched vertices the smaller groups of tetrahedra around the vertex are removed, then at
 /// pinched edges the smaller fans (a sub-lattice sliver of the domain where two sheets of the
 /// isosurface meet; a few tetrahedra in millions), repeated until no pinch is left. Removing
 /// tetrahedra keeps every angle bound. Unused vertices are dropped; tet_labels follow the
 /// tetrahedra. An internal Error if pinches remain after kPinchRounds rounds (none seen).
-void resolve_pinches(TetMesh& m) {
+void resolve_pinches(TetMesh& m, std::vector<int32_t>* origin) {
   constexpr int kPinchRounds = 64;
   bool removed = false;
+  if (origin) {
+    origin->resize(m.tets.size());
+    for (size_t t = 0; t < m.tets.size(); ++t) (*origin)[t] = static_cast<int32_t>(t);
+  }
   std::vector<FaceRef> refs = boundary_refs(m);
   for (int round = 0;; ++round) {
     m.boundary = faces_of(m, refs);
@@ -422,11 +428,13 @@ void resolve_pinches(TetMesh& m) {
     for (size_t t = 0; t < m.tets.size(); ++t)
       if (!gone[t]) {
         new_index[t] = static_cast<int32_t>(w);
+        if (origin) (*origin)[w] = (*origin)[t];
         m.tet_labels[w] = m.tet_labels[t];
         m.tets[w++] = m.tets[t];
       }
     m.tets.resize(w);
     m.tet_labels.resize(w);
+    if (origin) origin->resize(w);
     // The boundary without the dropped tetrahedra, updated in place of a pass over all faces:
     // the old boundary's faces of kept tetrahedra and the faces the dropped ones shared with
     // kept ones, in boundary_refs' order (by sorted face; a boundary face has one tetrahedron).
@@ -467,8 +475,6 @@ void resolve_pinches(TetMesh& m) {
   for (auto& f : m.boundary)
     for (int32_t& v : f) v = remap[static_cast<size_t>(v)];
 }
-
-}  // namespace
 
 StuffParams stuff_preset(const std::string& name) {
   StuffParams p;

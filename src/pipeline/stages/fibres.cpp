@@ -20,7 +20,7 @@ namespace {
 
 /// The tag of each of files::kVentricleSurfaces.
 constexpr std::array<int16_t, files::kVentricleSurfaces.size()> kTags = {
-    kEndocardiumTag + kLV, kEndocardiumTag + kRV, kEpicardiumTag,       kMitralAnnulusTag,
+    kEndocardiumTag + kLV, kEndocardiumTag + kRV, kRvSeptumTag,         kEpicardiumTag, kMitralAnnulusTag,
     kTricuspidAnnulusTag,  kAorticAnnulusTag,     kPulmonaryAnnulusTag, kBaseTag};
 
 /// Each surface's tag, faces and area.

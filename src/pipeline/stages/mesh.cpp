@@ -1,6 +1,7 @@
 // Stage "mesh": isosurface stuffing (stuff.h) of the wall {0 <= g <= iso} and of the blood
 // {g <= 0}, optionally both in one conforming mesh; labels from the nearest compartment.
 #include <algorithm>
+#include <cctype>
 #include <cmath>
 #include <limits>
 #include <map>
@@ -157,6 +158,7 @@ nlohmann::json tag_caps(TetMesh& blood, const std::vector<Cap>& caps, SurfaceMes
     list.push_back({{"tag", tag},
                     {"name", "cap_" + std::to_string(i + 1)},
                     {"compartment", where},
+                    {"anatomy", cap.anatomy},
                     {"kind", cap.border ? "scan border" : "vessel cut off"},
                     {"faces", cap.faces.size()},
                     {"area_mm2", cap.area_mm2},
@@ -180,7 +182,11 @@ nlohmann::json valves_json(const std::vector<ValvePlane>& valves) {
     if (!v.faces.empty()) {
       e["disc_area_mm2"] = v.disc_area_mm2;
       e["area_mm2"] = v.area_mm2;
-      e["equivalent_diameter_mm"] = 2.0 * std::sqrt(v.disc_area_mm2 / std::numbers::pi);
+      const double d = 2.0 * std::sqrt(v.disc_area_mm2 / std::numbers::pi);
+      const DiameterRange adult = anatomical_diameter_mm(v.tag);
+      e["equivalent_diameter_mm"] = d;
+      e["adult_range_mm"] = {adult.lo, adult.hi};
+      e["in_adult_range"] = adult.holds(d);
       e["centroid_mm"] = {v.centroid.x, v.centroid.y, v.centroid.z};
       e["normal"] = {v.normal.x, v.normal.y, v.normal.z};
     }
@@ -189,9 +195,47 @@ nlohmann::json valves_json(const std::vector<ValvePlane>& valves) {
   return j;
 }
 
+/// The blood mesh (its closed boundary tagged by compartment and cap) as a mesh-complete folder:
+/// each compartment's wall ("wall_LV" ...) and each cap ("cap_3_left_pulmonary_vein_superior"
+/// ...) a face, in that order.
+void write_blood_mesh_complete(const TetMesh& blood, const nlohmann::json& caps, const std::filesystem::path& dir) {
+  std::vector<int32_t> tet_of_face;
+  const std::vector<std::array<int32_t, 3>> faces = boundary_faces(blood, &tet_of_face);
+  std::vector<std::pair<std::array<int32_t, 3>, int32_t>> by_key(faces.size());
+  for (size_t f = 0; f < faces.size(); ++f) {
+    by_key[f] = {faces[f], tet_of_face[f]};
+    std::sort(by_key[f].first.begin(), by_key[f].first.end());
+  }
+  std::sort(by_key.begin(), by_key.end());
+  std::vector<int32_t> boundary_tet(blood.boundary.size(), 0);
+  for (size_t f = 0; f < blood.boundary.size(); ++f) {
+    std::array<int32_t, 3> k = blood.boundary[f];
+    std::sort(k.begin(), k.end());
+    const auto it = std::lower_bound(by_key.begin(), by_key.end(), std::pair{k, int32_t{-1}});
+    if (it != by_key.end() && it->first == k) boundary_tet[f] = it->second;
+  }
+  std::vector<ModelFace> model;
+  for (int16_t l = 0; l <= kPA; ++l) {
+    const auto tag = static_cast<int16_t>(kEndocardiumTag + l);
+    if (std::find(blood.boundary_tags.begin(), blood.boundary_tags.end(), tag) != blood.boundary_tags.end())
+      model.push_back({"wall_" + (l == 0 ? std::string("unknown") : std::string(label_name(l))), tag});
+  }
+  if (caps.is_array())
+    for (const auto& cap : caps) {
+      std::string name = cap["name"].get<std::string>() + "_" + cap.value("anatomy", std::string());
+      for (char& ch : name)
+        if (!std::isalnum(static_cast<unsigned char>(ch))) ch = '_';
+      while (name.find("__") != std::string::npos) name.erase(name.find("__"), 1);
+      while (!name.empty() && name.back() == '_') name.pop_back();
+      model.push_back({name, cap["tag"].get<int16_t>()});
+    }
+  write_mesh_complete(blood, boundary_tet, model, dir);
+}
+
 /// Meshes this run does not make must not survive from an earlier run into the same folder.
 void remove_unmade_meshes(const MeshStageParams& p, const std::filesystem::path& out) {
   std::error_code ec;
+  if (!p.blood_mesh || !p.blood_mesh_complete) std::filesystem::remove_all(out / files::kBloodMeshComplete, ec);
   if (!p.blood_mesh) {
     std::filesystem::remove(out / files::kValvesVtp, ec);
     std::filesystem::remove(out / files::kCapsVtp, ec);
@@ -240,9 +284,14 @@ void run_mesh(Model& m, StageContext& c) {
     const Grid& grid = c.input.grid;
     const double voxel = std::max({grid.spacing.x, grid.spacing.y, grid.spacing.z});
     SurfaceMesh caps_surface;
-    const LabelMap none(grid, 0);  // a run without cut vessels (or an earlier run's files without them)
-    caps_json =
-        tag_caps(blood, blood_caps(blood, m.cut_labels.data.empty() ? none : m.cut_labels, voxel), caps_surface);
+    // A run without cut vessels (or an earlier run's files without them) has the border's caps only.
+    std::vector<Cap> caps = blood_caps(blood, grid, m.cut_labels.data.empty() ? nullptr : &m.cut_labels, voxel);
+    double root_mm = 0;  // the aortic valve plane's diameter
+    for (const ValvePlane& v : valves)
+      if (v.tag == kAorticTag && v.disc_area_mm2 > 0) root_mm = 2.0 * std::sqrt(v.disc_area_mm2 / std::numbers::pi);
+    name_caps(caps, blood, root_mm);
+    caps_json = tag_caps(blood, caps, caps_surface);
+    if (p.blood_mesh_complete) write_blood_mesh_complete(blood, caps_json["caps"], c.file(files::kBloodMeshComplete));
     // The valve planes join the boundary's tagged triangles (interior faces, as the combined
     // mesh's endocardium), so each is a physical group of blood.msh and a triangle set of
     // blood.mesh; the quality above is of the closed boundary alone.

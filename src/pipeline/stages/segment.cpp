@@ -110,6 +110,7 @@ Curation on_sides(Curation cur, EnhancedSides sides) {
 /// One reading of the kept heart: its sides, the compartments named on them, and the check.
 struct Reading {
   EnhancedSides sides = EnhancedSides::kBoth;
+  std::array<bool, 2> no_artery{false, false};  ///< SegmentParams::no_artery
   Curation curation;
   Segmentation segmentation;
   std::vector<int16_t> tet_label;
@@ -121,6 +122,7 @@ Reading read_heart(const Model& m, const StageContext& c, const SegmentParams& s
                    std::optional<double> dim_level_hu = std::nullopt) {
   Reading r;
   r.sides = sides;
+  r.no_artery = sp.no_artery;
   r.curation = on_sides(m.curation, sides);
   r.segmentation = segment(m.flow, r.curation, sp);
   r.tet_label = r.segmentation.label_of_tet(m.flow);
@@ -141,8 +143,21 @@ double widest_kept(const Model& m) {
 /// automatically, a side not enhanced beside it (find_dim_side, with lumen cores half as wide as
 /// the heart's widest lumen, as a heart half's chambers are) makes it one side, kept when that
 /// model passes every check. `dim` receives the search's record (null when none was made).
+/// The heart read again without the great artery of each side whose artery does not rise above
+/// its ventricle in `r` (a great artery leaves the base upwards, so what the three-seed reading
+/// named the artery is a part of the ventricle or the atrium: the scan shows no artery on that
+/// side). Kept when it passes every check; otherwise `r`.
+Reading without_sunken_arteries(const Model& m, const StageContext& c, SegmentParams sp, Reading r) {
+  bool any = false;
+  for (const PlausibilityFinding& f : r.check.implausible)
+    if (f.subject == kAO || f.subject == kPA) sp.no_artery[f.subject == kAO ? 0 : 1] = any = true;
+  if (!any) return r;
+  Reading without = read_heart(m, c, sp, r.sides);
+  return without.check.implausible.empty() ? std::move(without) : std::move(r);
+}
+
 Reading read_automatically(const Model& m, const StageContext& c, const SegmentParams& sp, nlohmann::json& dim) {
-  Reading both = read_heart(m, c, sp, EnhancedSides::kBoth);
+  Reading both = without_sunken_arteries(m, c, sp, read_heart(m, c, sp, EnhancedSides::kBoth));
   dim = nullptr;
   if (!both.check.partial() && both.check.implausible.empty()) return both;
   // The lowest level taken as blood: the dim lumens' isovalue where the blood has two levels.
@@ -183,6 +198,11 @@ void run_segment(Model& m, StageContext& c) {
   write_json(c.summary["curation"], c.file(files::kClusters));
   write_compartments(m, c);
   c.summary["segmentation"] = segmentation_json(m.segmentation);
+  // The sides read without a great artery (without_sunken_arteries): their artery is absent.
+  c.summary["segmentation"]["read_without_artery"] = nlohmann::json::array();
+  for (int s : {0, 1})
+    if (r.no_artery[static_cast<size_t>(s)])
+      c.summary["segmentation"]["read_without_artery"].push_back(s ? "PA" : "AO");
   c.summary["plausibility"] = r.check.to_json();
   if (!dim.is_null()) c.summary["plausibility"]["dim_side"] = dim;
 }
