@@ -3,6 +3,7 @@
 #include <cstdlib>
 #include <cstring>
 #include <fstream>
+#include <limits>
 
 #include "heartmesh/error.h"
 #include "heartmesh/volume.h"
@@ -285,4 +286,25 @@ TEST(VolumeIo, NiftiRescaleSlopeAndInterceptAreApplied) {
         ASSERT_FLOAT_EQ(v.data[i], slope * float(data[i]) + inter) << file << " voxel " << i;
     }
   }
+}
+
+// A CT holding NaN or infinite voxels is refused when read (InvalidInput, naming it), in every
+// format that can hold them.
+TEST(VolumeIo, NanOrInfiniteVoxelsAreRefused) {
+  TempDir dir;
+  Grid g;
+  g.size = {8, 8, 8};
+  for (const float bad : {std::numeric_limits<float>::quiet_NaN(), std::numeric_limits<float>::infinity()})
+    for (const char* ext : {".nii.gz", ".nii", ".nrrd", ".mha"}) {
+      Volume v(g, 40.f);
+      v.at(3, 4, 5) = bad;
+      const auto path = dir / (std::string("bad") + ext);
+      write_volume(v, path);
+      try {
+        (void)read_volume(path);
+        ADD_FAILURE() << ext << " " << bad << ": read without error";
+      } catch (const InvalidInput& e) {
+        EXPECT_NE(std::string(e.what()).find("NaN or infinite"), std::string::npos) << e.what();
+      }
+    }
 }

@@ -3,6 +3,8 @@
 #include <zlib.h>
 
 #include <algorithm>
+#include <bit>
+#include <cmath>
 #include <cstring>
 #include <fstream>
 #include <vector>
@@ -170,6 +172,49 @@ void check_data_complete(const fs::path& path, const std::string& ext, uint64_t 
         inflated_size(reinterpret_cast<const unsigned char*>(bytes.data() + data_at), bytes.size() - data_at, complete);
     if (!complete || n < expected) truncated(path, "compressed data ends early");
   }
+}
+
+bool nifti_has_nonfinite(const fs::path& path) {
+  gzFile f = gzopen(path.c_str(), "rb");  // reads uncompressed files as they are
+  if (!f) return false;
+  const auto close = [&] { gzclose(f); };
+  std::string header(352, '\0');
+  if (gzread(f, header.data(), 352) != 352) return close(), false;
+  int32_t sizeof_hdr;
+  std::memcpy(&sizeof_hdr, header.data(), 4);
+  const bool swap = sizeof_hdr != 348;
+  if (swap && __builtin_bswap32(static_cast<uint32_t>(sizeof_hdr)) != 348) return close(), false;
+  uint16_t type;
+  std::memcpy(&type, header.data() + 70, 2);
+  if (swap) type = __builtin_bswap16(type);
+  const size_t width = type == 16 ? 4 : (type == 64 ? 8 : 0);  // NIFTI_TYPE_FLOAT32, FLOAT64
+  if (width == 0) return close(), false;
+  const uint64_t offset = nifti_offset(header);
+  if (offset > 352 && gzseek(f, static_cast<z_off_t>(offset), SEEK_SET) < 0) return close(), false;
+  std::vector<unsigned char> buf(1 << 20);
+  size_t have = 0;  // bytes in buf, a partial value at its end kept for the next read
+  bool bad = false;
+  for (int n; !bad && (n = gzread(f, buf.data() + have, static_cast<unsigned>(buf.size() - have))) > 0;) {
+    have += static_cast<size_t>(n);
+    const size_t whole = have - have % width;
+    for (size_t at = 0; at < whole && !bad; at += width) {
+      if (width == 4) {
+        uint32_t u;
+        std::memcpy(&u, buf.data() + at, 4);
+        if (swap) u = __builtin_bswap32(u);
+        bad = !std::isfinite(std::bit_cast<float>(u));
+      } else {
+        uint64_t u;
+        std::memcpy(&u, buf.data() + at, 8);
+        if (swap) u = __builtin_bswap64(u);
+        bad = !std::isfinite(std::bit_cast<double>(u));
+      }
+    }
+    std::memmove(buf.data(), buf.data() + whole, have - whole);
+    have -= whole;
+  }
+  close();
+  return bad;
 }
 
 }  // namespace heartmesh

@@ -13,4 +13,10 @@ namespace heartmesh {
 /// `expected_bytes` or its compressed stream is cut off. Detached data files are not checked.
 void check_data_complete(const std::filesystem::path& path, const std::string& ext, uint64_t expected_bytes);
 
+/// Whether a NIfTI-1 file (.nii or .nii.gz) of float32 or float64 voxels holds a NaN or an
+/// infinite value, read from its own bytes: ITK 5's NIfTI reader (its vendored nifti_read_buffer)
+/// replaces every non-finite voxel with 0 without a word, so the reader cannot tell. False for
+/// any other data type or header.
+bool nifti_has_nonfinite(const std::filesystem::path& path);
+
 }  // namespace heartmesh

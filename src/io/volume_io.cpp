@@ -227,6 +227,13 @@ Image<T> read_any(const fs::path& path, std::vector<std::string>* notes = nullpt
   auto io = open_io(path);
   check_3d(io.GetPointer(), path);
   check_data_complete(path, full_extension(path), io->GetImageSizeInBytes());
+  // ITK 5's NIfTI reader turns NaN and infinite voxels into 0 unseen (completeness.h), so a
+  // NIfTI file of floating-point voxels is checked from its own bytes.
+  if (const std::string ext = full_extension(path); (ext == ".nii" || ext == ".nii.gz") &&
+                                                    (io->GetComponentType() == itk::IOComponentEnum::FLOAT ||
+                                                     io->GetComponentType() == itk::IOComponentEnum::DOUBLE) &&
+                                                    nifti_has_nonfinite(path))
+    throw InvalidInput("volume " + path.string() + " contains NaN or infinite values");
   // The ImageIO reads the file's own pixel type into one buffer, converted in parallel into
   // ours: no intermediate ITK image (ImageFileReader allocates one and converts serially, which
   // doubled the memory touched while reading a CT).
