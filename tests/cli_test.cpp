@@ -1,7 +1,10 @@
 // The real CLI on bad input: one error line, a non-zero exit, and no output file left behind.
 #include <gtest/gtest.h>
 
+#include <cstring>
 #include <fstream>
+#include <functional>
+#include <limits>
 
 #include <nlohmann/json.hpp>
 
@@ -185,4 +188,110 @@ TEST(Cli, ATiltedDicomSeriesIsResampledWithOneNoteAndAMissingSliceIsRefusedInOne
   expect_one_line_error(run_cli("segment " + (dir / "cut").string() + " -o " + (dir / "out2").string()),
                         "misses slices: 1 gap(s)");
   EXPECT_FALSE(std::filesystem::exists(dir / "out2"));
+}
+
+namespace {
+
+/// The bytes of a file.
+std::string bytes_of(const std::filesystem::path& p) {
+  std::ifstream is(p, std::ios::binary);
+  return {std::istreambuf_iterator<char>(is), {}};
+}
+
+/// A NIfTI-1 file (uncompressed, as write_volume writes it) of a small CT with `patch` applied to
+/// its header bytes.
+std::filesystem::path patched_nifti(const std::filesystem::path& dir, const std::string& name,
+                                    const std::function<void(std::string&)>& patch) {
+  write_volume(ball_volume(cube_grid(20, 1.0), {10, 10, 10}, 5, 400, 40), dir / "base.nii");
+  std::string b = bytes_of(dir / "base.nii");
+  patch(b);
+  std::ofstream(dir / name, std::ios::binary) << b;
+  return dir / name;
+}
+
+void put_f32(std::string& b, size_t at, float x) { std::memcpy(b.data() + at, &x, 4); }
+void put_i16(std::string& b, size_t at, int16_t x) { std::memcpy(b.data() + at, &x, 2); }
+
+}  // namespace
+
+// NaN or infinite voxels: ITK 5's NIfTI reader would turn them into 0 unseen.
+TEST_F(ExtractBadInput, NanOrInfiniteVoxels) {
+  Volume v = ball_volume(cube_grid(20, 1.0), {10, 10, 10}, 5, 400, 40);
+  v.at(2, 3, 4) = std::numeric_limits<float>::quiet_NaN();
+  write_volume(v, dir / "nan.nii.gz");
+  expect_one_line_error(extract((dir / "nan.nii.gz").string()), "NaN or infinite");
+  v.at(2, 3, 4) = -std::numeric_limits<float>::infinity();
+  write_volume(v, dir / "inf.nrrd");
+  expect_one_line_error(extract((dir / "inf.nrrd").string()), "NaN or infinite");
+}
+
+// Zero, negative, NaN or absurd voxel spacings (pixdim[1..3] at byte 80 of a NIfTI-1 header).
+TEST_F(ExtractBadInput, SpacingThatIsNotPositiveOrNotAScans) {
+  const std::vector<std::pair<float, std::string>> cases = {{0.f, "positive"},
+                                                            {-1.f, "positive"},
+                                                            {std::numeric_limits<float>::quiet_NaN(), "positive"},
+                                                            {1e-30f, "not a scan's"},
+                                                            {5000.f, "not a scan's"}};
+  for (const auto& [d, says] : cases) {
+    const auto p = patched_nifti(dir.path, "bad.nii", [&](std::string& b) { put_f32(b, 76 + 4 * 2, d); });
+    expect_one_line_error(extract(p.string()), says);
+  }
+}
+
+// A header that claims more voxels than the machine could hold is refused before anything is
+// allocated, naming the memory it needs (exit 7); sizes whose product overflows are refused.
+TEST_F(ExtractBadInput, AHugeGridIsRefusedBeforeAllocating) {
+  std::ofstream(dir / "huge.nhdr") << "NRRD0004\ntype: short\ndimension: 3\nsizes: 100000 100000 100000\n"
+                                      "spacings: 1 1 1\nencoding: raw\nendian: little\ndata file: /dev/zero\n";
+  const CliResult r = extract((dir / "huge.nhdr").string());
+  expect_one_line_error(r, "GB to read, more than this machine's");
+  EXPECT_EQ(r.exit_code, 7);
+  std::ofstream(dir / "overflow.nhdr") << "NRRD0004\ntype: short\ndimension: 3\nsizes: 4000000000 4000000000 "
+                                          "4000000000\nspacings: 1 1 1\nencoding: raw\nendian: little\ndata file: "
+                                          "/dev/zero\n";
+  expect_one_line_error(extract((dir / "overflow.nhdr").string()), "overflow.nhdr");
+}
+
+// A 4-D volume (several phases) is refused, naming its dimensions; non-orthonormal direction
+// cosines (an sform with a shear) are refused.
+TEST_F(ExtractBadInput, FourDimensionalOrShearedVolumes) {
+  const auto four = patched_nifti(dir.path, "four.nii", [](std::string& b) {
+    put_i16(b, 40, 4);       // dim[0]
+    put_i16(b, 40 + 6, 10);  // dim[3]: 20 slices as 2 phases of 10
+    put_i16(b, 40 + 8, 2);   // dim[4]
+  });
+  expect_one_line_error(extract(four.string()), "not a 3-D volume");
+  const auto sheared = patched_nifti(dir.path, "sheared.nii", [](std::string& b) {
+    put_i16(b, 252, 0);  // qform_code: none
+    put_i16(b, 254, 1);  // sform_code: scanner
+    const float srow[12] = {1, 0.5f, 0, 0, 0, 1, 0, 0, 0, 0, 1, 0};
+    std::memcpy(b.data() + 280, srow, sizeof srow);
+  });
+  expect_one_line_error(extract(sheared.string()), "orthonormal");
+}
+
+// A recipe with a wrong value is refused before any stage runs: one line naming the key or the
+// value, a non-zero exit, and nothing written (not even the early stages' files).
+TEST(Cli, ABadRecipeIsRefusedBeforeAnyStageWritesAFile) {
+  TempDir dir;
+  write_volume(ball_volume(cube_grid(20, 1.0), {10, 10, 10}, 5, 400, 40), dir / "ct.nii.gz");
+  const std::vector<std::pair<std::string, std::string>> cases = {
+      {R"({"mesh": {"lattice_mm": 0}})", "lattice spacing must lie in 0.1-20 mm"},
+      {R"({"mesh": {"lattice_mm": 1e308}})", "lattice spacing must lie in 0.1-20 mm"},
+      {R"({"mesh": {"alpha_long": 5}})", "alpha_long and alpha_short"},
+      {R"({"mesh": {"grading_levels": 99}})", "grading_levels"},
+      {R"({"offset": {"thickness_mm": {"LV": -2}}})", "wall thickness of LV must be > 0"},
+      {R"({"offset": {"thickness_mm": {"RV": 400}}})", "wall thickness of RV is 400 mm"},
+      {R"({"fibres": {"alpha_endo_deg": 200}})", "must be in [-90, 90] degrees"},
+      {R"({"mesh": {"latice_mm": 1}})", "unknown recipe key 'mesh.latice_mm'"},
+      {R"({"mesh": {"lattice_mm": "one"}})", "must be a number"},
+      {R"({"mesh": {lattice_mm: 1)", "is not valid JSON"}};
+  for (const auto& [text, says] : cases) {
+    std::ofstream(dir / "recipe.json") << text;
+    std::filesystem::remove_all(dir / "out");
+    const CliResult r = run_cli("run " + (dir / "ct.nii.gz").string() + " -o " + (dir / "out").string() + " --recipe " +
+                                (dir / "recipe.json").string());
+    expect_one_line_error(r, says);
+    EXPECT_TRUE(!std::filesystem::exists(dir / "out") || std::filesystem::is_empty(dir / "out")) << text;
+  }
 }

@@ -37,6 +37,10 @@ struct OffsetParams {
   static OffsetParams from_json(const nlohmann::json& j);
 };
 
+/// Throws InvalidParameter unless every thickness and the isovalue are positive and the band is
+/// not negative.
+void check_params(const OffsetParams& p);
+
 /// The seed's parameter set by name: "seed" (atria, AO, PA weight 1; RV 0.75; LV 0.5; iso 0.74),
 /// or "anatomical" (the defaults above).
 OffsetParams offset_preset(const std::string& name);

@@ -85,6 +85,10 @@ struct Recipe {
   /// Throws InvalidInput on unknown keys or values of the wrong type (each section checks its own).
   static Recipe from_json(const nlohmann::json& j);
   static Recipe load(const std::filesystem::path& p);
+  /// Checks the values every stage will use, before any stage runs (run_pipeline calls it), so a
+  /// wrong one leaves no stage's files: InvalidParameter naming the first. Beyond what each stage
+  /// checks itself: a lattice of 0.1-20 mm, walls of at most 50 mm.
+  void validate() const;
 };
 
 /// The stages in order: surface, flow, curate, segment, offset, mesh, fibres, report.

@@ -41,6 +41,9 @@ struct StuffParams {
   double max_bytes = 8e9;
 };
 
+/// Throws InvalidParameter unless the spacing is positive and both alphas lie in (0, 0.5).
+void check_params(const StuffParams& p);
+
 /// The paper's two parameter sets by name: "angles-10.7" (default) and "angles-8.9".
 StuffParams stuff_preset(const std::string& name);
 

@@ -5,6 +5,7 @@
 #include <algorithm>
 #include <bit>
 #include <cmath>
+#include <cstdio>
 #include <cstring>
 #include <fstream>
 #include <vector>
@@ -174,16 +175,50 @@ void check_data_complete(const fs::path& path, const std::string& ext, uint64_t 
   }
 }
 
+namespace {
+
+/// The first 352 bytes of a NIfTI-1 file (gzip or not) and whether they are byte-swapped; false
+/// when the file is shorter or not NIfTI-1.
+bool nifti_header(gzFile f, std::string& header, bool& swap) {
+  header.assign(352, '\0');
+  if (gzread(f, header.data(), 352) != 352) return false;
+  int32_t sizeof_hdr;
+  std::memcpy(&sizeof_hdr, header.data(), 4);
+  swap = sizeof_hdr != 348;
+  return !swap || __builtin_bswap32(static_cast<uint32_t>(sizeof_hdr)) == 348;
+}
+
+}  // namespace
+
+std::string nifti_spacing_problem(const fs::path& path) {
+  gzFile f = gzopen(path.c_str(), "rb");
+  if (!f) return {};
+  std::string header;
+  bool swap = false;
+  const bool ok = nifti_header(f, header, swap);
+  gzclose(f);
+  if (!ok) return {};
+  for (int a = 1; a <= 3; ++a) {
+    uint32_t u;
+    std::memcpy(&u, header.data() + 76 + 4 * a, 4);
+    const float d = std::bit_cast<float>(swap ? __builtin_bswap32(u) : u);
+    if (!std::isfinite(d) || !(d > 0)) {
+      char b[128];
+      std::snprintf(b, sizeof b, "voxel spacing along axis %d is %g mm (pixdim[%d]): it must be a positive number", a,
+                    d, a);
+      return b;
+    }
+  }
+  return {};
+}
+
 bool nifti_has_nonfinite(const fs::path& path) {
   gzFile f = gzopen(path.c_str(), "rb");  // reads uncompressed files as they are
   if (!f) return false;
   const auto close = [&] { gzclose(f); };
-  std::string header(352, '\0');
-  if (gzread(f, header.data(), 352) != 352) return close(), false;
-  int32_t sizeof_hdr;
-  std::memcpy(&sizeof_hdr, header.data(), 4);
-  const bool swap = sizeof_hdr != 348;
-  if (swap && __builtin_bswap32(static_cast<uint32_t>(sizeof_hdr)) != 348) return close(), false;
+  std::string header;
+  bool swap = false;
+  if (!nifti_header(f, header, swap)) return close(), false;
   uint16_t type;
   std::memcpy(&type, header.data() + 70, 2);
   if (swap) type = __builtin_bswap16(type);

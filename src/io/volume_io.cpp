@@ -10,12 +10,15 @@
 #include <algorithm>
 #include <atomic>
 #include <cmath>
+#include <cstdio>
 #include <fstream>
 #include <iostream>
 #include <limits>
 #include <set>
 #include <sstream>
 #include <type_traits>
+
+#include <unistd.h>
 
 #include "core/atomic_file.h"
 #include "heartmesh/error.h"
@@ -214,6 +217,47 @@ Image<T> read_dicom_dir(const fs::path& dir, std::vector<std::string>* notes) {
   }
 }
 
+/// Refuses a header whose grid could not be held in this machine's memory, before anything is
+/// allocated (the file's own voxels and ours, `voxel_bytes` each), naming the memory it needs;
+/// sizes that overflow 64 bits are refused too.
+void check_memory(const itk::ImageIOBase* io, const fs::path& path, size_t voxel_bytes) {
+  uint64_t voxels = 1;
+  std::string dims;
+  for (unsigned a = 0; a < io->GetNumberOfDimensions(); ++a) {
+    dims += (a ? " x " : "") + std::to_string(io->GetDimensions(a));
+    if (__builtin_mul_overflow(voxels, static_cast<uint64_t>(io->GetDimensions(a)), &voxels))
+      throw InvalidInput("cannot read " + path.string() + ": a grid of " + dims + "... voxels overflows 64 bits");
+  }
+  const double need = static_cast<double>(voxels) *
+                      static_cast<double>(io->GetComponentSize() * io->GetNumberOfComponents() + voxel_bytes);
+  const double have = static_cast<double>(sysconf(_SC_PHYS_PAGES)) * static_cast<double>(sysconf(_SC_PAGESIZE));
+  if (need > have) {
+    char b[160];
+    std::snprintf(b, sizeof b,
+                  ": its header claims %s voxels, which need %.1f GB to read, more than this machine's %.1f GB",
+                  dims.c_str(), need / 1e9, have / 1e9);
+    throw ResourceError("cannot read " + path.string() + b);
+  }
+}
+
+/// Refuses voxel spacings that are not finite and positive (from a NIfTI header's own bytes:
+/// ITK replaces 0 with 1) or not a scan's, as the ImageIO reads them.
+void check_spacing(const itk::ImageIOBase* io, const fs::path& path) {
+  const std::string ext = full_extension(path);
+  if (ext == ".nii" || ext == ".nii.gz")
+    if (const std::string why = nifti_spacing_problem(path); !why.empty())
+      throw InvalidInput("cannot read " + path.string() + ": " + why);
+  // A CT's voxels: from a micro-CT's micrometre to a few cm; beyond that the header is wrong.
+  constexpr double kMinMm = 1e-3, kMaxMm = 100;
+  for (unsigned a = 0; a < 3; ++a)
+    if (const double d = io->GetSpacing(a); !std::isfinite(d) || !(d >= kMinMm && d <= kMaxMm)) {
+      char b[160];
+      std::snprintf(b, sizeof b, ": voxel spacing along axis %u is %g mm, not a scan's (%g-%g mm)", a + 1, d, kMinMm,
+                    kMaxMm);
+      throw InvalidInput("cannot read " + path.string() + b);
+    }
+}
+
 template <class T>
 Image<T> read_any(const fs::path& path, std::vector<std::string>* notes = nullptr) {
   if (!fs::exists(path)) throw IoError("file not found: " + path.string());
@@ -226,7 +270,9 @@ Image<T> read_any(const fs::path& path, std::vector<std::string>* notes = nullpt
   }
   auto io = open_io(path);
   check_3d(io.GetPointer(), path);
+  check_memory(io.GetPointer(), path, sizeof(T));
   check_data_complete(path, full_extension(path), io->GetImageSizeInBytes());
+  check_spacing(io.GetPointer(), path);
   // ITK 5's NIfTI reader turns NaN and infinite voxels into 0 unseen (completeness.h), so a
   // NIfTI file of floating-point voxels is checked from its own bytes.
   if (const std::string ext = full_extension(path); (ext == ".nii" || ext == ".nii.gz") &&

@@ -204,6 +204,15 @@ std::vector<double> interface_geodesic_distance(const SurfaceMesh& wall, double 
   return dist;
 }
 
+void check_params(const OffsetParams& p) {
+  if (!(p.iso > 0)) throw InvalidParameter("offset isovalue must be > 0");
+  for (int l = 1; l <= 6; ++l)
+    if (!(p.thickness_mm[static_cast<size_t>(l)] > 0))
+      throw InvalidParameter(std::string("wall thickness of ") + std::string(label_name(l)) +
+                             " must be > 0 mm (weight > 0)");
+  if (!(p.band_mm >= 0)) throw InvalidParameter("smoothing band must be >= 0 mm");
+}
+
 OffsetParams offset_preset(const std::string& name) {
   OffsetParams p;
   if (name == "anatomical") return p;
@@ -255,16 +264,12 @@ struct OffsetField {
 
   OffsetField(const SurfaceMesh& wall, const OffsetParams& params) : S(wall), p(params) {
     if (S.triangles.empty()) throw InvalidInput("empty inner wall: nothing to offset");
-    if (!(p.iso > 0)) throw InvalidParameter("offset isovalue must be > 0");
+    check_params(p);
     for (int l = 1; l <= 6; ++l) {
       const double t = p.thickness_mm[static_cast<size_t>(l)];
-      if (!(t > 0))
-        throw InvalidParameter(std::string("wall thickness of ") + std::string(label_name(l)) +
-                               " must be > 0 mm (weight > 0)");
       w[static_cast<size_t>(l)] = p.iso / t;
       tmax = std::max(tmax, t);
     }
-    if (p.band_mm < 0) throw InvalidParameter("smoothing band must be >= 0 mm");
     // Box of the wall plus the largest thickness and a margin.
     Vec3 lo{1e300, 1e300, 1e300}, hi{-1e300, -1e300, -1e300};
     for (const auto& v : S.vertices)

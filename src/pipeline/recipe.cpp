@@ -1,9 +1,11 @@
 // The recipe: one section per stage, each read and written by its parameter struct.
 #include <cmath>
+#include <cstdio>
 #include <fstream>
 
 #include "core/json_section.h"
 #include "heartmesh/error.h"
+#include "heartmesh/labels.h"
 #include "heartmesh/pipeline.h"
 
 namespace heartmesh {
@@ -110,6 +112,27 @@ Recipe Recipe::from_json(const json& j) {
   if (j.contains("mesh")) r.mesh = MeshStageParams::from_json(j["mesh"]);
   if (j.contains("fibres")) r.fibres = FibreStageParams::from_json(j["fibres"]);
   return r;
+}
+
+void Recipe::validate() const {
+  const auto num = [](double x) {
+    char b[32];
+    std::snprintf(b, sizeof b, "%g", x);
+    return std::string(b);
+  };
+  // Finer than 0.1 mm, a heart's meshes would outgrow any machine (the real CT's ventricles
+  // have 2.7 M tetrahedra at 1 mm); coarser than 20 mm, a cell is wider than a ventricle.
+  if (!(mesh.lattice_mm >= 0.1 && mesh.lattice_mm <= 20))
+    throw InvalidParameter("recipe key 'mesh.lattice_mm' is " + num(mesh.lattice_mm) +
+                           ": the lattice spacing must lie in 0.1-20 mm");
+  check_params(mesh.stuff());
+  check_params(offset);
+  // The thickest walls of a heart are a hypertrophic LV's, about 30 mm.
+  for (int l = kLV; l <= kPA; ++l)
+    if (offset.thickness_mm[static_cast<size_t>(l)] > 50)
+      throw InvalidParameter(std::string("wall thickness of ") + std::string(label_name(l)) + " is " +
+                             num(offset.thickness_mm[static_cast<size_t>(l)]) +
+                             " mm: a heart's walls are at most about 30 mm");
 }
 
 Recipe Recipe::load(const std::filesystem::path& p) {

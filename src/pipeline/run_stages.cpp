@@ -68,6 +68,7 @@ PipelineResult run_stages(const std::vector<StageDef>& stages, const Volume& inp
                           const fs::path& out, const RunOptions& opt) {
   const size_t from = stage_index(stages, opt.from), until = stage_index(stages, opt.until);
   if (until < from) throw InvalidParameter("stage '" + opt.until + "' comes before '" + opt.from + "'");
+  recipe.validate();
   if (!stages[from].not_resumable.empty())
     throw InvalidInput("cannot start at '" + stages[from].name + "': " + stages[from].not_resumable);
   PipelineResult res;

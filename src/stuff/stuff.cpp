@@ -476,6 +476,12 @@ void resolve_pinches(TetMesh& m, std::vector<int32_t>* origin) {
     for (int32_t& v : f) v = remap[static_cast<size_t>(v)];
 }
 
+void check_params(const StuffParams& P) {
+  if (!(P.spacing_mm > 0)) throw InvalidParameter("lattice spacing must be > 0 mm");
+  if (!(P.alpha_long > 0 && P.alpha_long < 0.5 && P.alpha_short > 0 && P.alpha_short < 0.5))
+    throw InvalidParameter("alpha_long and alpha_short must lie in (0, 0.5)");
+}
+
 StuffParams stuff_preset(const std::string& name) {
   StuffParams p;
   if (name == "angles-10.7") return p;
@@ -1170,9 +1176,7 @@ TetMesh stuff_regions(const Field& g, double a, double b, const StuffParams& P) 
 namespace {
 
 TetMesh stuff_levels(const Field& F, const Levels& LV, const StuffParams& P) {
-  if (!(P.spacing_mm > 0)) throw InvalidParameter("lattice spacing must be > 0 mm");
-  if (!(P.alpha_long > 0 && P.alpha_long < 0.5 && P.alpha_short > 0 && P.alpha_short < 0.5))
-    throw InvalidParameter("alpha_long and alpha_short must lie in (0, 0.5)");
+  check_params(P);
   stuffing::UniformLattice L;
   L.h = P.spacing_mm;
   L.lo = F.lo - Vec3{L.h, L.h, L.h};
