@@ -53,6 +53,8 @@ add_library(heartmesh STATIC
   src/curate/curate_params.cpp
   src/segment/atom_graph.cpp
   src/segment/segment.cpp
+  src/segment/assignments.cpp
+  src/segment/enhanced_sides.cpp
   src/segment/vessels.cpp
   src/segment/vein_stubs.cpp
   src/segment/wall_probe.cpp
@@ -60,6 +62,7 @@ add_library(heartmesh STATIC
   src/offset/offset.cpp
   src/offset/offset_params.cpp
   src/stuff/stuff.cpp
+  src/stuff/stuff_params.cpp
   src/stuff/graded_lattice.cpp
   src/mesh/valves.cpp
   src/mesh/caps.cpp

@@ -1,10 +1,12 @@
 #!/usr/bin/env bash
 # Installs what is needed, builds, checks the house style (scripts/lint.sh: clang-format and
-# clang-tidy) and runs the whole test suite (CTest, GoogleTest).
+# clang-tidy), runs the whole test suite (CTest, GoogleTest) and fuzzes the parsers for 30 s each
+# (scripts/fuzz.sh).
 # Tests that need ../shared/data skip with a visible message when it is absent.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 bash scripts/build.sh
 bash scripts/lint.sh
-cd build
-ctest --output-on-failure --parallel "$(nproc)" --timeout 1500
+(cd build && ctest --output-on-failure --parallel "$(nproc)" --timeout 1500)
+# Our parsers under libFuzzer with AddressSanitizer and UBSan, 30 s each (bench/fuzz.sh: 10 min).
+bash scripts/fuzz.sh 30

@@ -1,5 +1,8 @@
 // The real CLI on bad input: one error line, a non-zero exit, and no output file left behind.
+#include <fcntl.h>
 #include <gtest/gtest.h>
+#include <sys/file.h>
+#include <unistd.h>
 
 #include <cstring>
 #include <fstream>
@@ -294,4 +297,134 @@ TEST(Cli, ABadRecipeIsRefusedBeforeAnyStageWritesAFile) {
     expect_one_line_error(r, says);
     EXPECT_TRUE(!std::filesystem::exists(dir / "out") || std::filesystem::is_empty(dir / "out")) << text;
   }
+}
+
+namespace {
+
+/// The small phantom's CT, written once per test binary.
+std::filesystem::path small_phantom() {
+  static TempDir* dir = new TempDir;  // kept for the test binary's life
+  const auto ct = dir->path / "phantom.nii.gz";
+  if (!std::filesystem::exists(ct)) EXPECT_EQ(run_cli("-q phantom --size small -o " + ct.string()).exit_code, 0);
+  return ct;
+}
+
+/// Files under `d` whose name is a write in progress (write_atomically's "name.part-PID.ext").
+std::vector<std::string> partial_files(const std::filesystem::path& d) {
+  std::vector<std::string> out;
+  for (const auto& e : std::filesystem::recursive_directory_iterator(d))
+    if (e.path().filename().string().find(".part-") != std::string::npos) out.push_back(e.path().string());
+  return out;
+}
+
+}  // namespace
+
+// A disk that fills (here a file-size limit: the write fails with EFBIG, as with ENOSPC) gives one
+// line naming the file and why, exit 3, no file cut short under its final name, and no summary
+// or report.
+TEST(Cli, AFileSizeLimitGivesOneLineAndLeavesNoTruncatedFile) {
+  TempDir dir;
+  const CliResult r =
+      run_cli("-q offset " + small_phantom().string() + " -o " + (dir / "out").string(), "ulimit -f 19000; ");
+  expect_one_line_error(r, "(File too large)");
+  EXPECT_EQ(r.exit_code, 3);
+  EXPECT_TRUE(partial_files(dir / "out").empty());
+  EXPECT_FALSE(std::filesystem::exists(dir / "out/summary.json"));
+  for (const auto& e : std::filesystem::directory_iterator(dir / "out"))
+    EXPECT_NE(std::filesystem::file_size(e.path()), 19000u * 1024u) << e.path() << " is cut at the limit";
+}
+
+// A second run into a folder that a run is writing is refused with one line (the folder's lock,
+// held here by the test as a running heartmesh would hold it).
+TEST(Cli, ASecondRunIntoAFolderBeingWrittenIsRefused) {
+  TempDir dir;
+  std::filesystem::create_directories(dir / "out");
+  const int fd = ::open((dir / "out/.heartmesh.lock").c_str(), O_RDWR | O_CREAT, 0644);
+  ASSERT_GE(fd, 0);
+  ASSERT_EQ(::flock(fd, LOCK_EX | LOCK_NB), 0);
+  const CliResult r = run_cli("-q segment " + small_phantom().string() + " -o " + (dir / "out").string());
+  ::close(fd);
+  expect_one_line_error(r, "is being written by another heartmesh run");
+  EXPECT_FALSE(std::filesystem::exists(dir / "out/labels.nii.gz"));
+}
+
+// A run killed midway leaves no summary.json or report.html (nothing claims a finished model),
+// and the next run into the same folder gives the files of a clean run.
+TEST(Cli, AKilledRunLeavesNoSummaryAndTheNextRunGivesACleanRunsFiles) {
+  TempDir dir;
+  const std::string ct = small_phantom().string();
+  // The whole run at a 2 mm lattice takes about 5 s on 2 cores; killed after 2 s, midway.
+  const std::string run = "-q run " + ct + " --lattice 2 -o ";
+  ASSERT_EQ(run_cli(run + (dir / "clean").string()).exit_code, 0);
+  const CliResult killed = run_cli(run + (dir / "out").string(), "timeout -s KILL 2 ");
+  EXPECT_NE(killed.exit_code, 0) << "the run ended before it was killed: kill it sooner";
+  EXPECT_FALSE(std::filesystem::exists(dir / "out/summary.json"));
+  EXPECT_FALSE(std::filesystem::exists(dir / "out/report.html"));
+  ASSERT_EQ(run_cli(run + (dir / "out").string()).exit_code, 0);
+  EXPECT_TRUE(partial_files(dir / "out").empty());
+  int compared = 0;
+  EXPECT_EQ(compare_runs(dir / "clean", dir / "out", &compared), "");
+  EXPECT_GT(compared, 5);
+}
+
+// No patient identifier of a DICOM series reaches any output: the series is given made-up
+// identifiers (gdcmanon, Debian's GDCM tools) and every file the run writes, decompressed where
+// it is gzip, is searched for them.
+TEST(Cli, NoPatientIdentifierOfADicomSeriesReachesAnyOutput) {
+  TempDir dir;
+  PhantomParams pp;
+  pp.size = phantom_size("small");
+  write_dicom_series(make_phantom(pp).ct, dir / "plain");
+  const std::vector<std::pair<std::string, std::string>> ids = {
+      {"0010,0010", "QUIXOTEDOE^JANEMARIE"}, {"0010,0020", "HM7654321"},        {"0010,0030", "19230405"},
+      {"0008,0050", "ACC9876543"},           {"0008,0080", "EXAMPLEHOSPITALZ"}, {"0008,0090", "WHOEVERSTRANGE^DRX"}};
+  std::string cmd = "gdcmanon --dumb -r -i " + (dir / "plain").string() + " -o " + (dir / "named").string();
+  for (const auto& [tag, value] : ids) cmd += " --replace " + tag + "=" + value;
+  std::filesystem::create_directories(dir / "named");
+  ASSERT_EQ(std::system(cmd.c_str()), 0) << cmd;
+  const CliResult r = run_cli("-q run " + (dir / "named").string() + " --lattice 2 -o " + (dir / "out").string());
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  int files = 0;
+  for (const auto& e : std::filesystem::recursive_directory_iterator(dir / "out")) {
+    if (!e.is_regular_file()) continue;
+    ++files;
+    std::string text = bytes_of(e.path());
+    if (e.path().extension() == ".gz") {
+      const std::string unz = "gzip -dc '" + e.path().string() + "' > '" + (dir / "unzipped").string() + "'";
+      ASSERT_EQ(std::system(unz.c_str()), 0);
+      text = bytes_of(dir / "unzipped");
+    }
+    for (const auto& [tag, value] : ids) {
+      EXPECT_EQ(text.find(value), std::string::npos) << value << " (" << tag << ") in " << e.path();
+      const std::string part = value.substr(0, value.find('^'));  // a name's family part alone (8+ letters)
+      EXPECT_EQ(text.find(part), std::string::npos) << part << " in " << e.path();
+    }
+  }
+  EXPECT_GT(files, 20);
+}
+
+// A recipe number too large for its type (nlohmann::json's out_of_range escaped Recipe::load,
+// found by the fuzzer) is refused in one line.
+TEST(FuzzFindings, ARecipeNumberTooLargeForItsTypeIsRefusedInOneLine) {
+  TempDir dir;
+  write_volume(ball_volume(cube_grid(20, 1.0), {10, 10, 10}, 5, 400, 40), dir / "ct.nii.gz");
+  std::ofstream(dir / "recipe.json") << R"({"mesh": {"grading_levels": 4444008063e92073987072911}})";
+  const CliResult r = run_cli("run " + (dir / "ct.nii.gz").string() + " -o " + (dir / "out").string() + " --recipe " +
+                              (dir / "recipe.json").string());
+  expect_one_line_error(r, "holds a value that cannot be read");
+}
+
+// Another scan's recipe (its atoms' assignments keyed by their centres): the same phantom moved
+// by 30 mm matches none of them, and the run is refused in one line before any label map.
+TEST(Cli, AnotherScansAssignmentsAreRefusedInOneLine) {
+  TempDir dir;
+  ASSERT_EQ(run_cli("-q segment " + small_phantom().string() + " -o " + (dir / "first").string()).exit_code, 0);
+  Volume moved = read_volume(small_phantom());
+  moved.grid.origin = moved.grid.origin + Vec3{30, 0, 0};
+  write_volume(moved, dir / "moved.nii.gz");
+  const CliResult r = run_cli("segment " + (dir / "moved.nii.gz").string() + " -o " + (dir / "out").string() +
+                              " --recipe " + (dir / "first/recipe.json").string());
+  expect_one_line_error(r, "recipe does not match this scan");
+  EXPECT_FALSE(std::filesystem::exists(dir / "out/labels.nii.gz"));
+  EXPECT_FALSE(std::filesystem::exists(dir / "out/summary.json"));
 }

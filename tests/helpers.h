@@ -37,8 +37,10 @@ struct CliResult {
   std::string output;  // stdout and stderr
 };
 /// Runs the real heartmesh binary with the given arguments (a shell string).
-inline CliResult run_cli(const std::string& args) {
-  const std::string cmd = std::string(HEARTMESH_CLI) + " " + args + " 2>&1";
+/// The CLI with `args`, its output (stdout and stderr) and exit code; `shell_prefix` runs before
+/// it in the same shell (e.g. "ulimit -f 100; ", "timeout -s KILL 2 ").
+inline CliResult run_cli(const std::string& args, const std::string& shell_prefix = "") {
+  const std::string cmd = shell_prefix + std::string(HEARTMESH_CLI) + " " + args + " 2>&1";
   FILE* f = ::popen(cmd.c_str(), "r");
   std::string out;
   char buf[4096];

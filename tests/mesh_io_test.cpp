@@ -106,3 +106,41 @@ TEST(MeshIo, BadInput) {
   EXPECT_THROW(write_tet_mesh(labelled_ball(), dir / "e.xyz"), IoError);
   EXPECT_FALSE(std::filesystem::exists(dir / "e.vtu"));
 }
+
+// Inputs the fuzzers (tests/fuzz, scripts/fuzz.sh) found or aimed at, kept as regression tests:
+// each is refused with an IoError, never a crash, another exception or an allocation of what a
+// header merely claims.
+TEST(FuzzFindings, SurfaceReadersRefuseBadNumbersAndCountsTheFileCannotHold) {
+  TempDir dir;
+  const std::vector<std::pair<std::string, std::string>> cases = {
+      {"obj", "v 0 0 0\nv 1 0 0\nv 0 1 0\nf a b c\n"},  // std::stoi threw std::invalid_argument
+      {"obj", "v 0 0 0\nf 99999999999 1 1\n"},          // std::stoi threw std::out_of_range
+      {"ply",
+       "ply\nformat ascii 1.0\nelement vertex 999999999999\nproperty float x\nproperty float y\n"
+       "property float z\nelement face 1\nproperty list uchar int vertex_indices\nend_header\n"},
+      {"off", "OFF\n999999999999 999999999999 0\n"},
+      {"off", "OFF\n-3 1 0\n"}};
+  for (const auto& [ext, text] : cases) {
+    const auto p = dir / ("bad." + ext);
+    std::ofstream(p, std::ios::binary) << text;
+    EXPECT_THROW((void)read_surface(p), IoError) << text;
+  }
+}
+
+TEST(FuzzFindings, TheVtuReaderRefusesBadNumbersAndArraysLargerThanTheFile) {
+  TempDir dir;
+  const std::string head =
+      "<?xml version=\"1.0\"?>\n<VTKFile type=\"UnstructuredGrid\" version=\"1.0\" byte_order=\"LittleEndian\" "
+      "header_type=\"UInt64\">\n<UnstructuredGrid>\n";
+  const std::vector<std::string> pieces = {
+      "<Piece NumberOfPoints=\"x\" NumberOfCells=\"1\">\n",                        // std::stoull threw
+      "<Piece NumberOfPoints=\"99999999999999999999999\" NumberOfCells=\"1\">\n",  // out of range
+      "<Piece NumberOfPoints=\"4000000000\" NumberOfCells=\"1\">\n"};              // larger than the file
+  for (const std::string& piece : pieces) {
+    std::ofstream(dir / "bad.vtu", std::ios::binary)
+        << head << piece << "</Piece>\n</UnstructuredGrid>\n<AppendedData encoding=\"raw\">\n_"
+        << std::string("\x00\x2c\x00\x00\x00\x00\x00\x00", 8);
+    EXPECT_THROW((void)read_vtu(dir / "bad.vtu"), IoError) << piece;
+    EXPECT_THROW((void)read_vtu_array(dir / "bad.vtu", "fiber"), IoError) << piece;
+  }
+}

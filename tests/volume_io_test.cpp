@@ -1,5 +1,6 @@
 #include <gtest/gtest.h>
 
+#include <array>
 #include <cstdlib>
 #include <cstring>
 #include <fstream>
@@ -307,4 +308,52 @@ TEST(VolumeIo, NanOrInfiniteVoxelsAreRefused) {
         EXPECT_NE(std::string(e.what()).find("NaN or infinite"), std::string::npos) << e.what();
       }
     }
+}
+
+// A .rawiv header whose sizes multiply past 64 bits (signed overflow in Grid::voxel_count, found
+// by the fuzzer) or past the file's length is refused before anything is allocated.
+TEST(FuzzFindings, ARawivHeaderWhoseSizesOverflowOrExceedTheFileIsRefused) {
+  TempDir dir;
+  const auto header = [](uint32_t nverts, std::array<uint32_t, 3> size) {
+    std::string b(68, '\0');
+    const auto put = [&](size_t at, uint32_t x) {
+      const uint32_t be = __builtin_bswap32(x);
+      std::memcpy(b.data() + at, &be, 4);
+    };
+    put(24, nverts);
+    for (int a = 0; a < 3; ++a) put(32 + 4 * static_cast<size_t>(a), size[static_cast<size_t>(a)]);
+    const float one = 1.f;
+    uint32_t u;
+    std::memcpy(&u, &one, 4);
+    for (int a = 0; a < 3; ++a) put(56 + 4 * static_cast<size_t>(a), u);  // spacing 1 mm
+    return b;
+  };
+  std::ofstream(dir / "overflow.rawiv", std::ios::binary) << header(8, {4000000000u, 4000000000u, 4000000000u});
+  EXPECT_THROW((void)read_volume(dir / "overflow.rawiv"), IoError);
+  std::ofstream(dir / "short.rawiv", std::ios::binary) << header(1000000000u, {1000, 1000, 1000});
+  EXPECT_THROW((void)read_volume(dir / "short.rawiv"), IoError);
+}
+
+// A NIfTI header whose vox_offset is beyond any file (a float cast past uint64_t, undefined
+// behaviour found by the fuzzer) or whose dimensions multiply past 64 bits reads as truncated.
+TEST(FuzzFindings, ANiftiHeaderWithAnAbsurdOffsetOrSizeIsTruncated) {
+  TempDir dir;
+  Grid g;
+  g.size = {4, 4, 4};
+  write_volume(Volume(g, 40.f), dir / "ok.nii");
+  std::string b;
+  {
+    std::ifstream is(dir / "ok.nii", std::ios::binary);
+    b.assign(std::istreambuf_iterator<char>(is), {});
+  }
+  const float huge = 6.2e28f;
+  std::string off = b;
+  std::memcpy(off.data() + 108, &huge, 4);
+  std::ofstream(dir / "offset.nii", std::ios::binary) << off;
+  EXPECT_THROW((void)read_volume(dir / "offset.nii"), Error);
+  std::string dims = b;
+  const int16_t d[8] = {7, 32767, 32767, 32767, 32767, 32767, 32767, 32767};
+  std::memcpy(dims.data() + 40, d, sizeof d);
+  std::ofstream(dir / "dims.nii", std::ios::binary) << dims;
+  EXPECT_THROW((void)read_volume(dir / "dims.nii"), Error);
 }

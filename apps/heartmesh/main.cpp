@@ -6,6 +6,7 @@
 #include <unistd.h>
 #include <chrono>
 #include <cmath>
+#include <csignal>
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
@@ -352,6 +353,9 @@ int cli_main(int argc, char** argv) {
 }
 
 int main(int argc, char** argv) {
+  // A file-size limit (or a full quota) then fails the write with EFBIG, which the writers report
+  // as one error line, instead of killing the process with a half-written file.
+  std::signal(SIGXFSZ, SIG_IGN);
   try {
     return cli_main(argc, argv);
   } catch (...) {  // setting up the command line failed before any input was read

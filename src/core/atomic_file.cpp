@@ -3,6 +3,8 @@
 #include <unistd.h>
 
 #include <algorithm>
+#include <cerrno>
+#include <cstring>
 #include <string>
 
 #include "heartmesh/error.h"
@@ -18,9 +20,20 @@ void write_atomically(const std::filesystem::path& path,
   std::string stem = path.filename().string();
   stem = stem.substr(0, stem.size() - ext.size());
   const fs::path tmp = path.parent_path() / (stem + ".part-" + std::to_string(::getpid()) + ext);
+  errno = 0;
   try {
     write(tmp);
     fs::rename(tmp, path);
+  } catch (const IoError& e) {
+    // The message names the file the user asked for, and why the system refused, where it says.
+    const int why = errno;
+    std::error_code ec;
+    fs::remove(tmp, ec);
+    std::string msg = e.what();
+    for (size_t at; (at = msg.find(tmp.string())) != std::string::npos;)
+      msg.replace(at, tmp.string().size(), path.string());
+    if (why == ENOSPC || why == EFBIG || why == EDQUOT) msg += " (" + std::string(std::strerror(why)) + ")";
+    throw IoError(msg);
   } catch (...) {
     std::error_code ec;
     fs::remove(tmp, ec);

@@ -68,6 +68,9 @@ uint64_t inflated_size(const unsigned char* data, size_t n, bool& complete) {
   return total;
 }
 
+/// More bytes than any file holds, and small enough that sums of two stay within uint64_t.
+constexpr uint64_t kPastAnyFileBytes = uint64_t{1} << 50;
+
 uint64_t nifti_offset(const std::string& header) {
   if (header.size() < 112) return 352;
   int32_t sizeof_hdr;
@@ -78,7 +81,9 @@ uint64_t nifti_offset(const std::string& header) {
   if (sizeof_hdr != 348) raw = __builtin_bswap32(raw);
   float off;
   std::memcpy(&off, &raw, 4);
-  return off >= 348 ? static_cast<uint64_t>(off) : 352;
+  // An offset past any file (or not a number) stays within uint64_t: the file is then short.
+  if (!(off >= 348)) return 352;
+  return off < static_cast<float>(kPastAnyFileBytes) ? static_cast<uint64_t>(off) : kPastAnyFileBytes;
 }
 
 /// Voxel data bytes a NIfTI-1 header promises, on disk: dim[1..dim[0]] times bitpix / 8 (the
@@ -101,18 +106,22 @@ uint64_t nifti_data_bytes(const std::string& header, uint64_t fallback) {
   for (int a = 1; a <= n; ++a) {
     const int16_t d = i16(40 + 2 * static_cast<size_t>(a));
     if (d < 1) return fallback;
-    count *= static_cast<uint64_t>(d);
+    if (__builtin_mul_overflow(count, static_cast<uint64_t>(d), &count)) return kPastAnyFileBytes;
   }
-  return count * static_cast<uint64_t>(bitpix / 8);
+  return __builtin_mul_overflow(count, static_cast<uint64_t>(bitpix / 8), &count) ? kPastAnyFileBytes
+                                                                                  : std::min(count, kPastAnyFileBytes);
 }
 }  // namespace
 
 void check_data_complete(const fs::path& path, const std::string& ext, uint64_t expected) {
   if (ext == ".nii") {
-    const std::string bytes = read_all(path);
-    const uint64_t need = nifti_offset(bytes) + nifti_data_bytes(bytes, expected);
-    if (bytes.size() < need)
-      truncated(path, std::to_string(bytes.size()) + " bytes, header needs " + std::to_string(need));
+    std::ifstream is(path, std::ios::binary);
+    std::string header(352, '\0');
+    is.read(header.data(), 352);
+    header.resize(static_cast<size_t>(is.gcount()));
+    const uint64_t size = fs::file_size(path);
+    const uint64_t need = nifti_offset(header) + nifti_data_bytes(header, expected);
+    if (size < need) truncated(path, std::to_string(size) + " bytes, header needs " + std::to_string(need));
   } else if (ext == ".nii.gz") {
     // Fast path, reading 64 KB and 4 bytes: a complete single-member gzip file ends with the
     // uncompressed size mod 2^32; a truncated one ends in compressed data that matches it with
@@ -200,7 +209,7 @@ std::string nifti_spacing_problem(const fs::path& path) {
   if (!ok) return {};
   for (int a = 1; a <= 3; ++a) {
     uint32_t u;
-    std::memcpy(&u, header.data() + 76 + 4 * a, 4);
+    std::memcpy(&u, header.data() + 76 + 4 * static_cast<size_t>(a), 4);
     const float d = std::bit_cast<float>(swap ? __builtin_bswap32(u) : u);
     if (!std::isfinite(d) || !(d > 0)) {
       char b[128];

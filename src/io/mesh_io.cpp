@@ -3,10 +3,12 @@
 
 #include <algorithm>
 #include <bit>
+#include <charconv>
 #include <cstdint>
 #include <cstring>
 #include <fstream>
 #include <map>
+#include <optional>
 #include <set>
 #include <string>
 #include <vector>
@@ -264,6 +266,20 @@ nlohmann::json tag_table(const nlohmann::json& caps) {
   return {{"volumes", volumes}, {"surfaces", surfaces}};
 }
 
+namespace {
+
+/// The unsigned number at `at` in `s` (digits up to the next non-digit); nullopt when there is
+/// none or it overflows.
+std::optional<uint64_t> number_at(const std::string& s, size_t at) {
+  if (at >= s.size()) return std::nullopt;
+  uint64_t x = 0;
+  const auto [end, ec] = std::from_chars(s.data() + at, s.data() + s.size(), x);
+  if (ec != std::errc() || end == s.data() + at) return std::nullopt;
+  return x;
+}
+
+}  // namespace
+
 TetMesh read_vtu(const fs::path& path) {
   std::ifstream is(path, std::ios::binary);
   if (!is) throw IoError("cannot read " + path.string() + ": file not found");
@@ -271,9 +287,12 @@ TetMesh read_vtu(const fs::path& path) {
   const std::string xml = read_vtu_header(is, path);
   const auto count = [&](const char* key) {
     const size_t at = xml.find(key);
-    if (at == std::string::npos) throw bad(std::string("not a heartmesh .vtu (no ") + key + ")");
-    return static_cast<uint64_t>(std::stoull(xml.substr(at + std::strlen(key))));
+    const auto n = at == std::string::npos ? std::nullopt : number_at(xml, at + std::strlen(key));
+    if (!n) throw bad(std::string("not a heartmesh .vtu (no ") + key + " count)");
+    return *n;
   };
+  // No array is larger than the file: checked before anything is allocated for it.
+  const uint64_t file_bytes = fs::file_size(path);
   const uint64_t n_pts = count("NumberOfPoints=\""), n_cells = count("NumberOfCells=\"");
   if (xml.find("header_type=\"UInt64\"") == std::string::npos ||
       xml.find("byte_order=\"LittleEndian\"") == std::string::npos)
@@ -281,7 +300,7 @@ TetMesh read_vtu(const fs::path& path) {
   const auto block = [&](uint64_t expect, const char* what) {
     uint64_t bytes = 0;
     is.read(reinterpret_cast<char*>(&bytes), 8);
-    if (!is || bytes != expect) throw bad(std::string("truncated or foreign ") + what + " array");
+    if (!is || bytes != expect || bytes > file_bytes) throw bad(std::string("truncated or foreign ") + what + " array");
     std::vector<char> data(bytes);
     is.read(data.data(), static_cast<std::streamsize>(bytes));
     if (!is) throw bad(std::string("truncated ") + what + " array");
@@ -372,17 +391,23 @@ MeshArray read_vtu_array(const fs::path& path, const std::string& name) {
   const size_t at = xml.find("Name=\"" + name + "\"");
   if (at == std::string::npos) throw bad("no array '" + name + "'");
   const size_t open = xml.rfind("<DataArray", at), close = xml.find("/>", at);
+  if (open == std::string::npos || close == std::string::npos) throw bad("array '" + name + "' is malformed");
   const std::string element = xml.substr(open, close - open);
   if (element.find("type=\"Float32\"") == std::string::npos) throw bad("array '" + name + "' is not Float32");
   MeshArray a{name, 1, {}, {}};
-  if (const size_t c = element.find("NumberOfComponents=\""); c != std::string::npos)
-    a.components = std::stoi(element.substr(c + 20));
+  if (const size_t c = element.find("NumberOfComponents=\""); c != std::string::npos) {
+    const auto k = number_at(element, c + 20);
+    if (!k || *k < 1 || *k > 9) throw bad("array '" + name + "' has a bad NumberOfComponents");
+    a.components = static_cast<int>(*k);
+  }
   const size_t o = element.find("offset=\"");
-  if (o == std::string::npos) throw bad("array '" + name + "' has no offset");
-  is.seekg(start + static_cast<std::streamoff>(std::stoull(element.substr(o + 8))));
+  const auto offset = o == std::string::npos ? std::nullopt : number_at(element, o + 8);
+  const uint64_t file_bytes = fs::file_size(path);
+  if (!offset || *offset > file_bytes) throw bad("array '" + name + "' has no offset in the file");
+  is.seekg(start + static_cast<std::streamoff>(*offset));
   uint64_t bytes = 0;
   is.read(reinterpret_cast<char*>(&bytes), 8);
-  if (!is || bytes % 4 != 0 || bytes > (uint64_t{1} << 40)) throw bad("truncated array '" + name + "'");
+  if (!is || bytes % 4 != 0 || bytes > file_bytes) throw bad("truncated array '" + name + "'");
   a.values.resize(bytes / 4);
   is.read(reinterpret_cast<char*>(a.values.data()), static_cast<std::streamsize>(bytes));
   if (!is) throw bad("truncated array '" + name + "'");

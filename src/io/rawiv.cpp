@@ -1,7 +1,9 @@
 #include "io/rawiv.h"
 
 #include <bit>
+#include <cmath>
 #include <cstring>
+#include <filesystem>
 #include <fstream>
 
 #include "heartmesh/error.h"
@@ -58,8 +60,18 @@ Volume read_rawiv(const std::filesystem::path& path) {
   for (auto& s : g.size) s = get_u32(is);
   for (int a = 0; a < 3; ++a) g.origin[a] = get_f32(is);
   for (int a = 0; a < 3; ++a) g.spacing[a] = get_f32(is);
-  if (!is || static_cast<int64_t>(nverts) != g.voxel_count() || g.voxel_count() <= 0)
+  // The sizes' product in 64 bits (each is at most 2^32), checked against the vertex count and
+  // the file's size before anything is allocated.
+  uint64_t voxels = 1;
+  bool overflow = false;
+  for (const int64_t s : g.size) overflow |= __builtin_mul_overflow(voxels, static_cast<uint64_t>(s), &voxels);
+  if (!is || overflow || voxels != nverts || voxels == 0)
     throw IoError("cannot read " + path.string() + ": corrupt .rawiv header");
+  if (std::filesystem::file_size(path) < 68 + 4 * voxels)
+    throw IoError("cannot read " + path.string() + ": truncated .rawiv data");
+  for (int a = 0; a < 3; ++a)
+    if (!std::isfinite(g.spacing[a]) || !(g.spacing[a] > 0) || !std::isfinite(g.origin[a]))
+      throw IoError("cannot read " + path.string() + ": corrupt .rawiv header (spacing or origin)");
   Volume v(g);
   std::vector<uint32_t> buf(v.data.size());
   is.read(reinterpret_cast<char*>(buf.data()), static_cast<std::streamsize>(buf.size() * 4));

@@ -1,4 +1,5 @@
 // Surface files: PLY (binary little-endian), OFF, STL (binary), OBJ, VTK XML PolyData.
+#include <charconv>
 #include <cstring>
 #include <fstream>
 #include <map>
@@ -108,6 +109,15 @@ void write_vtp(const SurfaceMesh& m, std::ostream& os) {
   throw IoError("cannot read surface " + p.string() + ": " + why);
 }
 
+/// Refuses element counts that the file cannot hold (every vertex and face takes at least a
+/// byte), before anything is allocated for them.
+void check_counts(const fs::path& p, int64_t nv, int64_t nf) {
+  const auto size = static_cast<int64_t>(fs::file_size(p));
+  if (nv < 0 || nf < 0 || nv > size || nf > size || nv + nf > size)
+    corrupt(p, "the header's counts (" + std::to_string(nv) + " vertices, " + std::to_string(nf) +
+                   " faces) do not fit the file's " + std::to_string(size) + " bytes");
+}
+
 SurfaceMesh read_ply(const fs::path& p, std::istream& is) {
   std::string line;
   std::getline(is, line);
@@ -153,6 +163,7 @@ SurfaceMesh read_ply(const fs::path& p, std::istream& is) {
     }
   }
   if (nv < 0 || nf < 0) corrupt(p, "missing vertex or face element");
+  check_counts(p, nv, nf);
   if (vprops.size() < 3 || vprops.size() > 16) corrupt(p, "vertices need x, y, z (and at most 16 properties)");
   SurfaceMesh m;
   m.vertices.resize(static_cast<size_t>(nv));
@@ -215,6 +226,7 @@ SurfaceMesh read_off(const fs::path& p, std::istream& is) {
   if (magic != "OFF") corrupt(p, "not an OFF file");
   int64_t nv, nf, ne;
   if (!(is >> nv >> nf >> ne)) corrupt(p, "bad counts");
+  check_counts(p, nv, nf);
   SurfaceMesh m;
   m.vertices.resize(static_cast<size_t>(nv));
   for (auto& v : m.vertices) is >> v.x >> v.y >> v.z;
@@ -244,7 +256,12 @@ SurfaceMesh read_obj(const fs::path& p, std::istream& is) {
       for (int s = 0; s < 3; ++s) {
         std::string tok;
         if (!(ls >> tok)) corrupt(p, "face with fewer than three vertices");
-        t[static_cast<size_t>(s)] = std::stoi(tok.substr(0, tok.find('/'))) - 1;
+        const std::string index = tok.substr(0, tok.find('/'));
+        int32_t k = 0;
+        const auto [end, ec] = std::from_chars(index.data(), index.data() + index.size(), k);
+        if (ec != std::errc() || end != index.data() + index.size() || k < 1)
+          corrupt(p, "face vertex '" + tok + "' is not a vertex number");
+        t[static_cast<size_t>(s)] = k - 1;
       }
       m.triangles.push_back(t);
     }

@@ -14,10 +14,12 @@
 #include <fstream>
 #include <iostream>
 #include <limits>
+#include <mutex>
 #include <set>
 #include <sstream>
 #include <type_traits>
 
+#include <fcntl.h>
 #include <unistd.h>
 
 #include "core/atomic_file.h"
@@ -101,6 +103,48 @@ class QuietCerr {
 
  private:
   std::streambuf* old_;
+};
+
+/// Silences the process's stderr (file descriptor 2) while alive: niftilib prints its own write
+/// errors there ("** ERROR: NWAD: wrote only ..."), which the IoError thrown after it replaces.
+/// Concurrent and nested holders share one redirection.
+class QuietStderr {
+ public:
+  QuietStderr() {
+    const std::lock_guard<std::mutex> g(mutex());
+    if (depth()++ > 0) return;
+    std::fflush(stderr);
+    saved() = ::dup(2);
+    const int null = ::open("/dev/null", O_WRONLY | O_CLOEXEC);
+    if (null >= 0) {
+      ::dup2(null, 2);
+      ::close(null);
+    }
+  }
+  ~QuietStderr() {
+    const std::lock_guard<std::mutex> g(mutex());
+    if (--depth() > 0 || saved() < 0) return;
+    std::fflush(stderr);
+    ::dup2(saved(), 2);
+    ::close(saved());
+    saved() = -1;
+  }
+  QuietStderr(const QuietStderr&) = delete;
+  QuietStderr& operator=(const QuietStderr&) = delete;
+
+ private:
+  static std::mutex& mutex() {
+    static std::mutex m;
+    return m;
+  }
+  static int& depth() {
+    static int d = 0;
+    return d;
+  }
+  static int& saved() {
+    static int fd = -1;
+    return fd;
+  }
 };
 
 /// Checks a file before ITK sees it: exists, known extension, plausible size. Returns the ImageIO.
@@ -397,9 +441,19 @@ void write_any(const Image<T>& v, const fs::path& path) {
     writer->SetInput(img);
     writer->SetUseCompression(ext != ".nii" && ext != ".mhd");
     try {
+      const QuietStderr quiet;
       writer->Update();
     } catch (const itk::ExceptionObject& e) {
       throw IoError("cannot write " + path.string() + ": " + one_line(e));
+    }
+    // ITK's NIfTI writer can fail to write the data (a full disk) without throwing: the file
+    // is read back to its end before it takes its final name.
+    if (ext == ".mhd") return;
+    try {
+      const auto io = open_io(tmp);
+      check_data_complete(tmp, ext, io->GetImageSizeInBytes());
+    } catch (const IoError&) {
+      throw IoError("cannot write " + path.string());
     }
   };
   if (ext != ".mhd") {

@@ -204,15 +204,6 @@ std::vector<double> interface_geodesic_distance(const SurfaceMesh& wall, double 
   return dist;
 }
 
-void check_params(const OffsetParams& p) {
-  if (!(p.iso > 0)) throw InvalidParameter("offset isovalue must be > 0");
-  for (int l = 1; l <= 6; ++l)
-    if (!(p.thickness_mm[static_cast<size_t>(l)] > 0))
-      throw InvalidParameter(std::string("wall thickness of ") + std::string(label_name(l)) +
-                             " must be > 0 mm (weight > 0)");
-  if (!(p.band_mm >= 0)) throw InvalidParameter("smoothing band must be >= 0 mm");
-}
-
 OffsetParams offset_preset(const std::string& name) {
   OffsetParams p;
   if (name == "anatomical") return p;

@@ -1,6 +1,8 @@
 #include <set>
 
 #include "core/json_section.h"
+#include "heartmesh/error.h"
+#include "heartmesh/labels.h"
 #include "heartmesh/offset.h"
 
 namespace heartmesh {
@@ -28,6 +30,15 @@ OffsetParams OffsetParams::from_json(const nlohmann::json& j) {
   if (auto x = s.number("grid_size")) p.grid_size = static_cast<int>(*x);
   s.read("spacing_mm", p.spacing_mm);
   return p;
+}
+
+void check_params(const OffsetParams& p) {
+  if (!(p.iso > 0)) throw InvalidParameter("offset isovalue must be > 0");
+  for (int l = 1; l <= 6; ++l)
+    if (!(p.thickness_mm[static_cast<size_t>(l)] > 0))
+      throw InvalidParameter(std::string("wall thickness of ") + std::string(label_name(l)) +
+                             " must be > 0 mm (weight > 0)");
+  if (!(p.band_mm >= 0)) throw InvalidParameter("smoothing band must be >= 0 mm");
 }
 
 }  // namespace heartmesh

@@ -142,6 +142,8 @@ Recipe Recipe::load(const std::filesystem::path& p) {
     return from_json(json::parse(is));
   } catch (const json::parse_error& e) {
     throw InvalidInput("recipe " + p.string() + " is not valid JSON: " + std::string(e.what()));
+  } catch (const json::exception& e) {  // a number too large for its type, found by the fuzzer
+    throw InvalidInput("recipe " + p.string() + " holds a value that cannot be read: " + std::string(e.what()));
   }
 }
 

@@ -1,4 +1,8 @@
 // The stage loop (stage.h) and the public entry points (pipeline.h).
+#include <fcntl.h>
+#include <sys/file.h>
+#include <unistd.h>
+
 #include <chrono>
 #include <fstream>
 #include <utility>
@@ -64,6 +68,44 @@ void write_json(const json& j, const fs::path& p) {
   });
 }
 
+namespace {
+
+/// An exclusive lock on a run's output folder (flock on OUT/.heartmesh.lock), held while the run
+/// writes it; the system releases it when the process ends, however it ends.
+class FolderLock {
+ public:
+  explicit FolderLock(const fs::path& out) : path_(out / ".heartmesh.lock") {
+    fd_ = ::open(path_.c_str(), O_RDWR | O_CREAT | O_CLOEXEC, 0644);
+    if (fd_ < 0) throw IoError("cannot write " + out.string() + ": cannot create " + path_.filename().string());
+    if (::flock(fd_, LOCK_EX | LOCK_NB) != 0) {
+      ::close(fd_);
+      throw IoError("output folder " + out.string() +
+                    " is being written by another heartmesh run: wait for it to end or choose another -o");
+    }
+  }
+  ~FolderLock() {
+    std::error_code ec;
+    fs::remove(path_, ec);
+    ::close(fd_);
+  }
+  FolderLock(const FolderLock&) = delete;
+  FolderLock& operator=(const FolderLock&) = delete;
+
+ private:
+  fs::path path_;
+  int fd_ = -1;
+};
+
+/// Removes what runs killed while writing left (write_atomically's "name.part-PID.ext" files).
+void remove_partial_files(const fs::path& out) {
+  std::error_code ec;
+  for (const auto& e : fs::directory_iterator(out, ec))
+    if (e.is_regular_file(ec) && e.path().filename().string().find(".part-") != std::string::npos)
+      fs::remove(e.path(), ec);
+}
+
+}  // namespace
+
 PipelineResult run_stages(const std::vector<StageDef>& stages, const Volume& input, const Recipe& recipe,
                           const fs::path& out, const RunOptions& opt) {
   const size_t from = stage_index(stages, opt.from), until = stage_index(stages, opt.until);
@@ -75,6 +117,8 @@ PipelineResult run_stages(const std::vector<StageDef>& stages, const Volume& inp
   res.recipe = recipe;
   json& summary = res.summary;
   fs::create_directories(out);
+  const FolderLock lock(out);
+  remove_partial_files(out);
   std::error_code ec;
   // A stale summary or report must not vouch for a new run that may fail.
   fs::remove(out / files::kSummary, ec);

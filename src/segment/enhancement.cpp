@@ -13,24 +13,6 @@
 
 namespace heartmesh {
 
-std::string to_string(EnhancedSides s) {
-  switch (s) {
-    case EnhancedSides::kLeft:
-      return "left";
-    case EnhancedSides::kRight:
-      return "right";
-    default:
-      return "both";
-  }
-}
-
-EnhancedSides enhanced_sides_from_string(const std::string& s) {
-  if (s == "both") return EnhancedSides::kBoth;
-  if (s == "left") return EnhancedSides::kLeft;
-  if (s == "right") return EnhancedSides::kRight;
-  throw InvalidInput("recipe key 'segment.enhanced' must be \"both\", \"left\", \"right\" or null, not \"" + s + "\"");
-}
-
 nlohmann::json DimSide::to_json() const {
   const auto v = [](const Vec3& p) { return nlohmann::json::array({p.x, p.y, p.z}); };
   return {{"found", found},

@@ -476,23 +476,6 @@ void resolve_pinches(TetMesh& m, std::vector<int32_t>* origin) {
     for (int32_t& v : f) v = remap[static_cast<size_t>(v)];
 }
 
-void check_params(const StuffParams& P) {
-  if (!(P.spacing_mm > 0)) throw InvalidParameter("lattice spacing must be > 0 mm");
-  if (!(P.alpha_long > 0 && P.alpha_long < 0.5 && P.alpha_short > 0 && P.alpha_short < 0.5))
-    throw InvalidParameter("alpha_long and alpha_short must lie in (0, 0.5)");
-}
-
-StuffParams stuff_preset(const std::string& name) {
-  StuffParams p;
-  if (name == "angles-10.7") return p;
-  if (name == "angles-8.9") {
-    p.alpha_long = 0.21509;
-    p.alpha_short = 0.35900;
-    return p;
-  }
-  throw InvalidParameter("unknown stuffing preset '" + name + "' (use angles-10.7 or angles-8.9)");
-}
-
 Field grid_field(const Volume& v, double offset) {
   Field F;
   const Grid g = v.grid;

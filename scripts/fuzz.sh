@@ -1,0 +1,51 @@
+#!/usr/bin/env bash
+# Fuzzes our own parsers with libFuzzer under AddressSanitizer and UndefinedBehaviorSanitizer
+# (Debian's clang): the recipe's JSON, .rawiv, the NIfTI checks on a file's own bytes, the PLY /
+# OFF / OBJ / STL readers and the .vtu reader (harnesses in tests/fuzz/). Each harness is built
+# from the sources it needs alone (no ITK), runs for SECONDS (default 30) from the seeds in
+# tests/fuzz/corpus/<harness>/ and the corpus kept in CORPUS (default build/fuzz/corpus), and
+# prints its executions. A crash, a sanitizer report or a leak fails the script; the input is
+# kept as build/fuzz/crash-<harness>-* (turn it into a regression test: tests/mesh_io_test.cpp,
+# tests/volume_io_test.cpp, FuzzFindings.*).
+# Usage: scripts/fuzz.sh [SECONDS] [CORPUS]; bench/fuzz.sh runs it for 10 minutes per harness.
+set -uo pipefail
+cd "$(dirname "$0")/.."
+seconds=${1:-30}
+out=build/fuzz
+corpus=${2:-$out/corpus}
+mkdir -p "$out" "$corpus"
+cxx=clang++
+command -v "$cxx" >/dev/null || { echo "fuzz: clang++ absent (scripts/install-deps.sh installs it)"; exit 1; }
+flags=(-std=c++20 -O1 -g -fsanitize=fuzzer,address,undefined -fno-sanitize-recover=undefined
+       -Iinclude -Isrc -I/usr/include/eigen3)
+declare -A sources=(
+  [recipe]="src/pipeline/recipe.cpp src/surface/surface_params.cpp src/curate/curate_params.cpp
+            src/offset/offset_params.cpp src/stuff/stuff_params.cpp src/segment/assignments.cpp
+            src/segment/enhanced_sides.cpp"
+  [rawiv]="src/io/rawiv.cpp src/core/atomic_file.cpp"
+  [nifti_check]="src/io/completeness.cpp"
+  [surface]="src/io/surface_io.cpp src/core/atomic_file.cpp src/core/geometry.cpp"
+  [vtu]="src/io/mesh_io.cpp src/mesh/valves.cpp src/core/atomic_file.cpp src/core/geometry.cpp"
+)
+failed=0
+for h in recipe rawiv nifti_check surface vtu; do
+  bin=$out/fuzz_$h
+  # shellcheck disable=SC2086  # the source list splits into files
+  if ! "$cxx" "${flags[@]}" tests/fuzz/fuzz_$h.cpp ${sources[$h]} -lz -o "$bin" 2>"$out/build_$h.log"; then
+    echo "fuzz: $h does not build (see $out/build_$h.log)"; failed=1; continue
+  fi
+  mkdir -p "$corpus/$h"
+  cp -n tests/fuzz/corpus/$h/* "$corpus/$h/" 2>/dev/null
+  "$bin" -max_total_time="$seconds" -rss_limit_mb=2048 -max_len=65536 -artifact_prefix="$out/crash-$h-" \
+    "$corpus/$h" >"$out/run_$h.log" 2>&1
+  rc=$?
+  runs=$(grep -Eo 'Done [0-9]+ runs' "$out/run_$h.log" | grep -Eo '[0-9]+' || echo 0)
+  if [ $rc -ne 0 ]; then
+    echo "fuzz: $h FAILED after $(grep -Eo '^#[0-9]+' "$out/run_$h.log" | tail -1) executions:" \
+         "$(grep -E 'SUMMARY|ERROR' "$out/run_$h.log" | head -1)"
+    failed=1
+  else
+    echo "fuzz: $h clean, $runs executions in $seconds s, corpus $(ls "$corpus/$h" | wc -l) inputs"
+  fi
+done
+exit $failed
