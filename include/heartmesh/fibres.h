@@ -17,8 +17,8 @@ namespace heartmesh {
 /// the epicardium (20) and the valve planes (31-34).
 constexpr int16_t kBaseTag = 35;
 /// Surface tag of the RV endocardium's septal part (the septum's face in the RV): RV endocardium
-/// nearer the LV endocardium than the epicardium. With the rest of the RV endocardium (11 + 1)
-/// it is the RV's endocardial boundary of the Laplace problems.
+/// from which a ray into the wall meets the LV endocardium before the epicardium. With the rest of the RV endocardium
+/// (11 + 1) it is the RV's endocardial boundary of the Laplace problems.
 constexpr int16_t kRvSeptumTag = 36;
 /// The base: kBaseTag and the annuli's tags 41-44.
 constexpr bool is_base_tag(int tag) { return tag == kBaseTag || (tag >= 41 && tag <= 44); }

@@ -253,7 +253,7 @@ nlohmann::json tag_table(const nlohmann::json& caps) {
                                              "the LV's wall against the aorta's",
                                              "the RV's wall against the pulmonary artery's"};
   for (size_t k = 0; k < 4; ++k) surface(planes[k] + 10, std::string("annulus: ") + annuli[k], {"ventricles"});
-  surface(kRvSeptumTag, "the RV endocardium's septal part (nearer the LV endocardium than the epicardium)",
+  surface(kRvSeptumTag, "the RV endocardium's septal part (a ray into the wall meets the LV endocardium first)",
           {"ventricles"});
   surface(kBaseTag, "the ventricles' base elsewhere (a cut, or a wall no valve of the ventricle opens to)",
           {"ventricles"});

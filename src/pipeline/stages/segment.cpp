@@ -139,10 +139,6 @@ double widest_kept(const Model& m) {
   return h;
 }
 
-/// The heart read on both sides; where that model is partial or implausible and named
-/// automatically, a side not enhanced beside it (find_dim_side, with lumen cores half as wide as
-/// the heart's widest lumen, as a heart half's chambers are) makes it one side, kept when that
-/// model passes every check. `dim` receives the search's record (null when none was made).
 /// The heart read again without the great artery of each side whose artery does not rise above
 /// its ventricle in `r` (a great artery leaves the base upwards, so what the three-seed reading
 /// named the artery is a part of the ventricle or the atrium: the scan shows no artery on that
@@ -156,6 +152,11 @@ Reading without_sunken_arteries(const Model& m, const StageContext& c, SegmentPa
   return without.check.implausible.empty() ? std::move(without) : std::move(r);
 }
 
+/// The heart read on both sides (again without a sunken artery where it has one:
+/// without_sunken_arteries); where that model is partial or implausible and named
+/// automatically, a side not enhanced beside it (find_dim_side, with lumen cores half as wide as
+/// the heart's widest lumen, as a heart half's chambers are) makes it one side, kept when that
+/// model passes every check. `dim` receives the search's record (null when none was made).
 Reading read_automatically(const Model& m, const StageContext& c, const SegmentParams& sp, nlohmann::json& dim) {
   Reading both = without_sunken_arteries(m, c, sp, read_heart(m, c, sp, EnhancedSides::kBoth));
   dim = nullptr;
