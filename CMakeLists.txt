@@ -12,6 +12,14 @@ endif()
 
 option(HEARTMESH_BUILD_TESTS "Build the test suite" ON)
 option(HEARTMESH_BUILD_BENCH "Build the benchmarks (needs VTK for the comparison)" OFF)
+option(HEARTMESH_SANITIZE "Build with AddressSanitizer and UndefinedBehaviorSanitizer (scripts/sanitize.sh)" OFF)
+if(HEARTMESH_SANITIZE)
+  # Every finding aborts, except pointer-overflow, which scripts/ubsan.supp silences in ITK's own
+  # neighborhood iterator (ITK 5.2 offsets a null pointer there; not our code).
+  add_compile_options(-fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=undefined
+                      -fsanitize-recover=pointer-overflow)
+  add_link_options(-fsanitize=address,undefined)
+endif()
 
 find_package(ITK 5.2 REQUIRED COMPONENTS
   ITKIOImageBase ITKIONIFTI ITKIONRRD ITKIOMeta ITKIOGDCM ITKSmoothing ITKImageGrid
@@ -98,7 +106,12 @@ target_link_libraries(heartmesh
   PUBLIC nlohmann_json::nlohmann_json
   PRIVATE ${ITK_LIBRARIES} ${GDCM_COMMON_LIBRARY} Eigen3::Eigen ${OpenMP_CXX_LIBRARIES} CGAL::CGAL CGAL::TBB_support TBB::tbb PNG::PNG ZLIB::ZLIB)
 
-add_executable(heartmesh_cli apps/heartmesh/main.cpp apps/heartmesh/huge_pages.cpp)
+# The CLI's operator new replacement (huge pages) stays out of sanitizer builds: ASan replaces it.
+if(HEARTMESH_SANITIZE)
+  add_executable(heartmesh_cli apps/heartmesh/main.cpp)
+else()
+  add_executable(heartmesh_cli apps/heartmesh/main.cpp apps/heartmesh/huge_pages.cpp)
+endif()
 set_target_properties(heartmesh_cli PROPERTIES OUTPUT_NAME heartmesh)
 target_link_libraries(heartmesh_cli PRIVATE heartmesh CLI11::CLI11 TBB::tbb)
 

@@ -664,8 +664,9 @@ struct TetLabelling {
       if (seg.label_of_maximum[m] == atrium && fc.maxima[m].h > hmax) hmax = fc.maxima[m].h, side = cur.part[m];
     std::vector<char> own = cut_tet;
     for (size_t t = 0; t < fc.tets.size(); ++t) {
+      if (!own[t]) continue;  // a tetrahedron outside the blood has no manifold (-1)
       const int8_t part = cur.part[static_cast<size_t>(fc.manifold[t])];
-      if (own[t] && part != side && part != kNeitherPart) own[t] = 0;
+      if (part != side && part != kNeitherPart) own[t] = 0;
     }
     return own;
   }
