@@ -448,7 +448,7 @@ void write_any(const Image<T>& v, const fs::path& path) {
     }
     // ITK's NIfTI writer can fail to write the data (a full disk) without throwing: the file
     // is read back to its end before it takes its final name.
-    if (ext == ".mhd") return;
+    if (ext != ".nii" && ext != ".nii.gz") return;  // the other writers report their failures
     try {
       const auto io = open_io(tmp);
       check_data_complete(tmp, ext, io->GetImageSizeInBytes());
