@@ -20,6 +20,12 @@ if(HEARTMESH_SANITIZE)
                       -fsanitize-recover=pointer-overflow)
   add_link_options(-fsanitize=address,undefined)
 endif()
+option(HEARTMESH_TSAN "Build with ThreadSanitizer, parallel loops on std::thread (scripts/sanitize.sh thread)" OFF)
+if(HEARTMESH_TSAN)
+  add_compile_options(-fsanitize=thread)
+  add_compile_definitions(HEARTMESH_TSAN)
+  add_link_options(-fsanitize=thread)
+endif()
 
 find_package(ITK 5.2 REQUIRED COMPONENTS
   ITKIOImageBase ITKIONIFTI ITKIONRRD ITKIOMeta ITKIOGDCM ITKSmoothing ITKImageGrid
@@ -67,6 +73,7 @@ add_library(heartmesh STATIC
   src/segment/vein_stubs.cpp
   src/segment/wall_probe.cpp
   src/segment/enhancement.cpp
+  src/segment/segmentation_input.cpp
   src/offset/offset.cpp
   src/offset/offset_params.cpp
   src/stuff/stuff.cpp
@@ -84,6 +91,8 @@ add_library(heartmesh STATIC
   src/pipeline/stages/flow.cpp
   src/pipeline/stages/curate.cpp
   src/pipeline/stages/segment.cpp
+  src/pipeline/stages/blood_pool.cpp
+  src/pipeline/stages/labels.cpp
   src/pipeline/stages/offset.cpp
   src/pipeline/stages/mesh.cpp
   src/pipeline/stages/fibres.cpp
@@ -101,13 +110,17 @@ target_include_directories(heartmesh SYSTEM PRIVATE ${GDCM_INCLUDE_DIR})
 target_compile_options(heartmesh PRIVATE -Wall -Wextra)
 # Eigen's sparse products in the Laplace solves run on OpenMP threads (row by row, so the sums
 # are the same for any thread count); nothing else of ours uses OpenMP.
-set_source_files_properties(src/mesh/laplace.cpp PROPERTIES COMPILE_OPTIONS -fopenmp)
+# Not under ThreadSanitizer: libgomp is not instrumented, so it cannot see OpenMP's barriers
+# (Eigen then runs the products on one thread).
+if(NOT HEARTMESH_TSAN)
+  set_source_files_properties(src/mesh/laplace.cpp PROPERTIES COMPILE_OPTIONS -fopenmp)
+endif()
 target_link_libraries(heartmesh
   PUBLIC nlohmann_json::nlohmann_json
   PRIVATE ${ITK_LIBRARIES} ${GDCM_COMMON_LIBRARY} Eigen3::Eigen ${OpenMP_CXX_LIBRARIES} CGAL::CGAL CGAL::TBB_support TBB::tbb PNG::PNG ZLIB::ZLIB)
 
 # The CLI's operator new replacement (huge pages) stays out of sanitizer builds: ASan replaces it.
-if(HEARTMESH_SANITIZE)
+if(HEARTMESH_SANITIZE OR HEARTMESH_TSAN)
   add_executable(heartmesh_cli apps/heartmesh/main.cpp)
 else()
   add_executable(heartmesh_cli apps/heartmesh/main.cpp apps/heartmesh/huge_pages.cpp)

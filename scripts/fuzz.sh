@@ -26,12 +26,13 @@ declare -A sources=(
   [nifti_check]="src/io/completeness.cpp"
   [surface]="src/io/surface_io.cpp src/core/atomic_file.cpp src/core/geometry.cpp"
   [vtu]="src/io/mesh_io.cpp src/mesh/valves.cpp src/core/atomic_file.cpp src/core/geometry.cpp"
+  [dicom_stack]="src/io/slice_stack.cpp src/core/parallel.cpp src/core/geometry.cpp"
 )
 failed=0
-for h in recipe rawiv nifti_check surface vtu; do
+for h in recipe rawiv nifti_check surface vtu dicom_stack; do
   bin=$out/fuzz_$h
   # shellcheck disable=SC2086  # the source list splits into files
-  if ! "$cxx" "${flags[@]}" tests/fuzz/fuzz_$h.cpp ${sources[$h]} -lz -o "$bin" 2>"$out/build_$h.log"; then
+  if ! "$cxx" "${flags[@]}" tests/fuzz/fuzz_$h.cpp ${sources[$h]} -lz -ltbb -o "$bin" 2>"$out/build_$h.log"; then
     echo "fuzz: $h does not build (see $out/build_$h.log)"; failed=1; continue
   fi
   mkdir -p "$corpus/$h"

@@ -1,7 +1,8 @@
 #!/usr/bin/env bash
 # Installs what is needed, builds, checks the house style (scripts/lint.sh: clang-format and
-# clang-tidy), runs the whole test suite (CTest, GoogleTest) and fuzzes the parsers for 30 s each
-# (scripts/fuzz.sh).
+# clang-tidy), runs the whole test suite (CTest, GoogleTest), fuzzes the parsers for 30 s each
+# (scripts/fuzz.sh) and runs reduced suites under ASan + UBSan and under ThreadSanitizer
+# (scripts/sanitize.sh; docs/reliability.md says which tests).
 # Tests that need ../shared/data skip with a visible message when it is absent.
 set -euo pipefail
 cd "$(dirname "$0")/.."
@@ -10,3 +11,5 @@ bash scripts/lint.sh
 (cd build && ctest --output-on-failure --parallel "$(nproc)" --timeout 1500)
 # Our parsers under libFuzzer with AddressSanitizer and UBSan, 30 s each (bench/fuzz.sh: 10 min).
 bash scripts/fuzz.sh 30
+# Reduced suites under AddressSanitizer + UBSan, then ThreadSanitizer (their own builds, -O1).
+bash scripts/sanitize.sh both

@@ -24,7 +24,16 @@ set(HEARTMESH_TEST_SOURCES
   variants_test.cpp
   enhancement_test.cpp
   fibres_test.cpp
+  segmentation_input_test.cpp
 )
+if(HEARTMESH_SANITIZE OR HEARTMESH_TSAN)
+  # Sanitizer builds (scripts/sanitize.sh) compile the files of the suites they run: the analytic
+  # shapes and graphs, the readers and writers, the CLI, and every thread-count test.
+  set(HEARTMESH_TEST_SOURCES
+    volume_io_test.cpp phantom_test.cpp surface_test.cpp cli_test.cpp flow_test.cpp curate_test.cpp
+    valves_test.cpp stuff_test.cpp mesh_io_test.cpp segment_test.cpp pipeline_test.cpp plausibility_test.cpp
+    enhancement_test.cpp fibres_test.cpp segmentation_input_test.cpp)
+endif()
 add_executable(heartmesh_tests ${HEARTMESH_TEST_SOURCES})
 target_link_libraries(heartmesh_tests PRIVATE heartmesh heartmesh_variants GTest::gtest GTest::gtest_main CGAL::CGAL CGAL::Eigen3_support)
 target_include_directories(heartmesh_tests PRIVATE ${CMAKE_SOURCE_DIR}/src)  # internal headers of units tested directly (segment/atom_graph.h)

@@ -9,6 +9,7 @@
 #include "heartmesh/error.h"
 #include "heartmesh/volume.h"
 #include "helpers.h"
+#include "io/slice_stack.h"
 
 using namespace heartmesh;
 using heartmesh::test::TempDir;
@@ -356,4 +357,36 @@ TEST(FuzzFindings, ANiftiHeaderWithAnAbsurdOffsetOrSizeIsTruncated) {
   std::memcpy(dims.data() + 40, d, sizeof d);
   std::ofstream(dir / "dims.nii", std::ios::binary) << dims;
   EXPECT_THROW((void)read_volume(dir / "dims.nii"), Error);
+}
+
+// A series' stated geometry that no scanner writes (row and column not at right angles, a pixel
+// spacing of 0, an image position that is not finite: the fuzzer's series made a NaN slice count
+// from one) is refused in one line before anything is computed from it.
+TEST(FuzzFindings, ASeriesGeometryNoScannerWritesIsRefused) {
+  io_detail::SliceStack s;
+  s.row = {1, 0, 0};
+  s.col = {0, 1, 0};
+  s.row_mm = s.col_mm = 0.7;
+  s.nx = s.ny = 4;
+  for (int k = 0; k < 5; ++k) s.positions.push_back({0, 0, 1.0 * k});
+  EXPECT_TRUE(io_detail::plan_stack(s, "series").regular);
+  const auto refused = [](const io_detail::SliceStack& bad, const char* why) {
+    try {
+      (void)io_detail::plan_stack(bad, "series");
+      ADD_FAILURE() << "accepted: " << why;
+    } catch (const InvalidInput& e) {
+      EXPECT_NE(std::string(e.what()).find(why), std::string::npos) << e.what();
+    }
+  };
+  io_detail::SliceStack skew = s;
+  skew.col = normalized(Vec3{0.8, 0.6, 0});
+  refused(skew, "right angles");
+  io_detail::SliceStack flat = s;
+  flat.col_mm = 0;
+  refused(flat, "pixel spacing");
+  io_detail::SliceStack lost = s;
+  lost.positions[2].z = std::numeric_limits<double>::quiet_NaN();
+  refused(lost, "image position");
+  lost.positions[2].z = 1e300;
+  refused(lost, "image position");
 }

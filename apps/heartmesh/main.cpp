@@ -25,6 +25,7 @@
 #include "heartmesh/pipeline.h"
 #include "heartmesh/plausibility.h"
 #include "heartmesh/preprocess.h"
+#include "heartmesh/segmentation_input.h"
 #include "heartmesh/surface.h"
 #include "heartmesh/volume.h"
 
@@ -155,7 +156,7 @@ void report_plausibility(const nlohmann::json& summary) {
 
 /// Options shared by the pipeline subcommands (run, curate, segment, offset, mesh).
 struct RunOpts {
-  std::string in, out, recipe, from, thickness, preset;
+  std::string in, out, recipe, from, thickness, preset, segmentation, label_table = "totalsegmentator";
   double iso = std::nan(""), rho_clean = std::nan(""), rho_split = std::nan(""), band = std::nan(""),
          lattice = std::nan("");
   int grid = 0, grading = -1;
@@ -178,8 +179,14 @@ void cmd_run(CLI::App& app, const char* name, const std::string& until, const ch
   static std::vector<std::unique_ptr<RunOpts>> all;
   all.push_back(std::make_unique<RunOpts>());
   RunOpts& o = *all.back();
-  sub->add_option("input", o.in, "CT volume or DICOM directory")->required();
+  sub->add_option("input", o.in, "CT volume or DICOM directory (optional with --segmentation)");
   sub->add_option("-o,--output", o.out, "output directory")->required();
+  sub->add_option("--segmentation", o.segmentation,
+                  "a label map of the compartments made elsewhere: wall, meshes and report from it (no flow, "
+                  "curation or segmentation; with a CT on its grid, the report shows the CT)");
+  sub->add_option("--label-table", o.label_table,
+                  "the segmentation's numbering: totalsegmentator (default), mmwhs, heartmesh or a JSON file "
+                  "{\"<value>\": \"LV\", ...}");
   sub->add_option("--recipe", o.recipe, "replay or override with this recipe (JSON)");
   sub->add_option(
       "--from", o.from,
@@ -225,10 +232,17 @@ void cmd_run(CLI::App& app, const char* name, const std::string& until, const ch
     if (o.totalseg) r.segment.totalsegmentator_labels = true;
     if (o.combined) r.mesh.combined_mesh = true;
     if (o.blood_mesh_complete) r.mesh.blood_mesh_complete = true;
+    if (o.in.empty() && o.segmentation.empty()) throw InvalidParameter("give a CT (input) or --segmentation");
     const auto t0 = std::chrono::steady_clock::now();
-    const Volume ct = read_ct(o.in, &ro.input_notes);
+    std::optional<SegmentationInput> seg;
+    if (!o.segmentation.empty()) {
+      const SegmentationTable table = segmentation_table(o.label_table);
+      seg = renumber_segmentation(read_label_map(o.segmentation), table, o.segmentation);
+    }
+    const Volume ct = o.in.empty() ? Volume{} : read_ct(o.in, &ro.input_notes);
     ro.log("read", 1.0, std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count());
-    const PipelineResult res = run_pipeline(ct, r, o.out, ro);
+    const PipelineResult res = seg ? run_pipeline_on_segmentation(*seg, o.in.empty() ? nullptr : &ct, r, o.out, ro)
+                                   : run_pipeline(ct, r, o.out, ro);
     if (g_verbosity >= 0)
       std::printf("wrote %s%s\n", o.out.c_str(), until == "report" ? " (report.html, summary.json, recipe.json)" : "");
     report_plausibility(res.summary);

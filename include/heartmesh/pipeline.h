@@ -17,6 +17,7 @@
 #include "heartmesh/fibres.h"
 #include "heartmesh/offset.h"
 #include "heartmesh/segment.h"
+#include "heartmesh/segmentation_input.h"
 #include "heartmesh/stuff.h"
 #include "heartmesh/surface.h"
 #include "heartmesh/volume.h"
@@ -119,6 +120,14 @@ struct RunOptions {
 /// an unknown stage name.
 PipelineResult run_pipeline(const Volume& ct, const Recipe& recipe, const std::filesystem::path& out_dir,
                             const RunOptions& options);
+/// A segmentation made elsewhere (segmentation_input.h) to wall, meshes and report: the stage
+/// "labels" (its blood pool as the flow complex's tetrahedra, each named by the label map) takes
+/// the place of surface, flow, curate and segment; then offset, mesh, fibres and report as on a
+/// CT. `ct`, where given, must lie on the segmentation's grid (InvalidInput otherwise) and is what
+/// the report's slices show; without it they show the segmentation (blood 300, myocardium 100,
+/// the rest -100 HU). options.from "surface" (the default) means "labels".
+PipelineResult run_pipeline_on_segmentation(const SegmentationInput& seg, const Volume* ct, const Recipe& recipe,
+                                            const std::filesystem::path& out_dir, const RunOptions& options);
 /// All stages from the start up to `until`.
 PipelineResult run_pipeline(const Volume& ct, const Recipe& recipe, const std::filesystem::path& out_dir,
                             const std::string& until = "report", const StageLog& log = {});

@@ -398,7 +398,9 @@ LabelMap rasterize_tets(const FlowComplex& fc, const Grid& grid, const std::vect
         T(1, c) = d.y;
         T(2, c) = d.z;
       }
-      if (dot(T.column(0), cross(T.column(1), T.column(2))) == 0) continue;
+      // A flat tetrahedron (a millionth of a millionth of a voxel, or its corners coplanar after
+      // rounding into index units) holds no centre, and its inverse would be rounding noise.
+      if (std::abs(T.determinant()) < 1e-12) continue;
       // lambda_{1..3}(p) = rows of T^-1 applied to p - q0; lambda_0 = 1 - their sum.
       const Mat3 Ti = inverse(T);
       Vec3 g[4];

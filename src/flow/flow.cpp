@@ -11,13 +11,12 @@
 #include <CGAL/Triangulation_cell_base_with_info_3.h>
 #include <CGAL/Triangulation_vertex_base_with_info_3.h>
 
-#include <tbb/parallel_sort.h>
-
 #include <algorithm>
 #include <chrono>
 #include <cstdio>
 #include <numeric>
 
+#include "core/parallel_sort.h"
 #include "heartmesh/error.h"
 #include "heartmesh/parallel.h"
 
@@ -49,7 +48,7 @@ void distinct_samples(const SurfaceMesh& s, std::vector<Vec3>& pts, std::vector<
     for (long i = b; i < e; ++i)
       order[static_cast<size_t>(i)] = {s.vertices[static_cast<size_t>(i)], static_cast<int32_t>(i)};
   });
-  tbb::parallel_sort(order.begin(), order.end());
+  sort_in_parallel(order.begin(), order.end());
   pts.reserve(order.size());
   nrm.reserve(order.size());
   for (size_t i = 0; i < order.size();) {
@@ -99,7 +98,7 @@ void morton_order(std::vector<Vec3>& pts, std::vector<Vec3>& nrm) {
                                      static_cast<int32_t>(i)};
     }
   });
-  tbb::parallel_sort(key.begin(), key.end());
+  sort_in_parallel(key.begin(), key.end());
   std::vector<Vec3> p2(pts.size()), n2(pts.size());
   for (size_t i = 0; i < key.size(); ++i) {
     p2[i] = pts[static_cast<size_t>(key[i].second)];
@@ -268,7 +267,13 @@ void delaunay_tetrahedra(FlowComplex& fc, const FlowParams& params) {
   std::vector<std::pair<Point, int32_t>> input(fc.points.size());
   for (size_t i = 0; i < input.size(); ++i) input[i] = {P(fc.points[i]), static_cast<int32_t>(i)};
   int dim = 0;
-  if (params.parallel && thread_count() > 1) {
+#ifdef HEARTMESH_TSAN
+  // CGAL's parallel insertion runs on TBB's scheduler, invisible to ThreadSanitizer (parallel.cpp).
+  constexpr bool kCgalParallel = false;
+#else
+  constexpr bool kCgalParallel = true;
+#endif
+  if (kCgalParallel && params.parallel && thread_count() > 1) {
     CGAL::Bbox_3 box;
     for (const auto& p : input) box += p.first.bbox();
     DtPar::Lock_data_structure locks(box, 50);

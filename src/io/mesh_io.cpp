@@ -401,7 +401,8 @@ MeshArray read_vtu_array(const fs::path& path, const std::string& name) {
     a.components = static_cast<int>(*k);
   }
   const size_t o = element.find("offset=\"");
-  const auto offset = o == std::string::npos ? std::nullopt : number_at(element, o + 8);
+  std::optional<uint64_t> offset;
+  if (o != std::string::npos) offset = number_at(element, o + 8);
   const uint64_t file_bytes = fs::file_size(path);
   if (!offset || *offset > file_bytes) throw bad("array '" + name + "' has no offset in the file");
   is.seekg(start + static_cast<std::streamoff>(*offset));

@@ -33,6 +33,17 @@ StackPlan plan_stack(const SliceStack& s, const std::string& what) {
   const size_t n = s.positions.size();
   if (n < 2) throw InvalidInput("not a 3-D volume: " + what + " has one slice");
   if (s.nx < 2 || s.ny < 2) throw InvalidInput("not a 3-D volume: " + what + " has slices one pixel wide");
+  // The headers' own geometry, before anything is computed from it: unit row and column cosines
+  // at right angles (DICOM's image orientation; written to six decimals, so 1e-3 is generous),
+  // positive pixel spacings and finite positions.
+  if (std::abs(norm(s.row) - 1) > 1e-3 || std::abs(norm(s.col) - 1) > 1e-3 || std::abs(dot(s.row, s.col)) > 1e-3)
+    throw InvalidInput(what + " has an image orientation whose row and column are not unit vectors at right angles");
+  if (!(s.row_mm > 0 && s.col_mm > 0 && std::isfinite(s.row_mm) && std::isfinite(s.col_mm)))
+    throw InvalidInput(what + " has a pixel spacing that is not positive");
+  const double reach = 1e6;  // mm: a kilometre from the scanner's origin is no patient position
+  for (const Vec3& p : s.positions)
+    if (!(std::abs(p.x) < reach && std::abs(p.y) < reach && std::abs(p.z) < reach))
+      throw InvalidInput(what + " has a slice whose image position is not a finite position near the scanner");
   const Vec3 normal = normalized(cross(s.row, s.col));
   plan.order.resize(n);
   std::iota(plan.order.begin(), plan.order.end(), size_t{0});

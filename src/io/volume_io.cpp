@@ -147,6 +147,16 @@ class QuietStderr {
   }
 };
 
+/// Held while ITK reads a header or a volume. ITK 5.2's NIfTI reader keeps a static string that
+/// ReadImageInformation assigns (two reads at once race on it: ThreadSanitizer found it when the
+/// offset stage's two NIfTI files were read back beside each other), and QuietCerr swaps the
+/// process's std::cerr, which two at once would leave silenced. Reads are a small part of a
+/// run; writes, where the time goes (deflate), stay concurrent.
+std::mutex& itk_read_mutex() {
+  static std::mutex m;
+  return m;
+}
+
 /// Checks a file before ITK sees it: exists, known extension, plausible size. Returns the ImageIO.
 itk::ImageIOBase::Pointer open_io(const fs::path& path) {
   const std::string ext = full_extension(path);
@@ -154,6 +164,7 @@ itk::ImageIOBase::Pointer open_io(const fs::path& path) {
     throw IoError("unknown volume format '" + ext + "' for " + path.string() +
                   " (expected .nii, .nii.gz, .nrrd, .nhdr, .mha, .mhd or a DICOM directory)");
   if (fs::file_size(path) == 0) throw IoError("empty file: " + path.string());
+  const std::lock_guard<std::mutex> lock(itk_read_mutex());
   const QuietCerr quiet;
   auto io = itk::ImageIOFactory::CreateImageIO(path.c_str(), itk::ImageIOFactory::IOFileModeEnum::ReadMode);
   if (!io) throw IoError("cannot read " + path.string() + ": not a valid " + ext + " file (corrupt header)");
@@ -404,6 +415,7 @@ Image<T> read_any(const fs::path& path, std::vector<std::string>* notes = nullpt
   reader->SetFileName(path.string());
   reader->SetImageIO(io);
   try {
+    const std::lock_guard<std::mutex> lock(itk_read_mutex());
     reader->Update();
   } catch (const itk::ExceptionObject& e) {
     throw IoError("cannot read " + path.string() + ": truncated or corrupt data (" + one_line(e) + ")");

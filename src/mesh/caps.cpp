@@ -127,7 +127,8 @@ void name_from_the_top(std::vector<Cap>& caps, std::vector<size_t> ids, const st
       const std::string pos = kOrder[ids.size() - 1][k];
       if (!pos.empty()) n += " (" + pos + ")";
     } else {
-      n += " " + std::to_string(k + 1) + " of " + std::to_string(ids.size()) + " from the top";
+      n.append(" ").append(std::to_string(k + 1)).append(" of ").append(std::to_string(ids.size()));
+      n.append(" from the top");
     }
     caps[ids[k]].anatomy = n;
   }

@@ -9,6 +9,7 @@
 
 #include "core/atomic_file.h"
 #include "heartmesh/error.h"
+#include "heartmesh/labels.h"
 #include "heartmesh/parallel.h"
 #include "pipeline/files.h"
 #include "pipeline/stage.h"
@@ -166,6 +167,31 @@ std::vector<std::string> stage_names() {
 
 PipelineResult run_pipeline(const Volume& ct, const Recipe& recipe, const fs::path& out, const RunOptions& options) {
   return pipeline::run_stages(pipeline::builtin_stages(), ct, recipe, out, options);
+}
+
+PipelineResult run_pipeline_on_segmentation(const SegmentationInput& seg, const Volume* ct, const Recipe& recipe,
+                                            const fs::path& out, const RunOptions& options) {
+  std::vector<pipeline::StageDef> table = {pipeline::labels_stage(seg)};
+  const auto& builtin = pipeline::builtin_stages();
+  bool after_segment = false;
+  for (const auto& s : builtin) {
+    if (after_segment) table.push_back(s);
+    after_segment = after_segment || s.name == "segment";
+  }
+  Volume shown;
+  if (ct && !ct->grid.same_geometry(seg.labels.grid, 1e-3))
+    throw InvalidInput("the segmentation " + seg.source +
+                       " is not on the CT's grid (size, spacing, origin and axes must agree): resample it onto the CT");
+  if (!ct) {
+    shown = Volume(seg.labels.grid, -100.f);
+    for (size_t i = 0; i < shown.data.size(); ++i) {
+      const int16_t l = seg.labels.data[i];
+      shown.data[i] = is_compartment(l) ? 300.f : l == kMyocardium ? 100.f : -100.f;
+    }
+  }
+  RunOptions o = options;
+  if (o.from == "surface") o.from = "labels";
+  return pipeline::run_stages(table, ct ? *ct : shown, recipe, out, o);
 }
 
 PipelineResult run_pipeline(const Volume& ct, const Recipe& recipe, const fs::path& out, const std::string& until,

@@ -17,6 +17,7 @@
 #include "heartmesh/offset.h"
 #include "heartmesh/pipeline.h"
 #include "heartmesh/segment.h"
+#include "heartmesh/segmentation_input.h"
 #include "heartmesh/stuff.h"
 #include "heartmesh/surface.h"
 #include "heartmesh/volume.h"
@@ -98,6 +99,9 @@ struct StageDef {
 
 /// The built-in stages in order: surface, flow, curate, segment, offset, mesh, report.
 const std::vector<StageDef>& builtin_stages();
+/// The stage that takes a segmentation given as input in place of the first four (labels.cpp);
+/// it keeps a reference to `seg`.
+StageDef labels_stage(const SegmentationInput& seg);
 
 /// The loop: loads the stages before options.from, runs options.from through options.until.
 /// Throws InvalidParameter for an unknown stage name and InvalidInput when the run cannot start

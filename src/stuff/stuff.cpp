@@ -13,16 +13,14 @@
 #include "core/union_find.h"
 #include "core/vertex_simplices.h"
 
-#include <tbb/parallel_sort.h>
-
 #include <algorithm>
 #include <atomic>
-
 #include <cmath>
 #include <limits>
 #include <map>
 #include <numeric>
 
+#include "core/parallel_sort.h"
 #include "heartmesh/error.h"
 #include "heartmesh/parallel.h"
 #include "lattice.h"
@@ -455,7 +453,7 @@ void resolve_pinches(TetMesh& m, std::vector<int32_t>* origin) {
         keyed[static_cast<size_t>(i)] = {sorted_face(m.tets[static_cast<size_t>(r.tet)], r.face), r};
       }
     });
-    tbb::parallel_sort(keyed.begin(), keyed.end());  // unique keys: the order does not depend on threads
+    sort_in_parallel(keyed.begin(), keyed.end());  // unique keys: the order does not depend on threads
     for (size_t i = 0; i < keyed.size(); ++i) next[i] = keyed[i].ref;
     refs = std::move(next);
   }

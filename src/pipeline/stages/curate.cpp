@@ -152,9 +152,10 @@ void curate_widening(Model& m, const CurateParams& p, nlohmann::json& summary) {
   }
 }
 
-/// The discarded in-manifolds' boundary and, as they are, the components never triangulated.
-SurfaceMesh discarded_with_untriangulated(const Model& m) {
-  SurfaceMesh d = discarded_surface(m.flow, m.curation.part);
+/// The discarded in-manifolds' boundary (`part`: curation's, per maximum) and, as they are, the
+/// components never triangulated.
+SurfaceMesh discarded_with_untriangulated(const Model& m, const std::vector<int8_t>& part) {
+  SurfaceMesh d = discarded_surface(m.flow, part);
   const SurfaceMesh untouched = chosen_triangles(m, false);
   const auto base = static_cast<int32_t>(d.vertices.size());
   d.vertices.insert(d.vertices.end(), untouched.vertices.begin(), untouched.vertices.end());
@@ -206,9 +207,11 @@ void run_curate(Model& m, StageContext& c) {
   c.recipe.curate.keep_clusters = m.curation.kept_clusters;
   c.summary["curation"] = curation_json(m);
   // The surface of the clutter (bones, often most of the isosurface) is built and written beside
-  // the segmentation; no later stage modifies what it reads.
-  c.defer([&m, path = c.file(files::kDiscarded)] {
-    m.discarded = discarded_with_untriangulated(m);
+  // the segmentation. That stage replaces m.curation (a one-sided reading moves atoms between
+  // parts), so the parts are copied here: a race ThreadSanitizer found. The flow complex and the
+  // initial surface it reads are modified by no later stage.
+  c.defer([&m, part = m.curation.part, path = c.file(files::kDiscarded)] {
+    m.discarded = discarded_with_untriangulated(m, part);
     write_surface(m.discarded, path);
   });
 }

@@ -8,6 +8,7 @@
 #include "heartmesh/plausibility.h"
 #include "pipeline/files.h"
 #include "pipeline/stage.h"
+#include "pipeline/stages/blood_pool.h"
 
 namespace heartmesh::pipeline {
 
@@ -31,54 +32,9 @@ PoolTets pool_tets(const Model& m) {
   return p;
 }
 
-/// curated_labels, cut_vessels and curated: the blood pool the compartments make of curation's
-/// parts (the label map on the CT's grid is a compressed file of the whole scan, written beside
-/// the surfaces).
 void write_curated(Model& m, StageContext& c) {
   const PoolTets pool = pool_tets(m);
-  parallel_invoke(
-      [&] {
-        write_label_map(rasterize_tets(m.flow, c.input.grid, pool.heart), c.file(files::kCuratedLabels));
-        m.cut_labels = rasterize_tets(m.flow, c.input.grid, pool.cut);
-        write_label_map(m.cut_labels, c.file(files::kCutVesselsNifti));
-      },
-      [&] {
-        // Shown grey in the report, restorable by editing the recipe's "none" list.
-        m.cut_vessels = labelled_faces(m.flow, pool.cut, FaceRule::DifferentValue);
-        write_surface(m.cut_vessels, c.file(files::kCutVessels));
-        m.curated = labelled_faces(m.flow, pool.heart, FaceRule::DifferentValue);
-        write_surface(m.curated, c.file(files::kCuratedVtp));
-        write_surface(m.curated, c.file(files::kCuratedPly));
-      });
-}
-
-std::string inner_wall_file(int label) {
-  return std::string(files::kInnerWallOfPrefix) + std::string(label_name(label)) + files::kInnerWallOfSuffix;
-}
-
-/// The compartments as label maps (with their tables) and as surfaces (m.labels is the label map).
-void write_compartments(Model& m, StageContext& c) {
-  parallel_invoke(
-      [&] {
-        write_label_map(m.labels, c.file(files::kLabels));
-        write_json(label_table_json(false), c.file(files::kLabelTable));
-        if (c.recipe.segment.totalsegmentator_labels) {
-          write_label_map(to_totalsegmentator(m.labels), c.file(files::kLabelsTotalSegmentator));
-          write_json(label_table_json(true), c.file(files::kLabelTableTotalSegmentator));
-        }
-      },
-      [&] {
-        m.compartments = compartment_surfaces(m.flow, m.tet_label);
-        write_surface(m.compartments, c.file(files::kCompartmentsVtp));
-        write_surface(m.compartments, c.file(files::kCompartmentsPly));
-        for (int l = kLV; l <= kPA; ++l) {
-          std::vector<char> keep(m.compartments.triangles.size());
-          for (size_t t = 0; t < keep.size(); ++t) keep[t] = m.compartments.labels[t] == l;
-          write_surface(select_triangles(m.compartments, keep), c.out / inner_wall_file(l));
-        }
-        m.inner = inner_wall(m.flow, m.tet_label);
-        write_surface(m.inner, c.file(files::kInnerWall));
-      });
+  write_blood_pool(m, c, pool.heart, pool.cut);
 }
 
 nlohmann::json segmentation_json(const Segmentation& seg) {
@@ -208,20 +164,6 @@ void run_segment(Model& m, StageContext& c) {
   if (!dim.is_null()) c.summary["plausibility"]["dim_side"] = dim;
 }
 
-void load_segment(Model& m, StageContext& c) {
-  m.labels = read_label_map(c.file(files::kLabels));
-  m.inner = read_surface(c.file(files::kInnerWall));
-  // The file keeps normals in single precision; the wall's thickness is measured along the
-  // normals inner_wall() computed, which the exact vertices give again.
-  m.inner.normals = vertex_normals(m.inner);
-  m.curated = read_surface(c.file(files::kCuratedPly));
-  m.compartments = read_surface(c.file(files::kCompartmentsPly));
-  // Absent when every atom kept lies in a compartment of a run that wrote none.
-  if (std::filesystem::exists(c.file(files::kCutVessels))) m.cut_vessels = read_surface(c.file(files::kCutVessels));
-  if (std::filesystem::exists(c.file(files::kCutVesselsNifti)))
-    m.cut_labels = read_label_map(c.file(files::kCutVesselsNifti));
-}
-
 }  // namespace
 
 StageDef segment_stage() {
@@ -229,7 +171,7 @@ StageDef segment_stage() {
   s.name = "segment";
   s.sections = {"segmentation", "plausibility"};
   s.run = run_segment;
-  s.load = load_segment;
+  s.load = load_blood_pool;
   // No later stage reads the flow complex or the smoothed CT: freed, the offset and mesh stages
   // run with the memory they had.
   s.release = [](Model& m) {
@@ -237,7 +179,7 @@ StageDef segment_stage() {
     m.ct = Volume{};
     m.component_of = {};
   };
-  s.kept = {files::kLabels, files::kInnerWall, files::kCuratedPly, files::kCompartmentsPly};
+  s.kept = blood_pool_files();
   s.not_resumable = "segmentation reads the flow complex and the smoothed CT, which are kept in memory only";
   return s;
 }
