@@ -12,6 +12,7 @@ endif()
 
 option(HEARTMESH_BUILD_TESTS "Build the test suite" ON)
 option(HEARTMESH_BUILD_BENCH "Build the benchmarks (needs VTK for the comparison)" OFF)
+option(HEARTMESH_BUILD_PYTHON "Build the Python module (import heartmesh; pybind11, Debian's python3)" ON)
 option(HEARTMESH_SANITIZE "Build with AddressSanitizer and UndefinedBehaviorSanitizer (scripts/sanitize.sh)" OFF)
 if(HEARTMESH_SANITIZE)
   # Every finding aborts, except pointer-overflow, which scripts/ubsan.supp silences in ITK's own
@@ -127,6 +128,23 @@ else()
 endif()
 set_target_properties(heartmesh_cli PROPERTIES OUTPUT_NAME heartmesh)
 target_link_libraries(heartmesh_cli PRIVATE heartmesh CLI11::CLI11 TBB::tbb)
+
+# The Python module: heartmesh._core (python/heartmesh_core.cpp) beside the package's Python
+# part in build/python/heartmesh/; scripts/build.sh puts build/python on Debian's python3 path.
+# Not in sanitizer builds (the interpreter is not instrumented).
+if(HEARTMESH_BUILD_PYTHON AND NOT HEARTMESH_SANITIZE AND NOT HEARTMESH_TSAN)
+  if(NOT PYTHON_EXECUTABLE AND EXISTS /usr/bin/python3)
+    set(PYTHON_EXECUTABLE /usr/bin/python3)  # Debian's, whose numpy the module is built for
+  endif()
+  find_package(pybind11 CONFIG REQUIRED)
+  set_target_properties(heartmesh PROPERTIES POSITION_INDEPENDENT_CODE ON)
+  pybind11_add_module(heartmesh_python python/heartmesh_core.cpp)
+  set_target_properties(heartmesh_python PROPERTIES OUTPUT_NAME _core
+                        LIBRARY_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/python/heartmesh)
+  target_link_libraries(heartmesh_python PRIVATE heartmesh)
+  target_include_directories(heartmesh_python PRIVATE ${CMAKE_SOURCE_DIR}/include)
+  configure_file(python/heartmesh/__init__.py ${CMAKE_BINARY_DIR}/python/heartmesh/__init__.py COPYONLY)
+endif()
 
 if(HEARTMESH_BUILD_TESTS)
   # Scan variants with exact truth (tools/variants.h), for the tests and bench/variants.sh.

@@ -13,6 +13,7 @@ packages=(
   libgtest-dev libgmock-dev libbenchmark-dev # tests and benchmarks
   libvtk9-dev                                # bench only: VTK flying edges for comparison
   gmsh python3-gmsh python3-vtk9 python3-numpy python3-meshio  # real readers that check our exports in tests
+  pybind11-dev python3-dev python3-pytest     # the Python module (import heartmesh) and its tests
   clang-format clang-tidy                    # the house style, checked by scripts/lint.sh
   clang libclang-rt-14-dev                   # libFuzzer with AddressSanitizer and UBSan (scripts/fuzz.sh)
 )

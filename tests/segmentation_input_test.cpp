@@ -9,6 +9,7 @@
 #include "heartmesh/error.h"
 #include "heartmesh/labels.h"
 #include "heartmesh/parallel.h"
+#include "heartmesh/plausibility.h"
 #include "heartmesh/segmentation_input.h"
 #include "heartmesh/volume.h"
 #include "helpers.h"
@@ -199,4 +200,24 @@ TEST(SegmentationCli, ACtOnTheGridIsShownAndBadInputIsRefusedInOneLine) {
   EXPECT_FALSE(s.contains("flow"));
   EXPECT_TRUE(s["timings"].contains("labels"));
   EXPECT_EQ(read_label_map(out / "labels.nii.gz").grid.size, seg.grid.size);
+}
+
+// A map holding two compartments of six: the model is written from them, each missing one is a
+// warning line, and the run exits 8 (partial), as a CT's would.
+TEST(SegmentationCli, AMapLackingCompartmentsGivesAPartialModelWithOneWarningEach) {
+  TempDir dir;
+  write_label_map(two_balls(3, 5), dir.path / "two.nii.gz");  // LV and RV, TotalSegmentator's numbers
+  const fs::path out = dir.path / "out";
+  const CliResult r =
+      run_cli("run --segmentation " + (dir.path / "two.nii.gz").string() + " --lattice 2 -o " + out.string());
+  EXPECT_EQ(r.exit_code, kExitPartialOrImplausible) << r.output;
+  for (const char* name : {"LA", "RA", "AO", "PA"})
+    EXPECT_NE(r.output.find(std::string("heartmesh: warning: ") + name + " is absent"), std::string::npos)
+        << name << "\n"
+        << r.output;
+  const nlohmann::json s = summary_of(out);
+  EXPECT_EQ(s["segmentation"]["missing"], nlohmann::json({"LA", "RA", "AO", "PA"}));
+  EXPECT_GT(s["segmentation"]["compartments"]["LV"]["volume_ml"].get<double>(), 2.5);
+  EXPECT_TRUE(fs::exists(out / "wall.vtu"));
+  EXPECT_TRUE(fs::exists(out / "report.html"));
 }

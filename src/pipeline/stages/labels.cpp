@@ -32,15 +32,15 @@ nlohmann::json segmentation_summary(const Model& m, const SegmentationInput& seg
                                          {"confidence", seg.voxels[i] > 0 ? 1.0 : 0.0},
                                          {"atoms", 0}};
   }
-  nlohmann::json warnings = nlohmann::json::array();
-  for (const std::string& name : seg.missing) warnings.push_back("the segmentation holds no " + name);
   return {{"compartments", comps},
           {"naming", "segmentation"},
           {"source", seg.source},
           {"label_table", seg.table},
           {"myocardium_ml", static_cast<double>(seg.voxels[kMyocardium]) * voxel_ml},
           {"cut_vessels_ml", 0.0},
-          {"warnings", warnings}};
+          // A compartment the map lacks is the plausibility check's warning ("absent"), as on a CT.
+          {"missing", seg.missing},
+          {"warnings", nlohmann::json::array()}};
 }
 
 void run_labels(Model& m, StageContext& c, const SegmentationInput& seg) {
