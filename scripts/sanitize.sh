@@ -22,9 +22,9 @@ address_filter='Stuff*:Laplace.*:Fibres.*:ValvePlanes.*:Caps.*:Plausibility.*:Se
 address_filter+='-Cli.AKilledRunLeavesNoSummaryAndTheNextRunGivesACleanRunsFiles:Cli.NoPatientIdentifierOfADicomSeriesReachesAnyOutput'
 thread_filter='*ThreadCount*:Extract.BloodOfTwoLevels*:EnhancementPhantom.*:PipelineStages.StagesWhoseInputsAreNotOnDisk*'
 if [ $# -ge 2 ]; then address_filter=$2 thread_filter=$2; fi
-build() {  # DIR OPTION
+build() {  # DIR OPTION (the tests' target builds the CLI too: the CLI tests run it)
   cmake -S . -B "$1" "${flags[@]}" "-D$2=ON" >/dev/null
-  cmake --build "$1" --parallel "$(nproc)" --target heartmesh_tests heartmesh_cli
+  cmake --build "$1" --parallel "$(nproc)" --target heartmesh_tests
 }
 run_address() {
   # Debian's TBB and ITK are not instrumented: leaks in their static state are not ours.

@@ -26,13 +26,18 @@ set(HEARTMESH_TEST_SOURCES
   fibres_test.cpp
   segmentation_input_test.cpp
 )
-if(HEARTMESH_SANITIZE OR HEARTMESH_TSAN)
-  # Sanitizer builds (scripts/sanitize.sh) compile the files of the suites they run: the analytic
-  # shapes and graphs, the readers and writers, the CLI, and every thread-count test.
+# Sanitizer builds (scripts/sanitize.sh) compile the files of the suites they run: under ASan the
+# analytic shapes and graphs, the readers and writers and the CLI; under TSan every thread-count
+# test and the whole in-process run.
+if(HEARTMESH_SANITIZE)
   set(HEARTMESH_TEST_SOURCES
     volume_io_test.cpp phantom_test.cpp surface_test.cpp cli_test.cpp flow_test.cpp curate_test.cpp
     valves_test.cpp stuff_test.cpp mesh_io_test.cpp segment_test.cpp pipeline_test.cpp plausibility_test.cpp
     enhancement_test.cpp fibres_test.cpp segmentation_input_test.cpp)
+elseif(HEARTMESH_TSAN)
+  set(HEARTMESH_TEST_SOURCES
+    phantom_test.cpp surface_test.cpp flow_test.cpp stuff_test.cpp pipeline_test.cpp enhancement_test.cpp
+    segmentation_input_test.cpp)
 endif()
 add_executable(heartmesh_tests ${HEARTMESH_TEST_SOURCES})
 target_link_libraries(heartmesh_tests PRIVATE heartmesh heartmesh_variants GTest::gtest GTest::gtest_main CGAL::CGAL CGAL::Eigen3_support)
@@ -41,7 +46,9 @@ target_compile_definitions(heartmesh_tests PRIVATE
   HEARTMESH_CLI="$<TARGET_FILE:heartmesh_cli>"
   HEARTMESH_SHARED_DATA="${CMAKE_SOURCE_DIR}/../shared/data"
   HEARTMESH_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
-add_dependencies(heartmesh_tests heartmesh_cli)
+if(NOT HEARTMESH_TSAN)  # the TSan suite runs no CLI
+  add_dependencies(heartmesh_tests heartmesh_cli)
+endif()
 gtest_discover_tests(heartmesh_tests DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 900)
 
 # The end-to-end tests read one CLI run that the fixture EndToEndSetup makes before them.

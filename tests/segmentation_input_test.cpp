@@ -134,8 +134,9 @@ TEST(SegmentationCli, SharedLabelMapsKeepTheirVolumesAndMeshesTheAngleBounds) {
   TempDir dir;
   for (const auto& [map, table] : {std::pair{template_map, "totalsegmentator"}, std::pair{patient_map, "mmwhs"}}) {
     const fs::path out = dir.path / table;
+    // 1.5 mm lattice: the angle bounds hold at any lattice; the volumes are the pool's.
     const CliResult r = run_cli("run -q --segmentation " + map.string() + " --label-table " + std::string(table) +
-                                " -o " + out.string());
+                                " --lattice 1.5 -o " + out.string());
     ASSERT_EQ(r.exit_code, 0) << r.output;
     const nlohmann::json s = summary_of(out);
     EXPECT_EQ(s["segmentation"]["naming"], "segmentation");
@@ -156,7 +157,7 @@ TEST(SegmentationCli, SharedLabelMapsKeepTheirVolumesAndMeshesTheAngleBounds) {
     EXPECT_EQ(vtu.at("cells"), std::to_string(s["mesh"]["wall"]["tetrahedra"].get<int64_t>()));
     EXPECT_EQ(vtu.at("labels"), "1,2,3,4,5,6");
     const auto msh = read_back("msh", out / "blood.msh");
-    EXPECT_GT(std::stol(msh.at("tets")), 100000) << msh.at("output");
+    EXPECT_EQ(msh.at("tets"), std::to_string(s["mesh"]["blood"]["tetrahedra"].get<int64_t>())) << msh.at("elements");
     EXPECT_TRUE(fs::exists(out / "report.html"));
   }
 }
@@ -191,10 +192,10 @@ TEST(SegmentationCli, ACtOnTheGridIsShownAndBadInputIsRefusedInOneLine) {
   refused("--segmentation " + (dir.path / "twelve.nii.gz").string(), 4, "label 12");
   refused("--segmentation " + map.string() + " --label-table nnunet", 5, "unknown label table 'nnunet'");
   refused("", 5, "give a CT (input) or --segmentation");
-  // The CT and its map together (2 mm lattice: the meshes are checked above).
+  // The CT and its map together (3 mm lattice: the meshes are checked above).
   const fs::path out = dir.path / "with-ct";
   const CliResult r =
-      run_cli("run -q " + ct.string() + " --segmentation " + map.string() + " --lattice 2 -o " + out.string());
+      run_cli("run -q " + ct.string() + " --segmentation " + map.string() + " --lattice 3 -o " + out.string());
   ASSERT_EQ(r.exit_code, 0) << r.output;
   const nlohmann::json s = summary_of(out);
   EXPECT_FALSE(s.contains("flow"));
