@@ -16,7 +16,7 @@ import os
 from ._core import Error, InvalidInput, InvalidParameter, IoError, stage_names
 from . import _core
 
-__all__ = ["run", "extract_surface", "to_meshio", "stage_names", "Error", "InvalidInput", "InvalidParameter",
+__all__ = ["run", "curate", "segment", "offset", "mesh", "extract_surface", "to_meshio", "stage_names", "Error", "InvalidInput", "InvalidParameter",
            "IoError"]
 
 
@@ -39,12 +39,14 @@ def run(ct, out_dir, recipe=None, *, affine=None, ras=False, segmentation=None, 
     - ``"meshes"``: per mesh written (wall, blood, ventricles, heart) a dict of numpy arrays
       ``points`` (n, 3) mm LPS, ``cells`` (m, 4) tetrahedra, ``labels`` (m,).
 
-    ct: a path (NIfTI, NRRD, MetaImage, .rawiv, a DICOM directory), a 3-D array with ``affine``,
-    or None with ``segmentation``. recipe: None, a dict or a path. segmentation: a label map's
+    ct: a path (NIfTI, NRRD, MetaImage, .rawiv, a DICOM directory), a 3-D array with ``affine``
+    (or an (array, affine) pair), or None with ``segmentation``. recipe: None, a dict or a path. segmentation: a label map's
     path, taken straight to wall, meshes and report (label_table: "totalsegmentator", "mmwhs",
     "heartmesh" or a JSON file). until: the last stage (``stage_names()``). Errors raise
     InvalidInput / InvalidParameter (ValueError), IoError (OSError) or Error (RuntimeError).
     """
+    if isinstance(ct, tuple):  # (array, affine)
+        ct, affine = ct
     out = _core.run(ct, os.fspath(out_dir), _recipe_json(recipe), affine, ras,
                     "" if segmentation is None else os.fspath(segmentation), label_table, until, threads)
     summary = json.loads(out["summary"])
@@ -55,6 +57,26 @@ def run(ct, out_dir, recipe=None, *, affine=None, ras=False, segmentation=None, 
     if "segmentation" in summary:
         summary["compartments"] = summary["segmentation"]["compartments"]
     return summary
+
+
+def curate(ct, out_dir, recipe=None, **options):
+    """The stages up to curation (the clusters and the left and right parts): run(until="curate")."""
+    return run(ct, out_dir, recipe, until="curate", **options)
+
+
+def segment(ct, out_dir, recipe=None, **options):
+    """The stages up to segmentation (compartments, label maps, surfaces): run(until="segment")."""
+    return run(ct, out_dir, recipe, until="segment", **options)
+
+
+def offset(ct, out_dir, recipe=None, **options):
+    """The stages up to the wall (distance volume, outer wall, thickness): run(until="offset")."""
+    return run(ct, out_dir, recipe, until="offset", **options)
+
+
+def mesh(ct, out_dir, recipe=None, **options):
+    """The stages up to the tetrahedral meshes: run(until="mesh")."""
+    return run(ct, out_dir, recipe, until="mesh", **options)
 
 
 def extract_surface(ct, isovalue, *, affine=None, ras=False):

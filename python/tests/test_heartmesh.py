@@ -78,9 +78,10 @@ def test_meshio_reads_what_to_meshio_makes(model, tmp_path):
 def test_an_array_with_its_affine_gives_the_files_labels(phantom, tmp_path):
     ct, ras = nifti(phantom / "ct.nii.gz")
     from_file = heartmesh.run(phantom / "ct.nii.gz", tmp_path / "file", until="segment")
-    from_ras = heartmesh.run(ct, tmp_path / "ras", affine=ras, ras=True, until="segment")
+    from_ras = heartmesh.segment(ct, tmp_path / "ras", affine=ras, ras=True)
     lps = np.diag([-1.0, -1.0, 1.0, 1.0]) @ ras
-    from_lps = heartmesh.run(ct, tmp_path / "lps", affine=lps, until="segment")
+    from_lps = heartmesh.segment((ct, lps), tmp_path / "lps")
+    assert "offset" not in from_lps and "segmentation" in from_lps
     assert np.array_equal(from_file["labels"], from_ras["labels"])
     assert np.array_equal(from_file["labels"], from_lps["labels"])
 
