@@ -64,11 +64,17 @@ py::array_t<int16_t> labels_array(const LabelMap& m) {
   return a;
 }
 
-py::dict mesh_arrays(const TetMesh& m) {
-  py::array_t<double> points({static_cast<py::ssize_t>(m.vertices.size()), py::ssize_t{3}});
+/// Points as an (n, 3) array, mm.
+py::array_t<double> points_array(const std::vector<Vec3>& v) {
+  py::array_t<double> points({static_cast<py::ssize_t>(v.size()), py::ssize_t{3}});
   auto p = points.mutable_unchecked<2>();
-  for (size_t i = 0; i < m.vertices.size(); ++i)
-    for (int a = 0; a < 3; ++a) p(static_cast<py::ssize_t>(i), a) = m.vertices[i][a];
+  for (size_t i = 0; i < v.size(); ++i)
+    for (int a = 0; a < 3; ++a) p(static_cast<py::ssize_t>(i), a) = v[i][a];
+  return points;
+}
+
+py::dict mesh_arrays(const TetMesh& m) {
+  const py::array_t<double> points = points_array(m.vertices);
   py::array_t<int64_t> cells({static_cast<py::ssize_t>(m.tets.size()), py::ssize_t{4}});
   auto c = cells.mutable_unchecked<2>();
   py::array_t<int16_t> labels(static_cast<py::ssize_t>(m.tet_labels.size()));
@@ -123,10 +129,7 @@ py::dict run(const py::object& ct, const std::string& out_dir, const std::string
 py::tuple extract(const py::object& ct, double isovalue, const std::optional<Affine>& affine, bool ras) {
   const Volume v = volume_of(ct, affine, ras, nullptr);
   const SurfaceMesh s = extract_surface(v, isovalue);
-  py::array_t<double> vertices({static_cast<py::ssize_t>(s.vertices.size()), py::ssize_t{3}});
-  auto p = vertices.mutable_unchecked<2>();
-  for (size_t i = 0; i < s.vertices.size(); ++i)
-    for (int a = 0; a < 3; ++a) p(static_cast<py::ssize_t>(i), a) = s.vertices[i][a];
+  const py::array_t<double> vertices = points_array(s.vertices);
   py::array_t<int64_t> triangles({static_cast<py::ssize_t>(s.triangles.size()), py::ssize_t{3}});
   auto t = triangles.mutable_unchecked<2>();
   for (size_t i = 0; i < s.triangles.size(); ++i)
