@@ -43,7 +43,26 @@ find_package(nlohmann_json REQUIRED)
 find_package(PNG REQUIRED)
 find_package(ZLIB REQUIRED)
 
+# The report's 3-D view (src/render/view.h): web/src/view.js with three.js (web/package.json,
+# versions pinned in web/package-lock.json; scripts/install-deps.sh runs npm ci), bundled by
+# esbuild into one script and embedded in the library as a string, so report.html opens offline.
+find_program(HEARTMESH_ESBUILD esbuild PATHS ${CMAKE_SOURCE_DIR}/web/node_modules/.bin NO_DEFAULT_PATH)
+if(NOT HEARTMESH_ESBUILD)
+  message(FATAL_ERROR "web/node_modules/.bin/esbuild is missing: run scripts/install-deps.sh (npm ci in web/)")
+endif()
+add_executable(heartmesh_embed tools/embed.cpp)
+set(HEARTMESH_VIEW_JS ${CMAKE_BINARY_DIR}/web/view.js)
+add_custom_command(OUTPUT ${HEARTMESH_VIEW_JS}
+  COMMAND ${HEARTMESH_ESBUILD} ${CMAKE_SOURCE_DIR}/web/src/view.js --bundle --minify --format=iife
+          --log-level=warning --outfile=${HEARTMESH_VIEW_JS}
+  DEPENDS ${CMAKE_SOURCE_DIR}/web/src/view.js ${CMAKE_SOURCE_DIR}/web/package-lock.json
+  COMMENT "Bundling the report's 3-D view (esbuild)")
+add_custom_command(OUTPUT ${CMAKE_BINARY_DIR}/web/view_bundle.cpp
+  COMMAND heartmesh_embed kViewBundle ${HEARTMESH_VIEW_JS} ${CMAKE_BINARY_DIR}/web/view_bundle.cpp
+  DEPENDS heartmesh_embed ${HEARTMESH_VIEW_JS})
+
 add_library(heartmesh STATIC
+  ${CMAKE_BINARY_DIR}/web/view_bundle.cpp
   src/core/geometry.cpp
   src/core/parallel.cpp
   src/core/atomic_file.cpp
@@ -100,6 +119,7 @@ add_library(heartmesh STATIC
   src/pipeline/stages/report.cpp
   src/render/raster.cpp
   src/render/report.cpp
+  src/render/view.cpp
   src/evaluate/evaluate.cpp
   src/check/plausibility.cpp
 )

@@ -25,3 +25,7 @@ add_executable(inspect_confusion inspect_confusion.cpp)
 target_link_libraries(inspect_confusion PRIVATE heartmesh CLI11::CLI11)
 add_executable(bench_fibres bench_fibres.cpp)
 target_link_libraries(bench_fibres PRIVATE heartmesh)
+# The 3-D view's surface reduction against CGAL's edge collapse (reads src/render/view.h).
+add_executable(bench_view bench_view.cpp)
+target_link_libraries(bench_view PRIVATE heartmesh CGAL::CGAL)
+target_include_directories(bench_view PRIVATE ${CMAKE_SOURCE_DIR}/src)

@@ -8,7 +8,8 @@
 # side, one per core. A crash, a sanitizer report or a leak fails the script; the input is kept
 # as build/fuzz/crash-<harness>-* (turn it into a regression test: tests/mesh_io_test.cpp,
 # tests/volume_io_test.cpp, FuzzFindings.*).
-# Usage: scripts/fuzz.sh [SECONDS] [CORPUS]; bench/fuzz.sh runs it for 10 minutes per harness.
+# Usage: scripts/fuzz.sh [SECONDS] [CORPUS] [HARNESS...]; bench/fuzz.sh runs it for 10 minutes per
+# harness. HARNESS names the ones to run (default all).
 set -uo pipefail
 cd "$(dirname "$0")/.."
 seconds=${1:-30}
@@ -30,6 +31,7 @@ declare -A sources=(
   [dicom_stack]="src/io/slice_stack.cpp src/core/parallel.cpp src/core/geometry.cpp"
 )
 harnesses=(recipe rawiv nifti_check surface vtu dicom_stack)
+if [ $# -ge 3 ]; then harnesses=("${@:3}"); fi
 # One harness per core at a time (each fuzzer is one process): its build, then its run.
 fuzz_one() {
   local h=$1 bin=$out/fuzz_$1

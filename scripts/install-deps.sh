@@ -16,7 +16,21 @@ packages=(
   pybind11-dev python3-dev python3-pytest     # the Python module (import heartmesh) and its tests
   clang-format clang-tidy                    # the house style, checked by scripts/lint.sh
   clang libclang-rt-14-dev                   # libFuzzer with AddressSanitizer and UBSan (scripts/fuzz.sh)
+  chromium                                   # the report's 3-D view, tested in a real browser
 )
+# Node.js and npm (the 3-D view's bundle and its browser test): Debian's, where none is installed.
+command -v npm >/dev/null || packages+=(nodejs npm)
+
+# The view's npm packages (web/package-lock.json pins them): installed when the lock changed.
+web_packages() {
+  local web
+  web="$(dirname "$0")/../web"
+  if ! cmp -s "$web/package-lock.json" "$web/node_modules/.heartmesh-lock.json"; then
+    (cd "$web" && npm ci --no-audit --no-fund --loglevel=error >/dev/null)
+    cp "$web/package-lock.json" "$web/node_modules/.heartmesh-lock.json"
+    echo "install-deps: web/node_modules installed (npm ci)"
+  fi
+}
 
 missing=()
 for p in "${packages[@]}"; do
@@ -27,6 +41,7 @@ done
 
 if [ ${#missing[@]} -eq 0 ]; then
   echo "install-deps: all ${#packages[@]} packages present"
+  web_packages
   exit 0
 fi
 
@@ -37,3 +52,4 @@ export DEBIAN_FRONTEND=noninteractive
 $SUDO apt-get update -qq
 $SUDO apt-get install -y -qq --no-install-recommends "${missing[@]}" >/dev/null
 echo "install-deps: done"
+web_packages

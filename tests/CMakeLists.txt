@@ -64,3 +64,13 @@ add_test(NAME EndToEndSetup COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/e2e_setup.s
          ${CMAKE_BINARY_DIR}/e2e-run)
 set_tests_properties(EndToEndSetup PROPERTIES FIXTURES_SETUP e2e_run TIMEOUT 900)
 gtest_discover_tests(heartmesh_e2e_tests DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 900 FIXTURES_REQUIRED e2e_run)
+
+# The report's 3-D view in a real browser (Debian's chromium, headless, software WebGL; driven by
+# playwright-core from web/node_modules): on the end-to-end fixture's run (tests/web/view_test.mjs).
+find_program(HEARTMESH_NODE node)
+if(HEARTMESH_NODE)
+  add_test(NAME ReportView.InARealBrowser
+           COMMAND ${HEARTMESH_NODE} ${CMAKE_CURRENT_SOURCE_DIR}/web/view_test.mjs $<TARGET_FILE:heartmesh_cli>
+                   ${CMAKE_BINARY_DIR}/view-test ${CMAKE_BINARY_DIR}/e2e-run/ct.nii.gz ${CMAKE_BINARY_DIR}/e2e-run/out)
+  set_tests_properties(ReportView.InARealBrowser PROPERTIES FIXTURES_REQUIRED e2e_run TIMEOUT 600 SKIP_RETURN_CODE 77)
+endif()

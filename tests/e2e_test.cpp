@@ -355,9 +355,15 @@ TEST_F(EndToEnd, ReportReferencesEveryPicture) {
   ASSERT_EQ(result_->exit_code, 0) << result_->output;
   const std::string html = slurp(out("report.html"));
   for (const auto& id : report_pictures()) EXPECT_NE(html.find("id=\"" + id + "\""), std::string::npos) << id;
-  EXPECT_EQ(html.find("http://"),
-            html.find("http://www.w3.org/2000/svg"));  // no network references but the SVG namespace
-  EXPECT_EQ(html.find("<script"), std::string::npos);
+  // Nothing loaded from the network: no element takes its source from elsewhere, and the two
+  // scripts, the 3-D view's data and its page (three.js inlined), are in the file.
+  for (const char* ref : {"src=\"http", "href=\"http", "src='http", "href='http", "url(http", "<script src"})
+    EXPECT_EQ(html.find(ref), std::string::npos) << ref;
+  size_t scripts = 0;
+  for (size_t p = 0; (p = html.find("<script", p)) != std::string::npos; ++p) ++scripts;
+  EXPECT_EQ(scripts, 2u);
+  EXPECT_NE(html.find("<script type=\"application/json\" id=\"hm-view-data\">"), std::string::npos);
+  EXPECT_LT(std::filesystem::file_size(out("report.html")), 30u << 20);  // docs/report.md: under 30 MB
 }
 
 TEST_F(EndToEnd, ReplayingTheRecipeGivesIdenticalFilesAndFromOffsetRerunsOnlyLaterStages) {

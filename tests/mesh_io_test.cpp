@@ -112,12 +112,23 @@ TEST(MeshIo, BadInput) {
 // header merely claims.
 TEST(FuzzFindings, SurfaceReadersRefuseBadNumbersAndCountsTheFileCannotHold) {
   TempDir dir;
+  const std::string ply_head =
+      "ply\nformat ascii 1.0\nelement vertex 3\nproperty float x\nproperty float y\nproperty float z\n"
+      "element face 1\nproperty list uchar int vertex_indices\n";
+  const std::string points = "0 0 0\n1 0 0\n0 1 0\n";
+  const std::string ply_triangle = ply_head + "end_header\n" + points;
+  const std::string ply_labelled = ply_head + "property int label\nend_header\n" + points;
   const std::vector<std::pair<std::string, std::string>> cases = {
       {"obj", "v 0 0 0\nv 1 0 0\nv 0 1 0\nf a b c\n"},  // std::stoi threw std::invalid_argument
       {"obj", "v 0 0 0\nf 99999999999 1 1\n"},          // std::stoi threw std::out_of_range
       {"ply",
        "ply\nformat ascii 1.0\nelement vertex 999999999999\nproperty float x\nproperty float y\n"
        "property float z\nelement face 1\nproperty list uchar int vertex_indices\nend_header\n"},
+      // A face index or label beyond int's range was cast from the double it is read as (UBSan).
+      {"ply", ply_triangle + "3 0 1 1e85\n"},
+      {"ply", ply_triangle + "3 0 1 nan\n"},
+      {"ply", ply_triangle + "3 0 1 3\n"},
+      {"ply", ply_labelled + "3 0 1 2 1e20\n"},
       {"off", "OFF\n999999999999 999999999999 0\n"},
       {"off", "OFF\n-3 1 0\n"}};
   for (const auto& [ext, text] : cases) {

@@ -110,6 +110,8 @@ struct Curation {
   std::vector<RhoSample> clean_sweep, split_sweep;
   /// Per maximum: its CurationPart.
   std::vector<int8_t> part;
+  /// Per maximum: in the hierarchy the clean sweep clustered (an in-manifold not set aside as bone).
+  std::vector<char> swept;
   Clustering clean;       ///< clusters at rho_clean
   int kept_clusters = 1;  ///< the most voluminous clusters kept
   double kept_ml = 0, left_ml = 0, right_ml = 0, discarded_ml = 0;

@@ -84,7 +84,9 @@ bool flows_across(const Vec3& a, const Vec3& b, const Vec3& c, const Vec3& v);
 enum class FaceRule { DifferentValue, AgainstUnlabelled };
 /// The faces of tetrahedra with value(t) > 0 selected by `rule`, oriented out of their
 /// tetrahedron (CCW seen from outside), labelled with value(t); vertices shared, normals outward.
-SurfaceMesh labelled_faces(const FlowComplex& fc, const std::vector<int16_t>& value, FaceRule rule);
+/// `face_tet` (optional) receives each face's tetrahedron.
+SurfaceMesh labelled_faces(const FlowComplex& fc, const std::vector<int16_t>& value, FaceRule rule,
+                           std::vector<int32_t>* face_tet = nullptr);
 
 /// Radius of the smallest ball enclosing triangle abc (half the longest edge if obtuse, else the
 /// circumradius).

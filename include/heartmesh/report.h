@@ -1,5 +1,6 @@
-// report.html: a self-contained page (pictures embedded as PNG data, plots as inline SVG) showing
-// the seed's Figures 1 and 9 for this scan, rendered in software (no X server, no network).
+// report.html: a self-contained page: an interactive 3-D view of the model (WebGL, three.js
+// inlined; src/render/view.h), then the seed's Figures 1 and 9 for this scan as pictures rendered
+// in software (PNG data) and plots (inline SVG) for printing. Opens offline.
 #pragma once
 
 #include <filesystem>
@@ -32,6 +33,9 @@ struct ReportInputs {
   std::vector<RhoSample> clean_sweep;
   double rho_clean = 0, rho_split = 0;
   nlohmann::json summary;  ///< the run's summary (timings, quality, thickness)
+  /// The 3-D view's blood pool (src/render/view.h blood_view); null: the compartments by label.
+  const nlohmann::json* view = nullptr;
+  nlohmann::json recipe;  ///< the run's recipe, which the view edits
 };
 
 /// The picture names the report promises (each appears as an <img> with this id).

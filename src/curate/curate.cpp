@@ -164,6 +164,7 @@ Curation curate(const FlowComplex& fc, const CurateParams& params, const std::ve
   }
   if (in_volume <= 0) throw EmptyResult("no inside stable manifold: the surface encloses no blood pool");
   const ManifoldHierarchy all(fc, subset);
+  cur.swept = subset;
   cur.clean_sweep = sweep(all, in_volume);
   // rho_clean: the start of the final plateau of the largest cluster — the smallest rho from which
   // the largest cluster grows by less than 5 % up to rho = 40 (twice the seed's 20). Below it the

@@ -223,8 +223,10 @@ bool flows_across(const Vec3& a, const Vec3& b, const Vec3& c, const Vec3& v) {
   return side(P(a), P(b), P(c), P(v)) == CGAL::ON_BOUNDED_SIDE;
 }
 
-SurfaceMesh labelled_faces(const FlowComplex& fc, const std::vector<int16_t>& value, FaceRule rule) {
+SurfaceMesh labelled_faces(const FlowComplex& fc, const std::vector<int16_t>& value, FaceRule rule,
+                           std::vector<int32_t>* face_tet) {
   SurfaceMesh m;
+  if (face_tet) face_tet->clear();
   std::vector<int32_t> remap(fc.points.size(), -1);
   for (size_t t = 0; t < fc.tets.size(); ++t) {
     const int16_t v = value[t];
@@ -245,6 +247,7 @@ SurfaceMesh labelled_faces(const FlowComplex& fc, const std::vector<int16_t>& va
       }
       m.triangles.push_back(tri);
       m.labels.push_back(v);
+      if (face_tet) face_tet->push_back(static_cast<int32_t>(t));
     }
   }
   m.normals = vertex_normals(m);

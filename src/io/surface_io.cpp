@@ -2,6 +2,7 @@
 #include <charconv>
 #include <cstring>
 #include <fstream>
+#include <limits>
 #include <map>
 #include <sstream>
 
@@ -212,9 +213,18 @@ SurfaceMesh read_ply(const fs::path& p, std::istream& is) {
       is >> count;
     }
     if (count != 3) corrupt(p, "only triangles are supported");
-    for (int s = 0; s < 3; ++s)
-      m.triangles[static_cast<size_t>(i)][static_cast<size_t>(s)] = static_cast<int32_t>(read_scalar("int"));
-    if (has_label) m.labels[static_cast<size_t>(i)] = static_cast<int32_t>(read_scalar(fprops[0]));
+    for (int s = 0; s < 3; ++s) {
+      // An ASCII index is read as a double: check its range before the cast (a cast of 1e85 is undefined).
+      const double v = read_scalar("int");
+      if (!(v >= 0 && v < static_cast<double>(nv))) corrupt(p, "vertex index out of range");
+      m.triangles[static_cast<size_t>(i)][static_cast<size_t>(s)] = static_cast<int32_t>(v);
+    }
+    if (has_label) {
+      const double v = read_scalar(fprops[0]);
+      if (!(v >= std::numeric_limits<int32_t>::min() && v <= std::numeric_limits<int32_t>::max()))
+        corrupt(p, "face label out of range");
+      m.labels[static_cast<size_t>(i)] = static_cast<int32_t>(v);
+    }
   }
   if (!is) corrupt(p, "truncated");
   return m;

@@ -34,6 +34,9 @@ inline constexpr const char* kLabelTableTotalSegmentator = "labels_totalsegmenta
 inline constexpr const char* kCompartmentsVtp = "compartments.vtp";
 inline constexpr const char* kCompartmentsPly = "compartments.ply";
 inline constexpr const char* kInnerWall = "inner_wall.ply";
+/// The report's 3-D view of the blood pool (render/view.h blood_view): reduced surfaces with each
+/// face's atom and maximum, the atoms, curation's saddles. Read by the report stage.
+inline constexpr const char* kView = "view.json";
 /// One compartment's inner wall: prefix + LV|RV|LA|RA|AO|PA + suffix.
 inline constexpr const char* kInnerWallOfPrefix = "inner_wall_";
 inline constexpr const char* kInnerWallOfSuffix = ".ply";

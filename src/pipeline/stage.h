@@ -53,6 +53,7 @@ struct Model {
   SurfaceMesh cut_vessels;         ///< kept by curation, in no compartment
   SurfaceMesh compartments;        ///< every compartment's surface, labelled
   SurfaceMesh inner;               ///< the blood pool's inner wall (the offset's input)
+  nlohmann::json view;             ///< the 3-D view's blood pool (render/view.h blood_view); null: none
   // offset
   DistanceVolume distance;
   SurfaceMesh outer;

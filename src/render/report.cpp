@@ -14,6 +14,7 @@
 #include "heartmesh/fibres.h"
 #include "heartmesh/labels.h"
 #include "render/raster.h"
+#include "render/view.h"
 
 namespace heartmesh {
 namespace fs = std::filesystem;
@@ -42,22 +43,6 @@ void png_to(const std::vector<uint8_t>& rgb, int w, int h, std::vector<uint8_t>&
   for (int y = 0; y < h; ++y) png_write_row(png, const_cast<png_bytep>(rgb.data() + static_cast<size_t>(3 * w * y)));
   png_write_end(png, nullptr);
   png_destroy_write_struct(&png, &info);
-}
-
-std::string base64(const std::vector<uint8_t>& d) {
-  static const char* tbl = "ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789+/";
-  std::string out;
-  out.reserve((d.size() + 2) / 3 * 4);
-  for (size_t i = 0; i < d.size(); i += 3) {
-    const uint32_t n = (static_cast<uint32_t>(d[i]) << 16) |
-                       (i + 1 < d.size() ? static_cast<uint32_t>(d[i + 1]) << 8 : 0) |
-                       (i + 2 < d.size() ? d[i + 2] : 0);
-    out += tbl[(n >> 18) & 63];
-    out += tbl[(n >> 12) & 63];
-    out += i + 1 < d.size() ? tbl[(n >> 6) & 63] : '=';
-    out += i + 2 < d.size() ? tbl[n & 63] : '=';
-  }
-  return out;
 }
 
 Vec3 box_lo(const std::vector<Vec3>& v) {
@@ -196,8 +181,8 @@ std::string colour_legend() {
 std::string img_tag(const std::string& id, const Picture& im, const std::string& caption) {
   std::vector<uint8_t> png;
   png_to(im.rgb, im.w, im.h, png);
-  return "<figure><img id=\"" + id + "\" alt=\"" + caption + "\" src=\"data:image/png;base64," + base64(png) +
-         "\"><figcaption>" + caption + "</figcaption></figure>\n";
+  return "<figure><img id=\"" + id + "\" alt=\"" + caption + "\" src=\"data:image/png;base64," +
+         view::base64(png.data(), png.size()) + "\"><figcaption>" + caption + "</figcaption></figure>\n";
 }
 
 /// Axis tick text: three significant digits (1.54e+06 style for large counts).
@@ -610,6 +595,9 @@ void summary_section(std::ostringstream& body, const json& S) {
 
 void write_report(const ReportInputs& in, const fs::path& html) {
   std::ostringstream body;
+  if (in.compartments && !in.compartments->triangles.empty())
+    body << view::view_section(in.view ? *in.view : view::compartments_view(*in.compartments), in.outer, in.cut_vessels,
+                               in.recipe);
   const Frame frame = heart_frame(in);
   slices_section(body, in, frame.centre());
   models_section(body, in, frame);

@@ -55,6 +55,8 @@ void run_labels(Model& m, StageContext& c, const SegmentationInput& seg) {
   m.labels = rasterize_tets(m.flow, c.input.grid, m.tet_label);
   write_blood_pool(m, c, heart, cut);
   write_compartments(m, c);
+  // No atoms: the report's view shows the compartments by label (not an earlier CT run's atoms).
+  std::filesystem::remove(c.file(files::kView));
   c.summary["surface"] = {{"vertices", m.initial.vertices.size()}, {"triangles", m.initial.triangles.size()}};
   c.summary["segmentation"] = segmentation_summary(m, seg);
   c.summary["plausibility"] = check_plausibility(m.labels).to_json();

@@ -38,6 +38,8 @@ void run_report(Model& m, StageContext& c) {
   }
   c.summary["timings"]["report"] = 0.0;
   ri.summary = c.summary;
+  if (!m.view.is_null()) ri.view = &m.view;
+  ri.recipe = c.recipe.to_json();
   write_report(ri, c.file(files::kReport));
 }
 

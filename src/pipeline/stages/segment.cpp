@@ -1,14 +1,17 @@
 // Stage "segment": the kept heart's atoms named as six compartments (segment.h), veins and the
 // aorta's branches cut off; the model's blood pool as label maps and surfaces.
-#include "heartmesh/segment.h"
+#include <fstream>
+
 #include "heartmesh/enhancement.h"
 #include "heartmesh/labels.h"
 #include "heartmesh/offset.h"
 #include "heartmesh/parallel.h"
 #include "heartmesh/plausibility.h"
+#include "heartmesh/segment.h"
 #include "pipeline/files.h"
 #include "pipeline/stage.h"
 #include "pipeline/stages/blood_pool.h"
+#include "render/view.h"
 
 namespace heartmesh::pipeline {
 
@@ -148,6 +151,9 @@ void run_segment(Model& m, StageContext& c) {
   m.labels = std::move(r.labels);
   c.recipe.segment.assignments = m.segmentation.assignments;
   write_curated(m, c);
+  // The view reads the flow complex, which this stage frees: built now, written beside the next.
+  m.view = view::blood_view(m.flow, m.curation, m.segmentation, m.tet_label);
+  c.defer([&m, path = c.file(files::kView)] { write_json(m.view, path); });
   // Curation's record, completed with what the compartments leave out of the kept clusters.
   c.summary["curation"]["cut_vessels_ml"] = m.segmentation.cut_vessels_ml;
   c.summary["curation"]["left_ml"] = m.curation.left_ml;
@@ -171,7 +177,13 @@ StageDef segment_stage() {
   s.name = "segment";
   s.sections = {"segmentation", "plausibility"};
   s.run = run_segment;
-  s.load = load_blood_pool;
+  s.load = [](Model& m, StageContext& c) {
+    load_blood_pool(m, c);
+    // The view of a run resumed later: as written (older output directories have none).
+    std::ifstream is(c.file(files::kView));
+    if (is) m.view = nlohmann::json::parse(is, nullptr, false);  // unreadable: discarded (null)
+    if (m.view.is_discarded()) m.view = nullptr;
+  };
   // No later stage reads the flow complex or the smoothed CT: freed, the offset and mesh stages
   // run with the memory they had.
   s.release = [](Model& m) {
