@@ -1,7 +1,8 @@
 // The 3-D view's surface reduction (src/render/view.h vertex_clustering) against the library's
 // way, CGAL's edge-collapse simplification (Lindstrom-Turk cost and placement) to the same number
 // of triangles, on a run's surfaces: seconds and triangles for each.
-// Run: build/bench/bench_view RUN_DIR [SURFACE...]   (default: curated.ply and outer_wall.ply)
+// Run: build/bench/bench_view RUN_DIR [SURFACE...]   (default: the initial surface,
+// the compartments and the outer wall)
 #include <CGAL/Exact_predicates_inexact_constructions_kernel.h>
 #include <CGAL/Polygon_mesh_processing/orient_polygon_soup.h>
 #include <CGAL/Polygon_mesh_processing/polygon_soup_to_polygon_mesh.h>
@@ -53,10 +54,14 @@ void compare(const std::filesystem::path& p) {
   Mesh m;
   PMP::polygon_soup_to_polygon_mesh(points, polygons, m);
   t0 = std::chrono::steady_clock::now();
-  SMS::Count_stop_predicate<Mesh> stop(v.value.size());
-  SMS::edge_collapse(m, stop);
-  std::printf("; CGAL edge collapse %7zu in %6.3f s (%.0fx)\n", static_cast<size_t>(num_faces(m)), seconds_since(t0),
-              seconds_since(t0) / ours);
+  const auto edges = static_cast<size_t>(num_edges(m));
+  // Edges left for about the same number of faces (a closed surface has 3 edges per 2 faces).
+  SMS::Count_stop_predicate<Mesh> stop(v.value.size() * 3 / 2);
+  const int removed = SMS::edge_collapse(m, stop);
+  const double cgal = seconds_since(t0);
+  m.collect_garbage();
+  std::printf("; CGAL edge collapse %7zu in %6.3f s (%.0fx; %d of %zu edges collapsed)\n",
+              static_cast<size_t>(m.number_of_faces()), cgal, cgal / ours, removed, edges);
 }
 
 }  // namespace
@@ -69,7 +74,7 @@ int main(int argc, char** argv) {
   const std::filesystem::path dir = argv[1];
   std::vector<std::string> names;
   for (int i = 2; i < argc; ++i) names.emplace_back(argv[i]);
-  if (names.empty()) names = {"curated.ply", "outer_wall.ply"};
+  if (names.empty()) names = {"initial_surface.ply", "compartments.ply", "outer_wall.ply"};
   std::printf("budget %lld triangles per surface\n", static_cast<long long>(view::kViewTriangles));
   for (const auto& n : names) compare(dir / n);
   return 0;

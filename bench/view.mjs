@@ -1,6 +1,7 @@
 // The report's 3-D view in Debian's chromium (headless, software WebGL): seconds until the view
 // is ready, the page's triangles, and the time to recolour curation's clusters at each rho of
-// the run's sweep (the merge rule replayed in the page and the faces repainted; median and max).
+// the run's sweep (the merge rule replayed in the page and the faces repainted; median, 95th
+// percentile and max).
 // Run: node bench/view.mjs RUN_DIR   (a run's output folder with report.html and summary.json)
 import fs from 'node:fs';
 import path from 'node:path';
@@ -30,6 +31,8 @@ const r = await page.evaluate((rhos) => {
 }, sweep);
 await browser.close();
 const ms = [...r.ms].sort((a, b) => a - b);
+if (process.env.VIEW_MS) console.log(r.ms.map((x) => x.toFixed(1)).join(" "));
 const mb = fs.statSync(path.join(dir, 'report.html')).size / 1e6;
 console.log(`report.html ${mb.toFixed(1)} MB; view ready in ${ready.toFixed(1)} s; ${r.faces} triangles`);
-console.log(`recolour at ${ms.length} rhos: median ${ms[ms.length >> 1].toFixed(1)} ms, max ${ms[ms.length - 1].toFixed(1)} ms (bound: 20 ms)`);
+const p95 = ms[Math.floor(0.95 * (ms.length - 1))];
+console.log(`recolour at ${ms.length} rhos: median ${ms[ms.length >> 1].toFixed(1)} ms, 95th percentile ${p95.toFixed(1)} ms, max ${ms[ms.length - 1].toFixed(1)} ms (bound: 20 ms)`);

@@ -40,9 +40,16 @@ if [ "$kind" = address ]; then build build-asan HEARTMESH_SANITIZE && run_addres
 if [ "$kind" = thread ]; then build build-tsan HEARTMESH_TSAN && run_thread && exit 0; exit 1; fi
 build build-asan HEARTMESH_SANITIZE
 build build-tsan HEARTMESH_TSAN
-run_address >build-asan/sanitize.log 2>&1 &
+timed() {  # runs a suite and says how long it took
+  local t0=$SECONDS
+  "$@"
+  local rc=$?
+  echo "sanitize: $* took $((SECONDS - t0)) s"
+  return $rc
+}
+timed run_address >build-asan/sanitize.log 2>&1 &
 address=$!
-run_thread >build-tsan/sanitize.log 2>&1 &
+timed run_thread >build-tsan/sanitize.log 2>&1 &
 thread=$!
 status=0
 wait $address || status=1

@@ -25,6 +25,7 @@ struct ReportInputs {
   const SurfaceMesh* compartments = nullptr;  ///< labelled by compartment
   const SurfaceMesh* cut_vessels = nullptr;   ///< kept by curation, in no compartment (veins, aortic branches)
   const SurfaceMesh* outer = nullptr;         ///< outer wall
+  const SurfaceMesh* valves = nullptr;        ///< the valve planes, label = tag (31-34; the 3-D view)
   const TetMesh* wall = nullptr;              ///< muscle-wall tetrahedra, labelled
   const TetMesh* ventricles = nullptr;        ///< the ventricles' mesh (fibres.h)
   const std::vector<Vec3>* fibres = nullptr;  ///< its fibre per tetrahedron

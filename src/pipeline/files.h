@@ -61,6 +61,8 @@ inline constexpr const char* kWallBoundaryVtp = "wall_boundary.vtp";
 inline constexpr const char* kWallBoundaryStl = "wall_boundary.stl";
 /// The valve planes of the blood mesh (valves.h): triangles tagged 31-34 (cell array "label").
 inline constexpr const char* kValvesVtp = "valves.vtp";
+/// The same triangles (label = tag) as PLY: read back for the report's view by a run resumed later.
+inline constexpr const char* kValvesPly = "valves.ply";
 /// The blood mesh's caps (caps.h): triangles tagged 101, 102, ... (cell array "label").
 inline constexpr const char* kCapsVtp = "caps.vtp";
 /// The tag table (tags.h): every mesh label and surface tag, its name, Gmsh group and files.

@@ -59,6 +59,7 @@ struct Model {
   SurfaceMesh outer;
   // mesh
   TetMesh wall;
+  SurfaceMesh valves;  ///< the valve planes' triangles, label = tag (31-34); empty without a blood mesh
   // fibres: the ventricles' mesh, its fibres (per tetrahedron) and long axis; empty when not made
   TetMesh ventricles;
   std::vector<Vec3> fibres;

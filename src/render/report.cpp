@@ -596,8 +596,8 @@ void summary_section(std::ostringstream& body, const json& S) {
 void write_report(const ReportInputs& in, const fs::path& html) {
   std::ostringstream body;
   if (in.compartments && !in.compartments->triangles.empty())
-    body << view::view_section(in.view ? *in.view : view::compartments_view(*in.compartments), in.outer, in.cut_vessels,
-                               in.recipe);
+    body << view::view_section(in.view ? *in.view : view::compartments_view(*in.compartments),
+                               {in.outer, in.cut_vessels, in.valves}, in.recipe);
   const Frame frame = heart_frame(in);
   slices_section(body, in, frame.centre());
   models_section(body, in, frame);

@@ -200,12 +200,11 @@ nlohmann::json compartments_view(const SurfaceMesh& compartments) {
   return {{"compartments", mesh_json(vertex_clustering(compartments, {}))}, {"compartments_by", "label"}};
 }
 
-std::string view_section(const nlohmann::json& blood, const SurfaceMesh* outer, const SurfaceMesh* cut_vessels,
-                         const nlohmann::json& recipe) {
+std::string view_section(const nlohmann::json& blood, const ViewSurfaces& surfaces, const nlohmann::json& recipe) {
   nlohmann::json data = blood.is_object() ? blood : nlohmann::json::object();
-  if (outer && !outer->triangles.empty()) data["wall"] = mesh_json(vertex_clustering(*outer, {}));
-  if (cut_vessels && !cut_vessels->triangles.empty())
-    data["cut_vessels"] = mesh_json(vertex_clustering(*cut_vessels, {}));
+  for (const auto& [name, s] : {std::pair{"wall", surfaces.outer}, std::pair{"cut_vessels", surfaces.cut_vessels},
+                                std::pair{"valves", surfaces.valves}})
+    if (s && !s->triangles.empty()) data[name] = mesh_json(vertex_clustering(*s, {}));
   data["recipe"] = recipe;
   nlohmann::json names = nlohmann::json::array();
   for (int l = kLV; l <= kPA; ++l) names.push_back(std::string(label_name(l)));

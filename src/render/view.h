@@ -54,11 +54,16 @@ nlohmann::json blood_view(const FlowComplex& fc, const Curation& cur, const Segm
 /// resumed without the blood pool's view): no atoms, no curation.
 nlohmann::json compartments_view(const SurfaceMesh& compartments);
 
+/// The model's other surfaces in the view (each optional).
+struct ViewSurfaces {
+  const SurfaceMesh* outer = nullptr;        ///< the outer wall
+  const SurfaceMesh* cut_vessels = nullptr;  ///< kept by curation, in no compartment
+  const SurfaceMesh* valves = nullptr;       ///< the valve planes, label = tag (31-34)
+};
+
 /// The view's section of report.html: the page's script, its data (`blood`: blood_view or
-/// compartments_view; the outer wall and cut vessels are added here, reduced) and the recipe the
-/// page edits.
-std::string view_section(const nlohmann::json& blood, const SurfaceMesh* outer, const SurfaceMesh* cut_vessels,
-                         const nlohmann::json& recipe);
+/// compartments_view; the other surfaces are added here, reduced) and the recipe the page edits.
+std::string view_section(const nlohmann::json& blood, const ViewSurfaces& surfaces, const nlohmann::json& recipe);
 
 /// Base64 of `n` bytes (the pictures' PNG and the view's arrays).
 std::string base64(const void* data, size_t n);

@@ -1,6 +1,7 @@
 // The report's 3-D view in a real browser: Debian's chromium, headless, WebGL in software
 // (SwiftShader), driven by playwright-core. On a run of the small phantom:
 //  - the canvas shows each compartment's colour (each shown alone with the page's checkboxes);
+//  - each valve plane of the blood mesh is on the canvas in its colour;
 //  - the clipping plane removes part of the picture;
 //  - a click on a compartment picks an atom; moved to another compartment, the downloaded recipe
 //    differs from the run's in exactly that atom, and a run with it moves exactly that atom;
@@ -55,6 +56,7 @@ const names = await page.evaluate(() => window.heartmeshView.names);
 
 // Pixels of the canvas whose chromaticity is that of a label's colour (shading scales the three
 // channels alike: no tone mapping, linear output).
+// `label`: a compartment's label, or a colour (bytes).
 async function pixels(label) {
   return page.evaluate((label) => {
     const v = window.heartmeshView;
@@ -66,7 +68,7 @@ async function pixels(label) {
     const g = t.getContext('2d');
     g.drawImage(c, 0, 0);
     const d = g.getImageData(0, 0, t.width, t.height).data;
-    const want = v.colours[label];
+    const want = Array.isArray(label) ? label : v.colours[label];
     const ws = want[0] + want[1] + want[2];
     const r = c.getBoundingClientRect();
     let n = 0;
@@ -114,7 +116,8 @@ async function setChecked(id, on) {
 async function showOnly(label) {
   for (let l = 1; l <= 6; ++l) await setChecked(`hm-show-${names[l - 1]}`, l === label);
   await setChecked('hm-show-none', false);
-  for (const id of ['hm-show-wall', 'hm-show-vessels']) if (await page.locator('#' + id).count()) await setChecked(id, false);
+  for (const id of ['hm-show-wall', 'hm-show-vessels', 'hm-show-valves'])
+    if (await page.locator('#' + id).count()) await setChecked(id, false);
 }
 
 // Each compartment of the model, shown alone, is on the canvas in its colour.
@@ -128,6 +131,17 @@ for (let l = 1; l <= 6; ++l) {
   for (let o = 1; o <= 6; ++o)
     if (o !== l) check((await pixels(o)).n < 20, `  and ${names[o - 1]}'s colour is absent`);
 }
+
+// The valve planes alone: each of the run's is on the canvas in its colour.
+await showOnly(0);
+await setChecked('hm-show-valves', true);
+const valveColours = await page.evaluate(() => window.heartmeshView.valveColours);
+for (const [name, v] of Object.entries(summary.valves)) {
+  if (!(v.faces > 0)) continue;
+  const n = (await pixels(valveColours[name])).n;
+  check(n > 50, `the ${name} valve plane covers ${n} pixels of its colour`);
+}
+await setChecked('hm-show-valves', false);
 
 // The clipping plane through the middle removes part of the aorta's picture.
 const AO = names.indexOf('AO') + 1;

@@ -92,6 +92,15 @@ if (data.cut_vessels) {
   vessels.paint(() => GREY);
   parts.push({ name: 'cut vessels', mesh: vessels });
 }
+// The valve planes (tags 31-34: mitral, tricuspid, aortic, pulmonary), drawn over the faces
+// between the compartments they lie on.
+const VALVES = { 31: ['mitral', [1, 0.84, 0]], 32: ['tricuspid', [0, 0.55, 0.55]], 33: ['aortic', [0.55, 0, 1]], 34: ['pulmonary', [0.6, 0.3, 0]] };
+let valves = null;
+if (data.valves) {
+  valves = new FaceMesh(data.valves, material({ polygonOffset: true, polygonOffsetFactor: -2, polygonOffsetUnits: -2 }));
+  valves.paint((f) => (VALVES[valves.values[f]] || [null, GREY])[1]);
+  parts.push({ name: 'valves', mesh: valves });
+}
 let curation = null;
 if (data.curation) {
   curation = new FaceMesh(data.curation.surface, material({}));
@@ -171,6 +180,7 @@ checkbox(toggles, 'hm-show-none', 'in no compartment', true, (on) => {
 });
 if (wall) checkbox(toggles, 'hm-show-wall', 'wall', true, (on) => (wall.object.visible = on));
 if (vessels) checkbox(toggles, 'hm-show-vessels', 'cut vessels', true, (on) => (vessels.object.visible = on));
+if (valves) checkbox(toggles, 'hm-show-valves', 'valve planes', true, (on) => (valves.object.visible = on));
 
 // The clipping plane: normal along one patient axis, at a position across the model.
 const cut = row();
@@ -191,7 +201,7 @@ function setClip() {
   n[k] = -1; // keeps what lies below the plane along the axis
   clip.set(n, lo + ((hi - lo) * where.value) / 1000);
   const planes = clipOn.checked ? [clip] : [];
-  for (const m of [compartments, wall, vessels, curation]) if (m) m.object.material.clippingPlanes = planes;
+  for (const m of [compartments, wall, vessels, valves, curation]) if (m) m.object.material.clippingPlanes = planes;
   render();
 }
 axis.addEventListener('change', setClip);
@@ -299,6 +309,11 @@ if (curation) {
     while (parent[x] !== x) x = parent[x] = parent[parent[x]];
     return x;
   };
+  const vol = new Float64Array(n);
+  const rank = new Int32Array(n); // per maximum: its cluster's place by volume (PALETTE.length: below the first ten)
+  const rootRank = new Int32Array(n);
+  const K = PALETTE.length;
+  const top = new Int32Array(K); // the K largest clusters' roots, largest first
   clusterAt = (rho) => {
     for (let i = 0; i < n; ++i) parent[i] = i;
     hmax.set(h);
@@ -310,25 +325,29 @@ if (curation) {
       parent[Math.max(a, b)] = r;
       hmax[r] = Math.max(hmax[a], hmax[b]);
     }
-    const vol = new Float64Array(n);
+    vol.fill(0);
     for (let i = 0; i < n; ++i) vol[find(i)] += volume[i];
-    const roots = [];
-    for (let i = 0; i < n; ++i) if (parent[i] === i) roots.push(i);
-    roots.sort((x, y) => vol[y] - vol[x] || x - y); // by volume, ties by smallest member
-    const rankOfRoot = new Int32Array(n);
-    roots.forEach((r, k) => (rankOfRoot[r] = k));
-    const rank = new Int32Array(n); // per maximum: its cluster's place by volume
-    for (let i = 0; i < n; ++i) rank[i] = rankOfRoot[find(i)];
-    return {
-      clusters: roots.filter((r) => vol[r] >= 0.01 * total).length,
-      largest_ml: roots.length ? vol[roots[0]] / 1000 : 0,
-      rank,
-    };
+    // The K largest clusters in order (by volume, ties by the smallest member, which is the
+    // root: roots are visited in ascending order, so a tie goes after the one found first).
+    let count = 0;
+    let clusters = 0;
+    for (let r = 0; r < n; ++r) {
+      if (parent[r] !== r) continue;
+      if (vol[r] >= 0.01 * total) clusters += 1;
+      if (count === K && !(vol[r] > vol[top[K - 1]])) continue;
+      let k = count < K ? count++ : K - 1;
+      for (; k > 0 && vol[top[k - 1]] < vol[r]; --k) top[k] = top[k - 1];
+      top[k] = r;
+    }
+    rootRank.fill(K);
+    for (let k = 0; k < count; ++k) rootRank[top[k]] = k;
+    for (let i = 0; i < n; ++i) rank[i] = rootRank[find(i)];
+    return { clusters, largest_ml: count ? vol[top[0]] / 1000 : 0, rank };
   };
   const show = checkbox(rhoRow, 'hm-curation', "Curation's clusters at rho", false, (on) => {
     curation.object.visible = on;
-    for (const p of parts) p.mesh.object.visible = !on && (p.name === 'compartments' || document.getElementById(
-      p.name === 'wall' ? 'hm-show-wall' : 'hm-show-vessels').checked);
+    const box = { wall: 'hm-show-wall', 'cut vessels': 'hm-show-vessels', valves: 'hm-show-valves' };
+    for (const p of parts) p.mesh.object.visible = !on && (p.name === 'compartments' || document.getElementById(box[p.name]).checked);
     if (on) recolour();
   });
   const lo = Math.log(1);
@@ -345,10 +364,10 @@ if (curation) {
     const values = curation.values;
     curation.paint((f) => {
       const r = k.rank[values[f]];
-      return r < PALETTE.length ? PALETTE[r] : GREY;
+      return r < K ? PALETTE[r] : GREY;
     });
     const ms = performance.now() - t0;
-    readout.textContent = `rho ${rho.toFixed(3)}: ${k.clusters} clusters of at least 1 % of the blood, the largest ${k.largest_ml.toFixed(1)} mL (recoloured in ${ms.toFixed(1)} ms)`;
+    readout.textContent = `rho ${rho.toFixed(3)}: ${k.clusters} cluster${k.clusters === 1 ? '' : 's'} of at least 1 % of the blood, the largest ${k.largest_ml.toFixed(1)} mL (recoloured in ${ms.toFixed(1)} ms)`;
     readout.dataset.rho = String(rho);
     readout.dataset.clusters = String(k.clusters);
     readout.dataset.ms = String(ms);
@@ -359,6 +378,7 @@ if (curation) {
     recolour();
   });
   window.heartmeshRecolour = recolour;
+  recolour(); // once at load (at rho_clean), so that the first move of the slider runs compiled code
 }
 
 paintCompartments();
@@ -371,6 +391,7 @@ window.heartmeshView = {
   editedRecipe: byAtom ? editedRecipe : null,
   clusterAt,
   colours: COLOURS,
+  valveColours: Object.fromEntries(Object.entries(VALVES).map(([tag, [name, c]]) => [name, c.map((x) => Math.round(255 * x))])),
   names: NAMES,
   faces: () => parts.reduce((s, p) => s + p.mesh.faces, 0) + (curation ? curation.faces : 0),
 };

@@ -238,6 +238,7 @@ void remove_unmade_meshes(const MeshStageParams& p, const std::filesystem::path&
   if (!p.blood_mesh || !p.blood_mesh_complete) std::filesystem::remove_all(out / files::kBloodMeshComplete, ec);
   if (!p.blood_mesh) {
     std::filesystem::remove(out / files::kValvesVtp, ec);
+    std::filesystem::remove(out / files::kValvesPly, ec);
     std::filesystem::remove(out / files::kCapsVtp, ec);
   }
   for (const auto& [made, stem] :
@@ -307,7 +308,9 @@ void run_mesh(Model& m, StageContext& c) {
     c.summary["mesh"]["blood"] = blood_quality;
     c.summary["valves"] = valves_json(valves);
     c.summary["caps"] = caps_json;
-    write_surface(tagged_surface(blood, planes), c.file(files::kValvesVtp));
+    m.valves = tagged_surface(blood, planes);
+    write_surface(m.valves, c.file(files::kValvesVtp));
+    write_surface(m.valves, c.file(files::kValvesPly));
     std::error_code ec;
     std::filesystem::remove(c.file(files::kCapsVtp), ec);
     if (!caps_surface.triangles.empty()) write_surface(caps_surface, c.file(files::kCapsVtp));
@@ -328,7 +331,10 @@ StageDef mesh_stage() {
   s.name = "mesh";
   s.sections = {"mesh"};
   s.run = run_mesh;
-  s.load = [](Model& m, StageContext& c) { m.wall = read_vtu(c.file(files::kWallVtu)); };
+  s.load = [](Model& m, StageContext& c) {
+    m.wall = read_vtu(c.file(files::kWallVtu));
+    if (std::filesystem::exists(c.file(files::kValvesPly))) m.valves = read_surface(c.file(files::kValvesPly));
+  };
   s.kept = {files::kWallVtu};
   return s;
 }

@@ -20,6 +20,7 @@ void run_report(Model& m, StageContext& c) {
   ri.compartments = &m.compartments;
   ri.cut_vessels = &m.cut_vessels;
   ri.outer = &m.outer;
+  ri.valves = &m.valves;
   ri.wall = &m.wall;
   if (!m.ventricles.tets.empty()) {
     ri.ventricles = &m.ventricles;

@@ -150,9 +150,10 @@ void run_segment(Model& m, StageContext& c) {
   m.tet_label = std::move(r.tet_label);
   m.labels = std::move(r.labels);
   c.recipe.segment.assignments = m.segmentation.assignments;
-  write_curated(m, c);
-  // The view reads the flow complex, which this stage frees: built now, written beside the next.
-  m.view = view::blood_view(m.flow, m.curation, m.segmentation, m.tet_label);
+  // The view reads the flow complex, which this stage frees: built now, beside the blood pool's
+  // files (both only read the flow complex, the curation and the names), written beside the next.
+  parallel_invoke([&] { write_curated(m, c); },
+                  [&] { m.view = view::blood_view(m.flow, m.curation, m.segmentation, m.tet_label); });
   c.defer([&m, path = c.file(files::kView)] { write_json(m.view, path); });
   // Curation's record, completed with what the compartments leave out of the kept clusters.
   c.summary["curation"]["cut_vessels_ml"] = m.segmentation.cut_vessels_ml;
