@@ -129,6 +129,15 @@ find_path(GDCM_INCLUDE_DIR gdcmTrace.h PATH_SUFFIXES gdcm-3.0 REQUIRED)
 find_library(GDCM_COMMON_LIBRARY gdcmCommon REQUIRED)
 target_include_directories(heartmesh SYSTEM PRIVATE ${GDCM_INCLUDE_DIR})
 target_compile_options(heartmesh PRIVATE -Wall -Wextra)
+# Precompiled: the headers nearly every translation unit parses (nlohmann's JSON, the standard
+# library's containers), about a fifth of a unit's compile time. A unit still includes what it
+# uses: scripts/lint.sh runs clang-tidy without the precompiled header, so a missing include fails.
+set(HEARTMESH_PRECOMPILED <nlohmann/json.hpp> <algorithm> <array> <cmath> <cstdint> <filesystem> <functional>
+    <map> <optional> <string> <vector>)
+target_precompile_headers(heartmesh PRIVATE ${HEARTMESH_PRECOMPILED})
+# The embedded page (a byte array) and the OpenMP unit (other predefined macros) compile without.
+set_source_files_properties(${CMAKE_BINARY_DIR}/web/view_bundle.cpp src/mesh/laplace.cpp
+                            PROPERTIES SKIP_PRECOMPILE_HEADERS ON)
 # Eigen's sparse products in the Laplace solves run on OpenMP threads (row by row, so the sums
 # are the same for any thread count); nothing else of ours uses OpenMP.
 # Not under ThreadSanitizer: libgomp is not instrumented, so it cannot see OpenMP's barriers

@@ -16,7 +16,11 @@ echo "lint: clang-format: ${#sources[@]} files formatted"
 # filters.
 mapfile -t units < <(find src apps -name '*.cpp' | grep -v -e src/io/volume_io.cpp -e src/io/dicom_io.cpp \
   -e src/preprocess/preprocess.cpp | sort)
-if ! printf '%s\n' "${units[@]}" | xargs -P "$(nproc)" -n 2 clang-tidy -p build --quiet >/tmp/heartmesh-tidy.log 2>&1; then
+# clang-tidy reads the compile commands without the precompiled header (GCC's, which clang cannot
+# read): each unit is checked with the includes it writes.
+mkdir -p build/tidy
+sed -E 's# -Winvalid-pch##g; s# -include [^ ]*cmake_pch\.hxx##g' build/compile_commands.json >build/tidy/compile_commands.json
+if ! printf '%s\n' "${units[@]}" | xargs -P "$(nproc)" -n 2 clang-tidy -p build/tidy --quiet >/tmp/heartmesh-tidy.log 2>&1; then
   grep -E "(warning|error):" /tmp/heartmesh-tidy.log | head -40 || tail -20 /tmp/heartmesh-tidy.log
   echo "lint: clang-tidy: the warnings above are errors"
   exit 1

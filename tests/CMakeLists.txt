@@ -41,6 +41,7 @@ elseif(HEARTMESH_TSAN)
 endif()
 add_executable(heartmesh_tests ${HEARTMESH_TEST_SOURCES})
 target_link_libraries(heartmesh_tests PRIVATE heartmesh heartmesh_variants GTest::gtest GTest::gtest_main CGAL::CGAL CGAL::Eigen3_support)
+target_precompile_headers(heartmesh_tests PRIVATE <gtest/gtest.h> ${HEARTMESH_PRECOMPILED})
 target_include_directories(heartmesh_tests PRIVATE ${CMAKE_SOURCE_DIR}/src)  # internal headers of units tested directly (segment/atom_graph.h)
 target_compile_definitions(heartmesh_tests PRIVATE
   HEARTMESH_CLI="$<TARGET_FILE:heartmesh_cli>"

@@ -4,7 +4,8 @@
 //  - each valve plane of the blood mesh is on the canvas in its colour;
 //  - the clipping plane removes part of the picture;
 //  - a click on a compartment picks an atom; moved to another compartment, the downloaded recipe
-//    differs from the run's in exactly that atom, and a run with it moves exactly that atom;
+//    differs from the run's in exactly that atom, and a run with it (to the segmentation) moves
+//    exactly that atom;
 //  - curation's clusters recoloured in the page agree with the run's own rho sweep at every rho.
 // Usage: node view_test.mjs HEARTMESH_BINARY WORK_DIR [CT FIRST_RUN] (CTest gives the end-to-end
 // fixture's run of the small phantom; without it, the test makes one). Exit 77 (CTest's skip)
@@ -195,9 +196,10 @@ check(Number(readout.rho) === 1 && Number(readout.clusters) === sweep[0][1],
 check(errors.length === 0, `no error on the page (${errors.join('; ')})`);
 await browser.close();
 
-// The edited recipe replayed: exactly that atom moves.
+// The edited recipe replayed: exactly that atom moves. The names are the segment stage's, so the
+// replay stops after it (`heartmesh segment`: the same pipeline, the same files up to there).
 const second = path.join(work, 'second');
-run('run', ct, '-o', second, '--recipe', editedPath, '-q');
+run('segment', ct, '-o', second, '--recipe', editedPath, '-q');
 const replayed = asSets(readJson(path.join(second, 'recipe.json')));
 for (const n of Object.keys(after))
   check(replayed[n].size === after[n].size && [...after[n]].every((k) => replayed[n].has(k)), `replayed: ${n} holds the edited recipe's atoms`);
