@@ -2,7 +2,8 @@
 // is ready, the page's triangles, and the time to recolour curation's clusters at each rho of
 // the run's sweep (the merge rule replayed in the page and the faces repainted; median, 95th
 // percentile and max).
-// Run: node bench/view.mjs RUN_DIR   (a run's output folder with report.html and summary.json)
+// Run: node bench/view.mjs RUN_DIR   (a run's output folder with report.html and summary.json);
+// VIEW_MS=1 prints each rho's milliseconds too.
 import fs from 'node:fs';
 import path from 'node:path';
 import { fileURLToPath } from 'node:url';
