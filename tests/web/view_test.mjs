@@ -72,42 +72,28 @@ async function pixels(label) {
     const want = Array.isArray(label) ? label : v.colours[label];
     const ws = want[0] + want[1] + want[2];
     const r = c.getBoundingClientRect();
-    let n = 0;
-    let sx = 0;
-    let sy = 0;
-    let best = null;
+    // The pixels of the colour's chromaticity (and bright enough to have one), as [x, y].
+    const found = [];
     for (let i = 0; i < d.length; i += 4) {
       const s = d[i] + d[i + 1] + d[i + 2];
       if (s < 60) continue;
       let dist = 0;
       for (let k = 0; k < 3; ++k) dist = Math.max(dist, Math.abs(d[i + k] / s - want[k] / ws));
-      if (dist > 0.04) continue;
-      const p = i / 4;
-      const x = p % t.width;
-      const y = Math.floor(p / t.width);
-      n += 1;
-      sx += x;
-      sy += y;
-      best = [x, y];
+      if (dist <= 0.04) found.push([(i / 4) % t.width, Math.floor(i / 4 / t.width)]);
     }
-    // A pixel of the label nearest the mean of its pixels: where to click it.
+    const n = found.length;
+    // The pixel nearest the mean of them: where to click the colour.
     let at = null;
     if (n) {
-      const mx = sx / n;
-      const my = sy / n;
+      const mx = found.reduce((a, p) => a + p[0], 0) / n;
+      const my = found.reduce((a, p) => a + p[1], 0) / n;
       let bd = Infinity;
-      for (let i = 0; i < d.length; i += 4) {
-        const s = d[i] + d[i + 1] + d[i + 2];
-        if (s < 60) continue;
-        let dist = 0;
-        for (let k = 0; k < 3; ++k) dist = Math.max(dist, Math.abs(d[i + k] / s - want[k] / ws));
-        if (dist > 0.04) continue;
-        const p = i / 4;
-        const dd = (p % t.width - mx) ** 2 + (Math.floor(p / t.width) - my) ** 2;
-        if (dd < bd) (bd = dd), (at = [p % t.width, Math.floor(p / t.width)]);
+      for (const p of found) {
+        const dd = (p[0] - mx) ** 2 + (p[1] - my) ** 2;
+        if (dd < bd) (bd = dd), (at = p);
       }
     }
-    return { n, at: at || best, left: r.left, top: r.top, scale: r.width / t.width };
+    return { n, at, left: r.left, top: r.top, scale: r.width / t.width };
   }, label);
 }
 async function setChecked(id, on) {
