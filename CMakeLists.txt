@@ -42,6 +42,9 @@ find_package(CLI11 REQUIRED)
 find_package(nlohmann_json REQUIRED)
 find_package(PNG REQUIRED)
 find_package(ZLIB REQUIRED)
+# libdeflate (Debian's libdeflate-dev): the .vtu and .vtp arrays' zlib blocks (io/vtk_xml.h).
+find_path(DEFLATE_INCLUDE_DIR libdeflate.h REQUIRED)
+find_library(DEFLATE_LIBRARY deflate REQUIRED)
 
 # The report's 3-D view (src/render/view.h): web/src/view.js with three.js (web/package.json,
 # versions pinned in web/package-lock.json; scripts/install-deps.sh runs npm ci), bundled by
@@ -72,6 +75,7 @@ add_library(heartmesh STATIC
   src/io/rawiv.cpp
   src/io/completeness.cpp
   src/io/mesh_io.cpp
+  src/io/vtk_xml.cpp
   src/io/mesh_complete.cpp
   src/io/surface_io.cpp
   src/phantom/phantom.cpp
@@ -147,7 +151,7 @@ if(NOT HEARTMESH_TSAN)
 endif()
 target_link_libraries(heartmesh
   PUBLIC nlohmann_json::nlohmann_json
-  PRIVATE ${ITK_LIBRARIES} ${GDCM_COMMON_LIBRARY} Eigen3::Eigen ${OpenMP_CXX_LIBRARIES} CGAL::CGAL CGAL::TBB_support TBB::tbb PNG::PNG ZLIB::ZLIB)
+  PRIVATE ${ITK_LIBRARIES} ${GDCM_COMMON_LIBRARY} Eigen3::Eigen ${OpenMP_CXX_LIBRARIES} CGAL::CGAL CGAL::TBB_support TBB::tbb PNG::PNG ZLIB::ZLIB ${DEFLATE_LIBRARY})
 
 # The CLI's operator new replacement (huge pages) stays out of sanitizer builds: ASan replaces it.
 if(HEARTMESH_SANITIZE OR HEARTMESH_TSAN)

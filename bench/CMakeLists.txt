@@ -29,3 +29,7 @@ target_link_libraries(bench_fibres PRIVATE heartmesh)
 add_executable(bench_view bench_view.cpp)
 target_link_libraries(bench_view PRIVATE heartmesh CGAL::CGAL)
 target_include_directories(bench_view PRIVATE ${CMAKE_SOURCE_DIR}/src)
+# The meshes' compression (src/io/vtk_xml.h) against zlib at the same levels.
+add_executable(bench_compress bench_compress.cpp)
+target_link_libraries(bench_compress PRIVATE heartmesh ZLIB::ZLIB ${DEFLATE_LIBRARY})
+target_include_directories(bench_compress PRIVATE ${CMAKE_SOURCE_DIR}/src)

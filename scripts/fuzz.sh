@@ -26,8 +26,10 @@ declare -A sources=(
             src/segment/enhanced_sides.cpp"
   [rawiv]="src/io/rawiv.cpp src/core/atomic_file.cpp"
   [nifti_check]="src/io/completeness.cpp"
-  [surface]="src/io/surface_io.cpp src/core/atomic_file.cpp src/core/geometry.cpp"
-  [vtu]="src/io/mesh_io.cpp src/mesh/valves.cpp src/core/atomic_file.cpp src/core/geometry.cpp"
+  [surface]="src/io/surface_io.cpp src/io/vtk_xml.cpp src/core/parallel.cpp src/core/atomic_file.cpp
+             src/core/geometry.cpp"
+  [vtu]="src/io/mesh_io.cpp src/io/vtk_xml.cpp src/core/parallel.cpp src/mesh/valves.cpp src/core/atomic_file.cpp
+         src/core/geometry.cpp"
   [dicom_stack]="src/io/slice_stack.cpp src/core/parallel.cpp src/core/geometry.cpp"
 )
 harnesses=(recipe rawiv nifti_check surface vtu dicom_stack)
@@ -36,7 +38,7 @@ if [ $# -ge 3 ]; then harnesses=("${@:3}"); fi
 fuzz_one() {
   local h=$1 bin=$out/fuzz_$1
   # shellcheck disable=SC2086  # the source list splits into files
-  if ! "$cxx" "${flags[@]}" tests/fuzz/fuzz_$h.cpp ${sources[$h]} -lz -ltbb -o "$bin" 2>"$out/build_$h.log"; then
+  if ! "$cxx" "${flags[@]}" tests/fuzz/fuzz_$h.cpp ${sources[$h]} -lz -ldeflate -ltbb -o "$bin" 2>"$out/build_$h.log"; then
     echo "fuzz: $h does not build (see $out/build_$h.log)" >"$out/result_$h"
     return 1
   fi

@@ -10,6 +10,8 @@ packages=(
   libtbb-dev libeigen3-dev                   # threads; linear algebra (heat method, Laplace solves)
   libcli11-dev nlohmann-json3-dev            # CLI, recipe/summary JSON
   libpng-dev zlib1g-dev                      # report pictures
+  libdeflate-dev                             # compressed .vtu/.vtp (io/vtk_xml.h)
+  snakemake                                  # cohorts (workflow/Snakefile)
   libgtest-dev libgmock-dev libbenchmark-dev # tests and benchmarks
   libvtk9-dev                                # bench only: VTK flying edges for comparison
   gmsh python3-gmsh python3-vtk9 python3-numpy python3-meshio  # real readers that check our exports in tests

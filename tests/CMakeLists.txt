@@ -75,3 +75,9 @@ if(HEARTMESH_NODE)
                    ${CMAKE_BINARY_DIR}/view-test ${CMAKE_BINARY_DIR}/e2e-run/ct.nii.gz ${CMAKE_BINARY_DIR}/e2e-run/out)
   set_tests_properties(ReportView.InARealBrowser PROPERTIES FIXTURES_REQUIRED e2e_run TIMEOUT 600 SKIP_RETURN_CODE 77)
 endif()
+
+# The cohort workflow with Debian's Snakemake (workflow/Snakefile): three scans, a rerun, an
+# interruption, the Slurm profile's dry run (tests/workflow/cohort_test.py).
+add_test(NAME Cohort.SnakemakeWorkflow
+         COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/workflow/cohort_test.py $<TARGET_FILE:heartmesh_cli>)
+set_tests_properties(Cohort.SnakemakeWorkflow PROPERTIES TIMEOUT 900 SKIP_RETURN_CODE 77)

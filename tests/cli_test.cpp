@@ -11,8 +11,10 @@
 
 #include <nlohmann/json.hpp>
 
+#include "heartmesh/error.h"
 #include "heartmesh/labels.h"
 #include "heartmesh/phantom.h"
+#include "heartmesh/pipeline.h"
 #include "heartmesh/plausibility.h"
 #include "heartmesh/preprocess.h"
 #include "heartmesh/volume.h"
@@ -288,7 +290,9 @@ TEST(Cli, ABadRecipeIsRefusedBeforeAnyStageWritesAFile) {
       {R"({"fibres": {"alpha_endo_deg": 200}})", "must be in [-90, 90] degrees"},
       {R"({"mesh": {"latice_mm": 1}})", "unknown recipe key 'mesh.latice_mm'"},
       {R"({"mesh": {"lattice_mm": "one"}})", "must be a number"},
-      {R"({"mesh": {lattice_mm: 1)", "is not valid JSON"}};
+      {R"({"mesh": {lattice_mm: 1)", "is not valid JSON"},
+      {R"({"output": {"formats": ["vtu", "obj"]}})", "unknown output format 'obj'"},
+      {R"({"output": {"formats": "msh"}})", "'output.formats' must be a list of format names"}};
   for (const auto& [text, says] : cases) {
     std::ofstream(dir / "recipe.json") << text;
     std::filesystem::remove_all(dir / "out");
@@ -297,6 +301,24 @@ TEST(Cli, ABadRecipeIsRefusedBeforeAnyStageWritesAFile) {
     expect_one_line_error(r, says);
     EXPECT_TRUE(!std::filesystem::exists(dir / "out") || std::filesystem::is_empty(dir / "out")) << text;
   }
+  const CliResult r =
+      run_cli("run " + (dir / "ct.nii.gz").string() + " -o " + (dir / "out").string() + " --formats vtu,msh,gltf");
+  expect_one_line_error(r, "unknown output format 'gltf' (formats: vtu, vtp, msh, mesh, carp, svmp, stl, nrrd, rawiv");
+  EXPECT_FALSE(std::filesystem::exists(dir / "out"));
+}
+
+// The format list: canonical order, vtu always, "all" and "default".
+TEST(OutputFormats, ParsedInOneOrderWithVtuAlways) {
+  using V = std::vector<std::string>;
+  EXPECT_EQ(OutputParams::parse("msh"), (V{"vtu", "msh"}));
+  EXPECT_EQ(OutputParams::parse(" rawiv, msh ,vtu"), (V{"vtu", "msh", "rawiv"}));
+  EXPECT_EQ(OutputParams::parse("default"), OutputParams().formats);
+  EXPECT_EQ(OutputParams::parse("all").size(), OutputParams::kFormats.size());
+  EXPECT_EQ(OutputParams::parse("default,carp"), (V{"vtu", "vtp", "carp"}));
+  EXPECT_THROW((void)OutputParams::parse("msh,ascii"), InvalidParameter);
+  Recipe r;
+  r.output.formats = OutputParams::parse("svmp,stl");
+  EXPECT_EQ(Recipe::from_json(r.to_json()).output.formats, r.output.formats);
 }
 
 namespace {

@@ -417,6 +417,20 @@ TEST_F(EndToEnd, ReplayingTheRecipeGivesIdenticalFilesAndFromOffsetRerunsOnlyLat
   const std::string html = slurp(*dir_ / "again/report.html");
   EXPECT_NE(html.find("id=\"mesh_cut_axial\""), std::string::npos);
   EXPECT_NE(html.find("id=\"mesh_cut_coronal\""), std::string::npos);
+  // The default formats from the mesh stage on: the files of the other formats that the stages
+  // run would write are removed; the recipe records the list.
+  const auto r6 = run_cli("-q run " + (*dir_ / "ct.nii.gz").string() + " -o " + (*dir_ / "again").string() +
+                          " --from mesh --formats default");
+  ASSERT_EQ(r6.exit_code, 0) << r6.output;
+  for (const char* f : {"wall.msh", "wall.mesh", "wall.elem", "wall.pts", "blood.msh", "blood.elem",
+                        "wall_boundary.stl", "ventricles.msh", "ventricles.lon", "ventricles.elem", "ventricles.pts",
+                        "ventricles_base.vtx", "ventricles_epicardium.surf", "ventricles-mesh-complete"})
+    EXPECT_FALSE(std::filesystem::exists(*dir_ / "again" / f)) << f << " survived a run without its format";
+  for (const char* f : {"wall.vtu", "blood.vtu", "ventricles.vtu", "wall_boundary.vtp", "valves.vtp", "report.html"})
+    EXPECT_TRUE(std::filesystem::exists(*dir_ / "again" / f)) << f;
+  nlohmann::json rerun;
+  std::ifstream(*dir_ / "again/recipe.json") >> rerun;
+  EXPECT_EQ(rerun["output"]["formats"], nlohmann::json({"vtu", "vtp"}));
   // Without meshes there is nothing to start the report from.
   std::filesystem::remove(*dir_ / "again/wall.vtu");
   const auto r5 =
@@ -459,7 +473,7 @@ TEST(EndToEndDeterminism, EveryOutputFileIsTheSameWhateverTheThreadCount) {
   write_volume(make_phantom(p).ct, dir / "ct.nii.gz");
   for (const char* t : {"1", "3"}) {
     const auto r = run_cli(std::string("--threads ") + t + " -q run " + (dir / "ct.nii.gz").string() + " -o " +
-                           (dir / t).string() + " --lattice 2");
+                           (dir / t).string() + " --lattice 2 --formats all");
     ASSERT_EQ(r.exit_code, 0) << r.output;
   }
   int compared = 0;

@@ -3,6 +3,7 @@
 
 #include <fstream>
 #include <map>
+#include <sstream>
 
 #include "heartmesh/error.h"
 #include "heartmesh/labels.h"
@@ -38,6 +39,80 @@ TEST(MeshIo, VtuReadByVtk) {
   EXPECT_EQ(r["labels"], "1,2");
 }
 
+// Arrays of several compressed blocks (io/vtk_xml.h kBlockBytes), each read back by VTK and by
+// meshio with the sums of the mesh written; a surface's .vtp by VTK (meshio 5 reads none).
+TEST(MeshIo, CompressedArraysOfManyBlocksReadByVtkAndMeshio) {
+  TempDir dir;
+  StuffParams p;
+  p.spacing_mm = 0.5;
+  TetMesh m = stuff({[](const Vec3& x) { return norm(x) - 12; }, {-12, -12, -12}, {12, 12, 12}}, p);
+  ASSERT_GT(16 * m.tets.size(), 3 * (size_t{1} << 20)) << "the connectivity spans several blocks";
+  double point_sum = 0, label_sum = 0;
+  long long conn_sum = 0;
+  for (size_t i = 0; i < m.tets.size(); ++i) {
+    m.tet_labels[i] = static_cast<int16_t>(1 + i % 7);
+    label_sum += m.tet_labels[i];
+    for (int32_t v : m.tets[i]) conn_sum += v;
+  }
+  for (const Vec3& v : m.vertices) point_sum += v.x + v.y + v.z;
+  write_tet_mesh(m, dir / "big.vtu");
+  auto r = read_back("digest", dir / "big.vtu");
+  for (const char* reader : {"vtk", "meshio"}) {
+    const std::string k(reader);
+    EXPECT_EQ(r[k + "_points"], std::to_string(m.vertices.size())) << r["output"];
+    EXPECT_EQ(r[k + "_cells"], std::to_string(m.tets.size()));
+    EXPECT_EQ(r[k + "_conn_sum"], std::to_string(conn_sum));
+    EXPECT_NEAR(std::stod(r[k + "_point_sum"]), point_sum, 1e-6 * std::abs(point_sum) + 1e-6);
+    EXPECT_NEAR(std::stod(r[k + "_cell_label_sum"]), label_sum, 0.5);
+  }
+  const TetMesh b = read_vtu(dir / "big.vtu");
+  EXPECT_EQ(b.tets, m.tets);
+  EXPECT_EQ(b.tet_labels, m.tet_labels);
+  SurfaceMesh s;
+  s.vertices = m.vertices;
+  for (size_t i = 0; i < m.boundary.size(); ++i) {
+    s.triangles.push_back(m.boundary[i]);
+    s.labels.push_back(static_cast<int32_t>(i % 5));
+  }
+  write_surface(s, dir / "s.vtp");
+  r = read_back("digest", dir / "s.vtp");
+  long long tri_sum = 0, tri_label_sum = 0;
+  for (size_t i = 0; i < s.triangles.size(); ++i) {
+    for (int32_t v : s.triangles[i]) tri_sum += v;
+    tri_label_sum += s.labels[i];
+  }
+  EXPECT_EQ(r["vtk_conn_sum"], std::to_string(tri_sum)) << r["output"];
+  EXPECT_NEAR(std::stod(r["vtk_cell_label_sum"]), static_cast<double>(tri_label_sum), 0.5);
+  EXPECT_NEAR(std::stod(r["vtk_point_sum"]), point_sum, 1e-6 * std::abs(point_sum) + 1e-6);
+}
+
+// A compressed block that is corrupt, a block header that claims more than the file holds, or a
+// size that deflate cannot reach: refused in one line, before anything that large is allocated.
+TEST(MeshIo, CorruptCompressedBlocksAreRefused) {
+  TempDir dir;
+  write_tet_mesh(labelled_ball(), dir / "m.vtu");
+  std::ifstream is(dir / "m.vtu", std::ios::binary);
+  const std::string bytes((std::istreambuf_iterator<char>(is)), {});
+  const size_t data = bytes.find("\n_") + 2;
+  ASSERT_NE(data, std::string::npos + 2);
+  const auto with = [&](std::vector<std::pair<size_t, std::string>> edits) {
+    std::string b = bytes;
+    for (const auto& [at, put] : edits) b.replace(at, put.size(), put);
+    std::ofstream(dir / "bad.vtu", std::ios::binary) << b;
+    return dir / "bad.vtu";
+  };
+  const auto u64 = [](uint64_t x) { return std::string(reinterpret_cast<const char*>(&x), 8); };
+  // The points' header: blocks, block size, last block's size, then the compressed sizes.
+  EXPECT_THROW((void)read_vtu(with({{data + 40, std::string(64, 'x')}})), IoError);    // corrupt deflate data
+  EXPECT_THROW((void)read_vtu(with({{data, u64(uint64_t{1} << 40)}})), IoError);       // block count
+  EXPECT_THROW((void)read_vtu(with({{data + 8, u64(0)}})), IoError);                   // block size 0
+  EXPECT_THROW((void)read_vtu(with({{data + 16, u64(7)}})), IoError);                  // not the points' size
+  EXPECT_THROW((void)read_vtu(with({{data + 24, u64(uint64_t{1} << 50)}})), IoError);  // a block's size
+  // One full block of 1 GB from a few hundred bytes: refused before it is allocated.
+  EXPECT_THROW((void)read_vtu_array(with({{data + 8, u64(uint64_t{1} << 30)}, {data + 16, u64(0)}}), ""), IoError);
+  EXPECT_THROW((void)read_vtu_array(with({{data + 40, std::string(64, 'x')}}), ""), IoError);
+}
+
 // The report's restart (--from report) reads the wall mesh back from its .vtu.
 TEST(MeshIo, VtuReadsBackExactlyAndRefusesTruncatedOrForeignFiles) {
   TempDir dir;
@@ -64,6 +139,18 @@ TEST(MeshIo, MshReadByGmshWithPhysicalGroups) {
   auto r = read_back("msh", dir / "m.msh");
   EXPECT_EQ(r["elements"], std::to_string(m.tets.size() + m.boundary.size())) << r["output"];
   EXPECT_EQ(r["groups"], "2:111:endocardium_LV,2:120:epicardium,3:2:LV,3:3:RV") << r["output"];
+  // The binary file as meshio reads it (dolfinx's and FEniCS's converters go through meshio or Gmsh).
+  r = read_back("meshio", dir / "m.msh");
+  EXPECT_EQ(r["points"], std::to_string(m.vertices.size())) << r["output"];
+  size_t tris = 0, tets = 0;
+  std::stringstream cells(r["cells"]);
+  for (std::string block; std::getline(cells, block, ',');) {
+    const size_t colon = block.find(':');
+    (block.substr(0, colon) == "tetra" ? tets : tris) += std::stoul(block.substr(colon + 1));
+  }
+  EXPECT_EQ(tets, m.tets.size()) << r["cells"];
+  EXPECT_EQ(tris, m.boundary.size());
+  EXPECT_NE(r["cell_data"].find("gmsh:physical"), std::string::npos) << r["cell_data"];
 }
 
 TEST(MeshIo, OpenCarpAndMeditCountsMatch) {
@@ -142,7 +229,7 @@ TEST(FuzzFindings, TheVtuReaderRefusesBadNumbersAndArraysLargerThanTheFile) {
   TempDir dir;
   const std::string head =
       "<?xml version=\"1.0\"?>\n<VTKFile type=\"UnstructuredGrid\" version=\"1.0\" byte_order=\"LittleEndian\" "
-      "header_type=\"UInt64\">\n<UnstructuredGrid>\n";
+      "header_type=\"UInt64\" compressor=\"vtkZLibDataCompressor\">\n<UnstructuredGrid>\n";
   const std::vector<std::string> pieces = {
       "<Piece NumberOfPoints=\"x\" NumberOfCells=\"1\">\n",                        // std::stoull threw
       "<Piece NumberOfPoints=\"99999999999999999999999\" NumberOfCells=\"1\">\n",  // out of range

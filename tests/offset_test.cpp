@@ -317,7 +317,9 @@ void expect_valves_in_adult_range(const nlohmann::json& summary, const std::stri
 /// adult ranges; the phantom's valves are narrower tunnels).
 void check_wall(const Volume& ct, const std::string& what, bool meshes = false) {
   TempDir dir;
-  const auto res = run_pipeline(ct, Recipe{}, dir.path, meshes ? "fibres" : "offset");
+  Recipe recipe;
+  recipe.output.formats = OutputParams::parse("msh");  // Gmsh's check reads the .msh files
+  const auto res = run_pipeline(ct, recipe, dir.path, meshes ? "fibres" : "offset");
   if (meshes) check_with_gmsh(dir.path, what);
   if (meshes) expect_valves_in_adult_range(res.summary, what);
   if (meshes)  // issue 6: the wall and blood meshes of real anatomy pass the analytic shapes' checks
@@ -387,7 +389,9 @@ TEST(OffsetMmwhs, MeasuredThicknessWithinTenPercentTheWallEnclosesTheBloodAndIts
 TEST(MeshRealCt, GmshFindsNoErrorAndTheFibresHoldTheRulesAngles) {
   HEARTMESH_REQUIRE_DATA(path, "cta-chest/ct.nii.gz");
   TempDir dir;
-  const auto res = run_pipeline(read_volume(path), Recipe{}, dir.path, "fibres");
+  Recipe recipe;
+  recipe.output.formats = OutputParams::parse("msh");
+  const auto res = run_pipeline(read_volume(path), recipe, dir.path, "fibres");
   // The ventricles' mesh is a part of the wall's, on the same nodes: the wall's check covers it
   // here (the MM-WHS CT's test checks all three).
   check_with_gmsh(dir.path, "real CT", {"wall.msh", "blood.msh"});

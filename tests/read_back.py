@@ -102,6 +102,34 @@ elif kind == "meshcomplete":
     print("faces=%d" % len(ids))
     print("face_ids=%s" % ",".join(str(i) for i in sorted(ids)))
     print("problems=%s" % ";".join(problems))
+elif kind == "digest":
+    # A mesh's arrays, read by VTK and by meshio: sums that a test compares with the mesh written
+    # (the points' coordinate sum, the connectivity's sum, each cell array's sum, per reader;
+    # a .vtp by VTK only).
+    import meshio
+    import numpy as np
+    import vtk
+    from vtk.util.numpy_support import vtk_to_numpy
+    r = vtk.vtkXMLPolyDataReader() if path.endswith(".vtp") else vtk.vtkXMLUnstructuredGridReader()
+    r.SetFileName(path)
+    r.Update()
+    g = r.GetOutput()
+    conn = vtk_to_numpy(g.GetPolys().GetConnectivityArray() if path.endswith(".vtp") else g.GetCells().GetConnectivityArray())
+    print("vtk_points=%d" % g.GetNumberOfPoints())
+    print("vtk_cells=%d" % g.GetNumberOfCells())
+    print("vtk_point_sum=%.6f" % vtk_to_numpy(g.GetPoints().GetData()).astype(np.float64).sum())
+    print("vtk_conn_sum=%d" % conn.astype(np.int64).sum())
+    for i in range(g.GetCellData().GetNumberOfArrays()):
+        a = g.GetCellData().GetArray(i)
+        print("vtk_cell_%s_sum=%.6f" % (a.GetName(), vtk_to_numpy(a).astype(np.float64).sum()))
+    if path.endswith(".vtp"): sys.exit(0)  # meshio 5 reads no .vtp
+    m = meshio.read(path)
+    print("meshio_points=%d" % len(m.points))
+    print("meshio_cells=%d" % sum(len(c.data) for c in m.cells))
+    print("meshio_point_sum=%.6f" % m.points.astype(np.float64).sum())
+    print("meshio_conn_sum=%d" % sum(int(c.data.astype(np.int64).sum()) for c in m.cells))
+    for name, blocks in m.cell_data.items():
+        print("meshio_cell_%s_sum=%.6f" % (name, sum(float(np.asarray(b, np.float64).sum()) for b in blocks)))
 elif kind == "meshio":
     import meshio
     m = meshio.read(path)

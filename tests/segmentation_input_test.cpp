@@ -136,7 +136,7 @@ TEST(SegmentationCli, SharedLabelMapsKeepTheirVolumesAndMeshesTheAngleBounds) {
     const fs::path out = dir.path / table;
     // 1.5 mm lattice: the angle bounds hold at any lattice; the volumes are the pool's.
     const CliResult r = run_cli("run -q --segmentation " + map.string() + " --label-table " + std::string(table) +
-                                " --lattice 1.5 -o " + out.string());
+                                " --lattice 1.5 --formats msh -o " + out.string());
     ASSERT_EQ(r.exit_code, 0) << r.output;
     const nlohmann::json s = summary_of(out);
     EXPECT_EQ(s["segmentation"]["naming"], "segmentation");

@@ -156,7 +156,7 @@ void report_plausibility(const nlohmann::json& summary) {
 
 /// Options shared by the pipeline subcommands (run, curate, segment, offset, mesh).
 struct RunOpts {
-  std::string in, out, recipe, from, thickness, preset, segmentation, label_table = "totalsegmentator";
+  std::string in, out, recipe, from, thickness, preset, segmentation, label_table = "totalsegmentator", formats;
   double iso = std::nan(""), rho_clean = std::nan(""), rho_split = std::nan(""), band = std::nan(""),
          lattice = std::nan("");
   int grid = 0, grading = -1;
@@ -201,8 +201,11 @@ void cmd_run(CLI::App& app, const char* name, const std::string& until, const ch
   sub->add_option("--lattice", o.lattice, "tetrahedral lattice spacing in mm");
   sub->add_option("--grading", o.grading,
                   "graded lattice levels: cells up to 2^N lattice spacings inside (default 4; 0 = uniform)");
-  sub->add_flag("--combined", o.combined,
-                "also write blood and wall in one conforming mesh (heart.vtu/.msh/.mesh/.elem)");
+  sub->add_flag("--combined", o.combined, "also write blood and wall in one conforming mesh (heart.*)");
+  sub->add_option("--formats", o.formats,
+                  "file formats, comma-separated: vtu, vtp, msh (Gmsh binary), mesh (Medit), carp (openCARP), "
+                  "svmp (svMultiPhysics mesh-complete), stl, nrrd, rawiv; all; default (vtu,vtp). The JSON, "
+                  "NIfTI, PLY files, .vtu meshes and report are always written");
   sub->add_flag("--blood-mesh-complete", o.blood_mesh_complete,
                 "also write the blood mesh as an svMultiPhysics mesh-complete folder (walls and caps as faces)");
   sub->add_flag("--totalsegmentator-labels", o.totalseg, "also write the label map in TotalSegmentator numbering");
@@ -232,6 +235,7 @@ void cmd_run(CLI::App& app, const char* name, const std::string& until, const ch
     if (o.totalseg) r.segment.totalsegmentator_labels = true;
     if (o.combined) r.mesh.combined_mesh = true;
     if (o.blood_mesh_complete) r.mesh.blood_mesh_complete = true;
+    if (!o.formats.empty()) r.output.formats = OutputParams::parse(o.formats);
     if (o.in.empty() && o.segmentation.empty()) throw InvalidParameter("give a CT (input) or --segmentation");
     const auto t0 = std::chrono::steady_clock::now();
     std::optional<SegmentationInput> seg;

@@ -71,6 +71,31 @@ struct FibreStageParams {
   static FibreStageParams from_json(const nlohmann::json& j);
 };
 
+/// The recipe's "output" section: the file formats a run writes (docs/DESIGN.md "Output formats").
+/// Whatever the list, a run writes its JSON files, report.html, the NIfTI volumes, the PLY
+/// surfaces and each tetrahedral mesh's compressed .vtu: what the report, a later stage and a
+/// resumed run read back. The list adds
+///   vtp    the labelled surfaces as compressed VTK PolyData (ParaView; in the default list)
+///   msh    Gmsh 4.1 binary (Gmsh, FEniCS/dolfinx)
+///   mesh   Medit, ASCII (MMG, CGAL, TetGen)
+///   carp   openCARP, ASCII: .pts/.elem, the ventricles' .lon fibres and .surf/.vtx surfaces
+///   svmp   the ventricles' svMultiPhysics mesh-complete folder (compressed VTK)
+///   stl    the wall's boundary as binary STL (3-D printing)
+///   nrrd, rawiv   the distance volume also in these formats (3D Slicer; the seed's tools)
+/// A format not listed leaves no file of it from an earlier run in the output directory.
+struct OutputParams {
+  static constexpr std::array<const char*, 9> kFormats = {"vtu",  "vtp", "msh",  "mesh", "carp",
+                                                          "svmp", "stl", "nrrd", "rawiv"};
+  std::vector<std::string> formats = {"vtu", "vtp"};  ///< in kFormats' order, vtu first
+
+  bool has(const std::string& format) const;
+  /// A comma-separated list ("vtu,msh", "all", "default"; vtu is added where absent) in
+  /// kFormats' order. InvalidParameter naming a format that is not one of kFormats.
+  static std::vector<std::string> parse(const std::string& list);
+  nlohmann::json to_json() const;
+  static OutputParams from_json(const nlohmann::json& j);
+};
+
 /// Every parameter of every stage, one section per stage that has parameters. Unset optionals
 /// are chosen automatically and the chosen value is written back into the recipe of the run.
 struct Recipe {
@@ -80,8 +105,10 @@ struct Recipe {
   OffsetParams offset;
   MeshStageParams mesh;
   FibreStageParams fibres;
+  OutputParams output;
 
-  /// {"surface": ..., "curate": ..., "segment": ..., "offset": ..., "mesh": ..., "fibres": ...}
+  /// {"surface": ..., "curate": ..., "segment": ..., "offset": ..., "mesh": ..., "fibres": ...,
+  /// "output": ...}
   nlohmann::json to_json() const;
   /// Throws InvalidInput on unknown keys or values of the wrong type (each section checks its own).
   static Recipe from_json(const nlohmann::json& j);

@@ -1,20 +1,20 @@
 // The svMultiPhysics / SimVascular "mesh-complete" folder (mesh_io.h): the volume with global
 // ids, the exterior and one polygon file per model face, each face's triangles carrying the id of
 // the tetrahedron they bound and the face's id.
-#include <bit>
 #include <fstream>
 #include <map>
 
 #include "core/atomic_file.h"
 #include "heartmesh/error.h"
 #include "heartmesh/mesh_io.h"
+#include "io/vtk_xml.h"
 
 namespace heartmesh {
 namespace fs = std::filesystem;
 
 namespace {
 
-/// A VTK XML PolyData file of triangles with Int32 point and cell arrays, raw appended binary.
+/// A VTK XML PolyData file of triangles with Int32 point and cell arrays (io/vtk_xml.h).
 struct PolyFile {
   std::vector<Vec3> points;
   std::vector<std::array<int32_t, 3>> triangles;
@@ -22,50 +22,22 @@ struct PolyFile {
 };
 
 void write_poly(const PolyFile& p, const fs::path& path) {
-  static_assert(std::endian::native == std::endian::little, "the .vtp writer declares LittleEndian");
   write_atomically(path, [&](const fs::path& tmp) {
     std::ofstream os(tmp, std::ios::binary);
     if (!os) throw IoError("cannot open " + path.string() + " for writing");
-    uint64_t off = 0;
-    const auto array = [&](const char* type, const std::string& name, uint64_t bytes) {
-      std::string e = std::string("<DataArray type=\"") + type + "\"" +
-                      (name.empty() ? std::string() : " Name=\"" + name + "\"") +
-                      (name.empty() && std::string(type) == "Float64" ? " NumberOfComponents=\"3\"" : "") +
-                      " format=\"appended\" offset=\"" + std::to_string(off) + "\"/>\n";
-      off += 8 + bytes;
-      return e;
-    };
-    const uint64_t np = p.points.size(), nt = p.triangles.size();
-    std::string xml =
-        "<?xml version=\"1.0\"?>\n<VTKFile type=\"PolyData\" version=\"1.0\" byte_order=\"LittleEndian\" "
-        "header_type=\"UInt64\">\n<PolyData>\n<Piece NumberOfPoints=\"" +
-        std::to_string(np) + "\" NumberOfPolys=\"" + std::to_string(nt) + "\">\n";
-    std::string body = "<Points>\n" + array("Float64", "", 24 * np) + "</Points>\n<Polys>\n";
-    body += array("Int64", "connectivity", 24 * nt);
-    body += array("Int64", "offsets", 8 * nt);
-    body += "</Polys>\n<PointData>\n";
-    for (const MeshArray& a : p.point_data) body += array("Int32", a.name, 4 * a.ints.size());
+    vtkxml::AppendedArrays data;
+    const size_t nt = p.triangles.size();
+    std::string body = "<Points>\n" + data.add("Float64", "", 3, vtkxml::bytes_of(p.points)) + "</Points>\n<Polys>\n";
+    body += data.add("Int32", "connectivity", 1, vtkxml::bytes_of(p.triangles));
+    std::vector<int64_t> offsets(nt);
+    for (size_t i = 0; i < nt; ++i) offsets[i] = static_cast<int64_t>(3 * (i + 1));
+    body += data.add("Int64", "offsets", 1, vtkxml::bytes_of(offsets)) + "</Polys>\n<PointData>\n";
+    for (const MeshArray& a : p.point_data) body += data.add("Int32", a.name, 1, vtkxml::bytes_of(a.ints));
     body += "</PointData>\n<CellData>\n";
-    for (const MeshArray& a : p.cell_data) body += array("Int32", a.name, 4 * a.ints.size());
-    body += "</CellData>\n";
-    xml += body + "</Piece>\n</PolyData>\n<AppendedData encoding=\"raw\">\n_";
-    os.write(xml.data(), static_cast<std::streamsize>(xml.size()));
-    const auto put = [&](const auto& x) { os.write(reinterpret_cast<const char*>(&x), sizeof x); };
-    put(static_cast<uint64_t>(24 * np));
-    for (const Vec3& v : p.points)
-      for (double x : {v.x, v.y, v.z}) put(x);
-    put(static_cast<uint64_t>(24 * nt));
-    for (const auto& t : p.triangles)
-      for (int32_t v : t) put(static_cast<int64_t>(v));
-    put(static_cast<uint64_t>(8 * nt));
-    for (uint64_t i = 0; i < nt; ++i) put(static_cast<int64_t>(3 * (i + 1)));
-    for (const auto* arrays : {&p.point_data, &p.cell_data})
-      for (const MeshArray& a : *arrays) {
-        put(static_cast<uint64_t>(4 * a.ints.size()));
-        for (int32_t x : a.ints) put(x);
-      }
-    const std::string tail = "\n</AppendedData>\n</VTKFile>\n";
-    os.write(tail.data(), static_cast<std::streamsize>(tail.size()));
+    for (const MeshArray& a : p.cell_data) body += data.add("Int32", a.name, 1, vtkxml::bytes_of(a.ints));
+    data.write(os, vtkxml::file_open("PolyData") + "<PolyData>\n<Piece NumberOfPoints=\"" +
+                       std::to_string(p.points.size()) + "\" NumberOfPolys=\"" + std::to_string(nt) + "\">\n" + body +
+                       "</CellData>\n</Piece>\n</PolyData>\n");
     os.flush();
     if (!os) throw IoError("cannot write " + path.string());
   });

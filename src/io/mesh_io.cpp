@@ -20,6 +20,7 @@
 #include "heartmesh/labels.h"
 #include "heartmesh/valves.h"
 #include "io/text_writer.h"
+#include "io/vtk_xml.h"
 
 namespace heartmesh {
 namespace fs = std::filesystem;
@@ -41,86 +42,45 @@ std::string tag_name(int t) {
   return "boundary_" + std::to_string(t);
 }
 
-/// VTK XML unstructured grid with the arrays in one raw appended block (binary, little-endian,
-/// UInt64 block headers): ParaView and VTK read it directly, and it is written several times
-/// faster than ASCII for meshes of millions of tetrahedra.
+/// VTK XML unstructured grid, its arrays compressed in one appended block (io/vtk_xml.h):
+/// points (Float64), Int32 connectivity, Int64 offsets, the cells' "label", then the cell and
+/// point arrays.
 void write_vtu(const TetMesh& m, std::ostream& os, const std::vector<MeshArray>& point_data = {},
                const std::vector<MeshArray>& cell_data = {}) {
-  static_assert(std::endian::native == std::endian::little, "the .vtu writer declares LittleEndian");
-  const uint64_t n_pts = m.vertices.size(), n_cells = m.tets.size();
-  const uint64_t b_pts = 24 * n_pts, b_conn = 32 * n_cells, b_off = 8 * n_cells, b_type = n_cells, b_lab = 4 * n_cells;
-  // The appended blocks in the order written: points, cells, label, the cell arrays, the point
-  // arrays; each DataArray element names its block's offset.
-  uint64_t off = 0;
-  const auto array = [&](const char* type, const char* name, int comps, uint64_t bytes) {
-    std::string e = std::string("<DataArray type=\"") + type + "\"" +
-                    (name[0] ? std::string(" Name=\"") + name + "\"" : std::string()) +
-                    (comps > 1 ? " NumberOfComponents=\"" + std::to_string(comps) + "\"" : std::string()) +
-                    " format=\"appended\" offset=\"" + std::to_string(off) + "\"/>\n";
-    off += 8 + bytes;
-    return e;
-  };
-  std::string body = "<Points>\n" + array("Float64", "", 3, b_pts) + "</Points>\n<Cells>\n";
-  body += array("Int64", "connectivity", 1, b_conn);
-  body += array("Int64", "offsets", 1, b_off);
-  body += array("UInt8", "types", 1, b_type);
+  static_assert(sizeof(Vec3) == 24 && sizeof(std::array<int32_t, 4>) == 16, "packed points and tetrahedra");
+  const size_t n_cells = m.tets.size();
+  vtkxml::AppendedArrays data;
+  std::string body = "<Points>\n" + data.add("Float64", "", 3, vtkxml::bytes_of(m.vertices)) + "</Points>\n<Cells>\n";
+  body += data.add("Int32", "connectivity", 1, vtkxml::bytes_of(m.tets));
+  std::vector<int64_t> offsets(n_cells);
+  for (size_t i = 0; i < n_cells; ++i) offsets[i] = static_cast<int64_t>(4 * (i + 1));
+  body += data.add("Int64", "offsets", 1, vtkxml::bytes_of(offsets));
+  body += data.add("UInt8", "types", 1, vtkxml::bytes_of(std::vector<uint8_t>(n_cells, 10)));
   body += "</Cells>\n<CellData Scalars=\"label\">\n";
-  body += array("Int32", "label", 1, b_lab);
-  const auto type = [](const MeshArray& a) { return a.ints.empty() ? "Float32" : "Int32"; };
-  for (const MeshArray& a : cell_data) body += array(type(a), a.name.c_str(), a.components, 4 * a.size());
+  std::vector<int32_t> labels(n_cells, 0);
+  if (!m.tet_labels.empty()) std::copy(m.tet_labels.begin(), m.tet_labels.end(), labels.begin());
+  body += data.add("Int32", "label", 1, vtkxml::bytes_of(labels));
+  const auto add = [&](const MeshArray& a) {
+    return a.ints.empty() ? data.add("Float32", a.name, a.components, vtkxml::bytes_of(a.values))
+                          : data.add("Int32", a.name, a.components, vtkxml::bytes_of(a.ints));
+  };
+  for (const MeshArray& a : cell_data) body += add(a);
   body += "</CellData>\n";
   std::string points;
   if (!point_data.empty()) {
     points = "<PointData>\n";
-    for (const MeshArray& a : point_data) points += array(type(a), a.name.c_str(), a.components, 4 * a.size());
+    for (const MeshArray& a : point_data) points += add(a);
     points += "</PointData>\n";
   }
-  const std::string xml =
-      "<?xml version=\"1.0\"?>\n<VTKFile type=\"UnstructuredGrid\" version=\"1.0\" byte_order=\"LittleEndian\" "
-      "header_type=\"UInt64\">\n"
-      "<UnstructuredGrid>\n<Piece NumberOfPoints=\"" +
-      std::to_string(n_pts) + "\" NumberOfCells=\"" + std::to_string(n_cells) + "\">\n" + points + body +
-      "</Piece>\n</UnstructuredGrid>\n<AppendedData encoding=\"raw\">\n_";
-  os.write(xml.data(), static_cast<std::streamsize>(xml.size()));
-  // Each block: its byte count, then the values, written through a 16 MB buffer.
-  std::vector<char> buf;
-  buf.reserve(1 << 24);
-  const auto flush = [&] {
-    os.write(buf.data(), static_cast<std::streamsize>(buf.size()));
-    buf.clear();
-  };
-  const auto put = [&](const auto& x) {
-    const char* c = reinterpret_cast<const char*>(&x);
-    buf.insert(buf.end(), c, c + sizeof x);
-    if (buf.size() >= (1u << 24) - 64) flush();
-  };
-  put(b_pts);
-  for (const auto& v : m.vertices)
-    for (double x : {v.x, v.y, v.z}) put(x);
-  put(b_conn);
-  for (const auto& t : m.tets)
-    for (int32_t v : t) put(static_cast<int64_t>(v));
-  put(b_off);
-  for (uint64_t i = 0; i < n_cells; ++i) put(static_cast<int64_t>(4 * (i + 1)));
-  put(b_type);
-  for (uint64_t i = 0; i < n_cells; ++i) put(static_cast<uint8_t>(10));
-  put(b_lab);
-  for (uint64_t i = 0; i < n_cells; ++i) put(static_cast<int32_t>(m.tet_labels.empty() ? 0 : m.tet_labels[i]));
-  for (const auto* arrays : {&cell_data, &point_data})
-    for (const MeshArray& a : *arrays) {
-      put(static_cast<uint64_t>(4 * a.size()));
-      if (a.ints.empty())
-        for (float x : a.values) put(x);
-      else
-        for (int32_t x : a.ints) put(x);
-    }
-  flush();
-  const std::string tail = "\n</AppendedData>\n</VTKFile>\n";
-  os.write(tail.data(), static_cast<std::streamsize>(tail.size()));
+  data.write(os, vtkxml::file_open("UnstructuredGrid") + "<UnstructuredGrid>\n<Piece NumberOfPoints=\"" +
+                     std::to_string(m.vertices.size()) + "\" NumberOfCells=\"" + std::to_string(n_cells) + "\">\n" +
+                     points + body + "</Piece>\n</UnstructuredGrid>\n");
 }
 
-void write_msh(const TetMesh& m, std::ostream& stream) {
-  TextWriter os(stream);
+/// Gmsh 4.1 binary: one volume entity per tetrahedron label and one surface entity per boundary
+/// tag, each its own physical group (volumes label + 1, since Gmsh tags must be > 0; surfaces
+/// 100 + tag); the nodes in the first volume entity. Sizes are size_t, tags int, as the format says.
+void write_msh(const TetMesh& m, std::ostream& os) {
   std::map<int, std::vector<size_t>> by_label, by_tag;
   for (size_t i = 0; i < m.tets.size(); ++i) by_label[m.tet_labels.empty() ? 0 : m.tet_labels[i]].push_back(i);
   for (size_t i = 0; i < m.boundary.size(); ++i) by_tag[m.boundary_tags.empty() ? 0 : m.boundary_tags[i]].push_back(i);
@@ -130,45 +90,75 @@ void write_msh(const TetMesh& m, std::ostream& stream) {
       lo[a] = std::min(lo[a], v[a]);
       hi[a] = std::max(hi[a], v[a]);
     }
-  os << "$MeshFormat\n4.1 0 8\n$EndMeshFormat\n$PhysicalNames\n" << by_label.size() + by_tag.size() << "\n";
-  // Physical tags: volumes use label + 1 (Gmsh tags must be > 0), surfaces use 100 + tag.
-  for (const auto& [l, v] : by_label) os << "3 " << l + 1 << " \"" << region_name(l) << "\"\n";
-  for (const auto& [t, v] : by_tag) os << "2 " << 100 + t << " \"" << tag_name(t) << "\"\n";
-  os << "$EndPhysicalNames\n$Entities\n0 0 " << by_tag.size() << " " << by_label.size() << "\n";
-  const auto box = [&] { os << lo.x << " " << lo.y << " " << lo.z << " " << hi.x << " " << hi.y << " " << hi.z; };
+  std::string text = "$MeshFormat\n4.1 1 8\n";
+  std::vector<char> buf;
+  buf.reserve(1 << 24);
+  const auto flush = [&] {
+    os.write(buf.data(), static_cast<std::streamsize>(buf.size()));
+    buf.clear();
+  };
+  const auto raw = [&](const std::string& s) {
+    buf.insert(buf.end(), s.begin(), s.end());
+    if (buf.size() >= (1u << 24) - 4096) flush();
+  };
+  const auto put = [&](auto x) {
+    const char* c = reinterpret_cast<const char*>(&x);
+    buf.insert(buf.end(), c, c + sizeof x);
+    if (buf.size() >= (1u << 24) - 64) flush();
+  };
+  const auto size = [&](size_t n) { put(static_cast<uint64_t>(n)); };
+  const auto tag = [&](int t) { put(static_cast<int32_t>(t)); };
+  raw(text);
+  tag(1);  // the endianness check
+  text = "\n$EndMeshFormat\n$PhysicalNames\n" + std::to_string(by_label.size() + by_tag.size()) + "\n";
+  for (const auto& [l, v] : by_label) text += "3 " + std::to_string(l + 1) + " \"" + region_name(l) + "\"\n";
+  for (const auto& [t, v] : by_tag) text += "2 " + std::to_string(100 + t) + " \"" + tag_name(t) + "\"\n";
+  raw(text + "$EndPhysicalNames\n$Entities\n");
+  for (size_t n : {size_t{0}, size_t{0}, by_tag.size(), by_label.size()}) size(n);
+  const auto entity = [&](int e, int physical) {
+    tag(e);
+    for (const Vec3* p : {&lo, &hi})
+      for (int a = 0; a < 3; ++a) put((*p)[a]);
+    size(1);
+    tag(physical);
+    size(0);  // no bounding entities
+  };
   int e = 1;
-  for (const auto& [t, v] : by_tag) {
-    os << e++ << " ";
-    box();
-    os << " 1 " << 100 + t << " 0\n";
-  }
+  for (const auto& [t, v] : by_tag) entity(e++, 100 + t);
   e = 1;
-  for (const auto& [l, v] : by_label) {
-    os << e++ << " ";
-    box();
-    os << " 1 " << l + 1 << " 0\n";
-  }
-  os << "$EndEntities\n$Nodes\n1 " << m.vertices.size() << " 1 " << m.vertices.size() << "\n3 1 0 " << m.vertices.size()
-     << "\n";
-  for (size_t i = 0; i < m.vertices.size(); ++i) os << i + 1 << "\n";
-  for (const auto& v : m.vertices) os << v.x << " " << v.y << " " << v.z << "\n";
+  for (const auto& [l, v] : by_label) entity(e++, l + 1);
+  raw("\n$EndEntities\n$Nodes\n");
+  const size_t nv = m.vertices.size();
+  for (size_t n : {size_t{1}, nv, size_t{1}, nv}) size(n);
+  for (int x : {3, 1, 0}) tag(x);
+  size(nv);
+  for (size_t i = 0; i < nv; ++i) size(i + 1);
+  for (const auto& v : m.vertices)
+    for (double x : {v.x, v.y, v.z}) put(x);
+  raw("\n$EndNodes\n$Elements\n");
   const size_t ne = m.tets.size() + m.boundary.size();
-  os << "$EndNodes\n$Elements\n" << by_label.size() + by_tag.size() << " " << ne << " 1 " << ne << "\n";
+  for (size_t n : {by_label.size() + by_tag.size(), ne, size_t{1}, ne}) size(n);
   size_t id = 1;
   e = 1;
   for (const auto& [t, v] : by_tag) {
-    os << "2 " << e++ << " 2 " << v.size() << "\n";
-    for (size_t i : v)
-      os << id++ << " " << m.boundary[i][0] + 1 << " " << m.boundary[i][1] + 1 << " " << m.boundary[i][2] + 1 << "\n";
+    for (int x : {2, e++, 2}) tag(x);
+    size(v.size());
+    for (size_t i : v) {
+      size(id++);
+      for (int32_t k : m.boundary[i]) size(static_cast<size_t>(k) + 1);
+    }
   }
   e = 1;
   for (const auto& [l, v] : by_label) {
-    os << "3 " << e++ << " 4 " << v.size() << "\n";
-    for (size_t i : v)
-      os << id++ << " " << m.tets[i][0] + 1 << " " << m.tets[i][1] + 1 << " " << m.tets[i][2] + 1 << " "
-         << m.tets[i][3] + 1 << "\n";
+    for (int x : {3, e++, 4}) tag(x);
+    size(v.size());
+    for (size_t i : v) {
+      size(id++);
+      for (int32_t k : m.tets[i]) size(static_cast<size_t>(k) + 1);
+    }
   }
-  os << "$EndElements\n";
+  raw("\n$EndElements\n");
+  flush();
 }
 
 void write_medit(const TetMesh& m, std::ostream& stream) {
@@ -186,28 +176,14 @@ void write_medit(const TetMesh& m, std::ostream& stream) {
   os << "End\n";
 }
 
-void write_to(const fs::path& path, const std::function<void(std::ostream&)>& f) {
+void write_to(const fs::path& path, const std::function<void(std::ostream&)>& f, bool binary = false) {
   write_atomically(path, [&](const fs::path& tmp) {
-    std::ofstream os(tmp);
+    std::ofstream os(tmp, binary ? std::ios::binary | std::ios::out : std::ios::out);
     if (!os) throw IoError("cannot open " + path.string() + " for writing");
     f(os);
     os.flush();
     if (!os) throw IoError("cannot write " + path.string());
   });
-}
-
-/// The XML of a .vtu written by write_tet_mesh or write_vtu, up to its raw appended data, with the
-/// stream left at the data's first byte. IoError for any other file.
-std::string read_vtu_header(std::istream& is, const fs::path& path) {
-  const std::string not_ours = "cannot read " + path.string() + ": not a heartmesh .vtu (no raw appended data)";
-  std::string xml;
-  for (std::string line; std::getline(is, line);) {
-    xml += line + "\n";
-    if (line.find("<AppendedData encoding=\"raw\">") != std::string::npos) break;
-    if (xml.size() > (1 << 16)) throw IoError(not_ours);
-  }
-  if (is.get() != '_') throw IoError(not_ours);
-  return xml;
 }
 
 }  // namespace
@@ -266,65 +242,34 @@ nlohmann::json tag_table(const nlohmann::json& caps) {
   return {{"volumes", volumes}, {"surfaces", surfaces}};
 }
 
-namespace {
-
-/// The unsigned number at `at` in `s` (digits up to the next non-digit); nullopt when there is
-/// none or it overflows.
-std::optional<uint64_t> number_at(const std::string& s, size_t at) {
-  if (at >= s.size()) return std::nullopt;
-  uint64_t x = 0;
-  const auto [end, ec] = std::from_chars(s.data() + at, s.data() + s.size(), x);
-  if (ec != std::errc() || end == s.data() + at) return std::nullopt;
-  return x;
-}
-
-}  // namespace
-
 TetMesh read_vtu(const fs::path& path) {
-  std::ifstream is(path, std::ios::binary);
-  if (!is) throw IoError("cannot read " + path.string() + ": file not found");
+  vtkxml::Reader r(path);
   const auto bad = [&](const std::string& why) { return IoError("cannot read " + path.string() + ": " + why); };
-  const std::string xml = read_vtu_header(is, path);
-  const auto count = [&](const char* key) {
-    const size_t at = xml.find(key);
-    const auto n = at == std::string::npos ? std::nullopt : number_at(xml, at + std::strlen(key));
-    if (!n) throw bad(std::string("not a heartmesh .vtu (no ") + key + " count)");
-    return *n;
+  if (r.xml().find("<VTKFile type=\"UnstructuredGrid\"") == std::string::npos) throw bad("not an unstructured grid");
+  const uint64_t n_pts = r.count("NumberOfPoints=\""), n_cells = r.count("NumberOfCells=\"");
+  std::string t;
+  int k = 0;
+  const auto checked = [&](const std::string& name, const char* type, int comps, uint64_t per) {
+    // The size is checked against the counts before the blocks are read.
+    const auto a = r.named(name, &t, &k, per);
+    if (t != type || k != comps)
+      throw bad("array '" + (name.empty() ? std::string("points") : name) + "' is not that of a heartmesh .vtu");
+    return a;
   };
-  // No array is larger than the file: checked before anything is allocated for it.
-  const uint64_t file_bytes = fs::file_size(path);
-  const uint64_t n_pts = count("NumberOfPoints=\""), n_cells = count("NumberOfCells=\"");
-  if (xml.find("header_type=\"UInt64\"") == std::string::npos ||
-      xml.find("byte_order=\"LittleEndian\"") == std::string::npos)
-    throw bad("not a heartmesh .vtu (header type or byte order)");
-  const auto block = [&](uint64_t expect, const char* what) {
-    uint64_t bytes = 0;
-    is.read(reinterpret_cast<char*>(&bytes), 8);
-    if (!is || bytes != expect || bytes > file_bytes) throw bad(std::string("truncated or foreign ") + what + " array");
-    std::vector<char> data(bytes);
-    is.read(data.data(), static_cast<std::streamsize>(bytes));
-    if (!is) throw bad(std::string("truncated ") + what + " array");
-    return data;
-  };
+  if (n_pts > (uint64_t{1} << 31) || n_cells > (uint64_t{1} << 31)) throw bad("too many points or cells");
   TetMesh m;
-  static_assert(sizeof(Vec3) == 24, "Vec3 is three doubles");
-  const auto pts = block(24 * n_pts, "points");
+  const auto pts = checked("", "Float64", 3, 24 * n_pts);
   m.vertices.resize(n_pts);
   std::memcpy(m.vertices.data(), pts.data(), pts.size());
-  const auto conn = block(32 * n_cells, "connectivity");
+  const auto conn = checked("connectivity", "Int32", 1, 16 * n_cells);
   m.tets.resize(n_cells);
-  for (uint64_t c = 0; c < n_cells; ++c)
-    for (int k = 0; k < 4; ++k) {
-      int64_t v;
-      std::memcpy(&v, conn.data() + 32 * c + 8 * static_cast<size_t>(k), 8);
+  std::memcpy(m.tets.data(), conn.data(), conn.size());
+  for (const auto& tet : m.tets)
+    for (int32_t v : tet)
       if (v < 0 || static_cast<uint64_t>(v) >= n_pts) throw bad("vertex index out of range");
-      m.tets[c][static_cast<size_t>(k)] = static_cast<int32_t>(v);
-    }
-  block(8 * n_cells, "offsets");
-  const auto types = block(n_cells, "types");
-  for (char t : types)
-    if (t != 10) throw bad("not a tetrahedral mesh");
-  const auto lab = block(4 * n_cells, "label");
+  for (std::byte b : checked("types", "UInt8", 1, n_cells))
+    if (b != std::byte{10}) throw bad("not a tetrahedral mesh");
+  const auto lab = checked("label", "Int32", 1, 4 * n_cells);
   m.tet_labels.resize(n_cells);
   for (uint64_t c = 0; c < n_cells; ++c) {
     int32_t l;
@@ -343,7 +288,8 @@ void write_vtu(const TetMesh& m, const fs::path& path, const std::vector<MeshArr
   for (const MeshArray& a : cell_data)
     if (a.size() != static_cast<size_t>(a.components) * m.tets.size())
       throw InvalidParameter("cell array '" + a.name + "' does not match the mesh's cells");
-  write_to(path, [&](std::ostream& os) { write_vtu(m, os, point_data, cell_data); });
+  write_to(
+      path, [&](std::ostream& os) { write_vtu(m, os, point_data, cell_data); }, true);
 }
 
 void write_carp_fibres(const std::vector<Vec3>& fibre, const std::vector<Vec3>& sheet, const fs::path& path) {
@@ -383,43 +329,26 @@ void write_carp_surface(const std::vector<std::array<int32_t, 3>>& triangles, co
 }
 
 MeshArray read_vtu_array(const fs::path& path, const std::string& name) {
-  std::ifstream is(path, std::ios::binary);
-  if (!is) throw IoError("cannot read " + path.string() + ": file not found");
-  const auto bad = [&](const std::string& why) { return IoError("cannot read " + path.string() + ": " + why); };
-  const std::string xml = read_vtu_header(is, path);
-  const std::streampos start = is.tellg();
-  const size_t at = xml.find("Name=\"" + name + "\"");
-  if (at == std::string::npos) throw bad("no array '" + name + "'");
-  const size_t open = xml.rfind("<DataArray", at), close = xml.find("/>", at);
-  if (open == std::string::npos || close == std::string::npos) throw bad("array '" + name + "' is malformed");
-  const std::string element = xml.substr(open, close - open);
-  if (element.find("type=\"Float32\"") == std::string::npos) throw bad("array '" + name + "' is not Float32");
+  vtkxml::Reader r(path);
+  std::string type;
   MeshArray a{name, 1, {}, {}};
-  if (const size_t c = element.find("NumberOfComponents=\""); c != std::string::npos) {
-    const auto k = number_at(element, c + 20);
-    if (!k || *k < 1 || *k > 9) throw bad("array '" + name + "' has a bad NumberOfComponents");
-    a.components = static_cast<int>(*k);
-  }
-  const size_t o = element.find("offset=\"");
-  std::optional<uint64_t> offset;
-  if (o != std::string::npos) offset = number_at(element, o + 8);
-  const uint64_t file_bytes = fs::file_size(path);
-  if (!offset || *offset > file_bytes) throw bad("array '" + name + "' has no offset in the file");
-  is.seekg(start + static_cast<std::streamoff>(*offset));
-  uint64_t bytes = 0;
-  is.read(reinterpret_cast<char*>(&bytes), 8);
-  if (!is || bytes % 4 != 0 || bytes > file_bytes) throw bad("truncated array '" + name + "'");
-  a.values.resize(bytes / 4);
-  is.read(reinterpret_cast<char*>(a.values.data()), static_cast<std::streamsize>(bytes));
-  if (!is) throw bad("truncated array '" + name + "'");
+  const auto bytes = r.named(name, &type, &a.components);
+  if (type != "Float32" || bytes.size() % 4 != 0)
+    throw IoError("cannot read " + path.string() + ": array '" + name + "' is not Float32");
+  a.values.resize(bytes.size() / 4);
+  std::memcpy(a.values.data(), bytes.data(), bytes.size());
   return a;
 }
 
 void write_tet_mesh(const TetMesh& m, const fs::path& path) {
   if (m.tets.empty()) throw EmptyResult("refusing to write an empty tetrahedral mesh to " + path.string());
   const std::string ext = full_extension(path);
-  if (ext == ".vtu") return write_to(path, [&](std::ostream& os) { write_vtu(m, os); });
-  if (ext == ".msh") return write_to(path, [&](std::ostream& os) { write_msh(m, os); });
+  if (ext == ".vtu")
+    return write_to(
+        path, [&](std::ostream& os) { write_vtu(m, os); }, true);
+  if (ext == ".msh")
+    return write_to(
+        path, [&](std::ostream& os) { write_msh(m, os); }, true);
   if (ext == ".mesh") return write_to(path, [&](std::ostream& os) { write_medit(m, os); });
   if (ext == ".elem" || ext == ".pts") {
     const fs::path base = fs::path(path).replace_extension("");

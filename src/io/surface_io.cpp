@@ -9,6 +9,7 @@
 #include "core/atomic_file.h"
 #include "heartmesh/error.h"
 #include "heartmesh/surface.h"
+#include "io/vtk_xml.h"
 
 namespace heartmesh {
 namespace fs = std::filesystem;
@@ -78,32 +79,31 @@ void write_stl(const SurfaceMesh& m, std::ostream& os) {
   }
 }
 
+/// VTK XML PolyData, its arrays compressed (io/vtk_xml.h): points, the normals (Float32) and
+/// the "label" cell array where the mesh has them.
 void write_vtp(const SurfaceMesh& m, std::ostream& os) {
-  os.precision(10);
-  os << "<?xml version=\"1.0\"?>\n<VTKFile type=\"PolyData\" version=\"1.0\" byte_order=\"LittleEndian\" "
-        "header_type=\"UInt64\">\n"
-     << "<PolyData>\n<Piece NumberOfPoints=\"" << m.vertices.size() << "\" NumberOfPolys=\"" << m.triangles.size()
-     << "\">\n";
-  os << "<Points><DataArray type=\"Float64\" NumberOfComponents=\"3\" format=\"ascii\">\n";
-  for (const auto& v : m.vertices) os << v.x << " " << v.y << " " << v.z << "\n";
-  os << "</DataArray></Points>\n";
+  vtkxml::AppendedArrays data;
+  const size_t nt = m.triangles.size();
+  std::string body = "<Points>\n" + data.add("Float64", "", 3, vtkxml::bytes_of(m.vertices)) + "</Points>\n";
   if (m.normals.size() == m.vertices.size() && !m.normals.empty()) {
-    os << "<PointData Normals=\"Normals\"><DataArray type=\"Float32\" Name=\"Normals\" NumberOfComponents=\"3\" "
-          "format=\"ascii\">\n";
-    for (const auto& n : m.normals)
-      os << static_cast<float>(n.x) << " " << static_cast<float>(n.y) << " " << static_cast<float>(n.z) << "\n";
-    os << "</DataArray></PointData>\n";
+    std::vector<float> n;
+    n.reserve(3 * m.normals.size());
+    for (const Vec3& v : m.normals)
+      for (int k = 0; k < 3; ++k) n.push_back(static_cast<float>(v[k]));
+    body +=
+        "<PointData Normals=\"Normals\">\n" + data.add("Float32", "Normals", 3, vtkxml::bytes_of(n)) + "</PointData>\n";
   }
-  if (m.labels.size() == m.triangles.size() && !m.labels.empty()) {
-    os << "<CellData Scalars=\"label\"><DataArray type=\"Int32\" Name=\"label\" format=\"ascii\">\n";
-    for (int32_t l : m.labels) os << l << "\n";
-    os << "</DataArray></CellData>\n";
+  if (m.labels.size() == nt && !m.labels.empty()) {
+    body +=
+        "<CellData Scalars=\"label\">\n" + data.add("Int32", "label", 1, vtkxml::bytes_of(m.labels)) + "</CellData>\n";
   }
-  os << "<Polys><DataArray type=\"Int64\" Name=\"connectivity\" format=\"ascii\">\n";
-  for (const auto& t : m.triangles) os << t[0] << " " << t[1] << " " << t[2] << "\n";
-  os << "</DataArray><DataArray type=\"Int64\" Name=\"offsets\" format=\"ascii\">\n";
-  for (size_t i = 0; i < m.triangles.size(); ++i) os << 3 * (i + 1) << "\n";
-  os << "</DataArray></Polys>\n</Piece>\n</PolyData>\n</VTKFile>\n";
+  body += "<Polys>\n" + data.add("Int32", "connectivity", 1, vtkxml::bytes_of(m.triangles));
+  std::vector<int64_t> offsets(nt);
+  for (size_t i = 0; i < nt; ++i) offsets[i] = static_cast<int64_t>(3 * (i + 1));
+  body += data.add("Int64", "offsets", 1, vtkxml::bytes_of(offsets)) + "</Polys>\n";
+  data.write(os, vtkxml::file_open("PolyData") + "<PolyData>\n<Piece NumberOfPoints=\"" +
+                     std::to_string(m.vertices.size()) + "\" NumberOfPolys=\"" + std::to_string(nt) + "\">\n" + body +
+                     "</Piece>\n</PolyData>\n");
 }
 
 [[noreturn]] void corrupt(const fs::path& p, const std::string& why) {

@@ -1,4 +1,5 @@
 // The recipe: one section per stage, each read and written by its parameter struct.
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <fstream>
@@ -97,13 +98,75 @@ FibreStageParams FibreStageParams::from_json(const json& j) {
   return p;
 }
 
+bool OutputParams::has(const std::string& format) const {
+  return std::find(formats.begin(), formats.end(), format) != formats.end();
+}
+
+std::vector<std::string> OutputParams::parse(const std::string& list) {
+  std::vector<char> chosen(kFormats.size(), 0);
+  chosen[0] = 1;  // vtu
+  size_t from = 0;
+  while (from <= list.size()) {
+    size_t to = list.find(',', from);
+    if (to == std::string::npos) to = list.size();
+    std::string f = list.substr(from, to - from);
+    f.erase(0, f.find_first_not_of(" \t"));
+    f.erase(f.find_last_not_of(" \t") + 1);
+    from = to + 1;
+    if (f.empty()) continue;
+    if (f == "all") {
+      std::fill(chosen.begin(), chosen.end(), 1);
+      continue;
+    }
+    if (f == "default") {
+      for (const std::string& d : OutputParams().formats)
+        chosen[static_cast<size_t>(std::find(kFormats.begin(), kFormats.end(), d) - kFormats.begin())] = 1;
+      continue;
+    }
+    const auto it = std::find(kFormats.begin(), kFormats.end(), f);
+    if (it == kFormats.end()) {
+      std::string known;
+      for (const char* k : kFormats) known += std::string(known.empty() ? "" : ", ") + k;
+      throw InvalidParameter("unknown output format '" + f + "' (formats: " + known + ", all, default)");
+    }
+    chosen[static_cast<size_t>(it - kFormats.begin())] = 1;
+  }
+  std::vector<std::string> out;
+  for (size_t i = 0; i < kFormats.size(); ++i)
+    if (chosen[i]) out.emplace_back(kFormats[i]);
+  return out;
+}
+
+json OutputParams::to_json() const { return {{"formats", formats}}; }
+
+OutputParams OutputParams::from_json(const json& j) {
+  const JsonSection s(j, "output", {"formats"});
+  OutputParams p;
+  if (!s.has("formats")) return p;
+  const json& f = s["formats"];
+  std::string list;
+  bool strings = f.is_array();
+  for (const json& x : f.is_array() ? f : json::array()) {
+    strings = strings && x.is_string();
+    if (strings) list += x.get<std::string>() + ",";
+  }
+  if (!strings) throw InvalidInput("recipe key 'output.formats' must be a list of format names");
+  try {
+    p.formats = parse(list);
+  } catch (const InvalidParameter& e) {
+    throw InvalidInput(std::string("recipe key 'output.formats': ") + e.what());
+  }
+  return p;
+}
+
 json Recipe::to_json() const {
   return {{"surface", surface.to_json()}, {"curate", curate.to_json()}, {"segment", segment.to_json()},
-          {"offset", offset.to_json()},   {"mesh", mesh.to_json()},     {"fibres", fibres.to_json()}};
+          {"offset", offset.to_json()},   {"mesh", mesh.to_json()},     {"fibres", fibres.to_json()},
+          {"output", output.to_json()}};
 }
 
 Recipe Recipe::from_json(const json& j) {
-  const JsonSection s(j, "", {"surface", "curate", "segment", "offset", "mesh", "fibres"});
+  const JsonSection s(j, "", {"surface", "curate", "segment", "offset", "mesh", "fibres", "output"});
   Recipe r;
   if (j.contains("surface")) r.surface = SurfaceParams::from_json(j["surface"]);
   if (j.contains("curate")) r.curate = CurateParams::from_json(j["curate"]);
@@ -111,6 +174,7 @@ Recipe Recipe::from_json(const json& j) {
   if (j.contains("offset")) r.offset = OffsetParams::from_json(j["offset"]);
   if (j.contains("mesh")) r.mesh = MeshStageParams::from_json(j["mesh"]);
   if (j.contains("fibres")) r.fibres = FibreStageParams::from_json(j["fibres"]);
+  if (j.contains("output")) r.output = OutputParams::from_json(j["output"]);
   return r;
 }
 

@@ -61,6 +61,13 @@ json earlier_summary(const std::vector<StageDef>& stages, size_t from, const fs:
 
 }  // namespace
 
+bool StageContext::wants(const char* format, const std::string& name) const {
+  if (recipe.output.has(format)) return true;
+  std::error_code ec;
+  fs::remove_all(out / name, ec);
+  return false;
+}
+
 void write_json(const json& j, const fs::path& p) {
   write_atomically(p, [&](const fs::path& tmp) {
     std::ofstream os(tmp);

@@ -73,6 +73,9 @@ struct StageContext {
   nlohmann::json& summary;  ///< the run's summary.json, section by section
   std::filesystem::path out;
   std::filesystem::path file(const char* name) const { return out / name; }
+  /// Whether the recipe's output lists `format` (OutputParams); where it does not, the file (or
+  /// folder) `name` of an earlier run is removed, so that no stale file of it remains.
+  bool wants(const char* format, const std::string& name) const;
   /// Writes to run beside the next stage (independent files): they may read only what no later
   /// stage modifies. The loop runs them concurrently with the next stage's run, or at the end.
   std::vector<std::function<void()>> deferred;

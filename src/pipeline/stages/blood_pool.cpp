@@ -22,7 +22,7 @@ void write_blood_pool(Model& m, StageContext& c, const std::vector<int16_t>& hea
         m.cut_vessels = labelled_faces(m.flow, cut, FaceRule::DifferentValue);
         write_surface(m.cut_vessels, c.file(files::kCutVessels));
         m.curated = labelled_faces(m.flow, heart, FaceRule::DifferentValue);
-        write_surface(m.curated, c.file(files::kCuratedVtp));
+        if (c.wants("vtp", files::kCuratedVtp)) write_surface(m.curated, c.file(files::kCuratedVtp));
         write_surface(m.curated, c.file(files::kCuratedPly));
       });
 }
@@ -46,7 +46,7 @@ void write_compartments(Model& m, StageContext& c) {
       },
       [&] {
         m.compartments = compartment_surfaces(m.flow, m.tet_label);
-        write_surface(m.compartments, c.file(files::kCompartmentsVtp));
+        if (c.wants("vtp", files::kCompartmentsVtp)) write_surface(m.compartments, c.file(files::kCompartmentsVtp));
         write_surface(m.compartments, c.file(files::kCompartmentsPly));
         for (int l = kLV; l <= kPA; ++l) {
           std::vector<char> keep(m.compartments.triangles.size());

@@ -144,21 +144,29 @@ void run_fibres(Model& m, StageContext& c) {
                scalars("phi_rv", v.phi_rv), scalars("phi_epi", v.phi_epi)},
               {vectors("fiber", v.fibre), vectors("sheet", v.sheet)});
   });
-  for (const char* ext : {".msh", ".elem"}) writes.emplace_back([&, ext] { write_tet_mesh(v.mesh, stem + ext); });
-  writes.emplace_back([&] { write_carp_fibres(v.fibre, v.sheet, c.file(files::kVentriclesLon)); });
-  writes.emplace_back([&] {
-    std::vector<ModelFace> faces;
-    for (size_t s = 0; s < kTags.size(); ++s) faces.push_back({files::kVentricleSurfaces[s], kTags[s]});
-    write_mesh_complete(v.mesh, v.boundary_tet, faces, c.file(files::kVentriclesMeshComplete));
-  });
-  writes.emplace_back([&] {
-    for (size_t s = 0; s < kTags.size(); ++s) {
-      std::vector<std::array<int32_t, 3>> tris;
-      for (size_t f = 0; f < v.mesh.boundary.size(); ++f)
-        if (v.mesh.boundary_tags[f] == kTags[s]) tris.push_back(v.mesh.boundary[f]);
-      if (!tris.empty()) write_carp_surface(tris, stem + "_" + files::kVentricleSurfaces[s]);
-    }
-  });
+  // remove_ventricle_files (at the stage's start) left no file of an earlier run.
+  const OutputParams& o = c.recipe.output;
+  if (o.has("msh")) writes.emplace_back([&] { write_tet_mesh(v.mesh, stem + ".msh"); });
+  if (o.has("mesh")) writes.emplace_back([&] { write_tet_mesh(v.mesh, stem + ".mesh"); });
+  if (o.has("svmp"))
+    writes.emplace_back([&] {
+      std::vector<ModelFace> faces;
+      for (size_t s = 0; s < kTags.size(); ++s) faces.push_back({files::kVentricleSurfaces[s], kTags[s]});
+      write_mesh_complete(v.mesh, v.boundary_tet, faces, c.file(files::kVentriclesMeshComplete));
+    });
+  if (o.has("carp")) {
+    writes.emplace_back([&] { write_tet_mesh(v.mesh, stem + ".elem"); });
+    writes.emplace_back([&] { write_carp_fibres(v.fibre, v.sheet, c.file(files::kVentriclesLon)); });
+  }
+  if (o.has("carp"))
+    writes.emplace_back([&] {
+      for (size_t s = 0; s < kTags.size(); ++s) {
+        std::vector<std::array<int32_t, 3>> tris;
+        for (size_t f = 0; f < v.mesh.boundary.size(); ++f)
+          if (v.mesh.boundary_tags[f] == kTags[s]) tris.push_back(v.mesh.boundary[f]);
+        if (!tris.empty()) write_carp_surface(tris, stem + "_" + files::kVentricleSurfaces[s]);
+      }
+    });
   parallel_for(static_cast<long>(writes.size()), 1, [&](long b, long e) {
     for (long i = b; i < e; ++i) writes[static_cast<size_t>(i)]();
   });

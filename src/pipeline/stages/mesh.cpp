@@ -79,11 +79,22 @@ nlohmann::json quality_json(const TetMesh& m, const std::array<double, 16>& fiel
   return j;
 }
 
-/// A tetrahedral mesh in every export format (.vtu, .msh, .mesh, .elem + .pts), the formats
-/// written concurrently (independent files, each written whole then renamed).
-void write_tet_mesh_formats(const TetMesh& m, const std::filesystem::path& stem) {
-  parallel_for(static_cast<long>(files::kTetMeshExtensions.size()), 1, [&](long b, long e) {
-    for (long i = b; i < e; ++i) write_tet_mesh(m, stem.string() + files::kTetMeshExtensions[static_cast<size_t>(i)]);
+/// A tetrahedral mesh in the recipe's formats (.vtu, and .msh, .mesh, .elem + .pts as listed), the
+/// formats written concurrently (independent files, each written whole then renamed); an earlier
+/// run's files of the formats not listed removed.
+void write_tet_mesh_formats(const TetMesh& m, const StageContext& c, const char* stem) {
+  std::vector<const char*> exts;
+  for (const char* ext : files::kTetMeshExtensions) {
+    const std::string f = files::tet_mesh_format(ext), name = std::string(stem) + ext;
+    if (c.wants(f.c_str(), name)) {
+      exts.push_back(ext);
+    } else if (f == "carp") {
+      std::error_code ec;
+      std::filesystem::remove(c.out / (std::string(stem) + ".pts"), ec);
+    }
+  }
+  parallel_for(static_cast<long>(exts.size()), 1, [&](long b, long e) {
+    for (long i = b; i < e; ++i) write_tet_mesh(m, c.out / (std::string(stem) + exts[static_cast<size_t>(i)]));
   });
 }
 
@@ -259,10 +270,10 @@ void run_mesh(Model& m, StageContext& c) {
   nlohmann::json wall_quality;
   parallel_invoke(
       [&] {
-        write_tet_mesh_formats(m.wall, c.file(files::kWallStem));
+        write_tet_mesh_formats(m.wall, c, files::kWallStem);
         const SurfaceMesh wall_boundary = boundary_surface(m.wall);
-        write_surface(wall_boundary, c.file(files::kWallBoundaryVtp));
-        write_surface(wall_boundary, c.file(files::kWallBoundaryStl));
+        if (c.wants("vtp", files::kWallBoundaryVtp)) write_surface(wall_boundary, c.file(files::kWallBoundaryVtp));
+        if (c.wants("stl", files::kWallBoundaryStl)) write_surface(wall_boundary, c.file(files::kWallBoundaryStl));
         wall_quality = quality_json(m.wall, interval_volume_per_label(dv, 0.0, dv.iso));
       },
       [&] {
@@ -304,23 +315,24 @@ void run_mesh(Model& m, StageContext& c) {
         blood.boundary_tags.push_back(v.tag);
       }
     }
-    write_tet_mesh_formats(blood, c.file(files::kBloodStem));
+    write_tet_mesh_formats(blood, c, files::kBloodStem);
     c.summary["mesh"]["blood"] = blood_quality;
     c.summary["valves"] = valves_json(valves);
     c.summary["caps"] = caps_json;
     m.valves = tagged_surface(blood, planes);
-    write_surface(m.valves, c.file(files::kValvesVtp));
+    if (c.wants("vtp", files::kValvesVtp)) write_surface(m.valves, c.file(files::kValvesVtp));
     write_surface(m.valves, c.file(files::kValvesPly));
     std::error_code ec;
     std::filesystem::remove(c.file(files::kCapsVtp), ec);
-    if (!caps_surface.triangles.empty()) write_surface(caps_surface, c.file(files::kCapsVtp));
+    if (!caps_surface.triangles.empty() && c.wants("vtp", files::kCapsVtp))
+      write_surface(caps_surface, c.file(files::kCapsVtp));
   }
   write_json(tag_table(caps_json.is_null() ? nlohmann::json() : caps_json["caps"]), c.file(files::kTagTable));
   remove_unmade_meshes(p, c.out);
   if (p.combined_mesh) {
     TetMesh heart = stuff_regions(grid_field(dv.g), 0.0, dv.iso, sp);
     c.summary["mesh"]["combined"] = label_combined(heart, dv);
-    write_tet_mesh_formats(heart, c.file(files::kHeartStem));
+    write_tet_mesh_formats(heart, c, files::kHeartStem);
   }
 }
 

@@ -35,14 +35,14 @@ void run_offset(Model& m, StageContext& c) {
   parallel_invoke(
       [&] {
         write_volume(m.distance.g, c.file(files::kDistanceNifti));
-        write_volume(m.distance.g, c.file(files::kDistanceNrrd));
+        if (c.wants("nrrd", files::kDistanceNrrd)) write_volume(m.distance.g, c.file(files::kDistanceNrrd));
       },
       [&] {
-        write_volume(m.distance.g, c.file(files::kDistanceRawiv));
+        if (c.wants("rawiv", files::kDistanceRawiv)) write_volume(m.distance.g, c.file(files::kDistanceRawiv));
         write_label_map(m.distance.nearest, c.file(files::kNearestCompartment));
         m.outer = outer_wall(m.distance);
         write_surface(m.outer, c.file(files::kOuterWallPly));
-        write_surface(m.outer, c.file(files::kOuterWallVtp));
+        if (c.wants("vtp", files::kOuterWallVtp)) write_surface(m.outer, c.file(files::kOuterWallVtp));
         th = wall_thickness(m.inner, m.distance, p);
       });
   c.summary["offset"] = offset_json(m.distance, p, th);
