@@ -25,7 +25,7 @@ python3 - "$out" "${workloads[@]}" <<'PY'
 import json, sys
 out = sys.argv[1]
 names = [w.split(":")[0] for w in sys.argv[2:]]
-stages = ["surface", "flow", "curate", "segment", "offset", "mesh", "report"]
+stages = ["surface", "flow", "curate", "segment", "offset", "mesh", "fibres", "report"]
 seed = {"flow": "80 + 15", "curate": "< 2", "offset": "~120", "mesh": "~60"}
 print("\n%-10s" % "stage" + "".join("%16s" % n for n in names) + "%16s" % "seed (2008)")
 rows = {}

@@ -1,6 +1,7 @@
 // Automatic blood-pool isovalue from the CT histogram.
 #include <algorithm>
 #include <cmath>
+#include <limits>
 #include <vector>
 
 #include "heartmesh/error.h"
@@ -12,22 +13,55 @@ namespace heartmesh {
 namespace {
 
 /// The mask's box maximum: every voxel within r[a] voxels along each axis a of a set voxel
-/// (separable, exact for a box).
+/// (separable, exact for a box), in time that does not grow with r. Along x, each line in two
+/// passes (the nearest set voxel before and after each voxel); along y and z, a window slides
+/// over the grid's rows (the contiguous runs of voxels below that axis) keeping, per voxel of a
+/// row, how many set voxels it holds.
 std::vector<char> box_dilate(const Grid& g, std::vector<char> near, const std::array<int64_t, 3>& r) {
-  for (int a = 0; a < 3; ++a) {
-    const int64_t stride = a == 0 ? 1 : a == 1 ? g.size[0] : g.size[0] * g.size[1];
-    const int64_t len = g.size[static_cast<size_t>(a)], ra = r[static_cast<size_t>(a)];
+  constexpr int64_t kChunk = 4096;  // voxels of a row per task
+  {
+    const int64_t len = g.size[0], ra = r[0];
     std::vector<char> next(near.size(), 0);
-    parallel_for(g.voxel_count() / len, 1024, [&](long l0, long l1) {
+    parallel_for(g.voxel_count() / len, 256, [&](long l0, long l1) {
+      std::vector<int64_t> after(static_cast<size_t>(len));
       for (long line = l0; line < l1; ++line) {
-        // The line's first voxel: index with coordinate 0 along axis a.
-        const int64_t lo = line % stride, hi = line / stride;
-        const int64_t base = lo + hi * stride * len;
+        const char* in = near.data() + line * len;
+        char* out = next.data() + line * len;
+        int64_t seen = std::numeric_limits<int64_t>::max() / 2;  // the nearest set voxel at or after q
+        for (int64_t q = len - 1; q >= 0; --q) {
+          if (in[q]) seen = q;
+          after[static_cast<size_t>(q)] = seen;
+        }
+        int64_t before = -std::numeric_limits<int64_t>::max() / 2;  // at or before q
         for (int64_t q = 0; q < len; ++q) {
-          char v = 0;
-          for (int64_t d = std::max<int64_t>(0, q - ra); d <= std::min(len - 1, q + ra) && !v; ++d)
-            v = near[static_cast<size_t>(base + d * stride)];
-          next[static_cast<size_t>(base + q * stride)] = v;
+          if (in[q]) before = q;
+          out[q] = q - before <= ra || after[static_cast<size_t>(q)] - q <= ra;
+        }
+      }
+    });
+    near.swap(next);
+  }
+  for (int a = 1; a < 3; ++a) {
+    const int64_t row = a == 1 ? g.size[0] : g.size[0] * g.size[1];
+    const int64_t len = g.size[static_cast<size_t>(a)], ra = r[static_cast<size_t>(a)];
+    const int64_t outer = g.voxel_count() / (row * len), chunks = (row + kChunk - 1) / kChunk;
+    std::vector<char> next(near.size(), 0);
+    parallel_for(static_cast<long>(outer * chunks), 1, [&](long t0, long t1) {
+      std::vector<int32_t> count;
+      for (long t = t0; t < t1; ++t) {
+        const int64_t o = t / chunks, from = (t % chunks) * kChunk, n = std::min(kChunk, row - from);
+        const int64_t base = o * row * len + from;
+        count.assign(static_cast<size_t>(n), 0);
+        const auto add = [&](int64_t q, int32_t d) {
+          const char* m = near.data() + base + q * row;
+          for (int64_t i = 0; i < n; ++i) count[static_cast<size_t>(i)] += d * (m[i] != 0);
+        };
+        for (int64_t q = 0; q < std::min(ra, len); ++q) add(q, 1);
+        for (int64_t q = 0; q < len; ++q) {
+          if (q + ra < len) add(q + ra, 1);
+          if (q - ra - 1 >= 0) add(q - ra - 1, -1);
+          char* out = next.data() + base + q * row;
+          for (int64_t i = 0; i < n; ++i) out[i] = count[static_cast<size_t>(i)] > 0;
         }
       }
     });
@@ -207,13 +241,20 @@ IsovalueChoice auto_isovalue(const Volume& ct) {
 
 Volume levelled(const Volume& ct, double isovalue, double dim_isovalue, double bright_blood_hu) {
   // Near the bright blood: a box maximum of radius 2 voxels.
+  const auto n = static_cast<long>(ct.data.size());
+  constexpr long kGrain = 1 << 16;
   std::vector<char> bright(ct.data.size());
-  for (size_t x = 0; x < bright.size(); ++x) bright[x] = ct.data[x] >= bright_blood_hu;
+  const auto bright_hu = static_cast<float>(bright_blood_hu);
+  parallel_for(n, kGrain, [&](long b, long e) {
+    for (long x = b; x < e; ++x) bright[static_cast<size_t>(x)] = ct.data[static_cast<size_t>(x)] >= bright_hu;
+  });
   const std::vector<char> near = box_dilate(ct.grid, std::move(bright), {2, 2, 2});
-  Volume out = ct;
+  Volume out(ct.grid);
   const auto shift = static_cast<float>(isovalue - dim_isovalue);
-  for (size_t x = 0; x < out.data.size(); ++x)
-    if (!near[x]) out.data[x] += shift;
+  parallel_for(n, kGrain, [&](long b, long e) {
+    for (auto x = static_cast<size_t>(b); x < static_cast<size_t>(e); ++x)
+      out.data[x] = near[x] ? ct.data[x] : ct.data[x] + shift;
+  });
   return out;
 }
 

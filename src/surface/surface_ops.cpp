@@ -131,16 +131,26 @@ Volume closed_at_border(const Volume& ct, double isovalue) {
   p.origin = g.to_physical({-1, -1, -1});
   Volume out(p);
   const float iso = static_cast<float>(isovalue);
+  const int64_t nx = g.size[0], ny = g.size[1], nz = g.size[2], px = p.size[0];
+  // Row by row: a row of the scan is copied, with its two ends mirrored about the isovalue; a row
+  // outside the scan is its nearest row, mirrored whole.
   parallel_for(p.size[2], 1, [&](long kb, long ke) {
     for (int64_t k = kb; k < ke; ++k)
-      for (int64_t j = 0; j < p.size[1]; ++j)
-        for (int64_t i = 0; i < p.size[0]; ++i) {
-          const int64_t si = i - 1, sj = j - 1, sk = k - 1;
-          const bool inside = si >= 0 && sj >= 0 && sk >= 0 && si < g.size[0] && sj < g.size[1] && sk < g.size[2];
-          const float v = ct.at(std::clamp<int64_t>(si, 0, g.size[0] - 1), std::clamp<int64_t>(sj, 0, g.size[1] - 1),
-                                std::clamp<int64_t>(sk, 0, g.size[2] - 1));
-          out.at(i, j, k) = inside ? v : std::min(v, 2 * iso - v);
+      for (int64_t j = 0; j < p.size[1]; ++j) {
+        const int64_t sj = j - 1, sk = k - 1;
+        const bool inside = sj >= 0 && sk >= 0 && sj < ny && sk < nz;
+        const float* src = &ct.data[static_cast<size_t>(
+            ((std::clamp<int64_t>(sk, 0, nz - 1) * ny) + std::clamp<int64_t>(sj, 0, ny - 1)) * nx)];
+        float* dst = &out.data[static_cast<size_t>((k * p.size[1] + j) * px)];
+        const auto mirrored = [iso](float v) { return std::min(v, 2 * iso - v); };
+        if (inside) {
+          std::copy(src, src + nx, dst + 1);
+        } else {
+          for (int64_t i = 0; i < nx; ++i) dst[i + 1] = mirrored(src[i]);
         }
+        dst[0] = mirrored(src[0]);
+        dst[px - 1] = mirrored(src[nx - 1]);
+      }
   });
   return out;
 }
