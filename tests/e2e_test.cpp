@@ -417,6 +417,13 @@ TEST_F(EndToEnd, ReplayingTheRecipeGivesIdenticalFilesAndFromOffsetRerunsOnlyLat
   const std::string html = slurp(*dir_ / "again/report.html");
   EXPECT_NE(html.find("id=\"mesh_cut_axial\""), std::string::npos);
   EXPECT_NE(html.find("id=\"mesh_cut_coronal\""), std::string::npos);
+  // A corrupt view.json: the report is written with one note saying what its view lacks.
+  std::ofstream(*dir_ / "again/view.json") << "{\"atoms\": [1, 2";
+  const auto r7 =
+      run_cli("run " + (*dir_ / "ct.nii.gz").string() + " -o " + (*dir_ / "again").string() + " --from report");
+  ASSERT_EQ(r7.exit_code, 0) << r7.output;
+  EXPECT_NE(r7.output.find("heartmesh: note: view.json is not readable JSON"), std::string::npos) << r7.output;
+  EXPECT_TRUE(std::filesystem::exists(*dir_ / "again/report.html"));
   // The default formats from the mesh stage on: the files of the other formats that the stages
   // run would write are removed; the recipe records the list.
   const auto r6 = run_cli("-q run " + (*dir_ / "ct.nii.gz").string() + " -o " + (*dir_ / "again").string() +

@@ -145,8 +145,12 @@ Volume read_ct(const std::string& path, std::vector<std::string>* notes) {
   return v;
 }
 
-/// One warning line per plausibility finding of a run (plausibility.h), and its exit code.
-void report_plausibility(const nlohmann::json& summary) {
+/// One note line per note of a run (StageContext::note), one warning line per plausibility
+/// finding (plausibility.h) and its exit code.
+void report_notes_and_plausibility(const nlohmann::json& summary) {
+  if (summary.contains("notes"))
+    for (const auto& line : summary["notes"])
+      if (g_verbosity >= 0) std::fprintf(stderr, "heartmesh: note: %s\n", line.get<std::string>().c_str());
   if (!summary.contains("plausibility")) return;
   const auto& w = summary["plausibility"]["warnings"];
   for (const auto& line : w)
@@ -249,7 +253,7 @@ void cmd_run(CLI::App& app, const char* name, const std::string& until, const ch
                                    : run_pipeline(ct, r, o.out, ro);
     if (g_verbosity >= 0)
       std::printf("wrote %s%s\n", o.out.c_str(), until == "report" ? " (report.html, summary.json, recipe.json)" : "");
-    report_plausibility(res.summary);
+    report_notes_and_plausibility(res.summary);
   });
 }
 
@@ -267,7 +271,7 @@ void cmd_demo(CLI::App& app) {
     write_label_map(ph.labels, fs::path(out) / "phantom_truth.nii.gz");
     RunOptions ro;
     ro.log = progress();
-    report_plausibility(run_pipeline(ph.ct, Recipe{}, out, ro).summary);
+    report_notes_and_plausibility(run_pipeline(ph.ct, Recipe{}, out, ro).summary);
     if (g_verbosity >= 0) std::printf("report: %s\n", fs::absolute(fs::path(out) / "report.html").c_str());
   });
 }

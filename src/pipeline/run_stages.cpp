@@ -61,6 +61,8 @@ json earlier_summary(const std::vector<StageDef>& stages, size_t from, const fs:
 
 }  // namespace
 
+void StageContext::note(const std::string& line) { summary["notes"].push_back(line); }
+
 bool StageContext::wants(const char* format, const std::string& name) const {
   if (recipe.output.has(format)) return true;
   std::error_code ec;
@@ -132,6 +134,7 @@ PipelineResult run_stages(const std::vector<StageDef>& stages, const Volume& inp
   fs::remove(out / files::kSummary, ec);
   fs::remove(out / files::kReport, ec);
   if (from > 0) summary = earlier_summary(stages, from, out);
+  if (summary.is_object()) summary.erase("notes");  // this run's own (StageContext::note)
   if (!opt.input_notes.empty()) summary["input"]["notes"] = opt.input_notes;
   Model model;
   model.input = &input;

@@ -73,6 +73,9 @@ struct StageContext {
   nlohmann::json& summary;  ///< the run's summary.json, section by section
   std::filesystem::path out;
   std::filesystem::path file(const char* name) const { return out / name; }
+  /// A line for the user about something the run did not use as expected but went on without
+  /// (summary.json "notes"; the CLI prints each as "heartmesh: note: ...").
+  void note(const std::string& line);
   /// Whether the recipe's output lists `format` (OutputParams); where it does not, the file (or
   /// folder) `name` of an earlier run is removed, so that no stale file of it remains.
   bool wants(const char* format, const std::string& name) const;

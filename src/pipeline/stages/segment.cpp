@@ -182,8 +182,13 @@ StageDef segment_stage() {
     load_blood_pool(m, c);
     // The view of a run resumed later: as written (older output directories have none).
     std::ifstream is(c.file(files::kView));
-    if (is) m.view = nlohmann::json::parse(is, nullptr, false);  // unreadable: discarded (null)
-    if (m.view.is_discarded()) m.view = nullptr;
+    if (is) m.view = nlohmann::json::parse(is, nullptr, false);
+    if (m.view.is_discarded() || (is && !m.view.is_object())) {
+      c.note(std::string(files::kView) +
+             " is not readable JSON: the report's 3-D view shows the compartments by label, "
+             "without atoms to pick or curation's clusters (rerun from the start to remake it)");
+      m.view = nullptr;
+    }
   };
   // No later stage reads the flow complex or the smoothed CT: freed, the offset and mesh stages
   // run with the memory they had.
