@@ -71,7 +71,15 @@ ViewMesh cluster_once(const SurfaceMesh& s, const std::vector<int32_t>& value, c
   // Triangles across three cubes, each once (a sheet folded onto itself keeps both sides).
   ViewMesh out;
   std::vector<int64_t> used(cube_of_key.size(), -1);
-  std::unordered_set<std::string> seen;
+  // A triangle's three cubes (rotated to start at the least) and its value: 16 bytes.
+  struct KeyHash {
+    size_t operator()(const std::array<uint32_t, 4>& k) const {
+      uint64_t h = 0x9e3779b97f4a7c15ull;
+      for (uint32_t x : k) h = (h ^ x) * 0xff51afd7ed558ccdull, h ^= h >> 32;
+      return static_cast<size_t>(h);
+    }
+  };
+  std::unordered_set<std::array<uint32_t, 4>, KeyHash> seen;
   std::vector<uint32_t> kept_cubes;
   for (size_t f = 0; f < s.triangles.size(); ++f) {
     std::array<uint32_t, 3> c{};
@@ -80,9 +88,7 @@ ViewMesh cluster_once(const SurfaceMesh& s, const std::vector<int32_t>& value, c
     if (c[0] == c[1] || c[1] == c[2] || c[0] == c[2]) continue;
     std::rotate(c.begin(), std::min_element(c.begin(), c.end()), c.end());
     const int32_t val = face_value(s, value, f);
-    std::string id(reinterpret_cast<const char*>(c.data()), sizeof c);
-    id.append(reinterpret_cast<const char*>(&val), sizeof val);
-    if (!seen.insert(std::move(id)).second) continue;
+    if (!seen.insert({c[0], c[1], c[2], static_cast<uint32_t>(val)}).second) continue;
     for (uint32_t x : c) {
       if (used[x] < 0) used[x] = static_cast<int64_t>(kept_cubes.size()), kept_cubes.push_back(x);
       out.triangles.push_back(static_cast<uint32_t>(used[x]));
