@@ -251,7 +251,7 @@ TetMesh read_vtu(const fs::path& path) {
   int k = 0;
   const auto checked = [&](const std::string& name, const char* type, int comps, uint64_t per) {
     // The size is checked against the counts before the blocks are read.
-    const auto a = r.named(name, &t, &k, per);
+    auto a = r.named(name, &t, &k, per);
     if (t != type || k != comps)
       throw bad("array '" + (name.empty() ? std::string("points") : name) + "' is not that of a heartmesh .vtu");
     return a;

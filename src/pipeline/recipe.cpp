@@ -125,9 +125,13 @@ std::vector<std::string> OutputParams::parse(const std::string& list) {
     }
     const auto it = std::find(kFormats.begin(), kFormats.end(), f);
     if (it == kFormats.end()) {
-      std::string known;
-      for (const char* k : kFormats) known += std::string(known.empty() ? "" : ", ") + k;
-      throw InvalidParameter("unknown output format '" + f + "' (formats: " + known + ", all, default)");
+      std::string why = "unknown output format '" + f + "' (formats: ";
+      for (const char* k : kFormats) {
+        why += k;
+        why += ", ";
+      }
+      why += "all, default)";
+      throw InvalidParameter(why);
     }
     chosen[static_cast<size_t>(it - kFormats.begin())] = 1;
   }
