@@ -54,7 +54,7 @@ struct MeshStageParams {
   bool combined_mesh = false;
   /// Also write the blood mesh as an svMultiPhysics mesh-complete folder for flow
   /// (blood-mesh-complete/: each compartment's wall and each cap a face). Off by default: on the
-  /// real CT it adds about 0.4 GB.
+  /// real CT it adds 72 MB.
   bool blood_mesh_complete = false;
 
   StuffParams stuff() const;
