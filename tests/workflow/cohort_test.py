@@ -2,7 +2,8 @@
 Debian's Snakemake: two ok rows and a failed row with the error, Snakemake's exit 0 (every job
 done; the failure is the scan's, recorded); a rerun does no work; a run interrupted (SIGINT, as
 Ctrl-C) after its first scan is finished by the next one without redoing that scan; the Slurm
-profile's dry run plans one Slurm job per scan with the memory from its grid.
+profile's dry run plans one Slurm job per scan with the memory from its grid; a CSV list plans the
+same, and a CSV row without a path stops the workflow.
 Usage: cohort_test.py HEARTMESH_BINARY  (CTest: Cohort.SnakemakeWorkflow)"""
 import csv
 import os
@@ -111,6 +112,18 @@ try:
     mem = memory_mb(os.path.join(scans, "phantom_a.nii.gz"))
     check(text.count("rule scan:") == 3 and "mem_mb=%d" % mem in text and "threads: 2" in text and mem > 2048,
           "the dry run plans three scan jobs with 2 threads and the memory from the grid (%d MB)" % mem)
+
+    # 5. A CSV list (paths relative to it) plans the same three jobs; a row without a path is
+    # refused by the workflow itself (non-zero, naming the file).
+    with open(os.path.join(tmp, "cohort.csv"), "w") as f:
+        f.write("id,path\nA,scans/phantom_a.nii.gz\nB,scans/phantom_b.nii.gz\nbad,scans/broken.nii.gz\n")
+    r = snakemake(os.path.join(tmp, "out4"), os.path.join(tmp, "cohort.csv"), "-n")
+    check(r.returncode == 0 and (r.stdout + r.stderr).count("rule scan:") == 3, "a CSV list plans one job per row")
+    with open(os.path.join(tmp, "bad.csv"), "w") as f:
+        f.write("id,path\nA,\n")
+    r = snakemake(os.path.join(tmp, "out5"), os.path.join(tmp, "bad.csv"), "-n")
+    check(r.returncode != 0 and "every row needs an id and a path" in r.stdout + r.stderr,
+          "a CSV row without a path stops the workflow with its reason")
 finally:
     shutil.rmtree(tmp, ignore_errors=True)
 
