@@ -29,8 +29,7 @@ void write_poly(const PolyFile& p, const fs::path& path) {
     const size_t nt = p.triangles.size();
     std::string body = "<Points>\n" + data.add("Float64", "", 3, vtkxml::bytes_of(p.points)) + "</Points>\n<Polys>\n";
     body += data.add("Int32", "connectivity", 1, vtkxml::bytes_of(p.triangles));
-    std::vector<int64_t> offsets(nt);
-    for (size_t i = 0; i < nt; ++i) offsets[i] = static_cast<int64_t>(3 * (i + 1));
+    const std::vector<int64_t> offsets = vtkxml::uniform_offsets(nt, 3);
     body += data.add("Int64", "offsets", 1, vtkxml::bytes_of(offsets)) + "</Polys>\n<PointData>\n";
     for (const MeshArray& a : p.point_data) body += data.add("Int32", a.name, 1, vtkxml::bytes_of(a.ints));
     body += "</PointData>\n<CellData>\n";

@@ -52,8 +52,7 @@ void write_vtu(const TetMesh& m, std::ostream& os, const std::vector<MeshArray>&
   vtkxml::AppendedArrays data;
   std::string body = "<Points>\n" + data.add("Float64", "", 3, vtkxml::bytes_of(m.vertices)) + "</Points>\n<Cells>\n";
   body += data.add("Int32", "connectivity", 1, vtkxml::bytes_of(m.tets));
-  std::vector<int64_t> offsets(n_cells);
-  for (size_t i = 0; i < n_cells; ++i) offsets[i] = static_cast<int64_t>(4 * (i + 1));
+  const std::vector<int64_t> offsets = vtkxml::uniform_offsets(n_cells, 4);
   body += data.add("Int64", "offsets", 1, vtkxml::bytes_of(offsets));
   body += data.add("UInt8", "types", 1, vtkxml::bytes_of(std::vector<uint8_t>(n_cells, 10)));
   body += "</Cells>\n<CellData Scalars=\"label\">\n";

@@ -98,8 +98,7 @@ void write_vtp(const SurfaceMesh& m, std::ostream& os) {
         "<CellData Scalars=\"label\">\n" + data.add("Int32", "label", 1, vtkxml::bytes_of(m.labels)) + "</CellData>\n";
   }
   body += "<Polys>\n" + data.add("Int32", "connectivity", 1, vtkxml::bytes_of(m.triangles));
-  std::vector<int64_t> offsets(nt);
-  for (size_t i = 0; i < nt; ++i) offsets[i] = static_cast<int64_t>(3 * (i + 1));
+  const std::vector<int64_t> offsets = vtkxml::uniform_offsets(nt, 3);
   body += data.add("Int64", "offsets", 1, vtkxml::bytes_of(offsets)) + "</Polys>\n";
   data.write(os, vtkxml::file_open("PolyData") + "<PolyData>\n<Piece NumberOfPoints=\"" +
                      std::to_string(m.vertices.size()) + "\" NumberOfPolys=\"" + std::to_string(nt) + "\">\n" + body +

@@ -55,6 +55,12 @@ std::string file_open(const char* type) {
          "compressor=\"vtkZLibDataCompressor\">\n";
 }
 
+std::vector<int64_t> uniform_offsets(size_t cells, int64_t per_cell) {
+  std::vector<int64_t> o(cells);
+  for (size_t i = 0; i < cells; ++i) o[i] = per_cell * static_cast<int64_t>(i + 1);
+  return o;
+}
+
 std::string AppendedArrays::add(const char* type, const std::string& name, int components,
                                 std::span<const std::byte> data) {
   const uint64_t offset = data_.size();

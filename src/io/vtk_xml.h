@@ -27,6 +27,9 @@ std::span<const std::byte> bytes_of(const std::vector<T>& v) {
   return std::as_bytes(std::span<const T>(v));
 }
 
+/// A cell array's "offsets": every cell of `per_cell` points, so cell i ends at per_cell * (i + 1).
+std::vector<int64_t> uniform_offsets(size_t cells, int64_t per_cell);
+
 /// A file's arrays, compressed as they are added, then written after its XML.
 class AppendedArrays {
  public:

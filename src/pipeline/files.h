@@ -3,7 +3,6 @@
 #pragma once
 
 #include <array>
-#include <string>
 
 namespace heartmesh::files {
 
@@ -55,13 +54,14 @@ inline constexpr const char* kOuterWallVtp = "outer_wall.vtp";
 inline constexpr const char* kWallStem = "wall";
 inline constexpr const char* kBloodStem = "blood";
 inline constexpr const char* kHeartStem = "heart";  ///< blood and wall in one conforming mesh
-inline constexpr std::array<const char*, 4> kTetMeshExtensions = {".msh", ".mesh", ".elem", ".vtu"};
+/// Each extension with the recipe's output format (OutputParams) that writes it.
+struct TetMeshExtension {
+  const char* ext;
+  const char* format;
+};
+inline constexpr std::array<TetMeshExtension, 4> kTetMeshExtensions = {
+    {{".msh", "msh"}, {".mesh", "mesh"}, {".elem", "carp"}, {".vtu", "vtu"}}};
 inline constexpr std::array<const char*, 5> kTetMeshFiles = {".vtu", ".msh", ".mesh", ".elem", ".pts"};
-/// The recipe's output format (OutputParams) of a tetrahedral mesh's extension.
-inline const char* tet_mesh_format(const char* ext) {
-  const std::string e(ext);
-  return e == ".vtu" ? "vtu" : e == ".msh" ? "msh" : e == ".mesh" ? "mesh" : "carp";
-}
 inline constexpr const char* kWallVtu = "wall.vtu";
 inline constexpr const char* kWallBoundaryVtp = "wall_boundary.vtp";
 inline constexpr const char* kWallBoundaryStl = "wall_boundary.stl";

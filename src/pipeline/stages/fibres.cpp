@@ -157,8 +157,6 @@ void run_fibres(Model& m, StageContext& c) {
   if (o.has("carp")) {
     writes.emplace_back([&] { write_tet_mesh(v.mesh, stem + ".elem"); });
     writes.emplace_back([&] { write_carp_fibres(v.fibre, v.sheet, c.file(files::kVentriclesLon)); });
-  }
-  if (o.has("carp"))
     writes.emplace_back([&] {
       for (size_t s = 0; s < kTags.size(); ++s) {
         std::vector<std::array<int32_t, 3>> tris;
@@ -167,6 +165,7 @@ void run_fibres(Model& m, StageContext& c) {
         if (!tris.empty()) write_carp_surface(tris, stem + "_" + files::kVentricleSurfaces[s]);
       }
     });
+  }
   parallel_for(static_cast<long>(writes.size()), 1, [&](long b, long e) {
     for (long i = b; i < e; ++i) writes[static_cast<size_t>(i)]();
   });

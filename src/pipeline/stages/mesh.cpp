@@ -84,11 +84,10 @@ nlohmann::json quality_json(const TetMesh& m, const std::array<double, 16>& fiel
 /// run's files of the formats not listed removed.
 void write_tet_mesh_formats(const TetMesh& m, const StageContext& c, const char* stem) {
   std::vector<const char*> exts;
-  for (const char* ext : files::kTetMeshExtensions) {
-    const std::string f = files::tet_mesh_format(ext), name = std::string(stem) + ext;
-    if (c.wants(f.c_str(), name)) {
+  for (const auto& [ext, format] : files::kTetMeshExtensions) {
+    if (c.wants(format, std::string(stem) + ext)) {
       exts.push_back(ext);
-    } else if (f == "carp") {
+    } else if (std::string(format) == "carp") {  // .elem's partner
       std::error_code ec;
       std::filesystem::remove(c.out / (std::string(stem) + ".pts"), ec);
     }
