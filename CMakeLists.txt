@@ -86,6 +86,7 @@ add_library(heartmesh STATIC
   src/surface/isovalue.cpp
   src/surface/surface_ops.cpp
   src/surface/surface_params.cpp
+  src/surface/smooth_surface.cpp
   src/flow/flow.cpp
   src/curate/curate.cpp
   src/curate/curate_params.cpp
@@ -120,6 +121,7 @@ add_library(heartmesh STATIC
   src/pipeline/stages/offset.cpp
   src/pipeline/stages/mesh.cpp
   src/pipeline/stages/fibres.cpp
+  src/pipeline/stages/surfaces.cpp
   src/pipeline/stages/report.cpp
   src/render/raster.cpp
   src/render/report.cpp

@@ -33,3 +33,6 @@ target_include_directories(bench_view PRIVATE ${CMAKE_SOURCE_DIR}/src)
 add_executable(bench_compress bench_compress.cpp)
 target_link_libraries(bench_compress PRIVATE heartmesh ZLIB::ZLIB ${DEFLATE_LIBRARY})
 target_include_directories(bench_compress PRIVATE ${CMAKE_SOURCE_DIR}/src)
+# The smoothed, decimated surfaces (src/surface/smooth_surface.cpp) of a run, one by one.
+add_executable(bench_surfaces bench_surfaces.cpp)
+target_link_libraries(bench_surfaces PRIVATE heartmesh)

@@ -25,6 +25,7 @@ set(HEARTMESH_TEST_SOURCES
   enhancement_test.cpp
   fibres_test.cpp
   segmentation_input_test.cpp
+  smooth_surface_test.cpp
 )
 # Sanitizer builds (scripts/sanitize.sh) compile the files of the suites they run: under ASan the
 # analytic shapes and graphs, the readers and writers and the CLI; under TSan every thread-count
@@ -33,7 +34,7 @@ if(HEARTMESH_SANITIZE)
   set(HEARTMESH_TEST_SOURCES
     volume_io_test.cpp phantom_test.cpp surface_test.cpp cli_test.cpp flow_test.cpp curate_test.cpp
     valves_test.cpp stuff_test.cpp mesh_io_test.cpp segment_test.cpp pipeline_test.cpp plausibility_test.cpp
-    enhancement_test.cpp fibres_test.cpp segmentation_input_test.cpp)
+    enhancement_test.cpp fibres_test.cpp segmentation_input_test.cpp smooth_surface_test.cpp)
 elseif(HEARTMESH_TSAN)
   set(HEARTMESH_TEST_SOURCES
     phantom_test.cpp surface_test.cpp flow_test.cpp stuff_test.cpp pipeline_test.cpp enhancement_test.cpp

@@ -292,7 +292,9 @@ TEST(Cli, ABadRecipeIsRefusedBeforeAnyStageWritesAFile) {
       {R"({"mesh": {"lattice_mm": "one"}})", "must be a number"},
       {R"({"mesh": {lattice_mm: 1)", "is not valid JSON"},
       {R"({"output": {"formats": ["vtu", "obj"]}})", "unknown output format 'obj'"},
-      {R"({"output": {"formats": "msh"}})", "'output.formats' must be a list of format names"}};
+      {R"({"output": {"formats": "msh"}})", "'output.formats' must be a list of format names"},
+      {R"({"surfaces": {"triangles": -5}})", "'surfaces.triangles' must be an integer >= 0"},
+      {R"({"surfaces": {"bound_voxels": 0}})", "'surfaces.bound_voxels' must lie in (0, 10]"}};
   for (const auto& [text, says] : cases) {
     std::ofstream(dir / "recipe.json") << text;
     std::filesystem::remove_all(dir / "out");
@@ -304,6 +306,11 @@ TEST(Cli, ABadRecipeIsRefusedBeforeAnyStageWritesAFile) {
   const CliResult r =
       run_cli("run " + (dir / "ct.nii.gz").string() + " -o " + (dir / "out").string() + " --formats vtu,msh,gltf");
   expect_one_line_error(r, "unknown output format 'gltf' (formats: vtu, vtp, msh, mesh, carp, svmp, stl, nrrd, rawiv");
+  EXPECT_FALSE(std::filesystem::exists(dir / "out"));
+  const CliResult t =
+      run_cli("run " + (dir / "ct.nii.gz").string() + " -o " + (dir / "out").string() + " --surface-triangles -3");
+  EXPECT_NE(t.exit_code, 0);
+  EXPECT_NE(t.output.find("surface-triangles"), std::string::npos) << t.output;
   EXPECT_FALSE(std::filesystem::exists(dir / "out"));
 }
 

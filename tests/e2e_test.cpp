@@ -101,6 +101,38 @@ TEST_F(EndToEnd, RealReadersAcceptTheOutputs) {
   EXPECT_NE(valves["labels"].find("31"), std::string::npos) << valves["output"];
 }
 
+// The smoothed surfaces (--surfaces): each compartment, the blood pool and the outer wall closed,
+// free of self-intersections (CGAL's checks in the summary) and within half a voxel of the
+// smoothed isosurface with its volume, in a fraction of its triangles; VTK finds no open edge and
+// the same volume in the .vtp, .stl and .ply, meshio the same triangles in the .stl.
+TEST_F(EndToEnd, SmoothSurfacesAreClosedWithinHalfAVoxelAndReadBack) {
+  ASSERT_EQ(result_->exit_code, 0) << result_->output;
+  nlohmann::json s;
+  std::ifstream(out("summary.json")) >> s;
+  const auto& j = s["surfaces"];
+  for (const char* name : {"LV", "RV", "LA", "RA", "AO", "PA", "blood", "outer_wall"}) {
+    ASSERT_TRUE(j.contains(name)) << name;
+    const auto& e = j[name];
+    EXPECT_TRUE(e["within"].get<bool>()) << name << " " << e.dump();
+    EXPECT_TRUE(e["closed"].get<bool>()) << name;
+    EXPECT_FALSE(e["self_intersecting"].get<bool>()) << name;
+    EXPECT_LE(e["hausdorff_mm"].get<double>(), e["bound_mm"].get<double>()) << name;
+    EXPECT_LT(e["triangles"].get<double>(), 0.5 * e["reference_triangles"].get<double>()) << name;
+    const double v = 1000 * e["volume_ml"].get<double>();
+    for (const char* ext : {".vtp", ".stl", ".ply"}) {
+      auto r = read_back("surface", out(std::string("surfaces/") + name + ext));
+      EXPECT_EQ(r["open_edges"], "0") << name << ext << r["output"];
+      EXPECT_EQ(r["triangles"], std::to_string(e["triangles"].get<int64_t>())) << name << ext;
+      EXPECT_NEAR(std::stod(r["volume_mm3"].empty() ? "0" : r["volume_mm3"]), v, 0.01 * v) << name << ext;
+      if (std::string(ext) == ".stl") EXPECT_EQ(r["meshio_triangles"], r["triangles"]) << name << ext;
+    }
+  }
+  EXPECT_LT(j["LV"]["volume_ml"].get<double>(), j["blood"]["volume_ml"].get<double>());
+  EXPECT_LT(j["blood"]["volume_ml"].get<double>(), j["outer_wall"]["volume_ml"].get<double>());
+  auto all = read_back("surface", out("surfaces/compartments.vtp"));
+  EXPECT_EQ(all["labels"], "1,2,3,4,5,6") << all["output"];
+}
+
 // The ventricles' model: rule-based fibres at the rule's angles on the endocardia and the
 // epicardium (the summary's check, medians of the surface tetrahedra), unit and orthogonal as
 // VTK reads them; the coordinates in their ranges; meshio and Gmsh read the meshes with the

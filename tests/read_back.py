@@ -1,5 +1,5 @@
 """Reads heartmesh exports with real readers and prints what they found, one key=value per line.
-Usage: read_back.py vtu FILE | msh FILE | vtp FILE | nii FILE | ply FILE | json FILE | fields FILE | meshio FILE | check FILE | meshcomplete DIR
+Usage: read_back.py vtu FILE | msh FILE | vtp FILE | nii FILE | ply FILE | surface FILE | json FILE | fields FILE | meshio FILE | check FILE | meshcomplete DIR
 (run with Debian's /usr/bin/python3)"""
 import sys
 
@@ -178,6 +178,34 @@ elif kind == "nii":
     rng = r.GetOutput().GetScalarRange()
     print("dims=%d,%d,%d" % d)
     print("max=%d" % int(rng[1]))
+elif kind == "surface":
+    # A closed surface (.vtp, .stl or .ply) as VTK reads it: triangles, the edges not shared by
+    # exactly two triangles (vtkFeatureEdges), the enclosed volume (vtkMassProperties), labels;
+    # and, for .stl, meshio's triangle count (meshio 5 fails on a binary PLY whose face element has
+    # a property after its vertex list, such as our label).
+    import vtk
+    ext = path.rsplit(".", 1)[1]
+    r = {"vtp": vtk.vtkXMLPolyDataReader, "stl": vtk.vtkSTLReader, "ply": vtk.vtkPLYReader}[ext]()
+    r.SetFileName(path)
+    r.Update()
+    g = r.GetOutput()
+    print("triangles=%d" % g.GetNumberOfCells())
+    fe = vtk.vtkFeatureEdges()
+    fe.SetInputData(g)
+    fe.BoundaryEdgesOn(); fe.NonManifoldEdgesOn(); fe.FeatureEdgesOff(); fe.ManifoldEdgesOff()
+    fe.Update()
+    print("open_edges=%d" % fe.GetOutput().GetNumberOfCells())
+    mp = vtk.vtkMassProperties()
+    mp.SetInputData(g)
+    mp.Update()
+    print("volume_mm3=%.3f" % mp.GetVolume())
+    lab = g.GetCellData().GetArray("label")
+    if lab is not None:
+        print("labels=%s" % ",".join(str(int(v)) for v in sorted({lab.GetValue(i) for i in range(lab.GetNumberOfTuples())})))
+    if ext == "stl":
+        import meshio
+        m = meshio.read(path)
+        print("meshio_triangles=%d" % sum(len(c.data) for c in m.cells if c.type == "triangle"))
 elif kind == "ply":
     import vtk
     r = vtk.vtkPLYReader()

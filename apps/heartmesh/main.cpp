@@ -164,7 +164,8 @@ struct RunOpts {
   double iso = std::nan(""), rho_clean = std::nan(""), rho_split = std::nan(""), band = std::nan(""),
          lattice = std::nan("");
   int grid = 0, grading = -1;
-  bool totalseg = false, combined = false, blood_mesh_complete = false;
+  int64_t surface_triangles = -1;
+  bool totalseg = false, combined = false, blood_mesh_complete = false, surfaces = false;
 };
 
 void parse_thickness(const std::string& text, OffsetParams& p) {
@@ -205,6 +206,13 @@ void cmd_run(CLI::App& app, const char* name, const std::string& until, const ch
   sub->add_option("--lattice", o.lattice, "tetrahedral lattice spacing in mm");
   sub->add_option("--grading", o.grading,
                   "graded lattice levels: cells up to 2^N lattice spacings inside (default 4; 0 = uniform)");
+  sub->add_flag("--surfaces", o.surfaces,
+                "also write smooth, decimated closed surfaces of the compartments, the blood pool and the outer wall "
+                "(surfaces/: .ply, .vtp, .stl by --formats), within half a voxel of the smoothed isosurface");
+  sub->add_option("--surface-triangles", o.surface_triangles,
+                  "with --surfaces (implied): at most this many triangles per surface (0 = the fewest within half "
+                  "a voxel, the default)")
+      ->check(CLI::NonNegativeNumber);
   sub->add_flag("--combined", o.combined, "also write blood and wall in one conforming mesh (heart.*)");
   sub->add_option("--formats", o.formats,
                   "file formats, comma-separated: vtu, vtp, msh (Gmsh binary), mesh (Medit), carp (openCARP), "
@@ -238,6 +246,8 @@ void cmd_run(CLI::App& app, const char* name, const std::string& until, const ch
     }
     if (o.totalseg) r.segment.totalsegmentator_labels = true;
     if (o.combined) r.mesh.combined_mesh = true;
+    if (o.surfaces || o.surface_triangles >= 0) r.surfaces.enabled = true;
+    if (o.surface_triangles >= 0) r.surfaces.triangles = o.surface_triangles;
     if (o.blood_mesh_complete) r.mesh.blood_mesh_complete = true;
     if (!o.formats.empty()) r.output.formats = OutputParams::parse(o.formats);
     if (o.in.empty() && o.segmentation.empty()) throw InvalidParameter("give a CT (input) or --segmentation");

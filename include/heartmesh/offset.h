@@ -79,6 +79,8 @@ void float_exact_grid(DistanceVolume& d);
 
 /// The outer wall {g = iso}, labelled by nearest compartment.
 SurfaceMesh outer_wall(const DistanceVolume& d);
+/// Labels each triangle of a surface near the outer wall by d.nearest at its centroid.
+void label_by_nearest(SurfaceMesh& s, const DistanceVolume& d);
 
 /// Volume (mm³) of {a <= g <= b} per label, index = label (0..15): g trilinear inside each grid
 /// cell, integrated on s³ sub-points per cell; a point takes the nearest compartment of its

@@ -18,6 +18,7 @@
 #include "heartmesh/offset.h"
 #include "heartmesh/segment.h"
 #include "heartmesh/segmentation_input.h"
+#include "heartmesh/smooth_surface.h"
 #include "heartmesh/stuff.h"
 #include "heartmesh/surface.h"
 #include "heartmesh/volume.h"
@@ -105,10 +106,11 @@ struct Recipe {
   OffsetParams offset;
   MeshStageParams mesh;
   FibreStageParams fibres;
+  SmoothSurfaceParams surfaces;
   OutputParams output;
 
   /// {"surface": ..., "curate": ..., "segment": ..., "offset": ..., "mesh": ..., "fibres": ...,
-  /// "output": ...}
+  /// "surfaces": ..., "output": ...}
   nlohmann::json to_json() const;
   /// Throws InvalidInput on unknown keys or values of the wrong type (each section checks its own).
   static Recipe from_json(const nlohmann::json& j);
@@ -119,7 +121,7 @@ struct Recipe {
   void validate() const;
 };
 
-/// The stages in order: surface, flow, curate, segment, offset, mesh, fibres, report.
+/// The stages in order: surface, flow, curate, segment, offset, mesh, fibres, surfaces, report.
 std::vector<std::string> stage_names();
 
 struct PipelineResult {

@@ -801,6 +801,11 @@ SurfaceMesh outer_wall(const DistanceVolume& d) {
   Volume neg = d.g;
   for (auto& x : neg.data) x = -x;
   SurfaceMesh s = extract_surface(neg, -d.iso);
+  label_by_nearest(s, d);
+  return s;
+}
+
+void label_by_nearest(SurfaceMesh& s, const DistanceVolume& d) {
   s.labels.resize(s.triangles.size());
   for (size_t t = 0; t < s.triangles.size(); ++t) {
     const auto& T = s.triangles[t];
@@ -809,7 +814,6 @@ SurfaceMesh outer_wall(const DistanceVolume& d) {
                    3.0;
     s.labels[t] = d.nearest.at_point(c);
   }
-  return s;
 }
 
 std::array<ThicknessStats, 7> wall_thickness(const SurfaceMesh& S, const DistanceVolume& d, const OffsetParams& p) {

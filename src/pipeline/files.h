@@ -88,6 +88,13 @@ inline constexpr const char* kVentriclesMeshComplete = "ventricles-mesh-complete
 /// The blood mesh as a mesh-complete folder (recipe mesh.blood_mesh_complete).
 inline constexpr const char* kBloodMeshComplete = "blood-mesh-complete";
 
+// surfaces: in kSurfacesDir, <name>.ply (and .vtp, .stl by the output formats) for each compartment
+// present (LV..PA), the blood pool and the outer wall, and the compartments together in one .vtp.
+inline constexpr const char* kSurfacesDir = "surfaces";
+inline constexpr const char* kSurfacesBlood = "blood";
+inline constexpr const char* kSurfacesOuterWall = "outer_wall";
+inline constexpr const char* kSurfacesCompartmentsVtp = "compartments.vtp";
+
 // report
 inline constexpr const char* kReport = "report.html";
 

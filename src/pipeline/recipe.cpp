@@ -164,13 +164,13 @@ OutputParams OutputParams::from_json(const json& j) {
 }
 
 json Recipe::to_json() const {
-  return {{"surface", surface.to_json()}, {"curate", curate.to_json()}, {"segment", segment.to_json()},
-          {"offset", offset.to_json()},   {"mesh", mesh.to_json()},     {"fibres", fibres.to_json()},
-          {"output", output.to_json()}};
+  return {{"surface", surface.to_json()},   {"curate", curate.to_json()}, {"segment", segment.to_json()},
+          {"offset", offset.to_json()},     {"mesh", mesh.to_json()},     {"fibres", fibres.to_json()},
+          {"surfaces", surfaces.to_json()}, {"output", output.to_json()}};
 }
 
 Recipe Recipe::from_json(const json& j) {
-  const JsonSection s(j, "", {"surface", "curate", "segment", "offset", "mesh", "fibres", "output"});
+  const JsonSection s(j, "", {"surface", "curate", "segment", "offset", "mesh", "fibres", "surfaces", "output"});
   Recipe r;
   if (j.contains("surface")) r.surface = SurfaceParams::from_json(j["surface"]);
   if (j.contains("curate")) r.curate = CurateParams::from_json(j["curate"]);
@@ -178,6 +178,7 @@ Recipe Recipe::from_json(const json& j) {
   if (j.contains("offset")) r.offset = OffsetParams::from_json(j["offset"]);
   if (j.contains("mesh")) r.mesh = MeshStageParams::from_json(j["mesh"]);
   if (j.contains("fibres")) r.fibres = FibreStageParams::from_json(j["fibres"]);
+  if (j.contains("surfaces")) r.surfaces = SmoothSurfaceParams::from_json(j["surfaces"]);
   if (j.contains("output")) r.output = OutputParams::from_json(j["output"]);
   return r;
 }

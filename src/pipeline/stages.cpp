@@ -11,12 +11,13 @@ StageDef segment_stage();
 StageDef offset_stage();
 StageDef mesh_stage();
 StageDef fibres_stage();
+StageDef surfaces_stage();
 StageDef report_stage();
 
 const std::vector<StageDef>& builtin_stages() {
   static const std::vector<StageDef> table = {
       surface_stage(), flow_stage(), curate_stage(), segment_stage(),
-      offset_stage(),  mesh_stage(), fibres_stage(), report_stage(),
+      offset_stage(),  mesh_stage(), fibres_stage(), surfaces_stage(), report_stage(),
   };
   return table;
 }
