@@ -87,6 +87,7 @@ add_library(heartmesh STATIC
   src/surface/surface_ops.cpp
   src/surface/surface_params.cpp
   src/surface/smooth_surface.cpp
+  src/surface/level_set.cpp
   src/flow/flow.cpp
   src/curate/curate.cpp
   src/curate/curate_params.cpp
@@ -109,6 +110,7 @@ add_library(heartmesh STATIC
   src/mesh/mesh_labels.cpp
   src/mesh/laplace.cpp
   src/mesh/fibres.cpp
+  src/mesh/mesh_elements.cpp
   src/pipeline/recipe.cpp
   src/pipeline/run_stages.cpp
   src/pipeline/stages.cpp

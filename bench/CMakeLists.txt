@@ -36,3 +36,6 @@ target_include_directories(bench_compress PRIVATE ${CMAKE_SOURCE_DIR}/src)
 # The smoothed, decimated surfaces (src/surface/smooth_surface.cpp) of a run, one by one.
 add_executable(bench_surfaces bench_surfaces.cpp)
 target_link_libraries(bench_surfaces PRIVATE heartmesh)
+# The wall's 10-node tetrahedra and hexahedra (src/mesh/mesh_elements.cpp) against its stuffing.
+add_executable(bench_elements bench_elements.cpp)
+target_link_libraries(bench_elements PRIVATE heartmesh)

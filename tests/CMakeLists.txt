@@ -26,6 +26,7 @@ set(HEARTMESH_TEST_SOURCES
   fibres_test.cpp
   segmentation_input_test.cpp
   smooth_surface_test.cpp
+  mesh_elements_test.cpp
 )
 # Sanitizer builds (scripts/sanitize.sh) compile the files of the suites they run: under ASan the
 # analytic shapes and graphs, the readers and writers and the CLI; under TSan every thread-count

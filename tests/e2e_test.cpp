@@ -133,6 +133,53 @@ TEST_F(EndToEnd, SmoothSurfacesAreClosedWithinHalfAVoxelAndReadBack) {
   EXPECT_EQ(all["labels"], "1,2,3,4,5,6") << all["output"];
 }
 
+// The wall as 10-node tetrahedra and as hexahedra (--order 2 --hex), from the mesh stage on a copy
+// of the run at a 4 mm lattice: Gmsh reads both .msh files with every Jacobian positive at its
+// Gauss points and nodes, VTK the .vtu cell types, meshio the same first element from the .vtu and
+// the .msh in any order (whose 10-node tetrahedra order their last two mid-edge nodes the other way);
+// the summary has the curved edges and the hexahedra's scaled Jacobians.
+TEST_F(EndToEnd, TheWallAsQuadraticTetrahedraAndHexahedraIsReadByGmshVtkAndMeshio) {
+  ASSERT_EQ(result_->exit_code, 0) << result_->output;
+  TempDir dir;
+  std::filesystem::copy(out(""), dir / "out", std::filesystem::copy_options::recursive);
+  nlohmann::json recipe;
+  std::ifstream(out("recipe.json")) >> recipe;
+  recipe["surfaces"]["enabled"] = false;
+  std::ofstream(dir / "recipe.json") << recipe.dump();
+  const auto r =
+      run_cli("-q run " + (*dir_ / "ct.nii.gz").string() + " -o " + (dir / "out").string() +
+              " --from mesh --lattice 4 --order 2 --hex --formats vtu,msh --recipe " + (dir / "recipe.json").string());
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  nlohmann::json s;
+  std::ifstream(dir / "out/summary.json") >> s;
+  const auto& q = s["mesh"]["wall_order2"];
+  const auto& h = s["mesh"]["wall_hex"];
+  ASSERT_TRUE(q.is_object() && h.is_object()) << s["mesh"].dump();
+  EXPECT_GT(q["curved_edges"].get<int64_t>(), 1000);
+  // At a 4 mm lattice an element spans the whole wall, and curving both its sides often folds it.
+  EXPECT_LT(q["straightened_tetrahedra"].get<double>(), 0.2 * q["tetrahedra"].get<double>());
+  EXPECT_GT(q["jacobian_ratio"]["min"].get<double>(), 0);
+  EXPECT_EQ(h["hexahedra"].get<int64_t>(), 4 * s["mesh"]["wall"]["tetrahedra"].get<int64_t>());
+  EXPECT_GT(h["scaled_jacobian"]["min"].get<double>(), 0);
+  for (const char* stem : {"wall_order2", "wall_hex"}) {
+    const bool hex = std::string(stem) == "wall_hex";
+    const auto n = (hex ? h["hexahedra"] : q["tetrahedra"]).get<int64_t>();
+    auto v = read_back("cells", dir / "out" / (std::string(stem) + ".vtu"));
+    EXPECT_EQ(v["vtk_types"], std::string(hex ? "12:" : "24:") + std::to_string(n)) << v["output"];
+    auto g = read_back("cells", dir / "out" / (std::string(stem) + ".msh"));
+    EXPECT_NE(g["gmsh_types"].find(std::string(hex ? "5:" : "11:") + std::to_string(n)), std::string::npos)
+        << g["output"];
+    EXPECT_GT(std::stod(g["gmsh_min_det"].empty() ? "-1" : g["gmsh_min_det"]), 0) << stem;
+    ASSERT_FALSE(g["meshio_order_digest"].empty()) << g["output"];
+    EXPECT_EQ(v["meshio_order_digest"], g["meshio_order_digest"]) << stem;
+    EXPECT_EQ(v["meshio_conn_sum"], g["meshio_conn_sum"]) << stem;
+  }
+  // The wall's volume as VTK sums it over the hexahedra is the tetrahedra's.
+  auto hv = read_back("cells", dir / "out/wall_hex.vtu");
+  EXPECT_NEAR(std::stod(hv["vtk_volume"]) / 1000, s["mesh"]["wall"]["volume_ml"].get<double>(),
+              1e-3 * s["mesh"]["wall"]["volume_ml"].get<double>());
+}
+
 // The ventricles' model: rule-based fibres at the rule's angles on the endocardia and the
 // epicardium (the summary's check, medians of the surface tetrahedra), unit and orthogonal as
 // VTK reads them; the coordinates in their ranges; meshio and Gmsh read the meshes with the

@@ -1,5 +1,5 @@
 """Reads heartmesh exports with real readers and prints what they found, one key=value per line.
-Usage: read_back.py vtu FILE | msh FILE | vtp FILE | nii FILE | ply FILE | surface FILE | json FILE | fields FILE | meshio FILE | check FILE | meshcomplete DIR
+Usage: read_back.py vtu FILE | msh FILE | vtp FILE | nii FILE | ply FILE | surface FILE | cells FILE | json FILE | fields FILE | meshio FILE | check FILE | meshcomplete DIR
 (run with Debian's /usr/bin/python3)"""
 import sys
 
@@ -178,6 +178,58 @@ elif kind == "nii":
     rng = r.GetOutput().GetScalarRange()
     print("dims=%d,%d,%d" % d)
     print("max=%d" % int(rng[1]))
+elif kind == "cells":
+    # A mesh of 10-node tetrahedra or hexahedra. .msh: Gmsh's element counts by type and the
+    # smallest Jacobian determinant Gmsh finds at its 4th-order Gauss points and at the nodes;
+    # .vtu: VTK's cell types and the summed cell volume (vtkCellSizeFilter). Both: meshio's cell
+    # blocks, the connectivity's sum and a digest of the cells' nodes in meshio's (VTK's) order.
+    import numpy as np
+    if path.endswith(".msh"):
+        import gmsh
+        gmsh.initialize(["-v", "0"])
+        gmsh.open(path)
+        counts, worst = [], float("inf")
+        for dim in (2, 3):
+            types, tags, _ = gmsh.model.mesh.getElements(dim)
+            for t, tg in zip(types, tags):
+                counts.append("%d:%d" % (t, len(tg)))
+                if dim == 3:
+                    for scheme in ("Gauss4", "Lagrange"):
+                        if scheme == "Gauss4":
+                            local, _ = gmsh.model.mesh.getIntegrationPoints(t, scheme)
+                        else:
+                            local = gmsh.model.mesh.getElementProperties(t)[4]
+                        _, det, _ = gmsh.model.mesh.getJacobians(t, local)
+                        worst = min(worst, float(np.min(det)))
+        print("gmsh_types=%s" % ",".join(counts))
+        print("gmsh_min_det=%.6g" % worst)
+        groups = gmsh.model.getPhysicalGroups()
+        print("groups=%d" % len(groups))
+        gmsh.finalize()
+    else:
+        import vtk
+        from vtk.util.numpy_support import vtk_to_numpy
+        r = vtk.vtkXMLUnstructuredGridReader()
+        r.SetFileName(path)
+        r.Update()
+        g = r.GetOutput()
+        types = vtk_to_numpy(g.GetCellTypesArray())
+        print("vtk_types=%s" % ",".join("%d:%d" % (t, (types == t).sum()) for t in sorted(set(types.tolist()))))
+        cs = vtk.vtkCellSizeFilter()
+        cs.SetInputData(g)
+        cs.ComputeVolumeOn()
+        cs.Update()
+        print("vtk_volume=%.6f" % vtk_to_numpy(cs.GetOutput().GetCellData().GetArray("Volume")).sum())
+    import meshio
+    m = meshio.read(path)
+    vol = [c for c in m.cells if c.type in ("tetra10", "hexahedron")]
+    print("meshio_cells=%s" % ",".join("%s:%d" % (c.type, len(c.data)) for c in vol))
+    print("meshio_conn_sum=%d" % sum(int(c.data.astype(np.int64).sum()) for c in vol))
+    # Each cell's nodes weighted by their place in it, summed over the cells: the same for two
+    # files that hold the same elements in any order, different where their node orders differ.
+    w = np.array([1.0, 2.0, 3.0])
+    digest = sum(float(((m.points[c.data] @ w) * np.arange(1, c.data.shape[1] + 1)).sum()) for c in vol)
+    print("meshio_order_digest=%.3f" % digest)
 elif kind == "surface":
     # A closed surface (.vtp, .stl or .ply) as VTK reads it: triangles, the edges not shared by
     # exactly two triangles (vtkFeatureEdges), the enclosed volume (vtkMassProperties), labels;

@@ -165,6 +165,8 @@ struct RunOpts {
          lattice = std::nan("");
   int grid = 0, grading = -1;
   int64_t surface_triangles = -1;
+  int order = 0;
+  bool hex = false;
   bool totalseg = false, combined = false, blood_mesh_complete = false, surfaces = false;
 };
 
@@ -213,6 +215,11 @@ void cmd_run(CLI::App& app, const char* name, const std::string& until, const ch
                   "with --surfaces (implied): at most this many triangles per surface (0 = the fewest within half "
                   "a voxel, the default)")
       ->check(CLI::NonNegativeNumber);
+  sub->add_option(
+         "--order", o.order,
+         "2: also write the wall as 10-node tetrahedra whose boundary edges follow its surfaces (wall_order2.*)")
+      ->check(CLI::Range(1, 2));
+  sub->add_flag("--hex", o.hex, "also write the wall as hexahedra, four per tetrahedron (wall_hex.*)");
   sub->add_flag("--combined", o.combined, "also write blood and wall in one conforming mesh (heart.*)");
   sub->add_option("--formats", o.formats,
                   "file formats, comma-separated: vtu, vtp, msh (Gmsh binary), mesh (Medit), carp (openCARP), "
@@ -246,6 +253,8 @@ void cmd_run(CLI::App& app, const char* name, const std::string& until, const ch
     }
     if (o.totalseg) r.segment.totalsegmentator_labels = true;
     if (o.combined) r.mesh.combined_mesh = true;
+    if (o.order > 0) r.mesh.order = o.order;
+    if (o.hex) r.mesh.hex = true;
     if (o.surfaces || o.surface_triangles >= 0) r.surfaces.enabled = true;
     if (o.surface_triangles >= 0) r.surfaces.triangles = o.surface_triangles;
     if (o.blood_mesh_complete) r.mesh.blood_mesh_complete = true;

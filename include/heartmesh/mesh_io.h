@@ -65,6 +65,30 @@ struct ModelFace {
 void write_mesh_complete(const TetMesh& m, const std::vector<int32_t>& boundary_tet,
                          const std::vector<ModelFace>& faces, const std::filesystem::path& dir);
 
+/// A mesh of other elements than linear tetrahedra (mesh_elements.h makes them), labelled and tagged
+/// as a TetMesh.
+struct CellMesh {
+  enum class Kind { kQuadraticTet, kHex };
+  Kind kind = Kind::kHex;
+  std::vector<Vec3> vertices;
+  /// Per cell 10 ids (a quadratic tetrahedron: the corners, then the mid-edge nodes of edges 01,
+  /// 12, 20, 03, 13, 23: VTK's order) or 8 (a hexahedron: a face's four corners counterclockwise
+  /// seen from the opposite face, then the opposite face's in the same order: VTK's and Gmsh's).
+  std::vector<int32_t> cells;
+  std::vector<int16_t> cell_labels;
+  /// Boundary faces, outward: 6 ids (a quadratic triangle: corners, then edges 01, 12, 20) or 4
+  /// (a quadrilateral).
+  std::vector<int32_t> faces;
+  std::vector<int16_t> face_tags;
+  int nodes() const { return kind == Kind::kHex ? 8 : 10; }
+  int face_nodes() const { return kind == Kind::kHex ? 4 : 6; }
+  size_t cell_count() const { return cells.size() / static_cast<size_t>(nodes()); }
+};
+/// Writes by extension: .vtu (VTK cell types 24 quadratic tetra or 12 hexahedron, cell array
+/// "label") or .msh (Gmsh 4.1 binary, element types 11 and 9 or 5 and 3, whose tetrahedra order
+/// the last two mid-edge nodes the other way round; groups as write_tet_mesh's).
+void write_cell_mesh(const CellMesh& m, const std::filesystem::path& path);
+
 /// Reads back a .vtu written by write_tet_mesh (raw appended arrays, UInt64 headers, tetrahedra,
 /// Int32 labels): vertices, tetrahedra and labels. IoError for any other file.
 TetMesh read_vtu(const std::filesystem::path& path);

@@ -57,6 +57,11 @@ struct MeshStageParams {
   /// (blood-mesh-complete/: each compartment's wall and each cap a face). Off by default: on the
   /// real CT it adds 72 MB.
   bool blood_mesh_complete = false;
+  /// 2: also write the wall as 10-node tetrahedra whose boundary edges follow the endocardium and
+  /// epicardium (wall_order2.*; mesh_elements.h).
+  int order = 1;
+  /// Also write the wall as hexahedra, four per tetrahedron (wall_hex.*; mesh_elements.h).
+  bool hex = false;
 
   StuffParams stuff() const;
   nlohmann::json to_json() const;

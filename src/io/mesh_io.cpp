@@ -10,6 +10,7 @@
 #include <map>
 #include <optional>
 #include <set>
+#include <span>
 #include <string>
 #include <vector>
 
@@ -42,22 +43,54 @@ std::string tag_name(int t) {
   return "boundary_" + std::to_string(t);
 }
 
+/// The cells of a mesh as the writers take them: `nodes` vertex ids per cell (flat), the boundary
+/// faces as `face_nodes` ids each, labels and tags (empty: all 0), and each kind's type numbers.
+struct Cells {
+  const std::vector<Vec3>& vertices;
+  std::span<const int32_t> cells;
+  int nodes;
+  const std::vector<int16_t>& labels;
+  std::span<const int32_t> faces;
+  int face_nodes;
+  const std::vector<int16_t>& tags;
+  uint8_t vtk_type;
+  int gmsh_cell_type, gmsh_face_type;
+  /// Gmsh's position of each of a cell's nodes in `cells` (empty: the same order).
+  std::vector<int> gmsh_order;
+  size_t cell_count() const { return cells.size() / static_cast<size_t>(nodes); }
+  size_t face_count() const { return face_nodes > 0 ? faces.size() / static_cast<size_t>(face_nodes) : 0; }
+};
+
+Cells tet_cells(const TetMesh& m) {
+  return {m.vertices,
+          std::span<const int32_t>(m.tets.data()->data(), 4 * m.tets.size()),
+          4,
+          m.tet_labels,
+          std::span<const int32_t>(m.boundary.empty() ? nullptr : m.boundary.data()->data(), 3 * m.boundary.size()),
+          3,
+          m.boundary_tags,
+          10,
+          4,
+          2,
+          {}};
+}
+
 /// VTK XML unstructured grid, its arrays compressed in one appended block (io/vtk_xml.h):
 /// points (Float64), Int32 connectivity, Int64 offsets, the cells' "label", then the cell and
 /// point arrays.
-void write_vtu(const TetMesh& m, std::ostream& os, const std::vector<MeshArray>& point_data = {},
+void write_vtu(const Cells& m, std::ostream& os, const std::vector<MeshArray>& point_data = {},
                const std::vector<MeshArray>& cell_data = {}) {
-  static_assert(sizeof(Vec3) == 24 && sizeof(std::array<int32_t, 4>) == 16, "packed points and tetrahedra");
-  const size_t n_cells = m.tets.size();
+  static_assert(sizeof(Vec3) == 24, "packed points");
+  const size_t n_cells = m.cell_count();
   vtkxml::AppendedArrays data;
   std::string body = "<Points>\n" + data.add("Float64", "", 3, vtkxml::bytes_of(m.vertices)) + "</Points>\n<Cells>\n";
-  body += data.add("Int32", "connectivity", 1, vtkxml::bytes_of(m.tets));
-  const std::vector<int64_t> offsets = vtkxml::uniform_offsets(n_cells, 4);
+  body += data.add("Int32", "connectivity", 1, std::as_bytes(m.cells));
+  const std::vector<int64_t> offsets = vtkxml::uniform_offsets(n_cells, m.nodes);
   body += data.add("Int64", "offsets", 1, vtkxml::bytes_of(offsets));
-  body += data.add("UInt8", "types", 1, vtkxml::bytes_of(std::vector<uint8_t>(n_cells, 10)));
+  body += data.add("UInt8", "types", 1, vtkxml::bytes_of(std::vector<uint8_t>(n_cells, m.vtk_type)));
   body += "</Cells>\n<CellData Scalars=\"label\">\n";
   std::vector<int32_t> labels(n_cells, 0);
-  if (!m.tet_labels.empty()) std::copy(m.tet_labels.begin(), m.tet_labels.end(), labels.begin());
+  if (!m.labels.empty()) std::copy(m.labels.begin(), m.labels.end(), labels.begin());
   body += data.add("Int32", "label", 1, vtkxml::bytes_of(labels));
   const auto add = [&](const MeshArray& a) {
     return a.ints.empty() ? data.add("Float32", a.name, a.components, vtkxml::bytes_of(a.values))
@@ -76,13 +109,13 @@ void write_vtu(const TetMesh& m, std::ostream& os, const std::vector<MeshArray>&
                      points + body + "</Piece>\n</UnstructuredGrid>\n");
 }
 
-/// Gmsh 4.1 binary: one volume entity per tetrahedron label and one surface entity per boundary
-/// tag, each its own physical group (volumes label + 1, since Gmsh tags must be > 0; surfaces
-/// 100 + tag); the nodes in the first volume entity. Sizes are size_t, tags int, as the format says.
-void write_msh(const TetMesh& m, std::ostream& os) {
+/// Gmsh 4.1 binary: one volume entity per cell label and one surface entity per boundary tag,
+/// each its own physical group (volumes label + 1, since Gmsh tags must be > 0; surfaces 100 +
+/// tag); the nodes in the first volume entity. Sizes are size_t, tags int, as the format says.
+void write_msh(const Cells& m, std::ostream& os) {
   std::map<int, std::vector<size_t>> by_label, by_tag;
-  for (size_t i = 0; i < m.tets.size(); ++i) by_label[m.tet_labels.empty() ? 0 : m.tet_labels[i]].push_back(i);
-  for (size_t i = 0; i < m.boundary.size(); ++i) by_tag[m.boundary_tags.empty() ? 0 : m.boundary_tags[i]].push_back(i);
+  for (size_t i = 0; i < m.cell_count(); ++i) by_label[m.labels.empty() ? 0 : m.labels[i]].push_back(i);
+  for (size_t i = 0; i < m.face_count(); ++i) by_tag[m.tags.empty() ? 0 : m.tags[i]].push_back(i);
   Vec3 lo{1e300, 1e300, 1e300}, hi{-1e300, -1e300, -1e300};
   for (const auto& v : m.vertices)
     for (int a = 0; a < 3; ++a) {
@@ -135,25 +168,29 @@ void write_msh(const TetMesh& m, std::ostream& os) {
   for (const auto& v : m.vertices)
     for (double x : {v.x, v.y, v.z}) put(x);
   raw("\n$EndNodes\n$Elements\n");
-  const size_t ne = m.tets.size() + m.boundary.size();
+  const size_t ne = m.cell_count() + m.face_count();
   for (size_t n : {by_label.size() + by_tag.size(), ne, size_t{1}, ne}) size(n);
   size_t id = 1;
   e = 1;
   for (const auto& [t, v] : by_tag) {
-    for (int x : {2, e++, 2}) tag(x);
+    for (int x : {2, e++, m.gmsh_face_type}) tag(x);
     size(v.size());
     for (size_t i : v) {
       size(id++);
-      for (int32_t k : m.boundary[i]) size(static_cast<size_t>(k) + 1);
+      for (int c = 0; c < m.face_nodes; ++c)
+        size(static_cast<size_t>(m.faces[i * static_cast<size_t>(m.face_nodes) + static_cast<size_t>(c)]) + 1);
     }
   }
   e = 1;
   for (const auto& [l, v] : by_label) {
-    for (int x : {3, e++, 4}) tag(x);
+    for (int x : {3, e++, m.gmsh_cell_type}) tag(x);
     size(v.size());
     for (size_t i : v) {
       size(id++);
-      for (int32_t k : m.tets[i]) size(static_cast<size_t>(k) + 1);
+      for (int c = 0; c < m.nodes; ++c) {
+        const int at = m.gmsh_order.empty() ? c : m.gmsh_order[static_cast<size_t>(c)];
+        size(static_cast<size_t>(m.cells[i * static_cast<size_t>(m.nodes) + static_cast<size_t>(at)]) + 1);
+      }
     }
   }
   raw("\n$EndElements\n");
@@ -288,7 +325,7 @@ void write_vtu(const TetMesh& m, const fs::path& path, const std::vector<MeshArr
     if (a.size() != static_cast<size_t>(a.components) * m.tets.size())
       throw InvalidParameter("cell array '" + a.name + "' does not match the mesh's cells");
   write_to(
-      path, [&](std::ostream& os) { write_vtu(m, os, point_data, cell_data); }, true);
+      path, [&](std::ostream& os) { write_vtu(tet_cells(m), os, point_data, cell_data); }, true);
 }
 
 void write_carp_fibres(const std::vector<Vec3>& fibre, const std::vector<Vec3>& sheet, const fs::path& path) {
@@ -339,15 +376,40 @@ MeshArray read_vtu_array(const fs::path& path, const std::string& name) {
   return a;
 }
 
+void write_cell_mesh(const CellMesh& m, const fs::path& path) {
+  if (m.cells.empty()) throw EmptyResult("refusing to write an empty mesh to " + path.string());
+  const bool hex = m.kind == CellMesh::Kind::kHex;
+  // Gmsh's 10-node tetrahedron has the mid-edge nodes of edges 23 and 13 where VTK has 13 and 23.
+  const Cells c{m.vertices,
+                m.cells,
+                m.nodes(),
+                m.cell_labels,
+                m.faces,
+                m.face_nodes(),
+                m.face_tags,
+                static_cast<uint8_t>(hex ? 12 : 24),
+                hex ? 5 : 11,
+                hex ? 3 : 9,
+                hex ? std::vector<int>{} : std::vector<int>{0, 1, 2, 3, 4, 5, 6, 7, 9, 8}};
+  const std::string ext = full_extension(path);
+  if (ext == ".vtu")
+    return write_to(
+        path, [&](std::ostream& os) { write_vtu(c, os); }, true);
+  if (ext == ".msh")
+    return write_to(
+        path, [&](std::ostream& os) { write_msh(c, os); }, true);
+  throw IoError("unknown mesh format '" + ext + "' for " + path.string() + " (use .vtu or .msh)");
+}
+
 void write_tet_mesh(const TetMesh& m, const fs::path& path) {
   if (m.tets.empty()) throw EmptyResult("refusing to write an empty tetrahedral mesh to " + path.string());
   const std::string ext = full_extension(path);
   if (ext == ".vtu")
     return write_to(
-        path, [&](std::ostream& os) { write_vtu(m, os); }, true);
+        path, [&](std::ostream& os) { write_vtu(tet_cells(m), os); }, true);
   if (ext == ".msh")
     return write_to(
-        path, [&](std::ostream& os) { write_msh(m, os); }, true);
+        path, [&](std::ostream& os) { write_msh(tet_cells(m), os); }, true);
   if (ext == ".mesh") return write_to(path, [&](std::ostream& os) { write_medit(m, os); });
   if (ext == ".elem" || ext == ".pts") {
     const fs::path base = fs::path(path).replace_extension("");

@@ -65,6 +65,9 @@ inline constexpr std::array<const char*, 5> kTetMeshFiles = {".vtu", ".msh", ".m
 inline constexpr const char* kWallVtu = "wall.vtu";
 inline constexpr const char* kWallBoundaryVtp = "wall_boundary.vtp";
 inline constexpr const char* kWallBoundaryStl = "wall_boundary.stl";
+/// The wall as 10-node tetrahedra and as hexahedra (recipe mesh.order, mesh.hex): stem + .vtu, .msh.
+inline constexpr const char* kWallOrder2Stem = "wall_order2";
+inline constexpr const char* kWallHexStem = "wall_hex";
 /// The valve planes of the blood mesh (valves.h): triangles tagged 31-34 (cell array "label").
 inline constexpr const char* kValvesVtp = "valves.vtp";
 /// The same triangles (label = tag) as PLY: read back for the report's view by a run resumed later.

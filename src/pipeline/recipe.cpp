@@ -51,13 +51,15 @@ json MeshStageParams::to_json() const {
           {"graded", graded},
           {"grading_levels", grading_levels},
           {"combined_mesh", combined_mesh},
-          {"blood_mesh_complete", blood_mesh_complete}};
+          {"blood_mesh_complete", blood_mesh_complete},
+          {"order", order},
+          {"hex", hex}};
 }
 
 MeshStageParams MeshStageParams::from_json(const json& j) {
   const JsonSection s(j, "mesh",
                       {"lattice_mm", "alpha_long", "alpha_short", "blood_mesh", "graded", "grading_levels",
-                       "combined_mesh", "blood_mesh_complete"});
+                       "combined_mesh", "blood_mesh_complete", "order", "hex"});
   MeshStageParams p;
   s.read("lattice_mm", p.lattice_mm);
   s.read("alpha_long", p.alpha_long);
@@ -67,6 +69,8 @@ MeshStageParams MeshStageParams::from_json(const json& j) {
   p.combined_mesh = s.boolean("combined_mesh", false);
   p.blood_mesh_complete = s.boolean("blood_mesh_complete", false);
   p.grading_levels = s.integer("grading_levels", p.grading_levels, 1, 6, "an integer in [1, 6]");
+  p.order = s.integer("order", 1, 1, 2, "1 or 2");
+  p.hex = s.boolean("hex", false);
   return p;
 }
 

@@ -16,8 +16,8 @@ StageDef report_stage();
 
 const std::vector<StageDef>& builtin_stages() {
   static const std::vector<StageDef> table = {
-      surface_stage(), flow_stage(), curate_stage(), segment_stage(),
-      offset_stage(),  mesh_stage(), fibres_stage(), surfaces_stage(), report_stage(),
+      surface_stage(), flow_stage(),   curate_stage(),   segment_stage(), offset_stage(),
+      mesh_stage(),    fibres_stage(), surfaces_stage(), report_stage(),
   };
   return table;
 }

@@ -25,6 +25,7 @@
 
 #include "core/json_section.h"
 #include "heartmesh/error.h"
+#include "heartmesh/level_set.h"
 #include "heartmesh/parallel.h"
 #include "heartmesh/preprocess.h"
 
@@ -88,65 +89,22 @@ double min_angle_deg(const SurfaceMesh& s) {
   return lo;
 }
 
-// The distance of a point to the isosurface {v = iso}, v trilinear: the length of the path that
-// Newton steps along the gradient take to the surface (x <- x - (v - iso) grad v / |grad v|^2).
-// The end is a point of the surface, so this is at least the distance, and close to it where the
-// level sets are near parallel; infinite where the steps do not reach the surface (a vanishing
-// gradient), for the caller to measure otherwise.
+// The distance of a point to the isosurface {v = iso} along the Newton steps onto it
+// (newton_to_level): at least the distance, since the end is a point of the surface, and close to
+// it where the level sets are near parallel; infinite where the steps do not reach the surface,
+// for the caller to measure otherwise.
 class IsoDistance {
  public:
-  IsoDistance(const Volume& v, double iso) : v_(&v), iso_(iso) {
-    const Vec3& s = v.grid.spacing;
-    tol_ = 1e-3 * std::min({s.x, s.y, s.z});
-  }
+  IsoDistance(const Volume& v, double iso) : v_(&v), iso_(iso) {}
   double operator()(const Point& p) const {
-    Vec3 x{p.x(), p.y(), p.z()};
-    const Vec3 x0 = x;
-    for (int step = 0; step < 8; ++step) {
-      Vec3 grad;
-      const double r = value(x, grad) - iso_;
-      const double g2 = dot(grad, grad);
-      if (!(g2 > 0)) break;
-      const Vec3 dx = grad * (r / g2);
-      x -= dx;
-      if (norm(dx) < tol_) return norm(x - x0);
-    }
-    return std::numeric_limits<double>::infinity();
+    const Vec3 x{p.x(), p.y(), p.z()};
+    const auto end = newton_to_level(*v_, iso_, x);
+    return end ? norm(*end - x) : std::numeric_limits<double>::infinity();
   }
 
  private:
-  // v at x (trilinear, x clamped into the voxel centres' box) and its gradient in mm^-1.
-  double value(const Vec3& x, Vec3& grad) const {
-    const Grid& g = v_->grid;
-    const Vec3 q = g.to_index(x);
-    int64_t i0[3];
-    double t[3];
-    for (int a = 0; a < 3; ++a) {
-      const auto n = g.size[static_cast<size_t>(a)];
-      const double c = std::clamp(q[a], 0.0, static_cast<double>(n - 1));
-      i0[a] = std::min<int64_t>(static_cast<int64_t>(c), n - 2);
-      t[a] = c - static_cast<double>(i0[a]);
-    }
-    double f = 0;
-    Vec3 gi{};  // d v / d index
-    for (int k = 0; k < 2; ++k)
-      for (int j = 0; j < 2; ++j)
-        for (int i = 0; i < 2; ++i) {
-          const double c = v_->at(i0[0] + i, i0[1] + j, i0[2] + k);
-          const double wi = i ? t[0] : 1 - t[0], wj = j ? t[1] : 1 - t[1], wk = k ? t[2] : 1 - t[2];
-          f += wi * wj * wk * c;
-          gi.x += (i ? 1 : -1) * wj * wk * c;
-          gi.y += wi * (j ? 1 : -1) * wk * c;
-          gi.z += wi * wj * (k ? 1 : -1) * c;
-        }
-    // physical = origin + direction * (spacing * index), the direction orthonormal.
-    grad = g.direction * Vec3{gi.x / g.spacing.x, gi.y / g.spacing.y, gi.z / g.spacing.z};
-    return f;
-  }
-
   const Volume* v_;
   double iso_;
-  double tol_;
 };
 
 double min_angle_deg(const Point& a, const Point& b, const Point& c) {
@@ -175,10 +133,10 @@ void sample_triangle(const Point& a, const Point& b, const Point& c, double spac
 }
 
 // A collapse is taken only when the new vertex lies within `bound` of the isosurface, the edge's
-// two vertices stay within it of the triangles that replace them (plane quadrics alone would let a vertex slide along a crevice's wall, closing it)
-// and no triangle it makes has an angle below kMinAngleDeg, unless a triangle it replaces had a
-// smaller one: the decimated surface is no worse a mesh than the isosurface, and its new triangles
-// are fit for a CFD surface mesh.
+// two vertices stay within it of the triangles that replace them (plane quadrics alone would let a vertex slide along a
+// crevice's wall, closing it) and no triangle it makes has an angle below kMinAngleDeg, unless a triangle it replaces
+// had a smaller one: the decimated surface is no worse a mesh than the isosurface, and its new triangles are fit for a
+// CFD surface mesh.
 constexpr double kMinAngleDeg = 15;
 class KeepsShape {
  public:

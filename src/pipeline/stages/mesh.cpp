@@ -10,6 +10,8 @@
 #include "heartmesh/caps.h"
 #include "heartmesh/error.h"
 #include "heartmesh/labels.h"
+#include "heartmesh/level_set.h"
+#include "heartmesh/mesh_elements.h"
 #include "heartmesh/mesh_io.h"
 #include "heartmesh/mesh_labels.h"
 #include "heartmesh/parallel.h"
@@ -252,9 +254,54 @@ void remove_unmade_meshes(const MeshStageParams& p, const std::filesystem::path&
     std::filesystem::remove(out / files::kCapsVtp, ec);
   }
   for (const auto& [made, stem] :
-       {std::pair{p.blood_mesh, files::kBloodStem}, std::pair{p.combined_mesh, files::kHeartStem}})
+       {std::pair{p.blood_mesh, files::kBloodStem}, std::pair{p.combined_mesh, files::kHeartStem},
+        std::pair{p.order == 2, files::kWallOrder2Stem}, std::pair{p.hex, files::kWallHexStem}})
     if (!made)
       for (const char* ext : files::kTetMeshFiles) std::filesystem::remove(out / (std::string(stem) + ext), ec);
+}
+
+nlohmann::json quality_stats_json(const QualityStats& q) {
+  return {{"min", q.min}, {"p5", q.p5}, {"median", q.median}};
+}
+
+/// The wall's other elements (recipe mesh.order, mesh.hex): 10-node tetrahedra whose boundary
+/// edges follow the endocardium (g = 0) and epicardium (g = iso), and hexahedra.
+void write_other_elements(const TetMesh& wall, const DistanceVolume& dv, const MeshStageParams& p, StageContext& c) {
+  const auto write = [&](const CellMesh& mesh, const char* stem) {
+    write_cell_mesh(mesh, c.out / (std::string(stem) + ".vtu"));
+    if (c.wants("msh", std::string(stem) + ".msh")) write_cell_mesh(mesh, c.out / (std::string(stem) + ".msh"));
+  };
+  if (p.order == 2) {
+    // A boundary mid-edge node goes onto its face's level set, unless the Newton steps fail or
+    // move it by more than half a lattice spacing (a face on neither surface: left straight).
+    const auto to_surface = [&](const Vec3& x, int16_t tag) -> std::optional<Vec3> {
+      double level = 0;
+      if (tag == kEpicardiumTag)
+        level = dv.iso;
+      else if (!(tag > kEndocardiumTag && tag <= kEndocardiumTag + kPA))
+        return std::nullopt;
+      const auto y = newton_to_level(dv.g, level, x);
+      if (!y || norm(*y - x) > 0.5 * p.lattice_mm) return std::nullopt;
+      return y;
+    };
+    QuadraticStats st;
+    const CellMesh q = quadratic_tets(wall, to_surface, &st);
+    write(q, files::kWallOrder2Stem);
+    c.summary["mesh"]["wall_order2"] = {{"tetrahedra", q.cell_count()},
+                                        {"nodes", q.vertices.size()},
+                                        {"curved_edges", st.curved_edges},
+                                        {"straightened_tetrahedra", st.straightened_tets},
+                                        {"jacobian_ratio", quality_stats_json(st.jacobian_ratio)}};
+  }
+  if (p.hex) {
+    QualityStats sj;
+    const CellMesh h = hexes_from_tets(wall, &sj);
+    write(h, files::kWallHexStem);
+    c.summary["mesh"]["wall_hex"] = {{"hexahedra", h.cell_count()},
+                                     {"nodes", h.vertices.size()},
+                                     {"quadrilaterals", h.face_tags.size()},
+                                     {"scaled_jacobian", quality_stats_json(sj)}};
+  }
 }
 
 void run_mesh(Model& m, StageContext& c) {
@@ -333,6 +380,7 @@ void run_mesh(Model& m, StageContext& c) {
     c.summary["mesh"]["combined"] = label_combined(heart, dv);
     write_tet_mesh_formats(heart, c, files::kHeartStem);
   }
+  write_other_elements(m.wall, dv, p, c);
 }
 
 }  // namespace
