@@ -87,6 +87,7 @@ add_library(heartmesh STATIC
   src/surface/surface_ops.cpp
   src/surface/surface_params.cpp
   src/surface/smooth_surface.cpp
+  src/surface/smooth_surface_params.cpp
   src/surface/level_set.cpp
   src/flow/flow.cpp
   src/curate/curate.cpp

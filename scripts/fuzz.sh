@@ -23,7 +23,7 @@ flags=(-std=c++20 -O1 -g -fsanitize=fuzzer,address,undefined -fno-sanitize-recov
 declare -A sources=(
   [recipe]="src/pipeline/recipe.cpp src/surface/surface_params.cpp src/curate/curate_params.cpp
             src/offset/offset_params.cpp src/stuff/stuff_params.cpp src/segment/assignments.cpp
-            src/segment/enhanced_sides.cpp"
+            src/segment/enhanced_sides.cpp src/surface/smooth_surface_params.cpp"
   [rawiv]="src/io/rawiv.cpp src/core/atomic_file.cpp"
   [nifti_check]="src/io/completeness.cpp"
   [surface]="src/io/surface_io.cpp src/io/vtk_xml.cpp src/core/parallel.cpp src/core/atomic_file.cpp

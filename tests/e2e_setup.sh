@@ -7,7 +7,7 @@ cli=$1 dir=$2
 rm -rf "$dir"
 mkdir -p "$dir"
 "$cli" -q phantom --size small -o "$dir/ct.nii.gz" || exit 1
-"$cli" run "$dir/ct.nii.gz" -o "$dir/out" --lattice 2 --combined --blood-mesh-complete --surfaces --formats all >"$dir/output" 2>&1
+"$cli" run "$dir/ct.nii.gz" -o "$dir/out" --lattice 2 --combined --blood-mesh-complete --formats all >"$dir/output" 2>&1
 code=$?
 { echo "$code"; cat "$dir/output"; } >"$dir/result"
 exit "$code"

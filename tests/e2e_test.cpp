@@ -107,8 +107,16 @@ TEST_F(EndToEnd, RealReadersAcceptTheOutputs) {
 // the same volume in the .vtp, .stl and .ply, meshio the same triangles in the .stl.
 TEST_F(EndToEnd, SmoothSurfacesAreClosedWithinHalfAVoxelAndReadBack) {
   ASSERT_EQ(result_->exit_code, 0) << result_->output;
+  // On a copy of the run, from the surfaces stage on (the fixture's recipe has them off, so the
+  // other tests' reruns do not make them).
+  TempDir dir;
+  std::filesystem::copy(out(""), dir / "out", std::filesystem::copy_options::recursive);
+  const auto run = run_cli("-q run " + (*dir_ / "ct.nii.gz").string() + " -o " + (dir / "out").string() +
+                           " --from surfaces --surfaces --formats all");
+  ASSERT_EQ(run.exit_code, 0) << run.output;
+  const auto copy = [&](const std::string& f) { return dir / "out" / f; };
   nlohmann::json s;
-  std::ifstream(out("summary.json")) >> s;
+  std::ifstream(copy("summary.json")) >> s;
   const auto& j = s["surfaces"];
   for (const char* name : {"LV", "RV", "LA", "RA", "AO", "PA", "blood", "outer_wall"}) {
     ASSERT_TRUE(j.contains(name)) << name;
@@ -120,7 +128,7 @@ TEST_F(EndToEnd, SmoothSurfacesAreClosedWithinHalfAVoxelAndReadBack) {
     EXPECT_LT(e["triangles"].get<double>(), 0.5 * e["reference_triangles"].get<double>()) << name;
     const double v = 1000 * e["volume_ml"].get<double>();
     for (const char* ext : {".vtp", ".stl", ".ply"}) {
-      auto r = read_back("surface", out(std::string("surfaces/") + name + ext));
+      auto r = read_back("surface", copy(std::string("surfaces/") + name + ext));
       EXPECT_EQ(r["open_edges"], "0") << name << ext << r["output"];
       EXPECT_EQ(r["triangles"], std::to_string(e["triangles"].get<int64_t>())) << name << ext;
       EXPECT_NEAR(std::stod(r["volume_mm3"].empty() ? "0" : r["volume_mm3"]), v, 0.01 * v) << name << ext;
@@ -129,7 +137,7 @@ TEST_F(EndToEnd, SmoothSurfacesAreClosedWithinHalfAVoxelAndReadBack) {
   }
   EXPECT_LT(j["LV"]["volume_ml"].get<double>(), j["blood"]["volume_ml"].get<double>());
   EXPECT_LT(j["blood"]["volume_ml"].get<double>(), j["outer_wall"]["volume_ml"].get<double>());
-  auto all = read_back("surface", out("surfaces/compartments.vtp"));
+  auto all = read_back("surface", copy("surfaces/compartments.vtp"));
   EXPECT_EQ(all["labels"], "1,2,3,4,5,6") << all["output"];
 }
 
@@ -142,13 +150,8 @@ TEST_F(EndToEnd, TheWallAsQuadraticTetrahedraAndHexahedraIsReadByGmshVtkAndMeshi
   ASSERT_EQ(result_->exit_code, 0) << result_->output;
   TempDir dir;
   std::filesystem::copy(out(""), dir / "out", std::filesystem::copy_options::recursive);
-  nlohmann::json recipe;
-  std::ifstream(out("recipe.json")) >> recipe;
-  recipe["surfaces"]["enabled"] = false;
-  std::ofstream(dir / "recipe.json") << recipe.dump();
-  const auto r =
-      run_cli("-q run " + (*dir_ / "ct.nii.gz").string() + " -o " + (dir / "out").string() +
-              " --from mesh --lattice 4 --order 2 --hex --formats vtu,msh --recipe " + (dir / "recipe.json").string());
+  const auto r = run_cli("-q run " + (*dir_ / "ct.nii.gz").string() + " -o " + (dir / "out").string() +
+                         " --from mesh --lattice 4 --order 2 --hex --formats vtu,msh");
   ASSERT_EQ(r.exit_code, 0) << r.output;
   nlohmann::json s;
   std::ifstream(dir / "out/summary.json") >> s;
