@@ -260,8 +260,8 @@ constexpr double kVolumeShare = 0.01;
 constexpr size_t kSmallComponent = 100;
 
 // Marks the edges of the components of m with fewer than n triangles.
-std::vector<char> small_components(const Mesh& m, size_t n) {
-  auto [comp, created] = const_cast<Mesh&>(m).add_property_map<Mesh::Face_index, std::size_t>("f:smooth_component", 0);
+std::vector<char> small_components(Mesh& m, size_t n) {
+  auto [comp, created] = m.add_property_map<Mesh::Face_index, std::size_t>("f:smooth_component", 0);
   const std::size_t count = PMP::connected_components(m, comp);
   std::vector<size_t> size(count, 0);
   for (const auto f : m.faces()) ++size[comp[f]];
@@ -270,7 +270,7 @@ std::vector<char> small_components(const Mesh& m, size_t n) {
     const auto f = m.face(m.halfedge(e));
     if (f != Mesh::null_face() && size[comp[f]] < n) locked[e.idx()] = 1;
   }
-  const_cast<Mesh&>(m).remove_property_map(comp);
+  m.remove_property_map(comp);
   return locked;
 }
 
@@ -324,15 +324,15 @@ SmoothSurface decimated_isosurface(const Volume& v, double iso, int64_t triangle
   bool within = false;
   std::vector<char> locked = small_components(ref, kSmallComponent);
   for (const double share : {0.8, 0.5, 0.3}) {
-    for (int round = 0; round < 4; ++round) {
+    bool crossing = true;
+    for (int round = 0; round < 4 && crossing; ++round) {
       m = ref;
       collapse(m, target, share * bound_mm, &iso_distance, locked);
-      if (!lock_self_intersections(m, ref, 2 * bound_mm, locked)) break;
+      crossing = lock_self_intersections(m, ref, 2 * bound_mm, locked);
     }
     out.hausdorff_mm = hausdorff(m, ref_points, ref_tree, iso_distance, bound_mm);
-    within = out.hausdorff_mm <= bound_mm &&
-             std::abs(PMP::volume(m) - out.reference_volume_mm3) <= kVolumeShare * out.reference_volume_mm3 &&
-             !PMP::does_self_intersect<CGAL::Parallel_if_available_tag>(m);
+    within = !crossing && out.hausdorff_mm <= bound_mm &&
+             std::abs(PMP::volume(m) - out.reference_volume_mm3) <= kVolumeShare * out.reference_volume_mm3;
     if (within) break;
   }
   if (!within) {  // the isosurface itself
